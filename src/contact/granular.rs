@@ -1,0 +1,130 @@
+//! What LIGGGHTS' `hertz` and `hooke` share (dem-models.md §2.2–2.3, §2.6–2.7): material properties under
+//! LIGGGHTS' names, the effective moduli, the restitution's β, `tangential history` and `rolling_friction cdt`.
+
+use super::{Geom, PairState, StyleOut};
+use crate::math::{Dim, VecN};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct GranularParams {
+    pub youngsModulus: f64,
+    pub poissonsRatio: f64,
+    pub coefficientRestitution: f64,
+    pub coefficientFriction: f64,
+    /// hooke only (m/s).
+    pub characteristicVelocity: f64,
+    /// `rolling_friction cdt` coefficient μ_r (0: off).
+    pub coefficientRollingFriction: f64,
+    /// `tangential_damping` (LIGGGHTS default on).
+    pub tangential_damping: bool,
+    /// `limitForce`: clamp an attractive normal force to zero (LIGGGHTS default off).
+    pub limit_force: bool,
+    /// hooke `ktToKnUser`: k_t = 2/7 k_n instead of k_t = k_n.
+    pub kt_to_kn_user: bool,
+}
+
+impl GranularParams {
+    /// Y* for two particles of the same material: 1/Y* = 2(1−ν²)/Y.
+    pub fn y_star(&self) -> f64 {
+        let nu = self.poissonsRatio;
+        self.youngsModulus / (2.0 * (1.0 - nu * nu))
+    }
+    /// G*: 1/G* = 2·2(2−ν)(1+ν)/Y.
+    pub fn g_star(&self) -> f64 {
+        let nu = self.poissonsRatio;
+        self.youngsModulus / (4.0 * (2.0 - nu) * (1.0 + nu))
+    }
+    /// β = ln e / √(ln²e + π²) (≤ 0).
+    pub fn beta(&self) -> f64 {
+        let le = self.coefficientRestitution.ln();
+        le / (le * le + std::f64::consts::PI.powi(2)).sqrt()
+    }
+    /// Rayleigh time π r √(ρ/G) / (0.1631ν + 0.8766) (LIGGGHTS `check/timestep/gran`).
+    pub fn rayleigh_time(&self, r: f64, rho: f64) -> f64 {
+        let nu = self.poissonsRatio;
+        let g = self.youngsModulus / (2.0 * (1.0 + nu));
+        std::f64::consts::PI * r * (rho / g).sqrt() / (0.1631 * nu + 0.8766)
+    }
+}
+
+/// Normal force of a spring–dashpot pair given k_n and γ_n; the optional clamp is LIGGGHTS' `limitForce`.
+pub fn normal(p: &GranularParams, kn: f64, gn: f64, g: &Geom<impl Dim>) -> f64 {
+    let f = kn * g.overlap - gn * g.vn;
+    if p.limit_force {
+        f.max(0.0)
+    } else {
+        f
+    }
+}
+
+/// `tangential history`: ξ += v_t Δt, projected on the tangent plane; F_t = −k_t ξ, Coulomb-capped with ξ
+/// rescaled (no damping while sliding), else damped by −γ_t v_t. Returns the shear force on j.
+pub fn tangential_history<D: Dim>(
+    p: &GranularParams,
+    kt: f64,
+    gt: f64,
+    f_n: f64,
+    g: &Geom<D>,
+    st: &mut PairState<D>,
+) -> D::V {
+    let mut xi = st.fs + g.vt * g.dt;
+    xi -= g.n * xi.dot(&g.n);
+    let mut ft = xi * (-kt);
+    let ft_shear = kt * xi.norm();
+    let ft_friction = p.coefficientFriction * f_n.abs();
+    if ft_shear > ft_friction {
+        if ft_shear > 0.0 {
+            ft = ft * (ft_friction / ft_shear);
+            xi = ft * (-1.0 / kt);
+        } else {
+            ft = D::V::zero();
+        }
+    } else if p.tangential_damping {
+        ft -= g.vt * gt;
+    }
+    st.fs = xi;
+    ft
+}
+
+/// `rolling_friction cdt`: M_r = μ_r k_n δ R* ω̂_r on j, ω_r = ω_i − ω_j without its torsion part.
+pub fn rolling_cdt<D: Dim>(p: &GranularParams, kn: f64, g: &Geom<D>, out: &mut StyleOut<D>) {
+    if p.coefficientRollingFriction <= 0.0 {
+        return;
+    }
+    let (_, wr) = D::split_twist(&(-g.wrel), &g.n);
+    let m = wr.norm();
+    if m > 0.0 {
+        out.m_j += wr * (p.coefficientRollingFriction * kn * g.overlap * g.r_eff / m);
+    }
+}
+
+/// Contact with given (k_n, k_t, γ_n, γ_t): the shared body of `hertz` and `hooke`.
+#[allow(clippy::too_many_arguments)]
+pub fn spring_dashpot<D: Dim>(
+    p: &GranularParams,
+    kn: f64,
+    kt: f64,
+    gn: f64,
+    gt: f64,
+    normal_energy: f64,
+    g: &Geom<D>,
+    st: &mut PairState<D>,
+    out: &mut StyleOut<D>,
+) {
+    let f_n = normal(p, kn, gn, g);
+    let ft = tangential_history(p, kt, gt, f_n, g, st);
+    st.active = true;
+    out.f_n += f_n;
+    out.f_s += ft;
+    out.k_n += kn;
+    out.k_s += kt;
+    out.energy += normal_energy + 0.5 * kt * st.fs.norm_sq();
+    rolling_cdt(p, kn, g, out);
+}
+
+/// Reset the history of a contact that has opened.
+pub fn open<D: Dim>(st: &mut PairState<D>) {
+    st.fs = D::V::zero();
+    st.active = false;
+}

@@ -1,0 +1,91 @@
+//! PFC's `linear` contact model (dem-models.md §1.1, §1.3–1.4): an infinitesimal, no-tension, frictional
+//! interface with constant stiffness from the `deformability` method (k_n = A·emod/L, k_s = k_n/kratio)
+//! and optional dashpots (`dp_nratio`, `dp_sratio`, `dp_mode`).
+
+use super::{Geom, PairState, StyleOut};
+use crate::math::{project_keep_norm, Dim, VecN};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearParams {
+    /// Effective modulus E* (Pa).
+    pub emod: f64,
+    /// k_n/k_s.
+    pub kratio: f64,
+    /// Friction coefficient μ.
+    pub fric: f64,
+    /// Normal and shear critical damping ratios of the dashpots.
+    pub dp_nratio: f64,
+    pub dp_sratio: f64,
+    /// 0: full dashpots; 1: normal only, total normal force not tensile; 2: shear only, off while sliding;
+    /// 3: both limits.
+    pub dp_mode: u8,
+    /// 0: absolute normal force k_n·overlap; 1: incremental.
+    pub lin_mode: u8,
+}
+
+impl LinearParams {
+    /// Contact area of the linear part: A = 2r·1 (2D, unit thickness) or πr² (3D), r = min radius.
+    pub fn area(n: usize, r: f64) -> f64 {
+        if n == 2 {
+            2.0 * r
+        } else {
+            std::f64::consts::PI * r * r
+        }
+    }
+    /// (k_n, k_s) for a contact of minimum radius `r_min` and length L.
+    pub fn stiffness(&self, n: usize, r_min: f64, l: f64) -> (f64, f64) {
+        let kn = Self::area(n, r_min) * self.emod / l;
+        (kn, kn / self.kratio)
+    }
+}
+
+/// Apply the linear part; returns the normal force (compression positive) and the shear force on j.
+pub fn force<D: Dim>(p: &LinearParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) {
+    let (kn, ks) = p.stiffness(D::N, g.r_min, g.l);
+    if g.overlap <= 0.0 {
+        // Inactive: no tension, no memory.
+        st.fn_lin = 0.0;
+        st.fs = D::V::zero();
+        st.active = false;
+        return;
+    }
+    let dun = g.vn * g.dt;
+    let dus = g.vt * g.dt;
+    let mut fnl = if p.lin_mode == 0 || !st.active {
+        kn * g.overlap
+    } else {
+        (st.fn_lin - kn * dun).max(0.0)
+    };
+    fnl = fnl.max(0.0);
+    let mut fs = project_keep_norm(st.fs, &g.n) - dus * ks;
+    let fs_mag = fs.norm();
+    let limit = p.fric * fnl;
+    let slipping = fs_mag > limit;
+    if slipping {
+        fs = if fs_mag > 0.0 { fs * (limit / fs_mag) } else { D::V::zero() };
+    }
+    st.fn_lin = fnl;
+    st.fs = fs;
+    st.active = true;
+    let mut fn_tot = fnl;
+    let mut fs_tot = fs;
+    // Dashpots, c = 2β√(m_c k).
+    if p.dp_nratio > 0.0 && p.dp_mode != 2 {
+        let cn = 2.0 * p.dp_nratio * (g.m_eff * kn).sqrt();
+        let fd = -cn * g.vn;
+        fn_tot += fd;
+        if p.dp_mode == 1 || p.dp_mode == 3 {
+            fn_tot = fn_tot.max(0.0);
+        }
+    }
+    if p.dp_sratio > 0.0 && p.dp_mode != 1 && !(slipping && p.dp_mode >= 2) {
+        let cs = 2.0 * p.dp_sratio * (g.m_eff * ks).sqrt();
+        fs_tot -= g.vt * cs;
+    }
+    out.f_n += fn_tot;
+    out.f_s += fs_tot;
+    out.k_n += kn;
+    out.k_s += ks;
+    out.energy += 0.5 * fnl * fnl / kn + 0.5 * fs.norm_sq() / ks;
+}

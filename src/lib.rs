@@ -1,0 +1,9 @@
+//! seepdem: a bonded-particle DEM (PFC-style linear parallel bonds; LIGGGHTS hertz/hooke) for rock around
+//! tunnels, built to exchange porosity, damage-based permeability and pressure/drag fields with seepage solvers.
+
+pub mod contact;
+pub mod math;
+pub mod neighbor;
+pub mod particles;
+pub mod walls;
+pub mod world;

@@ -1,0 +1,737 @@
+//! The DEM world and its cycle. One cycle is a pipeline of named stages, in this order:
+//!
+//! 1. `kick_drift`: v += F/m·Δt/2, x += v·Δt (velocity Verlet, as LIGGGHTS `nve/sphere`); walls move;
+//! 2. `update_neighbors`: rebuild the Verlet list when the travel since the last build exceeds skin/2;
+//! 3. `pair_forces`: every pair in parallel, each writing only its own state and output slot;
+//! 4. `gather`: per particle, in the fixed adjacency order (identical sums for any thread count);
+//! 5. `wall_forces`: wall contacts, serially in particle order;
+//! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
+//! 7. `servo`: box walls towards their target stress; then the next critical timestep.
+
+use crate::contact::{pbond, ContactModel, Geom, PairState, StyleOut};
+use crate::math::{Dim, VecN};
+use crate::neighbor::NeighborList;
+use crate::particles::{MassConvention, Particles};
+use crate::walls::{update_box_areas, Wall};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Timestep {
+    /// Δt = safety × min over particles of √(m/k_tran), √(I/k_rot), recomputed every cycle.
+    Auto { safety: f64 },
+    Fixed(f64),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Params<D: Dim> {
+    pub gravity: D::V,
+    /// PFC local damping α.
+    pub local_damping: f64,
+    pub mass_convention: MassConvention,
+    pub timestep: Timestep,
+}
+
+/// One broken bond.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Crack<D: Dim> {
+    pub cycle: u64,
+    pub time: f64,
+    pub pos: D::V,
+    pub normal: D::V,
+    pub tensile: bool,
+    /// Strain energy released by the bond (J; 2D: per metre of thickness).
+    pub energy: f64,
+    pub id_i: u32,
+    pub id_j: u32,
+}
+
+/// Per-pair result of `pair_forces` (scratch, reused every cycle).
+#[derive(Copy, Clone, Debug)]
+pub struct PairOut<D: Dim> {
+    /// Force on j (i gets −f).
+    pub f: D::V,
+    pub t_i: D::A,
+    pub t_j: D::A,
+    pub k_tran: f64,
+    pub k_s: f64,
+    pub k_rot: f64,
+    pub energy: f64,
+    pub broke: Option<pbond::Break>,
+    pub xc: D::V,
+}
+
+impl<D: Dim> Default for PairOut<D> {
+    fn default() -> Self {
+        Self {
+            f: D::V::zero(),
+            t_i: D::A::zero(),
+            t_j: D::A::zero(),
+            k_tran: 0.0,
+            k_s: 0.0,
+            k_rot: 0.0,
+            energy: 0.0,
+            broke: None,
+            xc: D::V::zero(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct EnergyBook {
+    /// Work done by local damping (J, dissipated, positive).
+    pub damping: f64,
+    /// Work done by walls on the particles (J).
+    pub boundary: f64,
+    /// Strain energy released by broken bonds (J).
+    pub cracks: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct World<D: Dim> {
+    pub particles: Particles<D>,
+    pub model: ContactModel,
+    pub walls: Vec<Wall<D>>,
+    pub nlist: NeighborList<D>,
+    pub params: Params<D>,
+    pub cycle: u64,
+    pub time: f64,
+    pub dt: f64,
+    pub cracks: Vec<Crack<D>>,
+    pub rng: ChaCha8Rng,
+    pub energy: EnergyBook,
+    /// Bonds per particle when bonds were installed (for per-particle damage).
+    pub bonds0: Vec<u32>,
+    /// Force and moment applied in the last half kick (unbalanced + damping), kept for the next one.
+    pub applied_f: Vec<D::V>,
+    pub applied_t: Vec<D::A>,
+    /// Per-particle translational and rotational stiffness sums of the last cycle.
+    #[serde(skip)]
+    pub k_tran: Vec<f64>,
+    #[serde(skip)]
+    pub k_rot: Vec<f64>,
+    #[serde(skip)]
+    pub scratch: Vec<PairOut<D>>,
+    #[serde(skip)]
+    damp_work: Vec<f64>,
+    /// Elastic energy in wall contacts at the last cycle (J).
+    #[serde(skip)]
+    pub wall_strain: f64,
+    /// Bonds broken so far (tensile, shear).
+    pub broken: [u64; 2],
+}
+
+impl<D: Dim> World<D> {
+    pub fn new(particles: Particles<D>, model: ContactModel, params: Params<D>, seed: u64) -> Self {
+        let skin = 0.2 * particles.min_radius().max(1e-300);
+        let n = particles.len();
+        let mut w = Self {
+            particles,
+            model,
+            walls: vec![],
+            nlist: NeighborList::new(skin),
+            params,
+            cycle: 0,
+            time: 0.0,
+            dt: 0.0,
+            cracks: vec![],
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            energy: EnergyBook::default(),
+            bonds0: vec![0; n],
+            applied_f: vec![D::V::zero(); n],
+            applied_t: vec![D::A::zero(); n],
+            k_tran: vec![0.0; n],
+            k_rot: vec![0.0; n],
+            scratch: vec![],
+            damp_work: vec![0.0; n],
+            wall_strain: 0.0,
+            broken: [0, 0],
+        };
+        w.dt = w.initial_dt();
+        w
+    }
+
+    pub fn set_skin(&mut self, skin: f64) {
+        self.nlist.skin = skin;
+        self.nlist.ref_pos.clear();
+    }
+
+    /// The timestep bound from one contact of the smallest particle with its twin (before contacts exist).
+    pub fn single_contact_dt(&self) -> f64 {
+        let p = &self.particles;
+        let mut best = f64::INFINITY;
+        // The smallest and the lightest particle bound it; checking all would cost nothing but is not needed.
+        for i in [argmin(&p.radius), argmin(&p.mass)].into_iter().flatten() {
+            let r = p.radius[i];
+            let m = p.mass[i];
+            let k = self.model.single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
+            let kw = self.model.single_stiffness(D::N, r, m, r, r);
+            best = best.min((m / k.max(kw)).sqrt());
+            best = best.min((p.inertia[i] / (k.max(kw) * r * r)).sqrt());
+        }
+        best
+    }
+
+    fn initial_dt(&self) -> f64 {
+        match self.params.timestep {
+            Timestep::Fixed(dt) => dt,
+            Timestep::Auto { safety } => safety * self.single_contact_dt(),
+        }
+    }
+
+    /// Rayleigh time of the smallest particle (hertz/hooke), LIGGGHTS' reference for the timestep.
+    pub fn rayleigh_time(&self) -> Option<f64> {
+        let g = self.model.granular()?;
+        let p = &self.particles;
+        (0..p.len())
+            .map(|i| g.rayleigh_time(p.radius[i], p.density[i]))
+            .reduce(f64::min)
+    }
+
+    fn resize_scratch(&mut self) {
+        let n = self.particles.len();
+        self.k_tran.resize(n, 0.0);
+        self.k_rot.resize(n, 0.0);
+        self.applied_f.resize(n, D::V::zero());
+        self.applied_t.resize(n, D::A::zero());
+        self.bonds0.resize(n, 0);
+        self.damp_work.resize(n, 0.0);
+        self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
+    }
+
+    /// Rebuild neighbour and wall lists now (`extra` widens the pair cut-off).
+    pub fn rebuild(&mut self, extra: f64) {
+        let p = &self.particles;
+        self.nlist.build(&p.pos, &p.radius, extra);
+        let skin = self.nlist.skin;
+        for w in &mut self.walls {
+            w.rebuild(&p.pos, &p.radius, skin);
+        }
+        self.resize_scratch();
+    }
+
+    fn update_neighbors(&mut self) {
+        let disp = self.nlist.max_displacement(&self.particles.pos);
+        let wall = self
+            .walls
+            .iter()
+            .map(|w| (w.point - w.ref_point).norm())
+            .fold(0.0, f64::max);
+        if disp + wall > 0.5 * self.nlist.skin || self.scratch.len() != self.nlist.pairs.len() {
+            self.rebuild(0.0);
+        }
+    }
+
+    /// Install parallel bonds between particles whose gap is at most `gap` (PFC `contact method bond gap`).
+    /// Returns the number of new bonds.
+    pub fn install_bonds(&mut self, gap: f64) -> usize {
+        if self.model.pbond().is_none() {
+            return 0;
+        }
+        self.rebuild(gap);
+        let p = &self.particles;
+        let mut count = 0;
+        for pair in &mut self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let g = (p.pos[j] - p.pos[i]).norm() - p.radius[i] - p.radius[j];
+            if g <= gap && pair.state.bond.state != pbond::BONDED {
+                pair.state.bond = pbond::BondState {
+                    state: pbond::BONDED,
+                    ..Default::default()
+                };
+                self.bonds0[i] += 1;
+                self.bonds0[j] += 1;
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// Number of intact bonds.
+    pub fn bond_count(&self) -> usize {
+        self.nlist
+            .pairs
+            .iter()
+            .filter(|p| p.state.bond.state == pbond::BONDED)
+            .count()
+    }
+
+    /// Intact bonds per particle.
+    pub fn bonds_per_particle(&self) -> Vec<u32> {
+        let mut c = vec![0u32; self.particles.len()];
+        for p in &self.nlist.pairs {
+            if p.state.bond.state == pbond::BONDED {
+                c[p.i as usize] += 1;
+                c[p.j as usize] += 1;
+            }
+        }
+        c
+    }
+
+    /// Damage per particle: broken over installed bonds (0 where none were installed).
+    pub fn damage_per_particle(&self) -> Vec<f64> {
+        let now = self.bonds_per_particle();
+        now.iter()
+            .zip(&self.bonds0)
+            .map(|(&b, &b0)| if b0 > 0 { 1.0 - b as f64 / b0 as f64 } else { 0.0 })
+            .collect()
+    }
+
+    /// Geometry of pair (i, j) from particle state.
+    #[inline]
+    fn pair_geom(p: &Particles<D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
+        let d = p.pos[j] - p.pos[i];
+        let dist = d.norm();
+        let n = if dist > 0.0 { d * (1.0 / dist) } else { D::V::zero() };
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let overlap = ri + rj - dist;
+        let xc = p.pos[i] + n * (ri - 0.5 * overlap);
+        let arm_i = xc - p.pos[i];
+        let arm_j = xc - p.pos[j];
+        let vci = p.vel[i] + D::cross_av(&p.omega[i], &arm_i);
+        let vcj = p.vel[j] + D::cross_av(&p.omega[j], &arm_j);
+        let vrel = vcj - vci;
+        let vn = vrel.dot(&n);
+        let (mi, mj) = (p.mass[i], p.mass[j]);
+        let g = Geom {
+            n,
+            overlap,
+            r_eff: ri * rj / (ri + rj),
+            m_eff: mi * mj / (mi + mj),
+            r_min: ri.min(rj),
+            l: ri + rj,
+            vn,
+            vt: vrel - n * vn,
+            wrel: p.omega[j] - p.omega[i],
+            dt,
+        };
+        (g, xc, arm_i, arm_j)
+    }
+
+    fn pair_forces(&mut self) {
+        let p = &self.particles;
+        let model = &self.model;
+        let dt = self.dt;
+        self.nlist
+            .pairs
+            .par_iter_mut()
+            .zip(self.scratch.par_iter_mut())
+            .with_min_len(2048)
+            .for_each(|(pair, out)| {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                let (g, xc, arm_i, arm_j) = Self::pair_geom(p, i, j, dt);
+                if g.overlap <= 0.0 && !pair.state.is_live() {
+                    *out = PairOut::default();
+                    return;
+                }
+                let (s, broke): (StyleOut<D>, _) = model.force(&g, &mut pair.state);
+                let f = g.n * s.f_n + s.f_s;
+                *out = PairOut {
+                    f,
+                    t_i: D::cross_vv(&arm_i, &(-f)) - s.m_j,
+                    t_j: D::cross_vv(&arm_j, &f) + s.m_j,
+                    k_tran: s.k_n.max(s.k_s),
+                    k_s: s.k_s,
+                    k_rot: s.k_rot,
+                    energy: s.energy,
+                    broke,
+                    xc,
+                };
+            });
+        // Crack events, serially in pair order.
+        for (k, out) in self.scratch.iter().enumerate() {
+            if let Some(b) = out.broke {
+                let pair = &self.nlist.pairs[k];
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                let d = p.pos[j] - p.pos[i];
+                self.cracks.push(Crack {
+                    cycle: self.cycle,
+                    time: self.time,
+                    pos: out.xc,
+                    normal: d * (1.0 / d.norm()),
+                    tensile: b.tensile,
+                    energy: b.energy,
+                    id_i: p.id[i],
+                    id_j: p.id[j],
+                });
+                self.broken[if b.tensile { 0 } else { 1 }] += 1;
+                self.energy.cracks += b.energy;
+            }
+        }
+    }
+
+    fn gather(&mut self) {
+        let p = &mut self.particles;
+        let nl = &self.nlist;
+        let scratch = &self.scratch;
+        let g = self.params.gravity;
+        p.force
+            .par_iter_mut()
+            .zip(p.torque.par_iter_mut())
+            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(a, ((f, t), (kt, kr)))| {
+                let mut fa = p.ext_force[a] + g * p.mass[a];
+                let mut ta = D::A::zero();
+                let (mut k1, mut k2) = (0.0, 0.0);
+                let r2 = p.radius[a] * p.radius[a];
+                for &e in &nl.adj[nl.adj_start[a] as usize..nl.adj_start[a + 1] as usize] {
+                    let o = &scratch[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        fa -= o.f;
+                        ta += o.t_i;
+                    } else {
+                        fa += o.f;
+                        ta += o.t_j;
+                    }
+                    k1 += o.k_tran;
+                    k2 += o.k_s * r2 + o.k_rot;
+                }
+                *f = fa;
+                *t = ta;
+                *kt = k1;
+                *kr = k2;
+            });
+    }
+
+    fn wall_forces(&mut self) {
+        let p = &mut self.particles;
+        let dt = self.dt;
+        let mut strain = 0.0;
+        for w in &mut self.walls {
+            let mut total = D::V::zero();
+            let mut ksum = 0.0;
+            let (wp, wn, wv) = (w.point, w.normal, w.vel);
+            for c in &mut w.contacts {
+                let a = c.p as usize;
+                let dist = (p.pos[a] - wp).dot(&wn);
+                let r = p.radius[a];
+                let overlap = r - dist;
+                if overlap <= 0.0 && !c.state.is_live() {
+                    continue;
+                }
+                let n = wn;
+                let arm = n * (-(r - 0.5 * overlap));
+                let vrel = p.vel[a] + D::cross_av(&p.omega[a], &arm) - wv;
+                let vn = vrel.dot(&n);
+                let g = Geom {
+                    n,
+                    overlap,
+                    r_eff: r,
+                    m_eff: p.mass[a],
+                    r_min: r,
+                    l: r,
+                    vn,
+                    vt: vrel - n * vn,
+                    wrel: p.omega[a],
+                    dt,
+                };
+                // Walls carry no bonds.
+                let (s, _) = self.model.force(&g, &mut c.state);
+                let f = n * s.f_n + s.f_s;
+                p.force[a] += f;
+                p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;
+                self.k_tran[a] += s.k_n.max(s.k_s);
+                self.k_rot[a] += s.k_s * r * r + s.k_rot;
+                total -= f;
+                ksum += s.k_n;
+                strain += s.energy;
+            }
+            w.force = total;
+            w.k_sum = ksum;
+        }
+        self.wall_strain = strain;
+    }
+
+    fn kick_drift(&mut self) {
+        let dt = self.dt;
+        let p = &mut self.particles;
+        let (af, at) = (&self.applied_f, &self.applied_t);
+        let (mass, inertia, fix) = (&p.mass, &p.inertia, &p.fixity);
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.omega.par_iter_mut().zip(p.orient.par_iter_mut()))
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(a, ((x, v), (w, q)))| {
+                if !fix[a].translation {
+                    *v += af[a] * (0.5 * dt / mass[a]);
+                }
+                *x += *v * dt;
+                if !fix[a].rotation {
+                    *w += at[a] * (0.5 * dt / inertia[a]);
+                }
+                *q = D::integrate_q(q, w, dt);
+            });
+        for w in &mut self.walls {
+            w.point += w.vel * dt;
+        }
+        update_box_areas(&mut self.walls);
+    }
+
+    fn damp_and_kick(&mut self) {
+        let dt = self.dt;
+        let alpha = self.params.local_damping;
+        let p = &mut self.particles;
+        let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
+        p.vel
+            .par_iter_mut()
+            .zip(p.omega.par_iter_mut())
+            .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
+            .zip(self.damp_work.par_iter_mut())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(a, (((v, w), (af, at)), dw))| {
+                let mut work = 0.0;
+                let f = force[a];
+                let t = torque[a];
+                if !fix[a].translation {
+                    let fd = f.map_c(|k, fk| fk - alpha * fk.abs() * sgn(v.get(k)));
+                    work += alpha * (0..D::N).map(|k| (f.get(k) * v.get(k)).abs()).sum::<f64>();
+                    *af = fd;
+                    *v += fd * (0.5 * dt / mass[a]);
+                } else {
+                    *af = D::V::zero();
+                }
+                if !fix[a].rotation {
+                    let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
+                    work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
+                    *at = td;
+                    *w += td * (0.5 * dt / inertia[a]);
+                } else {
+                    *at = D::A::zero();
+                }
+                *dw = work * dt;
+            });
+        // A serial sum: the same bits for any thread count.
+        self.energy.damping += self.damp_work.iter().sum::<f64>();
+    }
+
+    fn servo(&mut self) {
+        let dt = self.dt;
+        for w in &mut self.walls {
+            if let Some(v) = w.servo_velocity(dt) {
+                w.vel = w.normal * v;
+            }
+            self.energy.boundary += -(w.force.dot(&w.vel)) * dt;
+        }
+    }
+
+    fn next_dt(&mut self) {
+        if let Timestep::Auto { safety } = self.params.timestep {
+            let p = &self.particles;
+            let (kt, kr) = (&self.k_tran, &self.k_rot);
+            let t = (0..p.len())
+                .into_par_iter()
+                .with_min_len(4096)
+                .map(|a| {
+                    let t1 = if kt[a] > 0.0 { (p.mass[a] / kt[a]).sqrt() } else { f64::INFINITY };
+                    let t2 = if kr[a] > 0.0 { (p.inertia[a] / kr[a]).sqrt() } else { f64::INFINITY };
+                    t1.min(t2)
+                })
+                .reduce(|| f64::INFINITY, f64::min);
+            let floor = self.single_contact_dt();
+            let mut dt = safety * t.min(floor);
+            if let Some(tr) = self.rayleigh_time() {
+                dt = dt.min(0.2 * tr);
+            }
+            self.dt = dt;
+        }
+    }
+
+    /// One DEM cycle.
+    pub fn cycle(&mut self) {
+        self.kick_drift();
+        self.time += self.dt;
+        self.cycle += 1;
+        self.update_neighbors();
+        self.pair_forces();
+        self.gather();
+        self.wall_forces();
+        self.damp_and_kick();
+        self.servo();
+        self.next_dt();
+    }
+
+    /// Compute forces at the current state without moving (used once before the first cycle so the first
+    /// half kick has the right force).
+    pub fn prime(&mut self) {
+        self.update_neighbors();
+        let saved: Vec<PairState<D>> = self.nlist.pairs.iter().map(|p| p.state).collect();
+        let dt = self.dt;
+        let ncracks = self.cracks.len();
+        let broken = self.broken;
+        self.dt = 0.0;
+        self.pair_forces();
+        self.dt = dt;
+        self.cracks.truncate(ncracks);
+        self.broken = broken;
+        for (p, s) in self.nlist.pairs.iter_mut().zip(saved) {
+            p.state = s;
+        }
+        self.gather();
+        let wall_states: Vec<Vec<PairState<D>>> = self
+            .walls
+            .iter()
+            .map(|w| w.contacts.iter().map(|c| c.state).collect())
+            .collect();
+        self.wall_forces();
+        for (w, s) in self.walls.iter_mut().zip(wall_states) {
+            for (c, st) in w.contacts.iter_mut().zip(s) {
+                c.state = st;
+            }
+        }
+        self.applied_f.clone_from(&self.particles.force);
+        self.applied_t.clone_from(&self.particles.torque);
+        self.next_dt();
+    }
+
+    /// Elastic energy in contacts and bonds, summed serially (reproducible).
+    pub fn strain_energy(&self) -> f64 {
+        self.scratch.iter().map(|o| o.energy).sum::<f64>() + self.wall_strain
+    }
+
+    pub fn gravity_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .map(|a| -p.mass[a] * self.params.gravity.dot(&p.pos[a]))
+            .sum()
+    }
+
+    /// PFC's mechanical ratio: mean unbalanced force over mean contact force.
+    pub fn unbalanced_ratio(&self) -> f64 {
+        let p = &self.particles;
+        let n = p.len().max(1) as f64;
+        let mean_unbal = p
+            .force
+            .iter()
+            .zip(&p.fixity)
+            .filter(|(_, f)| !f.translation)
+            .map(|(f, _)| f.norm())
+            .sum::<f64>()
+            / n;
+        let (sum, cnt) = self
+            .scratch
+            .iter()
+            .filter(|o| o.k_tran > 0.0)
+            .fold((0.0, 0usize), |(s, c), o| (s + o.f.norm(), c + 1));
+        if cnt == 0 || sum == 0.0 {
+            return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        mean_unbal / (sum / cnt as f64)
+    }
+
+    /// Contacts currently carrying force (touching or bonded).
+    pub fn contact_count(&self) -> usize {
+        self.scratch.iter().filter(|o| o.k_tran > 0.0).count()
+    }
+
+    /// A hash of the full mechanical state (positions, velocities, spins, contact states), bit-exact.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = Fnv::new();
+        let p = &self.particles;
+        for a in 0..p.len() {
+            for k in 0..D::N {
+                h.f(p.pos[a].get(k));
+                h.f(p.vel[a].get(k));
+            }
+            for k in 0..D::A::LEN {
+                h.f(p.omega[a].get(k));
+            }
+        }
+        for pair in &self.nlist.pairs {
+            h.u(pair.i as u64);
+            h.u(pair.j as u64);
+            let s = &pair.state;
+            for k in 0..D::N {
+                h.f(s.fs.get(k));
+                h.f(s.bond.f_s.get(k));
+            }
+            h.f(s.fn_lin);
+            h.f(s.bond.f_n);
+            h.u(s.bond.state as u64);
+        }
+        for w in &self.walls {
+            for k in 0..D::N {
+                h.f(w.point.get(k));
+            }
+        }
+        h.f(self.time);
+        h.u(self.cycle);
+        h.0
+    }
+
+    /// Delete particles (excavation); their pairs and wall contacts go with them.
+    pub fn delete(&mut self, remove: &[bool]) -> usize {
+        let map = self.particles.retain(remove);
+        self.nlist.remap(&map);
+        for w in &mut self.walls {
+            w.remap(&map);
+        }
+        let keep = |v: &mut Vec<_>| {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                !remove[k - 1]
+            })
+        };
+        keep(&mut self.bonds0);
+        let mut k = 0;
+        self.applied_f.retain(|_| {
+            k += 1;
+            !remove[k - 1]
+        });
+        let mut k = 0;
+        self.applied_t.retain(|_| {
+            k += 1;
+            !remove[k - 1]
+        });
+        self.scratch.clear();
+        self.resize_scratch();
+        remove.iter().filter(|&&r| r).count()
+    }
+}
+
+#[inline]
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+fn argmin(v: &[f64]) -> Option<usize> {
+    (0..v.len()).min_by(|&a, &b| v[a].total_cmp(&v[b]))
+}
+
+/// FNV-1a, 64 bit, over the bits of f64s and integers.
+pub struct Fnv(pub u64);
+impl Fnv {
+    pub fn new() -> Self {
+        Fnv(0xcbf29ce484222325)
+    }
+    pub fn u(&mut self, x: u64) {
+        for b in x.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x100000001b3);
+        }
+    }
+    pub fn f(&mut self, x: f64) {
+        self.u(x.to_bits())
+    }
+}
+impl Default for Fnv {
+    fn default() -> Self {
+        Self::new()
+    }
+}
