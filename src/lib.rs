@@ -6,4 +6,5 @@ pub mod math;
 pub mod neighbor;
 pub mod particles;
 pub mod walls;
+pub mod verify;
 pub mod world;

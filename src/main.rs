@@ -1,1 +1,5 @@
-fn main() {}
+fn main() {
+    for n in seepdem::verify::NAMES {
+        seepdem::verify::run(n).unwrap().print();
+    }
+}

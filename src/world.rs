@@ -48,6 +48,10 @@ pub struct Crack<D: Dim> {
     pub energy: f64,
     pub id_i: u32,
     pub id_j: u32,
+    /// Peak normal stress (tension positive), peak shear stress and shear strength at the break (Pa).
+    pub sigma: f64,
+    pub tau: f64,
+    pub tau_c: f64,
 }
 
 /// Per-pair result of `pair_forces` (scratch, reused every cycle).
@@ -358,6 +362,9 @@ impl<D: Dim> World<D> {
                     energy: b.energy,
                     id_i: p.id[i],
                     id_j: p.id[j],
+                    sigma: b.sigma,
+                    tau: b.tau,
+                    tau_c: b.tau_c,
                 });
                 self.broken[if b.tensile { 0 } else { 1 }] += 1;
                 self.energy.cracks += b.energy;

@@ -73,6 +73,10 @@ pub fn section(n: usize, rmul: f64, r_min: f64) -> (f64, f64, f64, f64) {
 pub struct Break {
     pub tensile: bool,
     pub energy: f64,
+    /// Peak normal stress σ̄ (tension positive), peak shear stress τ̄ and shear strength τ̄_c at the break (Pa).
+    pub sigma: f64,
+    pub tau: f64,
+    pub tau_c: f64,
 }
 
 impl PbondParams {
@@ -151,7 +155,13 @@ pub fn force<D: Dim>(
             state: if tensile { BROKE_TENSION } else { BROKE_SHEAR },
             ..BondState::default()
         };
-        return Some(Break { tensile, energy });
+        return Some(Break {
+            tensile,
+            energy,
+            sigma,
+            tau,
+            tau_c,
+        });
     }
     out.f_n += b.f_n;
     out.f_s += b.f_s;
