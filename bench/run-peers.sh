@@ -15,7 +15,10 @@
 # The start state is written by `seepdem bench CASE --write-data FILE` when seepdem
 # is found (SEEPDEM, PATH, or target/release/seepdem) and writes the file, else by
 # bench/make_start.py.
-# Runs are sequential; progress/diagnostics go to stderr.
+# Runs are sequential; progress/diagnostics go to stderr.  ke_* = translational +
+# rotational kinetic energy [J]; height_m = 2 x mean particle height (z in 3D, y in 2D).
+# loadavg1_* (1-min load average before/after) help spot runs disturbed by other work
+# (the run itself adds `ranks` to the "after" value).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -45,10 +48,12 @@ rm -f "$data"
 writer=""
 if [[ -n "$seepdem_bin" && "${START:-}" != python ]]; then
   echo "# start state: $seepdem_bin bench $case_ --write-data $data" >&2
-  if "$seepdem_bin" bench "$case_" --write-data "$data" >&2 && [[ -s "$data" ]]; then
+  if timeout "${SEEPDEM_TIMEOUT:-300}" "$seepdem_bin" bench "$case_" --write-data "$data" \
+       > "$work/seepdem-write-data.txt" 2>&1 && [[ -s "$data" ]]; then
     writer="seepdem"
   else
-    echo "# WARNING: seepdem did not write $data; falling back to make_start.py" >&2
+    echo "# WARNING: seepdem did not write $data (its output: $work/seepdem-write-data.txt);" \
+         "falling back to make_start.py" >&2
   fi
 fi
 if [[ -z "$writer" ]]; then
@@ -73,10 +78,12 @@ for conf in $confs; do
   cmd=("$exe" -in "$input" -var data "$data" -var nsteps "$nsteps" -log "$work/log-$tag.txt")
   if [[ "$ranks" != 1 ]]; then cmd=(mpirun -np "$ranks" "${cmd[@]}"); fi
   echo "# run $tag: ${cmd[*]}" >&2
+  load0="$(cut -d' ' -f1 /proc/loadavg)"
   ( cd "$work" && "${cmd[@]}" ) > "$screen" 2>&1 || { echo "run $tag failed, see $screen" >&2; tail -20 "$screen" >&2; exit 1; }
-  python3 - "$screen" "$code" "$ranks" "$case_" "$writer" <<'PY'
+  load1="$(cut -d' ' -f1 /proc/loadavg)"
+  python3 - "$screen" "$code" "$ranks" "$case_" "$writer" "$load0" "$load1" <<'PY'
 import json, re, sys
-screen, code, ranks, case, writer = sys.argv[1:6]
+screen, code, ranks, case, writer, load0, load1 = sys.argv[1:8]
 txt = open(screen).read()
 m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", txt)
 if not m:
@@ -96,6 +103,7 @@ print(json.dumps({
     "ke_end": float(kend.group(1)) if kend else None,
     "mass_total_kg": float(info.group(1)) if info else None,
     "start_state": writer,
+    "loadavg1_before": float(load0), "loadavg1_after": float(load1),
 }))
 PY
 done

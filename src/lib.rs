@@ -1,10 +1,15 @@
 //! seepdem: a bonded-particle DEM (PFC-style linear parallel bonds; LIGGGHTS hertz/hooke) for rock around
 //! tunnels, built to exchange porosity, damage-based permeability and pressure/drag fields with seepage solvers.
 
+pub mod bench;
 pub mod contact;
 pub mod math;
 pub mod neighbor;
+pub mod output;
 pub mod particles;
-pub mod walls;
+pub mod run;
+pub mod scenario;
+pub mod setup;
 pub mod verify;
+pub mod walls;
 pub mod world;

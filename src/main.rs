@@ -1,5 +1,261 @@
-fn main() {
-    for n in seepdem::verify::NAMES {
-        seepdem::verify::run(n).unwrap().print();
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use seepdem::math::{Dim, VecN, D2, D3};
+use seepdem::run::{self, Outcome, RunOptions};
+use seepdem::scenario::{Scenario, ScenarioError};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "seepdem", version, about = "Bonded-particle DEM for rock around tunnels, coupled to seepage")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario file.
+    Run {
+        file: PathBuf,
+        /// Output folder (default: runs/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (results are identical for any count).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar or stage messages.
+        #[arg(long)]
+        quiet: bool,
+        /// Stop with a checkpoint when this cycle is reached, as if interrupted (resume with `seepdem resume`).
+        #[arg(long)]
+        stop_at: Option<u64>,
+    },
+    /// Validate a scenario and print the derived values.
+    Check { file: PathBuf },
+    /// Continue a run from its folder's checkpoint.
+    Resume {
+        dir: PathBuf,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+        #[arg(long)]
+        stop_at: Option<u64>,
+    },
+    /// Run a verification problem (`all` for every one).
+    Verify {
+        name: String,
+        /// One JSON line: name, metric, value, tolerance, pass.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a benchmark case.
+    Bench {
+        name: String,
+        #[arg(long)]
+        json: bool,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write the start state as a LAMMPS/LIGGGHTS data file and exit (for the peers' side of the benchmark).
+        #[arg(long)]
+        write_data: Option<PathBuf>,
+    },
+}
+
+fn threads(n: Option<usize>) -> usize {
+    let n = n.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    n
+}
+
+fn report(outcome: Outcome, out: &Path, quiet: bool) {
+    match outcome {
+        Outcome::Finished(s) => {
+            if !quiet {
+                println!(
+                    "finished: {} cycles, {} particles, cracks {} ({} tensile, {} shear), outputs in {}",
+                    s.cycles,
+                    s.particles,
+                    s.cracks_total,
+                    s.cracks_tensile,
+                    s.cracks_shear,
+                    out.display()
+                );
+            }
+        }
+        Outcome::Interrupted { cycle } => {
+            println!("stopped at cycle {cycle}; checkpoint in {}", out.display());
+        }
+    }
+}
+
+fn check(file: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(file)?;
+    let name = file.display().to_string();
+    let sc = Scenario::parse(&text, &name)?;
+    match sc.dimension {
+        2 => check_dim::<D2>(&sc, &name),
+        _ => check_dim::<D3>(&sc, &name),
+    }
+}
+
+fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
+    let (mut w, expansion, warnings) = seepdem::setup::build::<D>(sc, file)?;
+    let p = &w.particles;
+    println!("scenario {file}: OK");
+    println!("  title: {}", sc.title);
+    println!("  dimension: {}D ({:?} mass convention)", D::N, w.params.mass_convention);
+    println!("  particles: {}", p.len());
+    let (rmin, rmax) = (p.min_radius(), p.max_radius());
+    if let Some(ex) = &expansion {
+        let fmin = ex.final_radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let fmax = ex.final_radius.iter().cloned().fold(0.0, f64::max);
+        println!("  radius: {fmin:.4e} – {fmax:.4e} m after expansion (starts at × {})", ex.initial_scale);
+    } else {
+        println!("  radius: {rmin:.4e} – {rmax:.4e} m");
+    }
+    let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!("  mass: smallest {mmin:.4e} kg{}", if D::N == 2 { " (per metre of thickness for discs)" } else { "" });
+    println!("  contact model: {}", w.model.name());
+    let r = rmin;
+    let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
+    println!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
+    if let Some(b) = w.model.pbond() {
+        let (rb, a, i, _) = seepdem::contact::pbond::section(D::N, b.pb_rmul, r);
+        println!("  bond of the smallest pair: R̄ = {rb:.4e} m, Ā = {a:.4e}, Ī = {i:.4e}; break force in tension {:.4e} N", b.pb_ten * a);
+        println!(
+            "  bond shear strength at σ = 0: {:.4e} Pa; c̄/tan φ̄ = {:.4e} Pa (shear break in pure tension above it)",
+            b.pb_coh,
+            b.pb_coh / b.pb_fa.to_radians().tan()
+        );
+    }
+    println!("  critical timestep √(m/k) of one contact: {:.4e} s", w.single_contact_dt());
+    if let Some(tr) = w.rayleigh_time() {
+        println!("  Rayleigh time: {tr:.4e} s");
+    }
+    w.prime();
+    println!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
+    println!("  neighbour skin: {:.4e} m", w.nlist.skin);
+    for wall in &w.walls {
+        println!(
+            "  wall {}: point {:?}, normal {:?}, area {:.4e} m{}",
+            wall.name,
+            wall.point.to_vec(),
+            wall.normal.to_vec(),
+            wall.area,
+            if D::N == 2 { " (length × 1 m)" } else { "²" }
+        );
+    }
+    for (k, s) in sc.stages.iter().enumerate() {
+        println!(
+            "  stage[{k}] {}: up to {} cycles{}{}{}",
+            s.name,
+            s.cycles,
+            s.stop_ratio.map(|r| format!(", until ratio ≤ {r:e}")).unwrap_or_default(),
+            s.servo.as_ref().map(|v| format!(", servo to {:?} Pa", v.stress)).unwrap_or_default(),
+            s.install_bonds.as_ref().map(|b| format!(", bonds at gap ≤ {:e} m", b.gap)).unwrap_or_default(),
+        );
+    }
+    println!("  total cycles (at most): {}", sc.total_cycles());
+    for wmsg in warnings {
+        println!("  warning: {wmsg}");
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result: Result<()> = (|| {
+        match cli.cmd {
+            Cmd::Run {
+                file,
+                out,
+                threads: t,
+                quiet,
+                stop_at,
+            } => {
+                let out = out.unwrap_or_else(|| {
+                    PathBuf::from("runs").join(file.file_stem().map(|s| s.to_os_string()).unwrap_or_default())
+                });
+                let opts = RunOptions {
+                    out: out.clone(),
+                    quiet,
+                    stop_at,
+                    threads: threads(t),
+                };
+                report(run::run_file(&file, &opts)?, &out, quiet);
+            }
+            Cmd::Check { file } => check(&file)?,
+            Cmd::Resume {
+                dir,
+                threads: t,
+                quiet,
+                stop_at,
+            } => {
+                let opts = RunOptions {
+                    out: dir.clone(),
+                    quiet,
+                    stop_at,
+                    threads: threads(t),
+                };
+                report(run::resume(&dir, &opts)?, &dir, quiet);
+            }
+            Cmd::Verify { name, json } => {
+                let names: Vec<&str> = if name == "all" {
+                    seepdem::verify::NAMES.to_vec()
+                } else {
+                    vec![name.as_str()]
+                };
+                let mut ok = true;
+                for n in names {
+                    let r = seepdem::verify::run(n)?;
+                    ok &= r.pass;
+                    if json {
+                        println!(
+                            "{}",
+                            serde_json::json!({"name": r.name, "metric": r.metric, "value": r.value,
+                                "tolerance": r.tolerance, "pass": r.pass, "checks": r.checks})
+                        );
+                    } else {
+                        r.print();
+                    }
+                }
+                if !ok {
+                    anyhow::bail!("verification failed");
+                }
+            }
+            Cmd::Bench {
+                name,
+                json,
+                threads: t,
+                write_data,
+            } => {
+                let n = threads(t);
+                match seepdem::bench::run(&name, n, write_data.as_deref())? {
+                    None => println!("wrote {}", write_data.unwrap().display()),
+                    Some(r) => {
+                        if json {
+                            println!("{}", serde_json::to_string(&r)?);
+                        } else {
+                            println!("{}", serde_json::to_string_pretty(&r)?);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    })();
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if let Some(se) = e.downcast_ref::<ScenarioError>() {
+                eprintln!("error: {se}");
+                ExitCode::from(2)
+            } else {
+                eprintln!("error: {e:#}");
+                ExitCode::from(1)
+            }
+        }
     }
 }

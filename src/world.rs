@@ -208,6 +208,11 @@ impl<D: Dim> World<D> {
         self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
     }
 
+    /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
+    pub fn after_load(&mut self) {
+        self.resize_scratch();
+    }
+
     /// Rebuild neighbour and wall lists now (`extra` widens the pair cut-off).
     pub fn rebuild(&mut self, extra: f64) {
         let p = &self.particles;
@@ -226,7 +231,7 @@ impl<D: Dim> World<D> {
             .iter()
             .map(|w| (w.point - w.ref_point).norm())
             .fold(0.0, f64::max);
-        if disp + wall > 0.5 * self.nlist.skin || self.scratch.len() != self.nlist.pairs.len() {
+        if disp + wall > 0.5 * self.nlist.skin {
             self.rebuild(0.0);
         }
     }

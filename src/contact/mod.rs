@@ -129,6 +129,13 @@ impl ContactModel {
         }
     }
 
+    pub fn set_friction(&mut self, mu: f64) {
+        match self {
+            ContactModel::Linear(l) | ContactModel::LinearPbond(l, _) => l.fric = mu,
+            ContactModel::Hertz(g) | ContactModel::Hooke(g) => g.coefficientFriction = mu,
+        }
+    }
+
     pub fn pbond(&self) -> Option<&PbondParams> {
         match self {
             ContactModel::LinearPbond(_, b) => Some(b),

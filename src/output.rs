@@ -1,0 +1,242 @@
+//! Run outputs: `timeseries.csv`, `cracks.csv`, `summary.json`, VTK (particles, bonds, cracks) with `.pvd`
+//! series for ParaView. Files are written to a temporary name and renamed, so a reader never sees half a file.
+
+use crate::contact::pbond;
+use crate::math::{Dim, VecN};
+use crate::world::World;
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use vtkio::model::*;
+
+/// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| format!("creating a file in {}", dir.display()))?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// Time-series columns for a world.
+pub fn timeseries_header<D: Dim>(w: &World<D>) -> String {
+    let mut h = vec![
+        "cycle", "time_s", "dt_s", "kinetic_energy_J", "strain_energy_J", "damping_work_J", "crack_energy_J",
+        "contacts", "bonds", "cracks_tensile", "cracks_shear", "unbalanced_ratio",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
+    for wall in &w.walls {
+        h.push(format!("{}_stress_Pa", wall.name));
+        h.push(format!("{}_position_m", wall.name));
+    }
+    h.push("stage".into());
+    h.join(",")
+}
+
+pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str) -> String {
+    let mut r = vec![
+        w.cycle.to_string(),
+        format!("{:.9e}", w.time),
+        format!("{:.6e}", w.dt),
+        format!("{:.9e}", w.particles.kinetic_energy()),
+        format!("{:.9e}", w.strain_energy()),
+        format!("{:.9e}", w.energy.damping),
+        format!("{:.9e}", w.energy.cracks),
+        w.contact_count().to_string(),
+        w.bond_count().to_string(),
+        w.broken[0].to_string(),
+        w.broken[1].to_string(),
+        format!("{:.6e}", w.unbalanced_ratio()),
+    ];
+    for wall in &w.walls {
+        r.push(format!("{:.9e}", wall.stress()));
+        let a = wall.box_side.map(|(a, _)| a).unwrap_or(0);
+        r.push(format!("{:.9e}", if wall.box_side.is_some() { wall.point.get(a) } else { wall.point.dot(&wall.normal) }));
+    }
+    r.push(stage.to_string());
+    r.join(",")
+}
+
+pub fn cracks_csv<D: Dim>(w: &World<D>) -> String {
+    let mut s = String::from("cycle,time_s,x_m,y_m,z_m,nx,ny,nz,type,energy_J,sigma_Pa,tau_Pa,tau_c_Pa,id_i,id_j\n");
+    for c in &w.cracks {
+        let p = c.pos.to_vec();
+        let n = c.normal.to_vec();
+        let z = |v: &Vec<f64>| v.get(2).cloned().unwrap_or(0.0);
+        s += &format!(
+            "{},{:.9e},{:.9e},{:.9e},{:.9e},{:.6},{:.6},{:.6},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{}\n",
+            c.cycle,
+            c.time,
+            p[0],
+            p[1],
+            z(&p),
+            n[0],
+            n[1],
+            z(&n),
+            if c.tensile { "tensile" } else { "shear" },
+            c.energy,
+            c.sigma,
+            c.tau,
+            c.tau_c,
+            c.id_i,
+            c.id_j
+        );
+    }
+    s
+}
+
+fn point3<V: VecN>(v: &V, out: &mut Vec<f64>) {
+    for k in 0..3 {
+        out.push(if k < V::LEN { v.get(k) } else { 0.0 });
+    }
+}
+
+fn scalars(name: &str, data: Vec<f64>) -> Attribute {
+    Attribute::DataArray(DataArray {
+        name: name.into(),
+        elem: ElementType::Scalars {
+            num_comp: 1,
+            lookup_table: None,
+        },
+        data: IOBuffer::F64(data),
+    })
+}
+fn vectors(name: &str, data: Vec<f64>) -> Attribute {
+    Attribute::DataArray(DataArray {
+        name: name.into(),
+        elem: ElementType::Vectors,
+        data: IOBuffer::F64(data),
+    })
+}
+
+fn grid(points: Vec<f64>, conn: Vec<u64>, offsets: Vec<u64>, kind: CellType, point: Vec<Attribute>, cell: Vec<Attribute>) -> Vtk {
+    let n = offsets.len();
+    Vtk {
+        version: Version::new((1, 0)),
+        byte_order: ByteOrder::LittleEndian,
+        title: "seepdem".into(),
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(points),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: conn,
+                    offsets,
+                },
+                types: vec![kind; n],
+            },
+            data: Attributes { point, cell },
+        }),
+    }
+}
+
+fn export(vtk: Vtk, path: &Path) -> Result<()> {
+    let tmp = path.with_extension("tmp.vtu");
+    vtk.export(&tmp).map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}
+
+/// One VTK frame: particles, bonds (lines between centres) and cracks (points), named by cycle.
+pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    std::fs::create_dir_all(dir)?;
+    let p = &w.particles;
+    let n = p.len();
+    let mut pts = Vec::with_capacity(3 * n);
+    let (mut vel, mut force, mut disp) = (vec![], vec![], vec![]);
+    for a in 0..n {
+        point3(&p.pos[a], &mut pts);
+        point3(&p.vel[a], &mut vel);
+        point3(&p.force[a], &mut force);
+        point3(&(p.pos[a] - p.pos0[a]), &mut disp);
+    }
+    let spin: Vec<f64> = p.omega.iter().map(|o| if D::N == 2 { o.get(0) } else { o.norm() }).collect();
+    let bonds = w.bonds_per_particle();
+    let damage = w.damage_per_particle();
+    let particles = grid(
+        pts.clone(),
+        (0..n as u64).collect(),
+        (1..=n as u64).collect(),
+        CellType::Vertex,
+        vec![
+            scalars("radius", p.radius.clone()),
+            scalars("id", p.id.iter().map(|&i| i as f64).collect()),
+            vectors("velocity", vel),
+            vectors("force", force),
+            vectors("displacement", disp),
+            scalars("spin", spin),
+            scalars("bonded_neighbours", bonds.iter().map(|&b| b as f64).collect()),
+            scalars("damage", damage),
+        ],
+        vec![],
+    );
+    let (mut conn, mut fnorm, mut fshear) = (vec![], vec![], vec![]);
+    for pair in &w.nlist.pairs {
+        if pair.state.bond.state == pbond::BONDED {
+            conn.push(pair.i as u64);
+            conn.push(pair.j as u64);
+            fnorm.push(pair.state.bond.f_n);
+            fshear.push(pair.state.bond.f_s.norm());
+        }
+    }
+    let nb = fnorm.len() as u64;
+    let bonds_vtk = grid(
+        pts,
+        conn,
+        (1..=nb).map(|k| 2 * k).collect(),
+        CellType::Line,
+        vec![],
+        vec![scalars("bond_normal_force_N", fnorm), scalars("bond_shear_force_N", fshear)],
+    );
+    let mut cp = vec![];
+    let (mut ctype, mut cen, mut ccyc, mut cnorm) = (vec![], vec![], vec![], vec![]);
+    for c in &w.cracks {
+        point3(&c.pos, &mut cp);
+        point3(&c.normal, &mut cnorm);
+        ctype.push(if c.tensile { 1.0 } else { 2.0 });
+        cen.push(c.energy);
+        ccyc.push(c.cycle as f64);
+    }
+    let nc = ctype.len() as u64;
+    let cracks_vtk = grid(
+        cp,
+        (0..nc).collect(),
+        (1..=nc).collect(),
+        CellType::Vertex,
+        vec![
+            scalars("type_1tensile_2shear", ctype),
+            scalars("energy_J", cen),
+            scalars("cycle", ccyc),
+            vectors("normal", cnorm),
+        ],
+        vec![],
+    );
+    let mut written = vec![];
+    for (name, vtk) in [("particles", particles), ("bonds", bonds_vtk), ("cracks", cracks_vtk)] {
+        let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
+        export(vtk, &path)?;
+        written.push((name.to_string(), path));
+    }
+    Ok(written)
+}
+
+/// `.pvd` collections (ParaView time series) for every `<name>_<cycle>.vtu` in `dir`, with times from `times`.
+pub fn write_pvd(dir: &Path, times: &[(u64, f64)]) -> Result<()> {
+    for name in ["particles", "bonds", "cracks"] {
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for (cycle, t) in times {
+            let file = format!("{name}_{cycle:09}.vtu");
+            if dir.join(&file).exists() {
+                s += &format!("    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n");
+            }
+        }
+        s += "  </Collection>\n</VTKFile>\n";
+        write_atomic(&dir.join(format!("{name}.pvd")), s.as_bytes())?;
+    }
+    Ok(())
+}

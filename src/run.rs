@@ -1,0 +1,439 @@
+//! The run driver: a scenario's stages in order, outputs, checkpoints and resume.
+
+use crate::math::{Dim, VecN, D2, D3};
+use crate::output;
+use crate::scenario::{Scenario, StageSpec};
+use crate::setup::{self, Expansion};
+use crate::walls::Servo;
+use crate::world::World;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::fs::OpenOptions;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 8] = b"SEEPDEM1";
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub quiet: bool,
+    /// Stop (with a checkpoint) once the world reaches this cycle, as if interrupted.
+    pub stop_at: Option<u64>,
+    /// Print progress messages.
+    pub threads: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+pub struct RunState {
+    pub stage: usize,
+    pub stage_cycle: u64,
+    pub started: bool,
+    pub vtk_frames: Vec<(u64, f64)>,
+    pub expansion: Option<Expansion>,
+    pub elapsed_s: f64,
+    /// Per stage: (name, cycles run, stop reason).
+    pub stages_done: Vec<(String, u64, String)>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Checkpoint<D: Dim> {
+    pub scenario_file: String,
+    pub scenario_text: String,
+    pub world: World<D>,
+    pub state: RunState,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub title: String,
+    pub scenario: String,
+    pub dimension: usize,
+    pub contact_model: String,
+    pub particles: usize,
+    pub cycles: u64,
+    pub time_s: f64,
+    pub dt_s: f64,
+    pub finished: bool,
+    pub state_hash: String,
+    pub bonds_installed: u64,
+    pub bonds_intact: usize,
+    pub cracks_total: u64,
+    pub cracks_tensile: u64,
+    pub cracks_shear: u64,
+    pub kinetic_energy_j: f64,
+    pub strain_energy_j: f64,
+    pub damping_work_j: f64,
+    pub crack_energy_j: f64,
+    pub unbalanced_ratio: f64,
+    pub walls: Vec<WallSummary>,
+    pub stages: Vec<StageSummary>,
+    pub neighbor_builds: u64,
+    pub threads: usize,
+    pub wall_clock_s: f64,
+    pub units: &'static str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WallSummary {
+    pub name: String,
+    pub stress_pa: f64,
+    pub position_m: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StageSummary {
+    pub name: String,
+    pub cycles: u64,
+    pub ended_by: String,
+}
+
+pub enum Outcome {
+    Finished(Box<Summary>),
+    Interrupted { cycle: u64 },
+}
+
+/// Start a run of a scenario file into `opts.out`.
+pub fn run_file(file: &Path, opts: &RunOptions) -> Result<Outcome> {
+    let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let name = file.display().to_string();
+    let sc = Scenario::parse(&text, &name)?;
+    match sc.dimension {
+        2 => start::<D2>(&sc, &text, &name, opts),
+        _ => start::<D3>(&sc, &text, &name, opts),
+    }
+}
+
+fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Result<Outcome> {
+    // Build and validate everything before anything is written.
+    let (mut world, expansion, warnings) = setup::build::<D>(sc, file)?;
+    for (k, st) in sc.stages.iter().enumerate() {
+        for name in st.wall_velocity.keys() {
+            if !world.walls.iter().any(|w| &w.name == name) {
+                return Err(sc.err(file, &format!("stage[{k}].wall_velocity.{name}"), "no wall has this name").into());
+            }
+        }
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+    std::fs::write(opts.out.join("scenario.toml"), text)?;
+    std::fs::write(opts.out.join("timeseries.csv"), output::timeseries_header(&world) + "\n")?;
+    world.prime();
+    let state = RunState {
+        expansion,
+        ..Default::default()
+    };
+    let mut cp = Checkpoint {
+        scenario_file: file.to_string(),
+        scenario_text: text.to_string(),
+        world,
+        state,
+    };
+    drive(sc, &mut cp, opts)
+}
+
+/// Continue a run from `dir/checkpoint.bin`.
+pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
+    let path = dir.join(CHECKPOINT);
+    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() < 9 || &bytes[..8] != MAGIC {
+        bail!("{} is not a seepdem checkpoint", path.display());
+    }
+    let opts = RunOptions {
+        out: dir.to_path_buf(),
+        ..opts.clone()
+    };
+    match bytes[8] {
+        2 => resume_dim::<D2>(&bytes[9..], &opts),
+        3 => resume_dim::<D3>(&bytes[9..], &opts),
+        d => bail!("{}: unknown dimension {d}", path.display()),
+    }
+}
+
+fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
+    let mut cp: Checkpoint<D> = bincode::deserialize(bytes).context("decoding the checkpoint")?;
+    cp.world.after_load();
+    let sc = Scenario::parse(&cp.scenario_text, &cp.scenario_file)?;
+    // Keep the time series up to the checkpoint's cycle.
+    let ts = opts.out.join("timeseries.csv");
+    let old = std::fs::read_to_string(&ts).unwrap_or_default();
+    let mut kept = String::new();
+    for (k, line) in old.lines().enumerate() {
+        let cycle: Option<u64> = line.split(',').next().and_then(|c| c.parse().ok());
+        if k == 0 || cycle.map(|c| c <= cp.world.cycle).unwrap_or(false) {
+            kept += line;
+            kept.push('\n');
+        }
+    }
+    if kept.is_empty() {
+        kept = output::timeseries_header(&cp.world) + "\n";
+    }
+    output::write_atomic(&ts, kept.as_bytes())?;
+    cp.state.vtk_frames.retain(|(c, _)| *c <= cp.world.cycle);
+    drive(&sc, &mut cp, opts)
+}
+
+fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
+    let mut bytes = MAGIC.to_vec();
+    bytes.push(D::N as u8);
+    bincode::serialize_into(&mut bytes, cp)?;
+    output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
+    output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
+}
+
+/// Apply a stage's settings without logging (benchmarks, tests).
+pub fn apply_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec) {
+    start_stage(sc, w, stage, &|_| {});
+}
+
+/// Run one stage to its end without any output (benchmark preparation, tests).
+pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage: &StageSpec) -> u64 {
+    apply_stage(sc, w, stage);
+    st.stage_cycle = 0;
+    while st.stage_cycle < stage.cycles {
+        if stage.radius_expansion {
+            expand(w, st, stage.cycles);
+        }
+        w.cycle();
+        st.stage_cycle += 1;
+        if let Some(r) = stage.stop_ratio {
+            if st.stage_cycle % 50 == 0 && st.expansion.is_none() {
+                let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
+                if w.unbalanced_ratio() <= r && servo_error(w) <= tol {
+                    break;
+                }
+            }
+        }
+    }
+    st.stage_cycle
+}
+
+fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: &dyn Fn(String)) {
+    if let Some(b) = &stage.install_bonds {
+        let n = w.install_bonds(b.gap);
+        log(format!("stage {}: installed {n} parallel bonds (gap ≤ {:e} m)", stage.name, b.gap));
+    }
+    w.params.local_damping = stage.local_damping.unwrap_or(sc.damping.local);
+    let base = sc.contact_model("").expect("validated").friction();
+    w.model.set_friction(stage.friction.unwrap_or(base));
+    let planes = sc.walls.as_ref().map(|ws| ws.plane.clone()).unwrap_or_default();
+    for wall in &mut w.walls {
+        wall.servo = None;
+        wall.vel = planes
+            .iter()
+            .find(|p| p.name == wall.name)
+            .and_then(|p| p.velocity.as_ref())
+            .map(|v| D::V::from_slice(v))
+            .unwrap_or(D::V::zero());
+        if let (Some(sv), Some((axis, _))) = (&stage.servo, wall.box_side) {
+            wall.servo = Some(Servo {
+                stress: sv.stress[axis],
+                gain: sv.gain,
+                vmax: sv.vmax,
+            });
+        }
+        if let Some(v) = stage.wall_velocity.get(&wall.name) {
+            wall.vel = D::V::from_slice(v);
+        }
+    }
+}
+
+/// Relative error of the worst servo wall (0 without servo).
+pub fn servo_error<D: Dim>(w: &World<D>) -> f64 {
+    w.walls
+        .iter()
+        .filter_map(|wall| {
+            let s = wall.servo.as_ref()?;
+            Some(((wall.stress() - s.stress) / s.stress.max(1e-300)).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Result<Outcome> {
+    let t0 = std::time::Instant::now();
+    let elapsed0 = cp.state.elapsed_s;
+    let out = &opts.out;
+    let vtk_dir = out.join("vtk");
+    let total = sc.total_cycles();
+    let bar = if opts.quiet || !std::io::stdout().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(total);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles ({per_sec}, eta {eta}) {msg}")
+                .unwrap(),
+        );
+        b
+    };
+    let done_before: u64 = sc.stages[..cp.state.stage.min(sc.stages.len())].iter().map(|s| s.cycles).sum::<u64>()
+        + cp.state.stage_cycle;
+    bar.set_position(done_before);
+    let quiet = opts.quiet;
+    let log = |m: String| {
+        if !quiet {
+            bar.println(m);
+        }
+    };
+    let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
+    let every = sc.output.every;
+    while cp.state.stage < sc.stages.len() {
+        let stage = &sc.stages[cp.state.stage];
+        if !cp.state.started {
+            start_stage(sc, &mut cp.world, stage, &log);
+            cp.state.started = true;
+            if cp.world.cycle == 0 {
+                writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+            }
+        }
+        bar.set_message(stage.name.clone());
+        let mut ended_by = "cycles".to_string();
+        while cp.state.stage_cycle < stage.cycles {
+            if stage.radius_expansion {
+                expand(&mut cp.world, &mut cp.state, stage.cycles);
+            }
+            cp.world.cycle();
+            cp.state.stage_cycle += 1;
+            let c = cp.world.cycle;
+            if c % every == 0 {
+                writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+            }
+            if c % 1000 == 0 {
+                bar.set_position(done_before_stage(sc, &cp.state));
+            }
+            if sc.output.vtk_every > 0 && c % sc.output.vtk_every == 0 {
+                output::write_vtk(&cp.world, &vtk_dir)?;
+                cp.state.vtk_frames.push((c, cp.world.time));
+            }
+            if let Some(r) = stage.stop_ratio {
+                if cp.state.stage_cycle % 50 == 0 && cp.state.expansion.is_none() {
+                    let ratio = cp.world.unbalanced_ratio();
+                    let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
+                    if ratio <= r && servo_error(&cp.world) <= tol {
+                        ended_by = format!("ratio {ratio:.2e} ≤ {r:e}");
+                        break;
+                    }
+                }
+            }
+            let interrupt = opts.stop_at == Some(c);
+            if interrupt || (sc.output.checkpoint_every > 0 && c % sc.output.checkpoint_every == 0) {
+                ts.flush()?;
+                cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
+                write_checkpoint(cp, out)?;
+            }
+            if interrupt {
+                bar.finish_and_clear();
+                return Ok(Outcome::Interrupted { cycle: c });
+            }
+        }
+        let c = cp.world.cycle;
+        if c % every != 0 {
+            writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+        }
+        log(format!(
+            "stage {}: {} cycles, ended by {ended_by}; cracks {} tensile / {} shear, ratio {:.2e}{}",
+            stage.name,
+            cp.state.stage_cycle,
+            cp.world.broken[0],
+            cp.world.broken[1],
+            cp.world.unbalanced_ratio(),
+            cp.world
+                .walls
+                .iter()
+                .filter(|w| w.servo.is_some())
+                .map(|w| format!(", {} {:.4e} Pa", w.name, w.stress()))
+                .collect::<String>()
+        ));
+        cp.state.stages_done.push((stage.name.clone(), cp.state.stage_cycle, ended_by));
+        output::write_vtk(&cp.world, &vtk_dir)?;
+        if cp.state.vtk_frames.last().map(|f| f.0) != Some(c) {
+            cp.state.vtk_frames.push((c, cp.world.time));
+        }
+        cp.state.stage += 1;
+        cp.state.stage_cycle = 0;
+        cp.state.started = false;
+        ts.flush()?;
+        cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
+        write_checkpoint(cp, out)?;
+    }
+    bar.finish_and_clear();
+    ts.flush()?;
+    output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
+    cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
+    let s = summary(sc, cp, opts.threads);
+    output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
+    Ok(Outcome::Finished(Box::new(s)))
+}
+
+fn done_before_stage(sc: &Scenario, st: &RunState) -> u64 {
+    sc.stages[..st.stage].iter().map(|s| s.cycles).sum::<u64>() + st.stage_cycle
+}
+
+/// Radius expansion: radii grow linearly from their initial scale to their final value over the first 80 %
+/// of the stage's cycles (mass follows the radius at constant density), then the assembly settles.
+fn expand<D: Dim>(w: &mut World<D>, st: &mut RunState, stage_cycles: u64) {
+    let Some(ex) = &st.expansion else { return };
+    let span = ((stage_cycles as f64) * 0.8).max(1.0);
+    let f = ((st.stage_cycle + 1) as f64 / span).min(1.0);
+    let s = ex.initial_scale + (1.0 - ex.initial_scale) * f;
+    let conv = w.params.mass_convention;
+    for i in 0..w.particles.len() {
+        w.particles.set_radius(i, ex.final_radius[i] * s, conv);
+    }
+    if f >= 1.0 {
+        st.expansion = None;
+    }
+}
+
+pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Summary {
+    let w = &cp.world;
+    Summary {
+        title: sc.title.clone(),
+        scenario: cp.scenario_file.clone(),
+        dimension: D::N,
+        contact_model: w.model.name().to_string(),
+        particles: w.particles.len(),
+        cycles: w.cycle,
+        time_s: w.time,
+        dt_s: w.dt,
+        finished: cp.state.stage >= sc.stages.len(),
+        state_hash: format!("{:016x}", w.state_hash()),
+        bonds_installed: w.bonds0.iter().map(|&b| b as u64).sum::<u64>() / 2,
+        bonds_intact: w.bond_count(),
+        cracks_total: w.broken[0] + w.broken[1],
+        cracks_tensile: w.broken[0],
+        cracks_shear: w.broken[1],
+        kinetic_energy_j: w.particles.kinetic_energy(),
+        strain_energy_j: w.strain_energy(),
+        damping_work_j: w.energy.damping,
+        crack_energy_j: w.energy.cracks,
+        unbalanced_ratio: w.unbalanced_ratio(),
+        walls: w
+            .walls
+            .iter()
+            .map(|wl| WallSummary {
+                name: wl.name.clone(),
+                stress_pa: wl.stress(),
+                position_m: wl.point.to_vec(),
+            })
+            .collect(),
+        stages: cp
+            .state
+            .stages_done
+            .iter()
+            .map(|(n, c, e)| StageSummary {
+                name: n.clone(),
+                cycles: *c,
+                ended_by: e.clone(),
+            })
+            .collect(),
+        neighbor_builds: w.nlist.builds,
+        threads,
+        wall_clock_s: cp.state.elapsed_s,
+        units: "SI; stresses positive in compression; 2D quantities per metre of thickness",
+    }
+}

@@ -1,0 +1,758 @@
+//! Scenario files: one TOML file describes a run completely. SI units throughout; stresses positive in
+//! compression. Unknown keys are refused; every error names the key path and the expected unit.
+
+use crate::contact::granular::GranularParams;
+use crate::contact::linear::LinearParams;
+use crate::contact::pbond::PbondParams;
+use crate::contact::ContactModel;
+use crate::particles::MassConvention;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// A scenario error: what is wrong and where. The program exits with code 2 on these.
+#[derive(Debug, Clone)]
+pub struct ScenarioError {
+    pub file: String,
+    pub path: String,
+    pub unit: String,
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "scenario {}: key `{}`", self.file, self.path)?;
+        if !self.unit.is_empty() {
+            write!(f, " (expected {})", self.unit)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+impl std::error::Error for ScenarioError {}
+
+/// Key paths (last components may be indices) and their expected units, for messages and the README.
+pub const UNITS: &[(&str, &str)] = &[
+    ("dimension", "2 or 3"),
+    ("seed", "a non-negative integer"),
+    ("gravity", "m/s², one component per dimension"),
+    ("particles.density", "kg/m³"),
+    ("particles.mass_convention", "\"disc\" or \"sphere\""),
+    ("particles.skin", "m"),
+    ("particles.lattice.counts", "integers, one per dimension"),
+    ("particles.lattice.spacing", "m"),
+    ("particles.lattice.origin", "m, one component per dimension"),
+    ("particles.lattice.jitter", "m"),
+    ("particles.lattice.radius", "m"),
+    ("particles.random.box_min", "m, one component per dimension"),
+    ("particles.random.box_max", "m, one component per dimension"),
+    ("particles.random.diameter", "[min, max] in m"),
+    ("particles.random.porosity", "a fraction in (0, 1)"),
+    ("particles.random.initial_scale", "a fraction in (0, 1]"),
+    ("contact.model", "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\""),
+    ("contact.emod", "Pa"),
+    ("contact.kratio", "a ratio > 0"),
+    ("contact.fric", "a coefficient ≥ 0"),
+    ("contact.dp_nratio", "a critical-damping ratio ≥ 0"),
+    ("contact.dp_sratio", "a critical-damping ratio ≥ 0"),
+    ("contact.dp_mode", "0, 1, 2 or 3"),
+    ("contact.lin_mode", "0 or 1"),
+    ("contact.pb_emod", "Pa"),
+    ("contact.pb_kratio", "a ratio > 0"),
+    ("contact.pb_ten", "Pa"),
+    ("contact.pb_coh", "Pa"),
+    ("contact.pb_fa", "degrees"),
+    ("contact.pb_rmul", "a multiplier > 0"),
+    ("contact.pb_mcf", "a factor in [0, 1]"),
+    ("contact.youngsModulus", "Pa"),
+    ("contact.poissonsRatio", "a ratio in [0, 0.5]"),
+    ("contact.coefficientRestitution", "a coefficient in (0.05, 1]"),
+    ("contact.coefficientFriction", "a coefficient ≥ 0"),
+    ("contact.characteristicVelocity", "m/s"),
+    ("contact.coefficientRollingFriction", "a coefficient ≥ 0"),
+    ("contact.rolling_friction", "\"off\" or \"cdt\""),
+    ("contact.tangential_damping", "true or false"),
+    ("contact.limitForce", "true or false"),
+    ("contact.ktToKnUser", "true or false"),
+    ("damping.local", "a fraction in [0, 1)"),
+    ("timestep.mode", "\"auto\" or \"fixed\""),
+    ("timestep.safety", "a factor in (0, 1]"),
+    ("timestep.dt", "s"),
+    ("walls.box_min", "m, one component per dimension"),
+    ("walls.box_max", "m, one component per dimension"),
+    ("walls.open", "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax"),
+    ("walls.plane.name", "a name"),
+    ("walls.plane.point", "m"),
+    ("walls.plane.normal", "a direction into the domain"),
+    ("walls.plane.velocity", "m/s"),
+    ("stage.name", "a name"),
+    ("stage.cycles", "cycles (an integer ≥ 0)"),
+    ("stage.stop_ratio", "a mean unbalanced-force ratio > 0"),
+    ("stage.install_bonds.gap", "m"),
+    ("stage.servo.stress", "Pa, compression positive, one per axis"),
+    ("stage.servo.gain", "PFC gain-factor in (0, 1]"),
+    ("stage.servo.vmax", "m/s"),
+    ("stage.servo.tolerance", "a relative stress error"),
+    ("stage.wall_velocity", "m/s per wall name"),
+    ("stage.local_damping", "a fraction in [0, 1)"),
+    ("stage.friction", "a coefficient ≥ 0"),
+    ("stage.radius_expansion", "true or false"),
+    ("output.every", "cycles"),
+    ("output.vtk_every", "cycles (0: at stage ends only)"),
+    ("output.checkpoint_every", "cycles (0: at stage ends only)"),
+];
+
+/// The unit of a key path such as `stage[2].servo.stress[1]`.
+pub fn unit_of(path: &str) -> &'static str {
+    let mut p = String::new();
+    let mut depth = 0;
+    for ch in path.chars() {
+        match ch {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            c if depth == 0 => p.push(c),
+            _ => {}
+        }
+    }
+    let p = p.trim_end_matches('.');
+    UNITS
+        .iter()
+        .filter(|(k, _)| p == *k || p.starts_with(&format!("{k}.")))
+        .max_by_key(|(k, _)| k.len())
+        .map(|(_, u)| *u)
+        .unwrap_or("")
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    #[serde(default)]
+    pub title: String,
+    pub dimension: u8,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+    pub particles: ParticlesSpec,
+    pub contact: ContactSpec,
+    #[serde(default)]
+    pub damping: DampingSpec,
+    #[serde(default)]
+    pub timestep: TimestepSpec,
+    #[serde(default)]
+    pub walls: Option<WallsSpec>,
+    #[serde(default, rename = "stage")]
+    pub stages: Vec<StageSpec>,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSpec {
+    pub density: f64,
+    #[serde(default)]
+    pub mass_convention: MassConvention,
+    /// Verlet skin (default 0.2 × smallest radius).
+    #[serde(default)]
+    pub skin: Option<f64>,
+    #[serde(default)]
+    pub lattice: Option<LatticeSpec>,
+    #[serde(default)]
+    pub random: Option<RandomSpec>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    pub counts: Vec<usize>,
+    pub spacing: f64,
+    #[serde(default)]
+    pub origin: Option<Vec<f64>>,
+    #[serde(default)]
+    pub jitter: f64,
+    pub radius: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomSpec {
+    pub box_min: Vec<f64>,
+    pub box_max: Vec<f64>,
+    pub diameter: Vec<f64>,
+    pub porosity: f64,
+    /// Radii start at this fraction of their final value (radius expansion).
+    #[serde(default = "default_initial_scale")]
+    pub initial_scale: f64,
+}
+fn default_initial_scale() -> f64 {
+    0.5
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct ContactSpec {
+    pub model: String,
+    pub emod: Option<f64>,
+    pub kratio: Option<f64>,
+    pub fric: Option<f64>,
+    pub dp_nratio: Option<f64>,
+    pub dp_sratio: Option<f64>,
+    pub dp_mode: Option<u8>,
+    pub lin_mode: Option<u8>,
+    pub pb_emod: Option<f64>,
+    pub pb_kratio: Option<f64>,
+    pub pb_ten: Option<f64>,
+    pub pb_coh: Option<f64>,
+    pub pb_fa: Option<f64>,
+    pub pb_rmul: Option<f64>,
+    pub pb_mcf: Option<f64>,
+    pub youngsModulus: Option<f64>,
+    pub poissonsRatio: Option<f64>,
+    pub coefficientRestitution: Option<f64>,
+    pub coefficientFriction: Option<f64>,
+    pub characteristicVelocity: Option<f64>,
+    pub coefficientRollingFriction: Option<f64>,
+    pub rolling_friction: Option<String>,
+    pub tangential_damping: Option<bool>,
+    pub limitForce: Option<bool>,
+    pub ktToKnUser: Option<bool>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingSpec {
+    #[serde(default)]
+    pub local: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimestepSpec {
+    #[serde(default = "default_mode")]
+    pub mode: String,
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    #[serde(default)]
+    pub dt: Option<f64>,
+}
+fn default_mode() -> String {
+    "auto".into()
+}
+fn default_safety() -> f64 {
+    0.8
+}
+impl Default for TimestepSpec {
+    fn default() -> Self {
+        Self {
+            mode: default_mode(),
+            safety: default_safety(),
+            dt: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallsSpec {
+    #[serde(default)]
+    pub box_min: Option<Vec<f64>>,
+    #[serde(default)]
+    pub box_max: Option<Vec<f64>>,
+    #[serde(default)]
+    pub open: Vec<String>,
+    #[serde(default)]
+    pub plane: Vec<PlaneSpec>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    pub name: String,
+    pub point: Vec<f64>,
+    pub normal: Vec<f64>,
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    pub name: String,
+    pub cycles: u64,
+    #[serde(default)]
+    pub stop_ratio: Option<f64>,
+    #[serde(default)]
+    pub install_bonds: Option<BondInstallSpec>,
+    #[serde(default)]
+    pub servo: Option<ServoSpec>,
+    #[serde(default)]
+    pub wall_velocity: BTreeMap<String, Vec<f64>>,
+    #[serde(default)]
+    pub local_damping: Option<f64>,
+    #[serde(default)]
+    pub friction: Option<f64>,
+    #[serde(default)]
+    pub radius_expansion: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondInstallSpec {
+    #[serde(default)]
+    pub gap: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    pub stress: Vec<f64>,
+    #[serde(default = "default_gain")]
+    pub gain: f64,
+    pub vmax: f64,
+    #[serde(default = "default_tol")]
+    pub tolerance: f64,
+}
+fn default_gain() -> f64 {
+    0.8
+}
+fn default_tol() -> f64 {
+    0.01
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    #[serde(default = "default_every")]
+    pub every: u64,
+    #[serde(default)]
+    pub vtk_every: u64,
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+fn default_every() -> u64 {
+    100
+}
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            every: default_every(),
+            vtk_every: 0,
+            checkpoint_every: 0,
+        }
+    }
+}
+
+pub const BOX_SIDES: [&str; 6] = ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"];
+
+impl Scenario {
+    /// Parse TOML text; errors name the key path and its unit.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        let de = toml::Deserializer::new(text);
+        let sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let mut msg = inner.message().to_string();
+            if let Some(span) = inner.span() {
+                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                msg = format!("{msg} (line {line})");
+            }
+            ScenarioError {
+                file: file.to_string(),
+                unit: unit_of(&path).to_string(),
+                path: if path == "." { "(top level)".into() } else { path },
+                message: msg,
+            }
+        })?;
+        sc.validate(file)?;
+        Ok(sc)
+    }
+
+    pub fn err(&self, file: &str, path: &str, message: impl Into<String>) -> ScenarioError {
+        ScenarioError {
+            file: file.to_string(),
+            path: path.to_string(),
+            unit: unit_of(path).to_string(),
+            message: message.into(),
+        }
+    }
+
+    fn validate(&self, file: &str) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        if n != 2 && n != 3 {
+            return e("dimension", format!("got {}", self.dimension));
+        }
+        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
+            if v.len() != n {
+                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(self.err(file, p, "has a component that is not a finite number"));
+            }
+            Ok(())
+        };
+        let positive = |p: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(file, p, format!("must be positive, got {v}")))
+            }
+        };
+        if let Some(g) = &self.gravity {
+            len("gravity", g)?;
+        }
+        let ps = &self.particles;
+        positive("particles.density", ps.density)?;
+        if let Some(s) = ps.skin {
+            positive("particles.skin", s)?;
+        }
+        match (&ps.lattice, &ps.random) {
+            (Some(_), Some(_)) | (None, None) => {
+                return e(
+                    "particles",
+                    "give exactly one generator: [particles.lattice] or [particles.random]".into(),
+                )
+            }
+            (Some(l), None) => {
+                if l.counts.len() != n {
+                    return e("particles.lattice.counts", format!("has {} entries, the scenario is {n}D", l.counts.len()));
+                }
+                positive("particles.lattice.spacing", l.spacing)?;
+                positive("particles.lattice.radius", l.radius)?;
+                if let Some(o) = &l.origin {
+                    len("particles.lattice.origin", o)?;
+                }
+                if l.jitter < 0.0 || 2.0 * (l.radius + l.jitter) > l.spacing {
+                    return e(
+                        "particles.lattice.jitter",
+                        format!("particles overlap at start: 2(radius + jitter) = {} > spacing", 2.0 * (l.radius + l.jitter)),
+                    );
+                }
+            }
+            (None, Some(r)) => {
+                len("particles.random.box_min", &r.box_min)?;
+                len("particles.random.box_max", &r.box_max)?;
+                if r.box_min.iter().zip(&r.box_max).any(|(a, b)| b <= a) {
+                    return e("particles.random.box_max", "must exceed box_min in every component".into());
+                }
+                if r.diameter.len() != 2 || r.diameter[0] <= 0.0 || r.diameter[1] < r.diameter[0] {
+                    return e(
+                        "particles.random.diameter",
+                        format!("must be [min, max] with 0 < min ≤ max, got {:?}", r.diameter),
+                    );
+                }
+                if !(r.porosity > 0.0 && r.porosity < 1.0) {
+                    return e("particles.random.porosity", format!("got {}", r.porosity));
+                }
+                if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
+                    return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
+                }
+            }
+        }
+        self.contact_model(file)?;
+        if !(0.0..1.0).contains(&self.damping.local) {
+            return e("damping.local", format!("got {}", self.damping.local));
+        }
+        match self.timestep.mode.as_str() {
+            "auto" => {
+                if !(self.timestep.safety > 0.0 && self.timestep.safety <= 1.0) {
+                    return e("timestep.safety", format!("got {}", self.timestep.safety));
+                }
+            }
+            "fixed" => match self.timestep.dt {
+                Some(dt) => positive("timestep.dt", dt)?,
+                None => return e("timestep.dt", "is required with mode = \"fixed\"".into()),
+            },
+            m => return e("timestep.mode", format!("got \"{m}\"")),
+        }
+        if let Some(w) = &self.walls {
+            if let Some(v) = &w.box_min {
+                len("walls.box_min", v)?;
+            }
+            if let Some(v) = &w.box_max {
+                len("walls.box_max", v)?;
+            }
+            for (k, o) in w.open.iter().enumerate() {
+                if !BOX_SIDES[..2 * n].contains(&o.as_str()) {
+                    return e(&format!("walls.open[{k}]"), format!("unknown side \"{o}\""));
+                }
+            }
+            for (k, p) in w.plane.iter().enumerate() {
+                len(&format!("walls.plane[{k}].point"), &p.point)?;
+                len(&format!("walls.plane[{k}].normal"), &p.normal)?;
+                if p.normal.iter().all(|x| *x == 0.0) {
+                    return e(&format!("walls.plane[{k}].normal"), "is the zero vector".into());
+                }
+                if let Some(v) = &p.velocity {
+                    len(&format!("walls.plane[{k}].velocity"), v)?;
+                }
+            }
+        }
+        for (k, s) in self.stages.iter().enumerate() {
+            let p = |key: &str| format!("stage[{k}].{key}");
+            if let Some(r) = s.stop_ratio {
+                positive(&p("stop_ratio"), r)?;
+            }
+            if let Some(sv) = &s.servo {
+                if sv.stress.len() != n {
+                    return e(&p("servo.stress"), format!("has {} entries, one per axis of the {n}D box", sv.stress.len()));
+                }
+                for (a, st) in sv.stress.iter().enumerate() {
+                    if !(st.is_finite() && *st >= 0.0) {
+                        return e(&format!("stage[{k}].servo.stress[{a}]"), format!("must be ≥ 0 (compression positive), got {st}"));
+                    }
+                }
+                positive(&p("servo.vmax"), sv.vmax)?;
+                if !(sv.gain > 0.0 && sv.gain <= 1.0) {
+                    return e(&p("servo.gain"), format!("got {}", sv.gain));
+                }
+                positive(&p("servo.tolerance"), sv.tolerance)?;
+                if self.walls.as_ref().map(|w| w.box_min.is_none() && w.box_max.is_none()).unwrap_or(true)
+                    && self.particles.random.is_none()
+                {
+                    return e(&p("servo"), "servo control needs box walls ([walls] box_min/box_max)".into());
+                }
+            }
+            for (name, v) in &s.wall_velocity {
+                len(&format!("stage[{k}].wall_velocity.{name}"), v)?;
+            }
+            if let Some(d) = s.local_damping {
+                if !(0.0..1.0).contains(&d) {
+                    return e(&p("local_damping"), format!("got {d}"));
+                }
+            }
+            if let Some(f) = s.friction {
+                if !(f >= 0.0) {
+                    return e(&p("friction"), format!("got {f}"));
+                }
+            }
+            if s.radius_expansion && self.particles.random.is_none() {
+                return e(&p("radius_expansion"), "needs a [particles.random] specimen".into());
+            }
+        }
+        if self.output.every == 0 {
+            return e("output.every", "must be ≥ 1".into());
+        }
+        Ok(())
+    }
+
+    /// Build the contact model from the flat `[contact]` table: the keys a model needs must be there, the keys of
+    /// other models must not.
+    pub fn contact_model(&self, file: &str) -> Result<ContactModel, ScenarioError> {
+        let c = &self.contact;
+        let v = serde_json::to_value(c).expect("contact table serialises");
+        let given: Vec<String> = v
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(k, val)| !val.is_null() && k.as_str() != "model")
+            .map(|(k, _)| k.clone())
+            .collect();
+        let linear = ["emod", "kratio", "fric", "dp_nratio", "dp_sratio", "dp_mode", "lin_mode"];
+        let bond = ["pb_emod", "pb_kratio", "pb_ten", "pb_coh", "pb_fa", "pb_rmul", "pb_mcf"];
+        let gran = [
+            "youngsModulus",
+            "poissonsRatio",
+            "coefficientRestitution",
+            "coefficientFriction",
+            "characteristicVelocity",
+            "coefficientRollingFriction",
+            "rolling_friction",
+            "tangential_damping",
+            "limitForce",
+            "ktToKnUser",
+        ];
+        let allowed: Vec<&str> = match c.model.as_str() {
+            "linear" => linear.to_vec(),
+            "linear-pbond" => linear.iter().chain(bond.iter()).cloned().collect(),
+            "hertz" | "hooke" => gran.to_vec(),
+            m => {
+                return Err(self.err(file, "contact.model", format!("unknown model \"{m}\"")));
+            }
+        };
+        for k in &given {
+            if !allowed.contains(&k.as_str()) {
+                return Err(self.err(
+                    file,
+                    &format!("contact.{k}"),
+                    format!("is not a key of model \"{}\" (its keys: {})", c.model, allowed.join(", ")),
+                ));
+            }
+        }
+        let need = |name: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+            let path = format!("contact.{name}");
+            match v {
+                None => Err(self.err(file, &path, format!("is required by model \"{}\"", c.model))),
+                Some(x) if !x.is_finite() || x < 0.0 => Err(self.err(file, &path, format!("must be ≥ 0, got {x}"))),
+                Some(x) => Ok(x),
+            }
+        };
+        let pos = |name: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+            let x = need(name, v)?;
+            if x == 0.0 {
+                return Err(self.err(file, &format!("contact.{name}"), "must be positive"));
+            }
+            Ok(x)
+        };
+        let lin = || -> Result<LinearParams, ScenarioError> {
+            let dp_mode = c.dp_mode.unwrap_or(0);
+            if dp_mode > 3 {
+                return Err(self.err(file, "contact.dp_mode", format!("got {dp_mode}")));
+            }
+            let lin_mode = c.lin_mode.unwrap_or(0);
+            if lin_mode > 1 {
+                return Err(self.err(file, "contact.lin_mode", format!("got {lin_mode}")));
+            }
+            Ok(LinearParams {
+                emod: pos("emod", c.emod)?,
+                kratio: pos("kratio", c.kratio)?,
+                fric: need("fric", c.fric)?,
+                dp_nratio: need("dp_nratio", Some(c.dp_nratio.unwrap_or(0.0)))?,
+                dp_sratio: need("dp_sratio", Some(c.dp_sratio.unwrap_or(0.0)))?,
+                dp_mode,
+                lin_mode,
+            })
+        };
+        Ok(match c.model.as_str() {
+            "linear" => ContactModel::Linear(lin()?),
+            "linear-pbond" => {
+                let mcf = need("pb_mcf", Some(c.pb_mcf.unwrap_or(1.0)))?;
+                if mcf > 1.0 {
+                    return Err(self.err(file, "contact.pb_mcf", format!("got {mcf}")));
+                }
+                ContactModel::LinearPbond(
+                    lin()?,
+                    PbondParams {
+                        pb_emod: pos("pb_emod", c.pb_emod)?,
+                        pb_kratio: pos("pb_kratio", c.pb_kratio)?,
+                        pb_ten: need("pb_ten", c.pb_ten)?,
+                        pb_coh: need("pb_coh", c.pb_coh)?,
+                        pb_fa: need("pb_fa", Some(c.pb_fa.unwrap_or(0.0)))?,
+                        pb_rmul: pos("pb_rmul", Some(c.pb_rmul.unwrap_or(1.0)))?,
+                        pb_mcf: mcf,
+                    },
+                )
+            }
+            _ => {
+                let hooke = c.model == "hooke";
+                let nu = need("poissonsRatio", c.poissonsRatio)?;
+                if nu > 0.5 {
+                    return Err(self.err(file, "contact.poissonsRatio", format!("got {nu}")));
+                }
+                let e = pos("coefficientRestitution", c.coefficientRestitution)?;
+                if !(e > 0.05 && e <= 1.0) {
+                    return Err(self.err(file, "contact.coefficientRestitution", format!("got {e}")));
+                }
+                let rolling = c.rolling_friction.as_deref().unwrap_or("off");
+                let mu_r = match rolling {
+                    "off" => {
+                        if c.coefficientRollingFriction.is_some() {
+                            return Err(self.err(
+                                file,
+                                "contact.coefficientRollingFriction",
+                                "is given but rolling_friction is \"off\" (set rolling_friction = \"cdt\")",
+                            ));
+                        }
+                        0.0
+                    }
+                    "cdt" => need("coefficientRollingFriction", c.coefficientRollingFriction)?,
+                    r => return Err(self.err(file, "contact.rolling_friction", format!("got \"{r}\""))),
+                };
+                let vc = if hooke {
+                    pos("characteristicVelocity", c.characteristicVelocity)?
+                } else {
+                    if c.characteristicVelocity.is_some() {
+                        return Err(self.err(file, "contact.characteristicVelocity", "is a key of model \"hooke\" only"));
+                    }
+                    0.0
+                };
+                if !hooke && c.ktToKnUser.is_some() {
+                    return Err(self.err(file, "contact.ktToKnUser", "is a key of model \"hooke\" only"));
+                }
+                let g = GranularParams {
+                    youngsModulus: pos("youngsModulus", c.youngsModulus)?,
+                    poissonsRatio: nu,
+                    coefficientRestitution: e,
+                    coefficientFriction: need("coefficientFriction", c.coefficientFriction)?,
+                    characteristicVelocity: vc,
+                    coefficientRollingFriction: mu_r,
+                    tangential_damping: c.tangential_damping.unwrap_or(true),
+                    limit_force: c.limitForce.unwrap_or(false),
+                    kt_to_kn_user: c.ktToKnUser.unwrap_or(false),
+                };
+                if hooke {
+                    ContactModel::Hooke(g)
+                } else {
+                    ContactModel::Hertz(g)
+                }
+            }
+        })
+    }
+
+    pub fn total_cycles(&self) -> u64 {
+        self.stages.iter().map(|s| s.cycles).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"
+dimension = 2
+[particles]
+density = 2000.0
+[particles.lattice]
+counts = [4, 4]
+spacing = 1e-3
+radius = 4e-4
+[contact]
+model = "linear"
+emod = 1e8
+kratio = 1.5
+fric = 0.5
+"#;
+
+    #[test]
+    fn a_minimal_scenario_parses() {
+        let s = Scenario::parse(OK, "t.toml").unwrap();
+        assert_eq!(s.contact_model("t").unwrap().name(), "linear");
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let t = OK.replace("fric = 0.5", "fric = 0.5\nfrick = 1.0");
+        let e = Scenario::parse(&t, "t.toml").unwrap_err();
+        assert!(e.to_string().contains("frick"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_path_and_unit() {
+        let t = OK.replace("emod = 1e8", "emod = \"hard\"");
+        let e = Scenario::parse(&t, "t.toml").unwrap_err();
+        assert_eq!(e.path, "contact.emod");
+        assert_eq!(e.unit, "Pa");
+    }
+
+    #[test]
+    fn negative_radius_is_refused() {
+        let t = OK.replace("radius = 4e-4", "radius = -4e-4");
+        let e = Scenario::parse(&t, "t.toml").unwrap_err();
+        assert_eq!(e.path, "particles.lattice.radius");
+        assert_eq!(e.unit, "m");
+    }
+
+    #[test]
+    fn key_of_another_model_is_refused() {
+        let t = OK.replace("fric = 0.5", "fric = 0.5\nyoungsModulus = 1e7");
+        let e = Scenario::parse(&t, "t.toml").unwrap_err();
+        assert_eq!(e.path, "contact.youngsModulus");
+    }
+
+    #[test]
+    fn units_of_indexed_paths() {
+        assert_eq!(unit_of("stage[2].servo.stress[1]"), "Pa, compression positive, one per axis");
+        assert_eq!(unit_of("contact.pb_fa"), "degrees");
+    }
+}

@@ -1,0 +1,196 @@
+//! From a scenario to a ready world: particles (lattice or random specimen), walls, timestep checks.
+
+use crate::math::{Dim, VecN};
+use crate::particles::Particles;
+use crate::scenario::{Scenario, ScenarioError, BOX_SIDES};
+use crate::walls::{update_box_areas, Wall};
+use crate::world::{Params, Timestep, World};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Radius expansion state of a random specimen: final radii and the starting scale.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Expansion {
+    pub final_radius: Vec<f64>,
+    pub initial_scale: f64,
+}
+
+/// Warnings found while building (e.g. a fixed timestep above 20 % of the reference time).
+pub type Warnings = Vec<String>;
+
+pub fn vec_of<D: Dim>(v: &[f64]) -> D::V {
+    D::V::from_slice(v)
+}
+
+pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
+    let n = D::N;
+    let model = sc.contact_model(file)?;
+    let ps = &sc.particles;
+    let conv = ps.mass_convention;
+    let mut rng = ChaCha8Rng::seed_from_u64(sc.seed);
+    let mut p = Particles::<D>::default();
+    let mut expansion = None;
+    let (box_lo, box_hi): (Vec<f64>, Vec<f64>);
+    if let Some(l) = &ps.lattice {
+        let origin = l.origin.clone().unwrap_or(vec![0.0; n]);
+        let total: usize = l.counts.iter().product();
+        for k in 0..total {
+            let mut rem = k;
+            let mut x = D::V::zero();
+            for a in 0..n {
+                let c = rem % l.counts[a];
+                rem /= l.counts[a];
+                x.set(a, origin[a] + (c as f64 + 0.5) * l.spacing);
+            }
+            for a in 0..n {
+                let j = if l.jitter > 0.0 { rng.gen_range(-l.jitter..=l.jitter) } else { 0.0 };
+                x.set(a, x.get(a) + j);
+            }
+            p.push(x, l.radius, ps.density, conv);
+        }
+        box_lo = origin.clone();
+        box_hi = (0..n).map(|a| origin[a] + l.counts[a] as f64 * l.spacing).collect();
+    } else {
+        let r = ps.random.as_ref().unwrap();
+        let (dmin, dmax) = (r.diameter[0], r.diameter[1]);
+        let vol: f64 = (0..n).map(|a| r.box_max[a] - r.box_min[a]).product();
+        // Draw diameters until the solid volume reaches (1 − porosity) of the box.
+        let target = (1.0 - r.porosity) * vol;
+        let mut solid = 0.0;
+        let mut radii = vec![];
+        while solid < target {
+            let d = if dmax > dmin { rng.gen_range(dmin..dmax) } else { dmin };
+            solid += if n == 2 {
+                std::f64::consts::PI / 4.0 * d * d
+            } else {
+                std::f64::consts::PI / 6.0 * d * d * d
+            };
+            radii.push(0.5 * d);
+        }
+        for &rad in &radii {
+            let mut x = D::V::zero();
+            for a in 0..n {
+                let lo = r.box_min[a] + rad * r.initial_scale;
+                let hi = r.box_max[a] - rad * r.initial_scale;
+                x.set(a, rng.gen_range(lo..hi));
+            }
+            p.push(x, rad * r.initial_scale, ps.density, conv);
+        }
+        expansion = Some(Expansion {
+            final_radius: radii,
+            initial_scale: r.initial_scale,
+        });
+        box_lo = r.box_min.clone();
+        box_hi = r.box_max.clone();
+    }
+    let gravity = sc.gravity.as_ref().map(|g| vec_of::<D>(g)).unwrap_or(D::V::zero());
+    let timestep = match sc.timestep.mode.as_str() {
+        "fixed" => Timestep::Fixed(sc.timestep.dt.unwrap()),
+        _ => Timestep::Auto {
+            safety: sc.timestep.safety,
+        },
+    };
+    let params = Params {
+        gravity,
+        local_damping: sc.damping.local,
+        mass_convention: conv,
+        timestep: timestep.clone(),
+    };
+    let mut world = World::new(p, model, params, sc.seed);
+    let skin = ps.skin.unwrap_or(0.2 * world.particles.min_radius());
+    world.set_skin(skin);
+
+    // Walls: a box (scenario box, else the generator's box) minus its open sides, then extra planes.
+    if let Some(ws) = &sc.walls {
+        let lo = ws.box_min.clone().unwrap_or(box_lo.clone());
+        let hi = ws.box_max.clone().unwrap_or(box_hi.clone());
+        for a in 0..n {
+            for (side, is_max) in [(2 * a, false), (2 * a + 1, true)] {
+                let name = BOX_SIDES[side];
+                if ws.open.iter().any(|o| o == name) {
+                    continue;
+                }
+                let mut pt = D::V::zero();
+                let mut nr = D::V::zero();
+                pt.set(a, if is_max { hi[a] } else { lo[a] });
+                nr.set(a, if is_max { -1.0 } else { 1.0 });
+                let mut w = Wall::new(name, pt, nr);
+                w.box_side = Some((a, is_max));
+                world.walls.push(w);
+            }
+        }
+        for pl in &ws.plane {
+            let mut w = Wall::new(&pl.name, vec_of::<D>(&pl.point), vec_of::<D>(&pl.normal));
+            if let Some(v) = &pl.velocity {
+                w.vel = vec_of::<D>(v);
+            }
+            world.walls.push(w);
+        }
+        update_box_areas(&mut world.walls);
+        // Every particle must lie inside every wall.
+        for (k, w) in world.walls.iter().enumerate() {
+            let outside = world
+                .particles
+                .pos
+                .iter()
+                .zip(&world.particles.radius)
+                .position(|(x, _)| w.distance(x) < 0.0);
+            if let Some(i) = outside {
+                let path = if w.box_side.is_some() {
+                    "walls.box_min".to_string()
+                } else {
+                    format!("walls.plane[{}]", k - world.walls.iter().filter(|w| w.box_side.is_some()).count())
+                };
+                return Err(sc.err(
+                    file,
+                    &path,
+                    format!(
+                        "wall \"{}\" does not enclose the particles: particle {} at {:?} lies outside it",
+                        w.name,
+                        i,
+                        world.particles.pos[i].to_vec()
+                    ),
+                ));
+            }
+        }
+    }
+    let mut warnings = vec![];
+    if let Timestep::Fixed(dt) = timestep {
+        let single = world.single_contact_dt();
+        // Verlet is unstable for ω·Δt > 2 even on a single contact.
+        if dt > 2.0 * single {
+            return Err(sc.err(
+                file,
+                "timestep.dt",
+                format!(
+                    "Δt = {dt:e} s is unstable: one contact of the smallest particle needs Δt < 2√(m/k) = {:e} s",
+                    2.0 * single
+                ),
+            ));
+        }
+        if let Some(tr) = world.rayleigh_time() {
+            if dt > tr {
+                return Err(sc.err(
+                    file,
+                    "timestep.dt",
+                    format!("Δt = {dt:e} s exceeds the Rayleigh time {tr:e} s: unstable"),
+                ));
+            }
+            if dt > 0.2 * tr {
+                warnings.push(format!(
+                    "timestep.dt = {dt:e} s is {:.0} % of the Rayleigh time {tr:e} s (LIGGGHTS advises ≤ 10–20 %)",
+                    100.0 * dt / tr
+                ));
+            }
+        } else {
+            let duration = std::f64::consts::PI * single;
+            if dt > 0.2 * duration {
+                warnings.push(format!(
+                    "timestep.dt = {dt:e} s is {:.0} % of the contact duration π√(m/k) = {duration:e} s (advised ≤ 20 %)",
+                    100.0 * dt / duration
+                ));
+            }
+        }
+    }
+    Ok((world, expansion, warnings))
+}
