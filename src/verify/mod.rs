@@ -3,6 +3,9 @@
 
 pub mod bond;
 pub mod collision;
+pub mod determinism;
+pub mod energy;
+pub mod servo;
 
 use serde::Serialize;
 
@@ -108,6 +111,9 @@ pub const NAMES: &[&str] = &[
     "bond-tension",
     "bond-shear",
     "bond-bending",
+    "energy",
+    "servo",
+    "determinism",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -117,6 +123,9 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "bond-tension" => bond::tension_report(),
         "bond-shear" => bond::shear_report(),
         "bond-bending" => bond::bending_report(),
+        "energy" => energy::report(),
+        "servo" => servo::report(),
+        "determinism" => determinism::report()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -1,0 +1,164 @@
+//! The `seepdem` binary end to end: exit codes, error messages naming key and unit, outputs, resume.
+
+use std::path::Path;
+use std::process::Command;
+
+fn seepdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+const SMALL: &str = r#"
+title = "cli test"
+dimension = 2
+seed = 3
+[particles]
+density = 2000.0
+[particles.random]
+box_min = [0.0, 0.0]
+box_max = [0.005, 0.005]
+diameter = [3.0e-4, 4.8e-4]
+porosity = 0.16
+[contact]
+model = "linear-pbond"
+emod = 2e9
+kratio = 1.5
+fric = 0.5
+pb_emod = 2e9
+pb_kratio = 1.5
+pb_ten = 6e6
+pb_coh = 3e6
+pb_fa = 40.0
+[damping]
+local = 0.7
+[walls]
+[[stage]]
+name = "expand"
+cycles = 1500
+radius_expansion = true
+friction = 0.0
+[[stage]]
+name = "bond"
+cycles = 0
+install_bonds = { gap = 0.0 }
+[[stage]]
+name = "confine"
+cycles = 1500
+servo = { stress = [1e6, 2e6], vmax = 0.5 }
+[output]
+every = 100
+vtk_every = 1000
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn fails_with(text: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "bad.toml", text);
+    let out_dir = dir.path().join("out");
+    let o = seepdem().arg("run").arg(&f).arg("--out").arg(&out_dir).arg("--quiet").output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "'{n}' not in: {err}");
+    }
+    assert!(!out_dir.exists(), "a failed scenario must write nothing");
+}
+
+#[test]
+fn unknown_key_exits_2_and_names_it() {
+    fails_with(&SMALL.replace("pb_fa = 40.0", "pb_fa = 40.0\npb_fricton = 1.0"), &["pb_fricton"]);
+}
+
+#[test]
+fn wrong_type_names_key_path_and_unit() {
+    fails_with(&SMALL.replace("pb_ten = 6e6", "pb_ten = \"6 MPa\""), &["contact.pb_ten", "Pa"]);
+}
+
+#[test]
+fn missing_key_is_named() {
+    fails_with(&SMALL.replace("pb_coh = 3e6\n", ""), &["contact.pb_coh", "required"]);
+}
+
+#[test]
+fn negative_radius_is_refused() {
+    let t = SMALL.replace("diameter = [3.0e-4, 4.8e-4]", "diameter = [-3.0e-4, 4.8e-4]");
+    fails_with(&t, &["particles.random.diameter", "m"]);
+}
+
+#[test]
+fn unstable_timestep_is_refused() {
+    let t = SMALL.replace("[walls]", "[timestep]\nmode = \"fixed\"\ndt = 1e-5\n[walls]");
+    fails_with(&t, &["timestep.dt", "unstable"]);
+}
+
+#[test]
+fn walls_that_do_not_enclose_the_particles_are_refused() {
+    let t = SMALL.replace("[walls]", "[walls]\nbox_min = [0.001, 0.0]\nbox_max = [0.005, 0.005]");
+    fails_with(&t, &["walls", "does not enclose"]);
+}
+
+#[test]
+fn check_prints_derived_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "ok.toml", SMALL);
+    let o = seepdem().arg("check").arg(&f).output().unwrap();
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    for n in ["particles:", "critical timestep", "wall xmin", "stage[2] confine"] {
+        assert!(s.contains(n), "{n} not in {s}");
+    }
+}
+
+#[test]
+fn run_writes_every_output_and_resume_matches() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "ok.toml", SMALL);
+    let full = dir.path().join("full");
+    let o = seepdem().args(["run", f.to_str().unwrap(), "--out", full.to_str().unwrap(), "--quiet", "--threads", "2"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in ["summary.json", "timeseries.csv", "cracks.csv", "checkpoint.bin", "vtk/particles.pvd", "vtk/bonds.pvd", "vtk/cracks.pvd"] {
+        assert!(full.join(name).exists(), "{name} missing");
+    }
+    let ts = std::fs::read_to_string(full.join("timeseries.csv")).unwrap();
+    assert!(ts.lines().next().unwrap().contains("xmax_stress_Pa"));
+    assert!(ts.lines().count() > 20);
+    let pvd = std::fs::read_to_string(full.join("vtk/particles.pvd")).unwrap();
+    assert!(pvd.contains("particles_000001000.vtu"));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(full.join("summary.json")).unwrap()).unwrap();
+    assert!(s["bonds_installed"].as_u64().unwrap() > 50);
+    // interrupted at 2200, resumed with 1 thread: same final state, same time series
+    let part = dir.path().join("part");
+    let o = seepdem().args(["run", f.to_str().unwrap(), "--out", part.to_str().unwrap(), "--quiet", "--stop-at", "2200"]).output().unwrap();
+    assert!(o.status.success());
+    assert!(!part.join("summary.json").exists());
+    let o = seepdem().args(["resume", part.to_str().unwrap(), "--quiet", "--threads", "1"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["state_hash"], r["state_hash"]);
+    assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+}
+
+#[test]
+fn verify_json_is_one_line_with_the_keys() {
+    let o = seepdem().args(["verify", "bond-tension", "--json"]).output().unwrap();
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(s.trim().lines().count(), 1);
+    let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap();
+    for k in ["name", "metric", "value", "tolerance", "pass"] {
+        assert!(v.get(k).is_some(), "{k}");
+    }
+    assert_eq!(v["pass"], true);
+}
+
+#[test]
+fn resume_of_a_folder_without_checkpoint_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = seepdem().arg("resume").arg(dir.path()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint.bin"));
+}

@@ -1,0 +1,41 @@
+//! Every verification problem passes (closed forms and tolerances live in src/verify/).
+
+fn check(name: &str) {
+    let r = seepdem::verify::run(name).unwrap();
+    r.print();
+    assert!(r.pass, "{name} failed: {:#?}", r.checks);
+    assert!(!r.checks.is_empty());
+}
+
+#[test]
+fn collision_hooke() {
+    check("collision-hooke");
+}
+#[test]
+fn collision_hertz() {
+    check("collision-hertz");
+}
+#[test]
+fn bond_tension() {
+    check("bond-tension");
+}
+#[test]
+fn bond_shear() {
+    check("bond-shear");
+}
+#[test]
+fn bond_bending() {
+    check("bond-bending");
+}
+#[test]
+fn energy() {
+    check("energy");
+}
+#[test]
+fn servo() {
+    check("servo");
+}
+#[test]
+fn determinism() {
+    check("determinism");
+}
