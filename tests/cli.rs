@@ -162,3 +162,11 @@ fn resume_of_a_folder_without_checkpoint_says_so() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint.bin"));
 }
+
+#[test]
+fn readme_documents_every_scenario_key() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    for (key, _) in seepdem::scenario::UNITS {
+        assert!(readme.contains(&format!("`{key}`")), "README lacks the key `{key}`");
+    }
+}
