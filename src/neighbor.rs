@@ -84,10 +84,12 @@ impl<D: Dim> NeighborList<D> {
             let dims: Vec<usize> = (0..D::N)
                 .map(|k| ((hi.get(k) - lo.get(k)) / h).floor() as usize + 1)
                 .collect();
-            let cell_of = |p: &D::V| -> Vec<usize> {
-                (0..D::N)
-                    .map(|k| (((p.get(k) - lo.get(k)) / h) as usize).min(dims[k] - 1))
-                    .collect()
+            let cell_of = |p: &D::V| -> [usize; 3] {
+                let mut c = [0usize; 3];
+                for k in 0..D::N {
+                    c[k] = (((p.get(k) - lo.get(k)) / h) as usize).min(dims[k] - 1);
+                }
+                c
             };
             let flat = |c: &[usize]| -> usize {
                 let mut f = 0;
@@ -133,7 +135,7 @@ impl<D: Dim> NeighborList<D> {
                 .fold(Vec::new, |mut acc: Vec<(u32, u32)>, i| {
                     let ci = cell_of(&pos[i]);
                     for off in &offsets {
-                        let mut c = Vec::with_capacity(D::N);
+                        let mut c = [0usize; 3];
                         let mut ok = true;
                         for k in 0..D::N {
                             let v = ci[k] as i64 + off[k];
@@ -141,7 +143,7 @@ impl<D: Dim> NeighborList<D> {
                                 ok = false;
                                 break;
                             }
-                            c.push(v as usize);
+                            c[k] = v as usize;
                         }
                         if !ok {
                             continue;
@@ -177,28 +179,24 @@ impl<D: Dim> NeighborList<D> {
 
     /// Carry states from the old list into the new set of pairs; keep old live pairs not found again.
     fn merge(&mut self, new_pairs: Vec<(u32, u32)>) {
-        let old = std::mem::take(&mut self.pairs);
+        let mut old = std::mem::take(&mut self.pairs).into_iter().peekable();
         let mut out = Vec::with_capacity(new_pairs.len() + 16);
-        let mut k = 0;
         for (i, j) in new_pairs {
-            while k < old.len() && (old[k].i, old[k].j) < (i, j) {
-                if old[k].state.is_live() {
-                    out.push(old[k].clone());
+            while let Some(o) = old.next_if(|o| (o.i, o.j) < (i, j)) {
+                if o.state.is_live() {
+                    out.push(o);
                 }
-                k += 1;
             }
-            if k < old.len() && (old[k].i, old[k].j) == (i, j) {
-                out.push(old[k].clone());
-                k += 1;
-            } else {
-                out.push(Pair {
+            match old.next_if(|o| (o.i, o.j) == (i, j)) {
+                Some(o) => out.push(o),
+                None => out.push(Pair {
                     i,
                     j,
                     state: PairState::default(),
-                });
+                }),
             }
         }
-        out.extend(old[k..].iter().filter(|p| p.state.is_live()).cloned());
+        out.extend(old.filter(|p| p.state.is_live()));
         self.pairs = out;
     }
 
@@ -284,7 +282,7 @@ mod tests {
         nl.build(&pos, &r, 0.0);
         assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));
         // a bonded pair pulled beyond the cut-off is kept
-        nl.pairs[0].state.bond.state = crate::contact::pbond::BONDED;
+        nl.pairs[0].state.bond = Some(Box::default());
         let far = vec![Vec2::new(0.0, 0.0), Vec2::new(0.1, 0.0), Vec2::new(0.5, 0.0)];
         nl.build(&far, &r, 0.0);
         assert_eq!(nl.pairs.len(), 1);

@@ -1,7 +1,6 @@
 //! Run outputs: `timeseries.csv`, `cracks.csv`, `summary.json`, VTK (particles, bonds, cracks) with `.pvd`
 //! series for ParaView. Files are written to a temporary name and renamed, so a reader never sees half a file.
 
-use crate::contact::pbond;
 use crate::math::{Dim, VecN};
 use crate::world::World;
 use anyhow::{Context, Result};
@@ -175,11 +174,11 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
     );
     let (mut conn, mut fnorm, mut fshear) = (vec![], vec![], vec![]);
     for pair in &w.nlist.pairs {
-        if pair.state.bond.state == pbond::BONDED {
+        if let Some(b) = &pair.state.bond {
             conn.push(pair.i as u64);
             conn.push(pair.j as u64);
-            fnorm.push(pair.state.bond.f_n);
-            fshear.push(pair.state.bond.f_s.norm());
+            fnorm.push(b.f_n);
+            fshear.push(b.f_s.norm());
         }
     }
     let nb = fnorm.len() as u64;

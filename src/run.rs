@@ -384,6 +384,7 @@ fn expand<D: Dim>(w: &mut World<D>, st: &mut RunState, stage_cycles: u64) {
     for i in 0..w.particles.len() {
         w.particles.set_radius(i, ex.final_radius[i] * s, conv);
     }
+    w.refresh_bounds();
     if f >= 1.0 {
         st.expansion = None;
     }

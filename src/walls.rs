@@ -85,8 +85,8 @@ impl<D: Dim> Wall<D> {
             while k < old.len() && old[k].p < p {
                 k += 1;
             }
-            let prev = (k < old.len() && old[k].p == p).then(|| old[k].state);
-            if near || prev.map(|s| s.is_live()).unwrap_or(false) {
+            let prev = (k < old.len() && old[k].p == p).then(|| old[k].state.clone());
+            if near || prev.as_ref().map(|s| s.is_live()).unwrap_or(false) {
                 self.contacts.push(WallContact {
                     p,
                     state: prev.unwrap_or_default(),

@@ -54,19 +54,17 @@ pub struct Crack<D: Dim> {
     pub tau_c: f64,
 }
 
-/// Per-pair result of `pair_forces` (scratch, reused every cycle).
+/// Per-pair result of `pair_forces` (scratch, reused every cycle). Stiffnesses only bound the timestep and
+/// scale the servo gain: single precision is plenty and keeps the scratch small.
 #[derive(Copy, Clone, Debug)]
 pub struct PairOut<D: Dim> {
     /// Force on j (i gets −f).
     pub f: D::V,
     pub t_i: D::A,
     pub t_j: D::A,
-    pub k_tran: f64,
-    pub k_s: f64,
-    pub k_rot: f64,
-    pub energy: f64,
-    pub broke: Option<pbond::Break>,
-    pub xc: D::V,
+    pub k_tran: f32,
+    pub k_s: f32,
+    pub k_rot: f32,
 }
 
 impl<D: Dim> Default for PairOut<D> {
@@ -78,9 +76,6 @@ impl<D: Dim> Default for PairOut<D> {
             k_tran: 0.0,
             k_s: 0.0,
             k_rot: 0.0,
-            energy: 0.0,
-            broke: None,
-            xc: D::V::zero(),
         }
     }
 }
@@ -95,7 +90,7 @@ pub struct EnergyBook {
     pub cracks: f64,
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct World<D: Dim> {
     pub particles: Particles<D>,
@@ -123,9 +118,12 @@ pub struct World<D: Dim> {
     pub scratch: Vec<PairOut<D>>,
     #[serde(skip)]
     damp_work: Vec<f64>,
-    /// Elastic energy in wall contacts at the last cycle (J).
+    /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
     #[serde(skip)]
-    pub wall_strain: f64,
+    breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    /// Timestep bounds that depend only on radii and masses (refreshed when those change).
+    pub dt_floor: f64,
+    pub rayleigh: Option<f64>,
     /// Bonds broken so far (tensile, shear).
     pub broken: [u64; 2],
 }
@@ -153,11 +151,20 @@ impl<D: Dim> World<D> {
             k_rot: vec![0.0; n],
             scratch: vec![],
             damp_work: vec![0.0; n],
-            wall_strain: 0.0,
+            breaks: Default::default(),
+            dt_floor: 0.0,
+            rayleigh: None,
             broken: [0, 0],
         };
+        w.refresh_bounds();
         w.dt = w.initial_dt();
         w
+    }
+
+    /// Recompute the timestep bounds that depend on radii and masses (after radius changes or deletions).
+    pub fn refresh_bounds(&mut self) {
+        self.dt_floor = self.single_contact_dt();
+        self.rayleigh = self.rayleigh_time();
     }
 
     pub fn set_skin(&mut self, skin: f64) {
@@ -248,11 +255,8 @@ impl<D: Dim> World<D> {
         for pair in &mut self.nlist.pairs {
             let (i, j) = (pair.i as usize, pair.j as usize);
             let g = (p.pos[j] - p.pos[i]).norm() - p.radius[i] - p.radius[j];
-            if g <= gap && pair.state.bond.state != pbond::BONDED {
-                pair.state.bond = pbond::BondState {
-                    state: pbond::BONDED,
-                    ..Default::default()
-                };
+            if g <= gap && pair.state.bond.is_none() {
+                pair.state.bond = Some(Box::default());
                 self.bonds0[i] += 1;
                 self.bonds0[j] += 1;
                 count += 1;
@@ -266,7 +270,7 @@ impl<D: Dim> World<D> {
         self.nlist
             .pairs
             .iter()
-            .filter(|p| p.state.bond.state == pbond::BONDED)
+            .filter(|p| p.state.bond.is_some())
             .count()
     }
 
@@ -274,7 +278,7 @@ impl<D: Dim> World<D> {
     pub fn bonds_per_particle(&self) -> Vec<u32> {
         let mut c = vec![0u32; self.particles.len()];
         for p in &self.nlist.pairs {
-            if p.state.bond.state == pbond::BONDED {
+            if p.state.bond.is_some() {
                 c[p.i as usize] += 1;
                 c[p.j as usize] += 1;
             }
@@ -326,55 +330,60 @@ impl<D: Dim> World<D> {
         let p = &self.particles;
         let model = &self.model;
         let dt = self.dt;
+        let breaks = &self.breaks;
         self.nlist
             .pairs
             .par_iter_mut()
             .zip(self.scratch.par_iter_mut())
+            .enumerate()
             .with_min_len(2048)
-            .for_each(|(pair, out)| {
+            .for_each(|(k, (pair, out))| {
                 let (i, j) = (pair.i as usize, pair.j as usize);
-                let (g, xc, arm_i, arm_j) = Self::pair_geom(p, i, j, dt);
-                if g.overlap <= 0.0 && !pair.state.is_live() {
+                let reach = p.radius[i] + p.radius[j];
+                if !pair.state.is_live() && (p.pos[j] - p.pos[i]).norm_sq() >= reach * reach {
                     *out = PairOut::default();
                     return;
                 }
+                let (g, xc, arm_i, arm_j) = Self::pair_geom(p, i, j, dt);
                 let (s, broke): (StyleOut<D>, _) = model.force(&g, &mut pair.state);
                 let f = g.n * s.f_n + s.f_s;
                 *out = PairOut {
                     f,
                     t_i: D::cross_vv(&arm_i, &(-f)) - s.m_j,
                     t_j: D::cross_vv(&arm_j, &f) + s.m_j,
-                    k_tran: s.k_n.max(s.k_s),
-                    k_s: s.k_s,
-                    k_rot: s.k_rot,
-                    energy: s.energy,
-                    broke,
-                    xc,
+                    k_tran: s.k_n.max(s.k_s) as f32,
+                    k_s: s.k_s as f32,
+                    k_rot: s.k_rot as f32,
                 };
+                if let Some(b) = broke {
+                    breaks.lock().unwrap().push((k, b, xc));
+                }
             });
-        // Crack events, serially in pair order.
-        for (k, out) in self.scratch.iter().enumerate() {
-            if let Some(b) = out.broke {
-                let pair = &self.nlist.pairs[k];
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                let d = p.pos[j] - p.pos[i];
-                self.cracks.push(Crack {
-                    cycle: self.cycle,
-                    time: self.time,
-                    pos: out.xc,
-                    normal: d * (1.0 / d.norm()),
-                    tensile: b.tensile,
-                    energy: b.energy,
-                    id_i: p.id[i],
-                    id_j: p.id[j],
-                    sigma: b.sigma,
-                    tau: b.tau,
-                    tau_c: b.tau_c,
-                });
-                self.broken[if b.tensile { 0 } else { 1 }] += 1;
-                self.energy.cracks += b.energy;
-            }
+        // Crack events, in pair order whatever the thread count.
+        let mut found = std::mem::take(&mut *self.breaks.lock().unwrap());
+        found.sort_unstable_by_key(|b| b.0);
+        for &(k, b, xc) in &found {
+            let pair = &self.nlist.pairs[k];
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let d = p.pos[j] - p.pos[i];
+            self.cracks.push(Crack {
+                cycle: self.cycle,
+                time: self.time,
+                pos: xc,
+                normal: d * (1.0 / d.norm()),
+                tensile: b.tensile,
+                energy: b.energy,
+                id_i: p.id[i],
+                id_j: p.id[j],
+                sigma: b.sigma,
+                tau: b.tau,
+                tau_c: b.tau_c,
+            });
+            self.broken[if b.tensile { 0 } else { 1 }] += 1;
+            self.energy.cracks += b.energy;
         }
+        found.clear();
+        *self.breaks.lock().unwrap() = found;
     }
 
     fn gather(&mut self) {
@@ -402,8 +411,8 @@ impl<D: Dim> World<D> {
                         fa += o.f;
                         ta += o.t_j;
                     }
-                    k1 += o.k_tran;
-                    k2 += o.k_s * r2 + o.k_rot;
+                    k1 += o.k_tran as f64;
+                    k2 += o.k_s as f64 * r2 + o.k_rot as f64;
                 }
                 *f = fa;
                 *t = ta;
@@ -415,7 +424,6 @@ impl<D: Dim> World<D> {
     fn wall_forces(&mut self) {
         let p = &mut self.particles;
         let dt = self.dt;
-        let mut strain = 0.0;
         for w in &mut self.walls {
             let mut total = D::V::zero();
             let mut ksum = 0.0;
@@ -453,12 +461,10 @@ impl<D: Dim> World<D> {
                 self.k_rot[a] += s.k_s * r * r + s.k_rot;
                 total -= f;
                 ksum += s.k_n;
-                strain += s.energy;
             }
             w.force = total;
             w.k_sum = ksum;
         }
-        self.wall_strain = strain;
     }
 
     fn kick_drift(&mut self) {
@@ -549,9 +555,8 @@ impl<D: Dim> World<D> {
                     t1.min(t2)
                 })
                 .reduce(|| f64::INFINITY, f64::min);
-            let floor = self.single_contact_dt();
-            let mut dt = safety * t.min(floor);
-            if let Some(tr) = self.rayleigh_time() {
+            let mut dt = safety * t.min(self.dt_floor);
+            if let Some(tr) = self.rayleigh {
                 dt = dt.min(0.2 * tr);
             }
             self.dt = dt;
@@ -576,7 +581,7 @@ impl<D: Dim> World<D> {
     /// half kick has the right force).
     pub fn prime(&mut self) {
         self.update_neighbors();
-        let saved: Vec<PairState<D>> = self.nlist.pairs.iter().map(|p| p.state).collect();
+        let saved: Vec<PairState<D>> = self.nlist.pairs.iter().map(|p| p.state.clone()).collect();
         let dt = self.dt;
         let ncracks = self.cracks.len();
         let broken = self.broken;
@@ -592,7 +597,7 @@ impl<D: Dim> World<D> {
         let wall_states: Vec<Vec<PairState<D>>> = self
             .walls
             .iter()
-            .map(|w| w.contacts.iter().map(|c| c.state).collect())
+            .map(|w| w.contacts.iter().map(|c| c.state.clone()).collect())
             .collect();
         self.wall_forces();
         for (w, s) in self.walls.iter_mut().zip(wall_states) {
@@ -605,9 +610,38 @@ impl<D: Dim> World<D> {
         self.next_dt();
     }
 
-    /// Elastic energy in contacts and bonds, summed serially (reproducible).
+    /// Elastic energy in contacts, bonds and wall contacts, from the current states, summed serially.
     pub fn strain_energy(&self) -> f64 {
-        self.scratch.iter().map(|o| o.energy).sum::<f64>() + self.wall_strain
+        let p = &self.particles;
+        let mut e = 0.0;
+        for pair in &self.nlist.pairs {
+            let (g, ..) = Self::pair_geom(p, pair.i as usize, pair.j as usize, 0.0);
+            if g.overlap > 0.0 || pair.state.is_live() {
+                e += self.model.energy(&g, &pair.state);
+            }
+        }
+        for w in &self.walls {
+            for c in &w.contacts {
+                let a = c.p as usize;
+                let r = p.radius[a];
+                let g = Geom {
+                    n: w.normal,
+                    overlap: r - w.distance(&p.pos[a]),
+                    r_eff: r,
+                    m_eff: p.mass[a],
+                    r_min: r,
+                    l: r,
+                    vn: 0.0,
+                    vt: D::V::zero(),
+                    wrel: D::A::zero(),
+                    dt: 0.0,
+                };
+                if g.overlap > 0.0 || c.state.is_live() {
+                    e += self.model.energy(&g, &c.state);
+                }
+            }
+        }
+        e
     }
 
     pub fn gravity_energy(&self) -> f64 {
@@ -664,11 +698,18 @@ impl<D: Dim> World<D> {
             let s = &pair.state;
             for k in 0..D::N {
                 h.f(s.fs.get(k));
-                h.f(s.bond.f_s.get(k));
             }
             h.f(s.fn_lin);
-            h.f(s.bond.f_n);
-            h.u(s.bond.state as u64);
+            if let Some(b) = &s.bond {
+                for k in 0..D::N {
+                    h.f(b.f_s.get(k));
+                }
+                for k in 0..D::A::LEN {
+                    h.f(b.m_b.get(k));
+                }
+                h.f(b.f_n);
+                h.f(b.m_t);
+            }
         }
         for w in &self.walls {
             for k in 0..D::N {
@@ -707,6 +748,7 @@ impl<D: Dim> World<D> {
         });
         self.scratch.clear();
         self.resize_scratch();
+        self.refresh_bounds();
         remove.iter().filter(|&&r| r).count()
     }
 }

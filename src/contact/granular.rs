@@ -100,14 +100,12 @@ pub fn rolling_cdt<D: Dim>(p: &GranularParams, kn: f64, g: &Geom<D>, out: &mut S
 }
 
 /// Contact with given (k_n, k_t, γ_n, γ_t): the shared body of `hertz` and `hooke`.
-#[allow(clippy::too_many_arguments)]
 pub fn spring_dashpot<D: Dim>(
     p: &GranularParams,
     kn: f64,
     kt: f64,
     gn: f64,
     gt: f64,
-    normal_energy: f64,
     g: &Geom<D>,
     st: &mut PairState<D>,
     out: &mut StyleOut<D>,
@@ -119,7 +117,6 @@ pub fn spring_dashpot<D: Dim>(
     out.f_s += ft;
     out.k_n += kn;
     out.k_s += kt;
-    out.energy += normal_energy + 0.5 * kt * st.fs.norm_sq();
     rolling_cdt(p, kn, g, out);
 }
 

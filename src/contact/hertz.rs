@@ -27,7 +27,5 @@ pub fn force<D: Dim>(p: &GranularParams, g: &Geom<D>, st: &mut PairState<D>, out
         return;
     }
     let [kn, kt, gn, gt] = coefficients(p, g.r_eff, g.m_eff, g.overlap);
-    // Elastic energy of the Hertz spring: ∫ 4/3 Y*√R* δ^(3/2) dδ = 2/5 k_n δ².
-    let e = 0.4 * kn * g.overlap * g.overlap;
-    granular::spring_dashpot(p, kn, kt, gn, gt, e, g, st, out);
+    granular::spring_dashpot(p, kn, kt, gn, gt, g, st, out);
 }

@@ -25,6 +25,5 @@ pub fn force<D: Dim>(p: &GranularParams, g: &Geom<D>, st: &mut PairState<D>, out
         return;
     }
     let [kn, kt, gn, gt] = coefficients(p, g.r_eff, g.m_eff);
-    let e = 0.5 * kn * g.overlap * g.overlap;
-    granular::spring_dashpot(p, kn, kt, gn, gt, e, g, st, out);
+    granular::spring_dashpot(p, kn, kt, gn, gt, g, st, out);
 }

@@ -87,5 +87,4 @@ pub fn force<D: Dim>(p: &LinearParams, g: &Geom<D>, st: &mut PairState<D>, out: 
     out.f_s += fs_tot;
     out.k_n += kn;
     out.k_s += ks;
-    out.energy += 0.5 * fnl * fnl / kn + 0.5 * fs.norm_sq() / ks;
 }

@@ -53,8 +53,9 @@ pub struct Geom<D: Dim> {
     pub dt: f64,
 }
 
-/// Persistent state of one pair (survives neighbour-list rebuilds).
-#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Persistent state of one pair (survives neighbour-list rebuilds). The bond lives on the heap so that
+/// unbonded pairs (most pairs of a granular run) stay small.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct PairState<D: Dim> {
     /// Linear: shear force F_s on j; hertz/hooke: the shear displacement ξ of j relative to i.
@@ -63,7 +64,7 @@ pub struct PairState<D: Dim> {
     pub fn_lin: f64,
     /// The frictional (unbonded) part was in contact last cycle.
     pub active: bool,
-    pub bond: BondState<D>,
+    pub bond: Option<Box<BondState<D>>>,
 }
 
 impl<D: Dim> Default for PairState<D> {
@@ -72,7 +73,7 @@ impl<D: Dim> Default for PairState<D> {
             fs: D::V::zero(),
             fn_lin: 0.0,
             active: false,
-            bond: BondState::default(),
+            bond: None,
         }
     }
 }
@@ -80,7 +81,7 @@ impl<D: Dim> Default for PairState<D> {
 impl<D: Dim> PairState<D> {
     /// Whether this state carries anything a rebuild must keep.
     pub fn is_live(&self) -> bool {
-        self.active || self.bond.state == pbond::BONDED
+        self.active || self.bond.is_some()
     }
 }
 
@@ -94,8 +95,6 @@ pub struct StyleOut<D: Dim> {
     pub k_n: f64,
     pub k_s: f64,
     pub k_rot: f64,
-    /// Elastic energy stored in the contact (J).
-    pub energy: f64,
 }
 
 impl<D: Dim> Default for StyleOut<D> {
@@ -107,7 +106,6 @@ impl<D: Dim> Default for StyleOut<D> {
             k_n: 0.0,
             k_s: 0.0,
             k_rot: 0.0,
-            energy: 0.0,
         }
     }
 }
@@ -169,6 +167,36 @@ impl ContactModel {
             ContactModel::Hooke(p) => hooke::force(p, g, st, &mut out),
         }
         (out, broke)
+    }
+
+    /// Elastic energy stored in a contact and its bond (J; 2D: per metre of thickness), from its current state.
+    pub fn energy<D: Dim>(&self, g: &Geom<D>, st: &PairState<D>) -> f64 {
+        let mut e = 0.0;
+        match self {
+            ContactModel::Linear(p) | ContactModel::LinearPbond(p, _) => {
+                if st.active {
+                    let (kn, ks) = p.stiffness(D::N, g.r_min, g.l);
+                    e += 0.5 * st.fn_lin * st.fn_lin / kn + 0.5 * st.fs.norm_sq() / ks;
+                }
+                if let (ContactModel::LinearPbond(_, b), Some(bond)) = (self, &st.bond) {
+                    e += b.energy(bond, g.r_min, g.l);
+                }
+            }
+            ContactModel::Hertz(p) => {
+                if g.overlap > 0.0 {
+                    let [kn, kt, _, _] = hertz::coefficients(p, g.r_eff, g.m_eff, g.overlap);
+                    // ∫ 4/3 Y*√R* δ^(3/2) dδ = 2/5 k_n δ²
+                    e += 0.4 * kn * g.overlap * g.overlap + 0.5 * kt * st.fs.norm_sq();
+                }
+            }
+            ContactModel::Hooke(p) => {
+                if g.overlap > 0.0 {
+                    let [kn, kt, _, _] = hooke::coefficients(p, g.r_eff, g.m_eff);
+                    e += 0.5 * kn * g.overlap * g.overlap + 0.5 * kt * st.fs.norm_sq();
+                }
+            }
+        }
+        e
     }
 
     /// Stiffness of a single contact between two particles (m*, R*, r_min, L), used to bound the timestep

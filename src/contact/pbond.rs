@@ -24,10 +24,8 @@ pub struct PbondParams {
     pub pb_mcf: f64,
 }
 
-/// Bond state (PFC `pb_state`): 0 never bonded, 1 broken in tension, 2 broken in shear, 3 bonded.
-pub const NONE: u8 = 0;
-pub const BROKE_TENSION: u8 = 1;
-pub const BROKE_SHEAR: u8 = 2;
+/// Bond state (PFC `pb_state`): 3 bonded. A broken bond is removed from its pair; the crack catalogue records
+/// whether it broke in tension (PFC 1) or shear (PFC 2).
 pub const BONDED: u8 = 3;
 
 #[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,7 +45,7 @@ pub struct BondState<D: Dim> {
 impl<D: Dim> Default for BondState<D> {
     fn default() -> Self {
         Self {
-            state: NONE,
+            state: BONDED,
             f_n: 0.0,
             f_s: D::V::zero(),
             m_b: D::A::zero(),
@@ -121,10 +119,7 @@ pub fn force<D: Dim>(
     st: &mut PairState<D>,
     out: &mut StyleOut<D>,
 ) -> Option<Break> {
-    let b = &mut st.bond;
-    if b.state != BONDED {
-        return None;
-    }
+    let b = st.bond.as_deref_mut()?;
     let (_, a, i, j) = section(D::N, p.pb_rmul, g.r_min);
     let (kn, ks) = p.stiffness(g.l);
     let dun = g.vn * g.dt;
@@ -151,10 +146,8 @@ pub fn force<D: Dim>(
     };
     if let Some(tensile) = broke {
         let energy = p.energy(b, g.r_min, g.l);
-        *b = BondState {
-            state: if tensile { BROKE_TENSION } else { BROKE_SHEAR },
-            ..BondState::default()
-        };
+        // Bond material, force and moment are removed; the crack catalogue keeps the record.
+        st.bond = None;
         return Some(Break {
             tensile,
             energy,
@@ -169,6 +162,5 @@ pub fn force<D: Dim>(
     out.k_n += kn * a;
     out.k_s += ks * a;
     out.k_rot += kn * i + ks * j;
-    out.energy += p.energy(b, g.r_min, g.l);
     None
 }

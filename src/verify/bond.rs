@@ -97,7 +97,7 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
         w.cycle();
     }
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
-    let f = w.nlist.pairs[0].state.bond.f_n;
+    let f = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_n;
     checks.push(Check::relative(format!("{}D normal stiffness k̄nĀ", D::N), -f / stretch, kna, 0.001));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
@@ -149,7 +149,7 @@ fn shear<D: Dim>(checks: &mut Vec<Check>) {
         w.cycle();
     }
     w.particles.vel[1].set(0, 0.0);
-    let f_pre = w.nlist.pairs[0].state.bond.f_n;
+    let f_pre = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_n;
     checks.push(Check::relative(format!("{}D preload σ0", D::N), f_pre / a, sigma0, 0.001));
     let y0 = w.particles.pos[1].get(1);
     let v = 2e-2;
@@ -158,7 +158,7 @@ fn shear<D: Dim>(checks: &mut Vec<Check>) {
         w.cycle();
     }
     let s = w.particles.pos[1].get(1) - y0;
-    let fs = w.nlist.pairs[0].state.bond.f_s.norm();
+    let fs = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_s.norm();
     checks.push(Check::relative(format!("{}D shear stiffness k̄sĀ", D::N), fs / s, ks * a, 0.001));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let s = w.particles.pos[1].get(1) - y0;
@@ -188,7 +188,7 @@ fn bending<D: Dim>(checks: &mut Vec<Check>, mcf: f64) {
         w.cycle();
     }
     let theta = 2.0 * omega * w.time;
-    let m = w.nlist.pairs[0].state.bond.m_b.norm();
+    let m = w.nlist.pairs[0].state.bond.as_ref().unwrap().m_b.norm();
     checks.push(Check::relative(format!("{}D β̄={mcf} bending stiffness k̄nĪ", D::N), m / theta, kni, 0.001));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let theta = 2.0 * omega * w.time;
