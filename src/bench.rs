@@ -33,8 +33,12 @@ pub struct BenchResult {
     pub ke_6000: Option<f64>,
     pub ke_end: f64,
     pub contacts: usize,
+    /// Pairs in the Verlet list at the end.
+    pub pairs: usize,
     pub bonds: usize,
     pub cracks: u64,
+    /// Share of the timed loop per pipeline stage.
+    pub profile: std::collections::BTreeMap<String, f64>,
 }
 
 pub fn scenario(name: &str) -> Result<Scenario> {
@@ -56,7 +60,7 @@ pub fn peak_rss_mb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// Bytes the world holds per particle (particles, pairs with their states, adjacency, scratch, walls).
+/// Bytes the world holds per particle (particles, pairs with their states, bonds, adjacency, scratch, walls).
 pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
     use std::mem::size_of;
     let p = &w.particles;
@@ -72,12 +76,14 @@ pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
     let pairs = w.nlist.pairs.capacity() * size_of::<crate::neighbor::Pair<D>>()
         + w.nlist.adj.capacity() * size_of::<u32>()
         + w.scratch.capacity() * size_of::<crate::world::PairOut<D>>();
+    // Each intact bond lives on the heap: its state plus the allocator's header (16 bytes on glibc).
+    let bonds = w.bond_count() * (size_of::<crate::contact::pbond::BondState<D>>() + 16);
     let walls: usize = w
         .walls
         .iter()
         .map(|wl| wl.contacts.capacity() * size_of::<crate::walls::WallContact<D>>())
         .sum();
-    (per_particle * n + pairs + walls) as f64 / n as f64
+    (per_particle * n + pairs + bonds + walls) as f64 / n as f64
 }
 
 fn height<D: Dim>(w: &World<D>) -> f64 {
@@ -137,6 +143,7 @@ fn run_dim<D: Dim>(name: &str, sc: &Scenario, threads: usize, write_data_to: Opt
     let st = &timed[0];
     crate::run::apply_stage(sc, &mut w, st);
     let (mut ke3, mut ke6) = (None, None);
+    w.profile = Some([0.0; 8]);
     let t0 = std::time::Instant::now();
     for k in 1..=st.cycles {
         w.cycle();
@@ -148,6 +155,12 @@ fn run_dim<D: Dim>(name: &str, sc: &Scenario, threads: usize, write_data_to: Opt
         }
     }
     let wall = t0.elapsed().as_secs_f64();
+    let prof = w.profile.unwrap();
+    let profile = crate::world::STAGES
+        .iter()
+        .zip(prof)
+        .map(|(n, v)| (n.to_string(), v / wall))
+        .collect();
     Ok(Some(BenchResult {
         name: name.to_string(),
         particles: w.particles.len(),
@@ -162,7 +175,9 @@ fn run_dim<D: Dim>(name: &str, sc: &Scenario, threads: usize, write_data_to: Opt
         ke_6000: ke6,
         ke_end: w.particles.kinetic_energy(),
         contacts: w.contact_count(),
+        pairs: w.nlist.pairs.len(),
         bonds: w.bond_count(),
         cracks: w.broken[0] + w.broken[1],
+        profile,
     }))
 }

@@ -167,7 +167,12 @@ impl Dim for D3 {
     }
     #[inline]
     fn integrate_q(q: &Self::Q, w: &Self::A, dt: f64) -> Self::Q {
-        UnitQuaternion::from_scaled_axis(w * dt) * q
+        // q̇ = ½ (0, ω) q, one explicit step then renormalised: second-order accurate in ωΔt, which is tiny
+        // at DEM timesteps, and free of trigonometric calls.
+        let h = 0.5 * dt;
+        let qi = q.quaternion();
+        let dq = nalgebra::Quaternion::new(0.0, w[0] * h, w[1] * h, w[2] * h) * qi;
+        UnitQuaternion::new_normalize(qi + dq)
     }
     fn q_to_vec(q: &Self::Q) -> Vec<f64> {
         let v = q.scaled_axis();
@@ -217,5 +222,16 @@ mod tests {
         let p = project_keep_norm(v, &n);
         assert!((p.norm() - 5.0).abs() < 1e-12);
         assert_eq!(p[2], 0.0);
+    }
+
+    #[test]
+    fn orientation_follows_a_steady_spin() {
+        // 1 rad/s about z for 1 s in 1e5 steps: the angle must be 1 rad (to 1e-6).
+        let w = Vec3::new(0.0, 0.0, 1.0);
+        let mut q = D3::q_identity();
+        for _ in 0..100_000 {
+            q = D3::integrate_q(&q, &w, 1e-5);
+        }
+        assert!((q.angle() - 1.0).abs() < 1e-6, "{}", q.angle());
     }
 }

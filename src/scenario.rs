@@ -680,6 +680,7 @@ impl Scenario {
                     tangential_damping: c.tangential_damping.unwrap_or(true),
                     limit_force: c.limitForce.unwrap_or(false),
                     kt_to_kn_user: c.ktToKnUser.unwrap_or(false),
+                    derived: [0.0; 3],
                 };
                 if hooke {
                     ContactModel::Hooke(g)

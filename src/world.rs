@@ -116,11 +116,18 @@ pub struct World<D: Dim> {
     pub k_rot: Vec<f64>,
     #[serde(skip)]
     pub scratch: Vec<PairOut<D>>,
+    /// Whether each pair's `scratch` slot holds a force this cycle (most listed pairs do not touch; skipping
+    /// them spares writing and re-reading their slots).
+    #[serde(skip)]
+    pub touching: Vec<bool>,
     #[serde(skip)]
     damp_work: Vec<f64>,
     /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
     #[serde(skip)]
     breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    /// Seconds spent per pipeline stage when profiling is on (`STAGES` names them).
+    #[serde(skip)]
+    pub profile: Option<[f64; 8]>,
     /// Timestep bounds that depend only on radii and masses (refreshed when those change).
     pub dt_floor: f64,
     pub rayleigh: Option<f64>,
@@ -129,7 +136,8 @@ pub struct World<D: Dim> {
 }
 
 impl<D: Dim> World<D> {
-    pub fn new(particles: Particles<D>, model: ContactModel, params: Params<D>, seed: u64) -> Self {
+    pub fn new(particles: Particles<D>, mut model: ContactModel, params: Params<D>, seed: u64) -> Self {
+        model.prepare();
         let skin = 0.2 * particles.min_radius().max(1e-300);
         let n = particles.len();
         let mut w = Self {
@@ -150,8 +158,10 @@ impl<D: Dim> World<D> {
             k_tran: vec![0.0; n],
             k_rot: vec![0.0; n],
             scratch: vec![],
+            touching: vec![],
             damp_work: vec![0.0; n],
             breaks: Default::default(),
+            profile: None,
             dt_floor: 0.0,
             rayleigh: None,
             broken: [0, 0],
@@ -213,10 +223,12 @@ impl<D: Dim> World<D> {
         self.bonds0.resize(n, 0);
         self.damp_work.resize(n, 0.0);
         self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
+        self.touching.resize(self.nlist.pairs.len(), false);
     }
 
     /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
     pub fn after_load(&mut self) {
+        self.model.prepare();
         self.resize_scratch();
     }
 
@@ -334,16 +346,17 @@ impl<D: Dim> World<D> {
         self.nlist
             .pairs
             .par_iter_mut()
-            .zip(self.scratch.par_iter_mut())
+            .zip(self.scratch.par_iter_mut().zip(self.touching.par_iter_mut()))
             .enumerate()
             .with_min_len(2048)
-            .for_each(|(k, (pair, out))| {
+            .for_each(|(k, (pair, (out, touching)))| {
                 let (i, j) = (pair.i as usize, pair.j as usize);
                 let reach = p.radius[i] + p.radius[j];
                 if !pair.state.is_live() && (p.pos[j] - p.pos[i]).norm_sq() >= reach * reach {
-                    *out = PairOut::default();
+                    *touching = false;
                     return;
                 }
+                *touching = true;
                 let (g, xc, arm_i, arm_j) = Self::pair_geom(p, i, j, dt);
                 let (s, broke): (StyleOut<D>, _) = model.force(&g, &mut pair.state);
                 let f = g.n * s.f_n + s.f_s;
@@ -390,6 +403,7 @@ impl<D: Dim> World<D> {
         let p = &mut self.particles;
         let nl = &self.nlist;
         let scratch = &self.scratch;
+        let touching = &self.touching;
         let g = self.params.gravity;
         p.force
             .par_iter_mut()
@@ -403,6 +417,9 @@ impl<D: Dim> World<D> {
                 let (mut k1, mut k2) = (0.0, 0.0);
                 let r2 = p.radius[a] * p.radius[a];
                 for &e in &nl.adj[nl.adj_start[a] as usize..nl.adj_start[a + 1] as usize] {
+                    if !touching[(e >> 1) as usize] {
+                        continue;
+                    }
                     let o = &scratch[(e >> 1) as usize];
                     if e & 1 == 0 {
                         fa -= o.f;
@@ -565,6 +582,9 @@ impl<D: Dim> World<D> {
 
     /// One DEM cycle.
     pub fn cycle(&mut self) {
+        if self.profile.is_some() {
+            return self.cycle_profiled();
+        }
         self.kick_drift();
         self.time += self.dt;
         self.cycle += 1;
@@ -575,6 +595,32 @@ impl<D: Dim> World<D> {
         self.damp_and_kick();
         self.servo();
         self.next_dt();
+    }
+
+    fn cycle_profiled(&mut self) {
+        let mut t = std::time::Instant::now();
+        let mut lap = |w: &mut Self, k: usize| {
+            let now = std::time::Instant::now();
+            w.profile.as_mut().unwrap()[k] += (now - t).as_secs_f64();
+            t = now;
+        };
+        self.kick_drift();
+        self.time += self.dt;
+        self.cycle += 1;
+        lap(self, 0);
+        self.update_neighbors();
+        lap(self, 1);
+        self.pair_forces();
+        lap(self, 2);
+        self.gather();
+        lap(self, 3);
+        self.wall_forces();
+        lap(self, 4);
+        self.damp_and_kick();
+        lap(self, 5);
+        self.servo();
+        self.next_dt();
+        lap(self, 6);
     }
 
     /// Compute forces at the current state without moving (used once before the first cycle so the first
@@ -666,8 +712,9 @@ impl<D: Dim> World<D> {
         let (sum, cnt) = self
             .scratch
             .iter()
-            .filter(|o| o.k_tran > 0.0)
-            .fold((0.0, 0usize), |(s, c), o| (s + o.f.norm(), c + 1));
+            .zip(&self.touching)
+            .filter(|(o, &t)| t && o.k_tran > 0.0)
+            .fold((0.0, 0usize), |(s, c), (o, _)| (s + o.f.norm(), c + 1));
         if cnt == 0 || sum == 0.0 {
             return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
         }
@@ -676,7 +723,11 @@ impl<D: Dim> World<D> {
 
     /// Contacts currently carrying force (touching or bonded).
     pub fn contact_count(&self) -> usize {
-        self.scratch.iter().filter(|o| o.k_tran > 0.0).count()
+        self.scratch
+            .iter()
+            .zip(&self.touching)
+            .filter(|(o, &t)| t && o.k_tran > 0.0)
+            .count()
     }
 
     /// A hash of the full mechanical state (positions, velocities, spins, contact states), bit-exact.
@@ -752,6 +803,18 @@ impl<D: Dim> World<D> {
         remove.iter().filter(|&&r| r).count()
     }
 }
+
+/// Names of the profiled pipeline stages.
+pub const STAGES: [&str; 8] = [
+    "kick_drift",
+    "update_neighbors",
+    "pair_forces",
+    "gather",
+    "wall_forces",
+    "damp_and_kick",
+    "servo_and_timestep",
+    "other",
+];
 
 #[inline]
 fn sgn(x: f64) -> f64 {

@@ -22,9 +22,17 @@ pub struct GranularParams {
     pub limit_force: bool,
     /// hooke `ktToKnUser`: k_t = 2/7 k_n instead of k_t = k_n.
     pub kt_to_kn_user: bool,
+    /// Derived constants (Y*, G*, −2√(5/6)β), filled by `prepare`; not part of the scenario.
+    #[serde(skip)]
+    pub derived: [f64; 3],
 }
 
 impl GranularParams {
+    /// Fill the derived constants once, so the contact kernel does no logarithms or divisions.
+    pub fn prepare(&mut self) {
+        self.derived = [self.y_star(), self.g_star(), -2.0 * (5.0f64 / 6.0).sqrt() * self.beta()];
+    }
+
     /// Y* for two particles of the same material: 1/Y* = 2(1−ν²)/Y.
     pub fn y_star(&self) -> f64 {
         let nu = self.poissonsRatio;

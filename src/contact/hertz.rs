@@ -8,11 +8,15 @@ use crate::math::Dim;
 
 /// (k_n, k_t, γ_n, γ_t) at overlap δ.
 pub fn coefficients(p: &GranularParams, r_eff: f64, m_eff: f64, overlap: f64) -> [f64; 4] {
+    let [ys, gs, c] = if p.derived[0] > 0.0 {
+        p.derived
+    } else {
+        [p.y_star(), p.g_star(), -2.0 * (5.0f64 / 6.0).sqrt() * p.beta()]
+    };
     let sqrt_rd = (r_eff * overlap).sqrt();
-    let sn = 2.0 * p.y_star() * sqrt_rd;
-    let st = 8.0 * p.g_star() * sqrt_rd;
-    let kn = 4.0 / 3.0 * p.y_star() * sqrt_rd;
-    let c = -2.0 * (5.0f64 / 6.0).sqrt() * p.beta();
+    let sn = 2.0 * ys * sqrt_rd;
+    let st = 8.0 * gs * sqrt_rd;
+    let kn = 4.0 / 3.0 * ys * sqrt_rd;
     [kn, st, c * (sn * m_eff).sqrt(), c * (st * m_eff).sqrt()]
 }
 

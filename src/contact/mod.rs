@@ -127,6 +127,13 @@ impl ContactModel {
         }
     }
 
+    /// Precompute what the kernels need (call after construction or loading).
+    pub fn prepare(&mut self) {
+        if let ContactModel::Hertz(g) | ContactModel::Hooke(g) = self {
+            g.prepare();
+        }
+    }
+
     pub fn set_friction(&mut self, mu: f64) {
         match self {
             ContactModel::Linear(l) | ContactModel::LinearPbond(l, _) => l.fric = mu,

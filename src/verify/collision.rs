@@ -20,6 +20,7 @@ pub fn material(e: f64) -> GranularParams {
         tangential_damping: true,
         limit_force: false,
         kt_to_kn_user: false,
+        derived: [0.0; 3],
     }
 }
 

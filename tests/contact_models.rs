@@ -1,0 +1,129 @@
+//! Closed-form checks of contact-model options that the named verification problems do not cover:
+//! PFC linear dashpots, LIGGGHTS rolling friction (cdt), hooke's ktToKnUser, and a wall moved at a set velocity.
+
+use seepdem::contact::granular::GranularParams;
+use seepdem::contact::linear::LinearParams;
+use seepdem::contact::{hooke, ContactModel};
+use seepdem::math::{Vec3, D2, D3};
+use seepdem::particles::{MassConvention, Particles};
+use seepdem::verify::collision::{collide, material};
+use seepdem::walls::Wall;
+use seepdem::world::{Params, Timestep, World};
+
+/// PFC linear model with a normal dashpot of critical ratio β: e = exp(−πβ/√(1−β²)) (contact ends at zero
+/// overlap, the dashpot force is not capped in dp_mode 0). Tolerance 0.5 %.
+#[test]
+fn linear_dashpot_gives_the_closed_form_restitution() {
+    for beta in [0.05, 0.2, 0.4] {
+        let model = ContactModel::Linear(LinearParams {
+            emod: 1e7,
+            kratio: 1.5,
+            fric: 0.0,
+            dp_nratio: beta,
+            dp_sratio: 0.0,
+            dp_mode: 0,
+            lin_mode: 0,
+        });
+        let (e2, _, _, _) = collide::<D2>(model.clone(), 0.5, 1e-7);
+        let (e3, _, _, _) = collide::<D3>(model, 0.5, 1e-7);
+        let want = (-std::f64::consts::PI * beta / (1.0f64 - beta * beta).sqrt()).exp();
+        for e in [e2, e3] {
+            assert!(((e - want) / want).abs() < 0.005, "β={beta}: e={e}, closed form {want}");
+        }
+    }
+}
+
+/// PFC linear model in lin_mode 1 (incremental normal force) gives the same elastic bounce as lin_mode 0.
+#[test]
+fn linear_incremental_mode_is_elastic_like_absolute() {
+    let lin = |mode| {
+        ContactModel::Linear(LinearParams {
+            emod: 1e7,
+            kratio: 1.5,
+            fric: 0.0,
+            dp_nratio: 0.0,
+            dp_sratio: 0.0,
+            dp_mode: 0,
+            lin_mode: mode,
+        })
+    };
+    let (e0, t0, _, _) = collide::<D3>(lin(0), 0.5, 1e-7);
+    let (e1, t1, _, _) = collide::<D3>(lin(1), 0.5, 1e-7);
+    assert!((e0 - 1.0).abs() < 1e-3 && (e1 - 1.0).abs() < 1e-3, "{e0} {e1}");
+    assert!(((t1 - t0) / t0).abs() < 1e-3);
+}
+
+/// ktToKnUser: k_t = 2/7 k_n.
+#[test]
+fn hooke_kt_to_kn_user() {
+    let mut g = material(0.5);
+    let [kn, kt, _, _] = hooke::coefficients(&g, 5e-4, 1e-5);
+    assert_eq!(kn, kt);
+    g.kt_to_kn_user = true;
+    let [kn2, kt2, _, _] = hooke::coefficients(&g, 5e-4, 1e-5);
+    assert!((kt2 - 2.0 / 7.0 * kn2).abs() < 1e-12 * kn2);
+}
+
+fn sphere_on_floor(model: ContactModel, v0: f64, cycles: usize, dt: f64) -> World<D3> {
+    let r = 1e-3;
+    let mut p = Particles::<D3>::default();
+    p.push(Vec3::new(0.0, 0.0, r), r, 2500.0, MassConvention::Sphere);
+    let params = Params {
+        gravity: Vec3::new(0.0, 0.0, -9.81),
+        local_damping: 0.0,
+        mass_convention: MassConvention::Sphere,
+        timestep: Timestep::Fixed(dt),
+    };
+    let mut w = World::new(p, model, params, 1);
+    w.set_skin(0.2 * r);
+    w.walls.push(Wall::new("floor", Vec3::zeros(), Vec3::new(0.0, 0.0, 1.0)));
+    w.prime();
+    // settle at rest, then roll
+    for _ in 0..cycles {
+        w.cycle();
+    }
+    w.particles.vel[0] = Vec3::new(v0, 0.0, w.particles.vel[0][2]);
+    w.particles.omega[0] = Vec3::new(0.0, v0 / r, 0.0);
+    w
+}
+
+/// `rolling_friction cdt`: a sphere rolling on a floor feels M_r = μ_r k_n δ R* = μ_r m g R (static overlap);
+/// rolling without slip, (I + mR²) dω/dt = −M_r, so v falls at μ_r g R·m/(1.4 m R) = μ_r g / 1.4. Tolerance 2 %.
+#[test]
+fn rolling_friction_cdt_decelerates_at_the_closed_form_rate() {
+    let mut g: GranularParams = material(0.3);
+    g.coefficientRollingFriction = 0.05;
+    let dt = 2e-6;
+    let mut w = sphere_on_floor(ContactModel::Hertz(g), 0.05, 20_000, dt);
+    let v0 = w.particles.vel[0][0];
+    let steps = 20_000;
+    for _ in 0..steps {
+        w.cycle();
+    }
+    let v1 = w.particles.vel[0][0];
+    let decel = (v0 - v1) / (steps as f64 * dt);
+    let want = 0.05 * 9.81 / 1.4;
+    assert!(((decel - want) / want).abs() < 0.02, "deceleration {decel}, closed form {want}");
+    // and it still rolls (ω R = v)
+    let wr = w.particles.omega[0][1] * 1e-3;
+    assert!(((wr - v1) / v1).abs() < 0.01, "ωR {wr} v {v1}");
+}
+
+/// A wall moved at a set velocity travels v·t and pushes the particle in front of it.
+#[test]
+fn wall_moved_at_a_set_velocity() {
+    let g = material(0.5);
+    let mut w = sphere_on_floor(ContactModel::Hooke(g), 0.0, 100, 1e-6);
+    let mut side = Wall::new("pusher", Vec3::new(-1.05e-3, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
+    side.vel = Vec3::new(0.01, 0.0, 0.0);
+    w.walls.push(side);
+    w.rebuild(0.0);
+    let t0 = w.time;
+    for _ in 0..20_000 {
+        w.cycle();
+    }
+    let pusher = &w.walls[1];
+    let travelled = pusher.point[0] + 1.05e-3;
+    assert!((travelled - 0.01 * (w.time - t0)).abs() < 1e-12);
+    assert!(w.particles.pos[0][0] > 0.5 * travelled, "the particle was pushed");
+}
