@@ -43,7 +43,10 @@ pub struct BenchResult {
 
 pub fn scenario(name: &str) -> Result<Scenario> {
     let Some((_, text)) = CASES.iter().find(|(n, _)| *n == name) else {
-        bail!("unknown benchmark '{name}'; known: {}", CASES.iter().map(|c| c.0).collect::<Vec<_>>().join(", "));
+        bail!(
+            "unknown benchmark '{name}'; known: {}",
+            CASES.iter().map(|c| c.0).collect::<Vec<_>>().join(", ")
+        );
     };
     Ok(Scenario::parse(text, &format!("examples/{name}.toml"))?)
 }
@@ -52,9 +55,11 @@ pub fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
         })
         .map(|kb| kb / 1024.0)
         .unwrap_or(f64::NAN)
@@ -96,9 +101,17 @@ fn height<D: Dim>(w: &World<D>) -> f64 {
 pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()> {
     let p = &w.particles;
     let ws = sc.walls.as_ref();
-    let lo = ws.and_then(|w| w.box_min.clone()).unwrap_or(vec![0.0; D::N]);
-    let hi = ws.and_then(|w| w.box_max.clone()).unwrap_or(vec![1.0; D::N]);
-    let mut s = format!("seepdem {} start state\n\n{} atoms\n1 atom types\n\n", sc.title, p.len());
+    let lo = ws
+        .and_then(|w| w.box_min.clone())
+        .unwrap_or(vec![0.0; D::N]);
+    let hi = ws
+        .and_then(|w| w.box_max.clone())
+        .unwrap_or(vec![1.0; D::N]);
+    let mut s = format!(
+        "seepdem {} start state\n\n{} atoms\n1 atom types\n\n",
+        sc.title,
+        p.len()
+    );
     s += &format!("{} {} xlo xhi\n{} {} ylo yhi\n", lo[0], hi[0], lo[1], hi[1]);
     if D::N == 3 {
         s += &format!("{} {} zlo zhi\n", lo[2], hi[2]);
@@ -109,13 +122,25 @@ pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()
     for a in 0..p.len() {
         let x = p.pos[a].to_vec();
         let z = x.get(2).cloned().unwrap_or(0.0);
-        s += &format!("{} 1 {:.17e} {} {:.17e} {:.17e} {:.17e}\n", a + 1, 2.0 * p.radius[a], p.density[a], x[0], x[1], z);
+        s += &format!(
+            "{} 1 {:.17e} {} {:.17e} {:.17e} {:.17e}\n",
+            a + 1,
+            2.0 * p.radius[a],
+            p.density[a],
+            x[0],
+            x[1],
+            z
+        );
     }
     std::fs::File::create(path)?.write_all(s.as_bytes())?;
     Ok(())
 }
 
-pub fn run(name: &str, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
+pub fn run(
+    name: &str,
+    threads: usize,
+    write_data_to: Option<&Path>,
+) -> Result<Option<BenchResult>> {
     let sc = scenario(name)?;
     match sc.dimension {
         2 => run_dim::<D2>(name, &sc, threads, write_data_to),
@@ -123,7 +148,12 @@ pub fn run(name: &str, threads: usize, write_data_to: Option<&Path>) -> Result<O
     }
 }
 
-fn run_dim<D: Dim>(name: &str, sc: &Scenario, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
+fn run_dim<D: Dim>(
+    name: &str,
+    sc: &Scenario,
+    threads: usize,
+    write_data_to: Option<&Path>,
+) -> Result<Option<BenchResult>> {
     let file = format!("examples/{name}.toml");
     let (mut w, mut expansion, _) = setup::build::<D>(sc, &file)?;
     if let Some(path) = write_data_to {

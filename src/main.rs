@@ -7,10 +7,39 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "seepdem", version, about = "Bonded-particle DEM for rock around tunnels, coupled to seepage")]
+#[command(
+    name = "seepdem",
+    version,
+    about = "Bonded-particle DEM for rock around tunnels, coupled to seepage"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+}
+
+/// How a run executes (shared by `run` and `resume`).
+#[derive(clap::Args)]
+struct Exec {
+    /// Worker threads (results are identical for any count).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar or stage messages.
+    #[arg(long)]
+    quiet: bool,
+    /// Stop with a checkpoint when this cycle is reached, as if interrupted (continue with `seepdem resume`).
+    #[arg(long)]
+    stop_at: Option<u64>,
+}
+
+impl Exec {
+    fn options(&self, out: &Path) -> RunOptions {
+        RunOptions {
+            out: out.to_path_buf(),
+            quiet: self.quiet,
+            stop_at: self.stop_at,
+            threads: threads(self.threads),
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -21,27 +50,16 @@ enum Cmd {
         /// Output folder (default: runs/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Worker threads (results are identical for any count).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// No progress bar or stage messages.
-        #[arg(long)]
-        quiet: bool,
-        /// Stop with a checkpoint when this cycle is reached, as if interrupted (resume with `seepdem resume`).
-        #[arg(long)]
-        stop_at: Option<u64>,
+        #[command(flatten)]
+        exec: Exec,
     },
     /// Validate a scenario and print the derived values.
     Check { file: PathBuf },
     /// Continue a run from its folder's checkpoint.
     Resume {
         dir: PathBuf,
-        #[arg(long)]
-        threads: Option<usize>,
-        #[arg(long)]
-        quiet: bool,
-        #[arg(long)]
-        stop_at: Option<u64>,
+        #[command(flatten)]
+        exec: Exec,
     },
     /// Run a verification problem (`all` for every one).
     Verify {
@@ -64,8 +82,14 @@ enum Cmd {
 }
 
 fn threads(n: Option<usize>) -> usize {
-    let n = n.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    let n = n.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global();
     n
 }
 
@@ -105,21 +129,41 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     let p = &w.particles;
     println!("scenario {file}: OK");
     println!("  title: {}", sc.title);
-    println!("  dimension: {}D ({:?} mass convention)", D::N, w.params.mass_convention);
+    println!(
+        "  dimension: {}D ({:?} mass convention)",
+        D::N,
+        w.params.mass_convention
+    );
     println!("  particles: {}", p.len());
     let (rmin, rmax) = (p.min_radius(), p.max_radius());
     if let Some(ex) = &expansion {
-        let fmin = ex.final_radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let fmin = ex
+            .final_radius
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let fmax = ex.final_radius.iter().cloned().fold(0.0, f64::max);
-        println!("  radius: {fmin:.4e} – {fmax:.4e} m after expansion (starts at × {})", ex.initial_scale);
+        println!(
+            "  radius: {fmin:.4e} – {fmax:.4e} m after expansion (starts at × {})",
+            ex.initial_scale
+        );
     } else {
         println!("  radius: {rmin:.4e} – {rmax:.4e} m");
     }
     let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
-    println!("  mass: smallest {mmin:.4e} kg{}", if D::N == 2 { " (per metre of thickness for discs)" } else { "" });
+    println!(
+        "  mass: smallest {mmin:.4e} kg{}",
+        if D::N == 2 {
+            " (per metre of thickness for discs)"
+        } else {
+            ""
+        }
+    );
     println!("  contact model: {}", w.model.name());
     let r = rmin;
-    let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
+    let k = w
+        .model
+        .single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
     println!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
     if let Some(b) = w.model.pbond() {
         let (rb, a, i, _) = seepdem::contact::pbond::section(D::N, b.pb_rmul, r);
@@ -130,12 +174,18 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
             b.pb_coh / b.pb_fa.to_radians().tan()
         );
     }
-    println!("  critical timestep √(m/k) of one contact: {:.4e} s", w.single_contact_dt());
+    println!(
+        "  critical timestep √(m/k) of one contact: {:.4e} s",
+        w.single_contact_dt()
+    );
     if let Some(tr) = w.rayleigh_time() {
         println!("  Rayleigh time: {tr:.4e} s");
     }
     w.prime();
-    println!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
+    println!(
+        "  timestep: {:?}, first cycle Δt = {:.4e} s",
+        w.params.timestep, w.dt
+    );
     println!("  neighbour skin: {:.4e} m", w.nlist.skin);
     for wall in &w.walls {
         println!(
@@ -152,9 +202,17 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
             "  stage[{k}] {}: up to {} cycles{}{}{}",
             s.name,
             s.cycles,
-            s.stop_ratio.map(|r| format!(", until ratio ≤ {r:e}")).unwrap_or_default(),
-            s.servo.as_ref().map(|v| format!(", servo to {:?} Pa", v.stress)).unwrap_or_default(),
-            s.install_bonds.as_ref().map(|b| format!(", bonds at gap ≤ {:e} m", b.gap)).unwrap_or_default(),
+            s.stop_ratio
+                .map(|r| format!(", until ratio ≤ {r:e}"))
+                .unwrap_or_default(),
+            s.servo
+                .as_ref()
+                .map(|v| format!(", servo to {:?} Pa", v.stress))
+                .unwrap_or_default(),
+            s.install_bonds
+                .as_ref()
+                .map(|b| format!(", bonds at gap ≤ {:e} m", b.gap))
+                .unwrap_or_default(),
         );
     }
     println!("  total cycles (at most): {}", sc.total_cycles());
@@ -168,38 +226,17 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<()> = (|| {
         match cli.cmd {
-            Cmd::Run {
-                file,
-                out,
-                threads: t,
-                quiet,
-                stop_at,
-            } => {
-                let out = out.unwrap_or_else(|| {
-                    PathBuf::from("runs").join(file.file_stem().map(|s| s.to_os_string()).unwrap_or_default())
-                });
-                let opts = RunOptions {
-                    out: out.clone(),
-                    quiet,
-                    stop_at,
-                    threads: threads(t),
-                };
-                report(run::run_file(&file, &opts)?, &out, quiet);
+            Cmd::Run { file, out, exec } => {
+                let stem = file
+                    .file_stem()
+                    .map(|s| s.to_os_string())
+                    .unwrap_or_default();
+                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
+                report(run::run_file(&file, &exec.options(&out))?, &out, exec.quiet);
             }
             Cmd::Check { file } => check(&file)?,
-            Cmd::Resume {
-                dir,
-                threads: t,
-                quiet,
-                stop_at,
-            } => {
-                let opts = RunOptions {
-                    out: dir.clone(),
-                    quiet,
-                    stop_at,
-                    threads: threads(t),
-                };
-                report(run::resume(&dir, &opts)?, &dir, quiet);
+            Cmd::Resume { dir, exec } => {
+                report(run::resume(&dir, &exec.options(&dir))?, &dir, exec.quiet);
             }
             Cmd::Verify { name, json } => {
                 let names: Vec<&str> = if name == "all" {

@@ -225,7 +225,8 @@ impl<D: Dim> NeighborList<D> {
 
     /// Renumber after particles were deleted: pairs with a removed particle are dropped.
     pub fn remap(&mut self, map: &[Option<usize>]) {
-        self.pairs.retain(|p| map[p.i as usize].is_some() && map[p.j as usize].is_some());
+        self.pairs
+            .retain(|p| map[p.i as usize].is_some() && map[p.j as usize].is_some());
         for p in &mut self.pairs {
             p.i = map[p.i as usize].unwrap() as u32;
             p.j = map[p.j as usize].unwrap() as u32;
@@ -272,7 +273,11 @@ mod tests {
 
     #[test]
     fn contact_state_survives_rebuild() {
-        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(0.019, 0.0), Vec2::new(0.5, 0.0)];
+        let pos = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.019, 0.0),
+            Vec2::new(0.5, 0.0),
+        ];
         let r = vec![0.01; 3];
         let mut nl = NeighborList::<D2>::new(0.002);
         nl.build(&pos, &r, 0.0);
@@ -283,7 +288,11 @@ mod tests {
         assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));
         // a bonded pair pulled beyond the cut-off is kept
         nl.pairs[0].state.bond = Some(Box::default());
-        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(0.1, 0.0), Vec2::new(0.5, 0.0)];
+        let far = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.1, 0.0),
+            Vec2::new(0.5, 0.0),
+        ];
         nl.build(&far, &r, 0.0);
         assert_eq!(nl.pairs.len(), 1);
         assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));

@@ -11,18 +11,30 @@ use vtkio::model::*;
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| format!("creating a file in {}", dir.display()))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("creating a file in {}", dir.display()))?;
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
-    tmp.persist(path).with_context(|| format!("writing {}", path.display()))?;
+    tmp.persist(path)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 /// Time-series columns for a world.
 pub fn timeseries_header<D: Dim>(w: &World<D>) -> String {
     let mut h = vec![
-        "cycle", "time_s", "dt_s", "kinetic_energy_J", "strain_energy_J", "damping_work_J", "crack_energy_J",
-        "contacts", "bonds", "cracks_tensile", "cracks_shear", "unbalanced_ratio",
+        "cycle",
+        "time_s",
+        "dt_s",
+        "kinetic_energy_J",
+        "strain_energy_J",
+        "damping_work_J",
+        "crack_energy_J",
+        "contacts",
+        "bonds",
+        "cracks_tensile",
+        "cracks_shear",
+        "unbalanced_ratio",
     ]
     .into_iter()
     .map(String::from)
@@ -53,14 +65,23 @@ pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str) -> String {
     for wall in &w.walls {
         r.push(format!("{:.9e}", wall.stress()));
         let a = wall.box_side.map(|(a, _)| a).unwrap_or(0);
-        r.push(format!("{:.9e}", if wall.box_side.is_some() { wall.point.get(a) } else { wall.point.dot(&wall.normal) }));
+        r.push(format!(
+            "{:.9e}",
+            if wall.box_side.is_some() {
+                wall.point.get(a)
+            } else {
+                wall.point.dot(&wall.normal)
+            }
+        ));
     }
     r.push(stage.to_string());
     r.join(",")
 }
 
 pub fn cracks_csv<D: Dim>(w: &World<D>) -> String {
-    let mut s = String::from("cycle,time_s,x_m,y_m,z_m,nx,ny,nz,type,energy_J,sigma_Pa,tau_Pa,tau_c_Pa,id_i,id_j\n");
+    let mut s = String::from(
+        "cycle,time_s,x_m,y_m,z_m,nx,ny,nz,type,energy_J,sigma_Pa,tau_Pa,tau_c_Pa,id_i,id_j\n",
+    );
     for c in &w.cracks {
         let p = c.pos.to_vec();
         let n = c.normal.to_vec();
@@ -111,7 +132,14 @@ fn vectors(name: &str, data: Vec<f64>) -> Attribute {
     })
 }
 
-fn grid(points: Vec<f64>, conn: Vec<u64>, offsets: Vec<u64>, kind: CellType, point: Vec<Attribute>, cell: Vec<Attribute>) -> Vtk {
+fn grid(
+    points: Vec<f64>,
+    conn: Vec<u64>,
+    offsets: Vec<u64>,
+    kind: CellType,
+    point: Vec<Attribute>,
+    cell: Vec<Attribute>,
+) -> Vtk {
     let n = offsets.len();
     Vtk {
         version: Version::new((1, 0)),
@@ -134,7 +162,8 @@ fn grid(points: Vec<f64>, conn: Vec<u64>, offsets: Vec<u64>, kind: CellType, poi
 
 fn export(vtk: Vtk, path: &Path) -> Result<()> {
     let tmp = path.with_extension("tmp.vtu");
-    vtk.export(&tmp).map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
+    vtk.export(&tmp)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
     std::fs::rename(&tmp, path)?;
     Ok(())
 }
@@ -152,7 +181,11 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
         point3(&p.force[a], &mut force);
         point3(&(p.pos[a] - p.pos0[a]), &mut disp);
     }
-    let spin: Vec<f64> = p.omega.iter().map(|o| if D::N == 2 { o.get(0) } else { o.norm() }).collect();
+    let spin: Vec<f64> = p
+        .omega
+        .iter()
+        .map(|o| if D::N == 2 { o.get(0) } else { o.norm() })
+        .collect();
     let bonds = w.bonds_per_particle();
     let damage = w.damage_per_particle();
     let particles = grid(
@@ -167,7 +200,10 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
             vectors("force", force),
             vectors("displacement", disp),
             scalars("spin", spin),
-            scalars("bonded_neighbours", bonds.iter().map(|&b| b as f64).collect()),
+            scalars(
+                "bonded_neighbours",
+                bonds.iter().map(|&b| b as f64).collect(),
+            ),
             scalars("damage", damage),
         ],
         vec![],
@@ -188,7 +224,10 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
         (1..=nb).map(|k| 2 * k).collect(),
         CellType::Line,
         vec![],
-        vec![scalars("bond_normal_force_N", fnorm), scalars("bond_shear_force_N", fshear)],
+        vec![
+            scalars("bond_normal_force_N", fnorm),
+            scalars("bond_shear_force_N", fshear),
+        ],
     );
     let mut cp = vec![];
     let (mut ctype, mut cen, mut ccyc, mut cnorm) = (vec![], vec![], vec![], vec![]);
@@ -214,7 +253,11 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
         vec![],
     );
     let mut written = vec![];
-    for (name, vtk) in [("particles", particles), ("bonds", bonds_vtk), ("cracks", cracks_vtk)] {
+    for (name, vtk) in [
+        ("particles", particles),
+        ("bonds", bonds_vtk),
+        ("cracks", cracks_vtk),
+    ] {
         let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
         export(vtk, &path)?;
         written.push((name.to_string(), path));
@@ -231,7 +274,9 @@ pub fn write_pvd(dir: &Path, times: &[(u64, f64)]) -> Result<()> {
         for (cycle, t) in times {
             let file = format!("{name}_{cycle:09}.vtu");
             if dir.join(&file).exists() {
-                s += &format!("    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n");
+                s += &format!(
+                    "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"
+                );
             }
         }
         s += "  </Collection>\n</VTKFile>\n";

@@ -188,7 +188,12 @@ mod tests {
     fn retain_maps_indices() {
         let mut p = Particles::<D2>::default();
         for k in 0..5 {
-            p.push(crate::math::Vec2::new(k as f64, 0.0), 0.1, 1.0, MassConvention::Disc);
+            p.push(
+                crate::math::Vec2::new(k as f64, 0.0),
+                0.1,
+                1.0,
+                MassConvention::Disc,
+            );
         }
         let map = p.retain(&[false, true, false, true, false]);
         assert_eq!(map, vec![Some(0), None, Some(1), None, Some(2)]);

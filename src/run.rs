@@ -98,7 +98,8 @@ pub enum Outcome {
 
 /// Start a run of a scenario file into `opts.out`.
 pub fn run_file(file: &Path, opts: &RunOptions) -> Result<Outcome> {
-    let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
     let name = file.display().to_string();
     let sc = Scenario::parse(&text, &name)?;
     match sc.dimension {
@@ -113,16 +114,26 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     for (k, st) in sc.stages.iter().enumerate() {
         for name in st.wall_velocity.keys() {
             if !world.walls.iter().any(|w| &w.name == name) {
-                return Err(sc.err(file, &format!("stage[{k}].wall_velocity.{name}"), "no wall has this name").into());
+                return Err(sc
+                    .err(
+                        file,
+                        &format!("stage[{k}].wall_velocity.{name}"),
+                        "no wall has this name",
+                    )
+                    .into());
             }
         }
     }
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating {}", opts.out.display()))?;
     std::fs::write(opts.out.join("scenario.toml"), text)?;
-    std::fs::write(opts.out.join("timeseries.csv"), output::timeseries_header(&world) + "\n")?;
+    std::fs::write(
+        opts.out.join("timeseries.csv"),
+        output::timeseries_header(&world) + "\n",
+    )?;
     world.prime();
     let state = RunState {
         expansion,
@@ -183,7 +194,10 @@ fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
     bytes.push(D::N as u8);
     bincode::serialize_into(&mut bytes, cp)?;
     output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
-    output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
+    output::write_atomic(
+        &dir.join("cracks.csv"),
+        output::cracks_csv(&cp.world).as_bytes(),
+    )
 }
 
 /// Apply a stage's settings without logging (benchmarks, tests).
@@ -192,7 +206,12 @@ pub fn apply_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec) {
 }
 
 /// Run one stage to its end without any output (benchmark preparation, tests).
-pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage: &StageSpec) -> u64 {
+pub fn run_stage_plain<D: Dim>(
+    sc: &Scenario,
+    w: &mut World<D>,
+    st: &mut RunState,
+    stage: &StageSpec,
+) -> u64 {
     apply_stage(sc, w, stage);
     st.stage_cycle = 0;
     while st.stage_cycle < stage.cycles {
@@ -202,8 +221,12 @@ pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunStat
         w.cycle();
         st.stage_cycle += 1;
         if let Some(r) = stage.stop_ratio {
-            if st.stage_cycle % 50 == 0 && st.expansion.is_none() {
-                let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
+            if st.stage_cycle.is_multiple_of(50) && st.expansion.is_none() {
+                let tol = stage
+                    .servo
+                    .as_ref()
+                    .map(|s| s.tolerance)
+                    .unwrap_or(f64::INFINITY);
                 if w.unbalanced_ratio() <= r && servo_error(w) <= tol {
                     break;
                 }
@@ -216,12 +239,19 @@ pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunStat
 fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: &dyn Fn(String)) {
     if let Some(b) = &stage.install_bonds {
         let n = w.install_bonds(b.gap);
-        log(format!("stage {}: installed {n} parallel bonds (gap ≤ {:e} m)", stage.name, b.gap));
+        log(format!(
+            "stage {}: installed {n} parallel bonds (gap ≤ {:e} m)",
+            stage.name, b.gap
+        ));
     }
     w.params.local_damping = stage.local_damping.unwrap_or(sc.damping.local);
     let base = sc.contact_model("").expect("validated").friction();
     w.model.set_friction(stage.friction.unwrap_or(base));
-    let planes = sc.walls.as_ref().map(|ws| ws.plane.clone()).unwrap_or_default();
+    let planes = sc
+        .walls
+        .as_ref()
+        .map(|ws| ws.plane.clone())
+        .unwrap_or_default();
     for wall in &mut w.walls {
         wall.servo = None;
         wall.vel = planes
@@ -270,7 +300,10 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         );
         b
     };
-    let done_before: u64 = sc.stages[..cp.state.stage.min(sc.stages.len())].iter().map(|s| s.cycles).sum::<u64>()
+    let done_before: u64 = sc.stages[..cp.state.stage.min(sc.stages.len())]
+        .iter()
+        .map(|s| s.cycles)
+        .sum::<u64>()
         + cp.state.stage_cycle;
     bar.set_position(done_before);
     let quiet = opts.quiet;
@@ -279,7 +312,11 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             bar.println(m);
         }
     };
-    let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
+    let mut ts = BufWriter::new(
+        OpenOptions::new()
+            .append(true)
+            .open(out.join("timeseries.csv"))?,
+    );
     let every = sc.output.every;
     while cp.state.stage < sc.stages.len() {
         let stage = &sc.stages[cp.state.stage];
@@ -299,20 +336,24 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             cp.world.cycle();
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
-            if c % every == 0 {
+            if c.is_multiple_of(every) {
                 writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
             }
-            if c % 1000 == 0 {
+            if c.is_multiple_of(1000) {
                 bar.set_position(done_before_stage(sc, &cp.state));
             }
-            if sc.output.vtk_every > 0 && c % sc.output.vtk_every == 0 {
+            if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
                 output::write_vtk(&cp.world, &vtk_dir)?;
                 cp.state.vtk_frames.push((c, cp.world.time));
             }
             if let Some(r) = stage.stop_ratio {
-                if cp.state.stage_cycle % 50 == 0 && cp.state.expansion.is_none() {
+                if cp.state.stage_cycle.is_multiple_of(50) && cp.state.expansion.is_none() {
                     let ratio = cp.world.unbalanced_ratio();
-                    let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
+                    let tol = stage
+                        .servo
+                        .as_ref()
+                        .map(|s| s.tolerance)
+                        .unwrap_or(f64::INFINITY);
                     if ratio <= r && servo_error(&cp.world) <= tol {
                         ended_by = format!("ratio {ratio:.2e} ≤ {r:e}");
                         break;
@@ -320,7 +361,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 }
             }
             let interrupt = opts.stop_at == Some(c);
-            if interrupt || (sc.output.checkpoint_every > 0 && c % sc.output.checkpoint_every == 0) {
+            if interrupt
+                || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every))
+            {
                 ts.flush()?;
                 cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
                 write_checkpoint(cp, out)?;
@@ -331,7 +374,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             }
         }
         let c = cp.world.cycle;
-        if c % every != 0 {
+        if !c.is_multiple_of(every) {
             writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
         }
         log(format!(
@@ -348,7 +391,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 .map(|w| format!(", {} {:.4e} Pa", w.name, w.stress()))
                 .collect::<String>()
         ));
-        cp.state.stages_done.push((stage.name.clone(), cp.state.stage_cycle, ended_by));
+        cp.state
+            .stages_done
+            .push((stage.name.clone(), cp.state.stage_cycle, ended_by));
         output::write_vtk(&cp.world, &vtk_dir)?;
         if cp.state.vtk_frames.last().map(|f| f.0) != Some(c) {
             cp.state.vtk_frames.push((c, cp.world.time));
@@ -365,7 +410,10 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
-    output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
+    output::write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&s)?.as_bytes(),
+    )?;
     Ok(Outcome::Finished(Box::new(s)))
 }
 

@@ -48,7 +48,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("particles.random.diameter", "[min, max] in m"),
     ("particles.random.porosity", "a fraction in (0, 1)"),
     ("particles.random.initial_scale", "a fraction in (0, 1]"),
-    ("contact.model", "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\""),
+    (
+        "contact.model",
+        "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\"",
+    ),
     ("contact.emod", "Pa"),
     ("contact.kratio", "a ratio > 0"),
     ("contact.fric", "a coefficient ≥ 0"),
@@ -65,7 +68,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("contact.pb_mcf", "a factor in [0, 1]"),
     ("contact.youngsModulus", "Pa"),
     ("contact.poissonsRatio", "a ratio in [0, 0.5]"),
-    ("contact.coefficientRestitution", "a coefficient in (0.05, 1]"),
+    (
+        "contact.coefficientRestitution",
+        "a coefficient in (0.05, 1]",
+    ),
     ("contact.coefficientFriction", "a coefficient ≥ 0"),
     ("contact.characteristicVelocity", "m/s"),
     ("contact.coefficientRollingFriction", "a coefficient ≥ 0"),
@@ -79,7 +85,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("timestep.dt", "s"),
     ("walls.box_min", "m, one component per dimension"),
     ("walls.box_max", "m, one component per dimension"),
-    ("walls.open", "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax"),
+    (
+        "walls.open",
+        "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax",
+    ),
     ("walls.plane.name", "a name"),
     ("walls.plane.point", "m"),
     ("walls.plane.normal", "a direction into the domain"),
@@ -88,7 +97,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.cycles", "cycles (an integer ≥ 0)"),
     ("stage.stop_ratio", "a mean unbalanced-force ratio > 0"),
     ("stage.install_bonds.gap", "m"),
-    ("stage.servo.stress", "Pa, compression positive, one per axis"),
+    (
+        "stage.servo.stress",
+        "Pa, compression positive, one per axis",
+    ),
     ("stage.servo.gain", "PFC gain-factor in (0, 1]"),
     ("stage.servo.vmax", "m/s"),
     ("stage.servo.tolerance", "a relative stress error"),
@@ -360,7 +372,11 @@ impl Scenario {
             ScenarioError {
                 file: file.to_string(),
                 unit: unit_of(&path).to_string(),
-                path: if path == "." { "(top level)".into() } else { path },
+                path: if path == "." {
+                    "(top level)".into()
+                } else {
+                    path
+                },
                 message: msg,
             }
         })?;
@@ -385,7 +401,11 @@ impl Scenario {
         }
         let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
             if v.len() != n {
-                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
+                return Err(self.err(
+                    file,
+                    p,
+                    format!("has {} components, the scenario is {n}D", v.len()),
+                ));
             }
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(self.err(file, p, "has a component that is not a finite number"));
@@ -416,7 +436,10 @@ impl Scenario {
             }
             (Some(l), None) => {
                 if l.counts.len() != n {
-                    return e("particles.lattice.counts", format!("has {} entries, the scenario is {n}D", l.counts.len()));
+                    return e(
+                        "particles.lattice.counts",
+                        format!("has {} entries, the scenario is {n}D", l.counts.len()),
+                    );
                 }
                 positive("particles.lattice.spacing", l.spacing)?;
                 positive("particles.lattice.radius", l.radius)?;
@@ -426,7 +449,10 @@ impl Scenario {
                 if l.jitter < 0.0 || 2.0 * (l.radius + l.jitter) > l.spacing {
                     return e(
                         "particles.lattice.jitter",
-                        format!("particles overlap at start: 2(radius + jitter) = {} > spacing", 2.0 * (l.radius + l.jitter)),
+                        format!(
+                            "particles overlap at start: 2(radius + jitter) = {} > spacing",
+                            2.0 * (l.radius + l.jitter)
+                        ),
                     );
                 }
             }
@@ -434,19 +460,28 @@ impl Scenario {
                 len("particles.random.box_min", &r.box_min)?;
                 len("particles.random.box_max", &r.box_max)?;
                 if r.box_min.iter().zip(&r.box_max).any(|(a, b)| b <= a) {
-                    return e("particles.random.box_max", "must exceed box_min in every component".into());
+                    return e(
+                        "particles.random.box_max",
+                        "must exceed box_min in every component".into(),
+                    );
                 }
                 if r.diameter.len() != 2 || r.diameter[0] <= 0.0 || r.diameter[1] < r.diameter[0] {
                     return e(
                         "particles.random.diameter",
-                        format!("must be [min, max] with 0 < min ≤ max, got {:?}", r.diameter),
+                        format!(
+                            "must be [min, max] with 0 < min ≤ max, got {:?}",
+                            r.diameter
+                        ),
                     );
                 }
                 if !(r.porosity > 0.0 && r.porosity < 1.0) {
                     return e("particles.random.porosity", format!("got {}", r.porosity));
                 }
                 if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
-                    return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
+                    return e(
+                        "particles.random.initial_scale",
+                        format!("got {}", r.initial_scale),
+                    );
                 }
             }
         }
@@ -482,7 +517,10 @@ impl Scenario {
                 len(&format!("walls.plane[{k}].point"), &p.point)?;
                 len(&format!("walls.plane[{k}].normal"), &p.normal)?;
                 if p.normal.iter().all(|x| *x == 0.0) {
-                    return e(&format!("walls.plane[{k}].normal"), "is the zero vector".into());
+                    return e(
+                        &format!("walls.plane[{k}].normal"),
+                        "is the zero vector".into(),
+                    );
                 }
                 if let Some(v) = &p.velocity {
                     len(&format!("walls.plane[{k}].velocity"), v)?;
@@ -496,11 +534,20 @@ impl Scenario {
             }
             if let Some(sv) = &s.servo {
                 if sv.stress.len() != n {
-                    return e(&p("servo.stress"), format!("has {} entries, one per axis of the {n}D box", sv.stress.len()));
+                    return e(
+                        &p("servo.stress"),
+                        format!(
+                            "has {} entries, one per axis of the {n}D box",
+                            sv.stress.len()
+                        ),
+                    );
                 }
                 for (a, st) in sv.stress.iter().enumerate() {
                     if !(st.is_finite() && *st >= 0.0) {
-                        return e(&format!("stage[{k}].servo.stress[{a}]"), format!("must be ≥ 0 (compression positive), got {st}"));
+                        return e(
+                            &format!("stage[{k}].servo.stress[{a}]"),
+                            format!("must be ≥ 0 (compression positive), got {st}"),
+                        );
                     }
                 }
                 positive(&p("servo.vmax"), sv.vmax)?;
@@ -508,10 +555,17 @@ impl Scenario {
                     return e(&p("servo.gain"), format!("got {}", sv.gain));
                 }
                 positive(&p("servo.tolerance"), sv.tolerance)?;
-                if self.walls.as_ref().map(|w| w.box_min.is_none() && w.box_max.is_none()).unwrap_or(true)
+                if self
+                    .walls
+                    .as_ref()
+                    .map(|w| w.box_min.is_none() && w.box_max.is_none())
+                    .unwrap_or(true)
                     && self.particles.random.is_none()
                 {
-                    return e(&p("servo"), "servo control needs box walls ([walls] box_min/box_max)".into());
+                    return e(
+                        &p("servo"),
+                        "servo control needs box walls ([walls] box_min/box_max)".into(),
+                    );
                 }
             }
             for (name, v) in &s.wall_velocity {
@@ -523,12 +577,15 @@ impl Scenario {
                 }
             }
             if let Some(f) = s.friction {
-                if !(f >= 0.0) {
+                if f.is_nan() || f < 0.0 {
                     return e(&p("friction"), format!("got {f}"));
                 }
             }
             if s.radius_expansion && self.particles.random.is_none() {
-                return e(&p("radius_expansion"), "needs a [particles.random] specimen".into());
+                return e(
+                    &p("radius_expansion"),
+                    "needs a [particles.random] specimen".into(),
+                );
             }
         }
         if self.output.every == 0 {
@@ -549,8 +606,24 @@ impl Scenario {
             .filter(|(k, val)| !val.is_null() && k.as_str() != "model")
             .map(|(k, _)| k.clone())
             .collect();
-        let linear = ["emod", "kratio", "fric", "dp_nratio", "dp_sratio", "dp_mode", "lin_mode"];
-        let bond = ["pb_emod", "pb_kratio", "pb_ten", "pb_coh", "pb_fa", "pb_rmul", "pb_mcf"];
+        let linear = [
+            "emod",
+            "kratio",
+            "fric",
+            "dp_nratio",
+            "dp_sratio",
+            "dp_mode",
+            "lin_mode",
+        ];
+        let bond = [
+            "pb_emod",
+            "pb_kratio",
+            "pb_ten",
+            "pb_coh",
+            "pb_fa",
+            "pb_rmul",
+            "pb_mcf",
+        ];
         let gran = [
             "youngsModulus",
             "poissonsRatio",
@@ -576,7 +649,11 @@ impl Scenario {
                 return Err(self.err(
                     file,
                     &format!("contact.{k}"),
-                    format!("is not a key of model \"{}\" (its keys: {})", c.model, allowed.join(", ")),
+                    format!(
+                        "is not a key of model \"{}\" (its keys: {})",
+                        c.model,
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
@@ -584,7 +661,9 @@ impl Scenario {
             let path = format!("contact.{name}");
             match v {
                 None => Err(self.err(file, &path, format!("is required by model \"{}\"", c.model))),
-                Some(x) if !x.is_finite() || x < 0.0 => Err(self.err(file, &path, format!("must be ≥ 0, got {x}"))),
+                Some(x) if !x.is_finite() || x < 0.0 => {
+                    Err(self.err(file, &path, format!("must be ≥ 0, got {x}")))
+                }
                 Some(x) => Ok(x),
             }
         };
@@ -642,7 +721,11 @@ impl Scenario {
                 }
                 let e = pos("coefficientRestitution", c.coefficientRestitution)?;
                 if !(e > 0.05 && e <= 1.0) {
-                    return Err(self.err(file, "contact.coefficientRestitution", format!("got {e}")));
+                    return Err(self.err(
+                        file,
+                        "contact.coefficientRestitution",
+                        format!("got {e}"),
+                    ));
                 }
                 let rolling = c.rolling_friction.as_deref().unwrap_or("off");
                 let mu_r = match rolling {
@@ -657,18 +740,32 @@ impl Scenario {
                         0.0
                     }
                     "cdt" => need("coefficientRollingFriction", c.coefficientRollingFriction)?,
-                    r => return Err(self.err(file, "contact.rolling_friction", format!("got \"{r}\""))),
+                    r => {
+                        return Err(self.err(
+                            file,
+                            "contact.rolling_friction",
+                            format!("got \"{r}\""),
+                        ))
+                    }
                 };
                 let vc = if hooke {
                     pos("characteristicVelocity", c.characteristicVelocity)?
                 } else {
                     if c.characteristicVelocity.is_some() {
-                        return Err(self.err(file, "contact.characteristicVelocity", "is a key of model \"hooke\" only"));
+                        return Err(self.err(
+                            file,
+                            "contact.characteristicVelocity",
+                            "is a key of model \"hooke\" only",
+                        ));
                     }
                     0.0
                 };
                 if !hooke && c.ktToKnUser.is_some() {
-                    return Err(self.err(file, "contact.ktToKnUser", "is a key of model \"hooke\" only"));
+                    return Err(self.err(
+                        file,
+                        "contact.ktToKnUser",
+                        "is a key of model \"hooke\" only",
+                    ));
                 }
                 let g = GranularParams {
                     youngsModulus: pos("youngsModulus", c.youngsModulus)?,
@@ -753,7 +850,10 @@ fric = 0.5
 
     #[test]
     fn units_of_indexed_paths() {
-        assert_eq!(unit_of("stage[2].servo.stress[1]"), "Pa, compression positive, one per axis");
+        assert_eq!(
+            unit_of("stage[2].servo.stress[1]"),
+            "Pa, compression positive, one per axis"
+        );
         assert_eq!(unit_of("contact.pb_fa"), "degrees");
     }
 }

@@ -22,7 +22,10 @@ pub fn vec_of<D: Dim>(v: &[f64]) -> D::V {
     D::V::from_slice(v)
 }
 
-pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
+pub fn build<D: Dim>(
+    sc: &Scenario,
+    file: &str,
+) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
     let n = D::N;
     let model = sc.contact_model(file)?;
     let ps = &sc.particles;
@@ -37,19 +40,25 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
         for k in 0..total {
             let mut rem = k;
             let mut x = D::V::zero();
-            for a in 0..n {
-                let c = rem % l.counts[a];
-                rem /= l.counts[a];
-                x.set(a, origin[a] + (c as f64 + 0.5) * l.spacing);
+            for (a, (&count, &o)) in l.counts.iter().zip(&origin).enumerate() {
+                let c = rem % count;
+                rem /= count;
+                x.set(a, o + (c as f64 + 0.5) * l.spacing);
             }
             for a in 0..n {
-                let j = if l.jitter > 0.0 { rng.gen_range(-l.jitter..=l.jitter) } else { 0.0 };
+                let j = if l.jitter > 0.0 {
+                    rng.gen_range(-l.jitter..=l.jitter)
+                } else {
+                    0.0
+                };
                 x.set(a, x.get(a) + j);
             }
             p.push(x, l.radius, ps.density, conv);
         }
         box_lo = origin.clone();
-        box_hi = (0..n).map(|a| origin[a] + l.counts[a] as f64 * l.spacing).collect();
+        box_hi = (0..n)
+            .map(|a| origin[a] + l.counts[a] as f64 * l.spacing)
+            .collect();
     } else {
         let r = ps.random.as_ref().unwrap();
         let (dmin, dmax) = (r.diameter[0], r.diameter[1]);
@@ -59,7 +68,11 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
         let mut solid = 0.0;
         let mut radii = vec![];
         while solid < target {
-            let d = if dmax > dmin { rng.gen_range(dmin..dmax) } else { dmin };
+            let d = if dmax > dmin {
+                rng.gen_range(dmin..dmax)
+            } else {
+                dmin
+            };
             solid += if n == 2 {
                 std::f64::consts::PI / 4.0 * d * d
             } else {
@@ -83,7 +96,11 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
         box_lo = r.box_min.clone();
         box_hi = r.box_max.clone();
     }
-    let gravity = sc.gravity.as_ref().map(|g| vec_of::<D>(g)).unwrap_or(D::V::zero());
+    let gravity = sc
+        .gravity
+        .as_ref()
+        .map(|g| vec_of::<D>(g))
+        .unwrap_or(D::V::zero());
     let timestep = match sc.timestep.mode.as_str() {
         "fixed" => Timestep::Fixed(sc.timestep.dt.unwrap()),
         _ => Timestep::Auto {
@@ -139,7 +156,10 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
                 let path = if w.box_side.is_some() {
                     "walls.box_min".to_string()
                 } else {
-                    format!("walls.plane[{}]", k - world.walls.iter().filter(|w| w.box_side.is_some()).count())
+                    format!(
+                        "walls.plane[{}]",
+                        k - world.walls.iter().filter(|w| w.box_side.is_some()).count()
+                    )
                 };
                 return Err(sc.err(
                     file,

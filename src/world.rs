@@ -21,7 +21,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Timestep {
     /// Δt = safety × min over particles of √(m/k_tran), √(I/k_rot), recomputed every cycle.
-    Auto { safety: f64 },
+    Auto {
+        safety: f64,
+    },
     Fixed(f64),
 }
 
@@ -136,7 +138,12 @@ pub struct World<D: Dim> {
 }
 
 impl<D: Dim> World<D> {
-    pub fn new(particles: Particles<D>, mut model: ContactModel, params: Params<D>, seed: u64) -> Self {
+    pub fn new(
+        particles: Particles<D>,
+        mut model: ContactModel,
+        params: Params<D>,
+        seed: u64,
+    ) -> Self {
         model.prepare();
         let skin = 0.2 * particles.min_radius().max(1e-300);
         let n = particles.len();
@@ -190,7 +197,9 @@ impl<D: Dim> World<D> {
         for i in [argmin(&p.radius), argmin(&p.mass)].into_iter().flatten() {
             let r = p.radius[i];
             let m = p.mass[i];
-            let k = self.model.single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
+            let k = self
+                .model
+                .single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
             let kw = self.model.single_stiffness(D::N, r, m, r, r);
             best = best.min((m / k.max(kw)).sqrt());
             best = best.min((p.inertia[i] / (k.max(kw) * r * r)).sqrt());
@@ -222,7 +231,8 @@ impl<D: Dim> World<D> {
         self.applied_t.resize(n, D::A::zero());
         self.bonds0.resize(n, 0);
         self.damp_work.resize(n, 0.0);
-        self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
+        self.scratch
+            .resize(self.nlist.pairs.len(), PairOut::default());
         self.touching.resize(self.nlist.pairs.len(), false);
     }
 
@@ -303,7 +313,13 @@ impl<D: Dim> World<D> {
         let now = self.bonds_per_particle();
         now.iter()
             .zip(&self.bonds0)
-            .map(|(&b, &b0)| if b0 > 0 { 1.0 - b as f64 / b0 as f64 } else { 0.0 })
+            .map(|(&b, &b0)| {
+                if b0 > 0 {
+                    1.0 - b as f64 / b0 as f64
+                } else {
+                    0.0
+                }
+            })
             .collect()
     }
 
@@ -312,7 +328,11 @@ impl<D: Dim> World<D> {
     fn pair_geom(p: &Particles<D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
         let d = p.pos[j] - p.pos[i];
         let dist = d.norm();
-        let n = if dist > 0.0 { d * (1.0 / dist) } else { D::V::zero() };
+        let n = if dist > 0.0 {
+            d * (1.0 / dist)
+        } else {
+            D::V::zero()
+        };
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let overlap = ri + rj - dist;
         let xc = p.pos[i] + n * (ri - 0.5 * overlap);
@@ -346,7 +366,11 @@ impl<D: Dim> World<D> {
         self.nlist
             .pairs
             .par_iter_mut()
-            .zip(self.scratch.par_iter_mut().zip(self.touching.par_iter_mut()))
+            .zip(
+                self.scratch
+                    .par_iter_mut()
+                    .zip(self.touching.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(2048)
             .for_each(|(k, (pair, (out, touching)))| {
@@ -438,6 +462,30 @@ impl<D: Dim> World<D> {
             });
     }
 
+    /// Geometry of particle `a` against a wall (the wall is body i, with infinite mass and radius).
+    #[inline]
+    fn wall_geom(p: &Particles<D>, w: (&D::V, &D::V, &D::V), a: usize, dt: f64) -> (Geom<D>, D::V) {
+        let (wp, wn, wv) = w;
+        let r = p.radius[a];
+        let overlap = r - (p.pos[a] - *wp).dot(wn);
+        let arm = *wn * (-(r - 0.5 * overlap));
+        let vrel = p.vel[a] + D::cross_av(&p.omega[a], &arm) - *wv;
+        let vn = vrel.dot(wn);
+        let g = Geom {
+            n: *wn,
+            overlap,
+            r_eff: r,
+            m_eff: p.mass[a],
+            r_min: r,
+            l: r,
+            vn,
+            vt: vrel - *wn * vn,
+            wrel: p.omega[a],
+            dt,
+        };
+        (g, arm)
+    }
+
     fn wall_forces(&mut self) {
         let p = &mut self.particles;
         let dt = self.dt;
@@ -447,31 +495,14 @@ impl<D: Dim> World<D> {
             let (wp, wn, wv) = (w.point, w.normal, w.vel);
             for c in &mut w.contacts {
                 let a = c.p as usize;
-                let dist = (p.pos[a] - wp).dot(&wn);
-                let r = p.radius[a];
-                let overlap = r - dist;
-                if overlap <= 0.0 && !c.state.is_live() {
+                let (g, arm) = Self::wall_geom(p, (&wp, &wn, &wv), a, dt);
+                if g.overlap <= 0.0 && !c.state.is_live() {
                     continue;
                 }
-                let n = wn;
-                let arm = n * (-(r - 0.5 * overlap));
-                let vrel = p.vel[a] + D::cross_av(&p.omega[a], &arm) - wv;
-                let vn = vrel.dot(&n);
-                let g = Geom {
-                    n,
-                    overlap,
-                    r_eff: r,
-                    m_eff: p.mass[a],
-                    r_min: r,
-                    l: r,
-                    vn,
-                    vt: vrel - n * vn,
-                    wrel: p.omega[a],
-                    dt,
-                };
+                let r = p.radius[a];
                 // Walls carry no bonds.
                 let (s, _) = self.model.force(&g, &mut c.state);
-                let f = n * s.f_n + s.f_s;
+                let f = wn * s.f_n + s.f_s;
                 p.force[a] += f;
                 p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;
                 self.k_tran[a] += s.k_n.max(s.k_s);
@@ -515,11 +546,16 @@ impl<D: Dim> World<D> {
         let dt = self.dt;
         let alpha = self.params.local_damping;
         let p = &mut self.particles;
-        let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
+        let (mass, inertia, fix, force, torque) =
+            (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
         p.vel
             .par_iter_mut()
             .zip(p.omega.par_iter_mut())
-            .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
+            .zip(
+                self.applied_f
+                    .par_iter_mut()
+                    .zip(self.applied_t.par_iter_mut()),
+            )
             .zip(self.damp_work.par_iter_mut())
             .enumerate()
             .with_min_len(4096)
@@ -537,7 +573,10 @@ impl<D: Dim> World<D> {
                 }
                 if !fix[a].rotation {
                     let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
-                    work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
+                    work += alpha
+                        * (0..D::A::LEN)
+                            .map(|k| (t.get(k) * w.get(k)).abs())
+                            .sum::<f64>();
                     *at = td;
                     *w += td * (0.5 * dt / inertia[a]);
                 } else {
@@ -567,8 +606,16 @@ impl<D: Dim> World<D> {
                 .into_par_iter()
                 .with_min_len(4096)
                 .map(|a| {
-                    let t1 = if kt[a] > 0.0 { (p.mass[a] / kt[a]).sqrt() } else { f64::INFINITY };
-                    let t2 = if kr[a] > 0.0 { (p.inertia[a] / kr[a]).sqrt() } else { f64::INFINITY };
+                    let t1 = if kt[a] > 0.0 {
+                        (p.mass[a] / kt[a]).sqrt()
+                    } else {
+                        f64::INFINITY
+                    };
+                    let t2 = if kr[a] > 0.0 {
+                        (p.inertia[a] / kr[a]).sqrt()
+                    } else {
+                        f64::INFINITY
+                    };
                     t1.min(t2)
                 })
                 .reduce(|| f64::INFINITY, f64::min);
@@ -668,20 +715,7 @@ impl<D: Dim> World<D> {
         }
         for w in &self.walls {
             for c in &w.contacts {
-                let a = c.p as usize;
-                let r = p.radius[a];
-                let g = Geom {
-                    n: w.normal,
-                    overlap: r - w.distance(&p.pos[a]),
-                    r_eff: r,
-                    m_eff: p.mass[a],
-                    r_min: r,
-                    l: r,
-                    vn: 0.0,
-                    vt: D::V::zero(),
-                    wrel: D::A::zero(),
-                    dt: 0.0,
-                };
+                let (g, _) = Self::wall_geom(p, (&w.point, &w.normal, &w.vel), c.p as usize, 0.0);
                 if g.overlap > 0.0 || c.state.is_live() {
                     e += self.model.energy(&g, &c.state);
                 }
@@ -716,7 +750,11 @@ impl<D: Dim> World<D> {
             .filter(|(o, &t)| t && o.k_tran > 0.0)
             .fold((0.0, 0usize), |(s, c), (o, _)| (s + o.f.norm(), c + 1));
         if cnt == 0 || sum == 0.0 {
-            return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
+            return if mean_unbal == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
         }
         mean_unbal / (sum / cnt as f64)
     }

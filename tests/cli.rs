@@ -59,7 +59,14 @@ fn fails_with(text: &str, needles: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "bad.toml", text);
     let out_dir = dir.path().join("out");
-    let o = seepdem().arg("run").arg(&f).arg("--out").arg(&out_dir).arg("--quiet").output().unwrap();
+    let o = seepdem()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "stderr: {err}");
     for n in needles {
@@ -70,34 +77,52 @@ fn fails_with(text: &str, needles: &[&str]) {
 
 #[test]
 fn unknown_key_exits_2_and_names_it() {
-    fails_with(&SMALL.replace("pb_fa = 40.0", "pb_fa = 40.0\npb_fricton = 1.0"), &["pb_fricton"]);
+    fails_with(
+        &SMALL.replace("pb_fa = 40.0", "pb_fa = 40.0\npb_fricton = 1.0"),
+        &["pb_fricton"],
+    );
 }
 
 #[test]
 fn wrong_type_names_key_path_and_unit() {
-    fails_with(&SMALL.replace("pb_ten = 6e6", "pb_ten = \"6 MPa\""), &["contact.pb_ten", "Pa"]);
+    fails_with(
+        &SMALL.replace("pb_ten = 6e6", "pb_ten = \"6 MPa\""),
+        &["contact.pb_ten", "Pa"],
+    );
 }
 
 #[test]
 fn missing_key_is_named() {
-    fails_with(&SMALL.replace("pb_coh = 3e6\n", ""), &["contact.pb_coh", "required"]);
+    fails_with(
+        &SMALL.replace("pb_coh = 3e6\n", ""),
+        &["contact.pb_coh", "required"],
+    );
 }
 
 #[test]
 fn negative_radius_is_refused() {
-    let t = SMALL.replace("diameter = [3.0e-4, 4.8e-4]", "diameter = [-3.0e-4, 4.8e-4]");
+    let t = SMALL.replace(
+        "diameter = [3.0e-4, 4.8e-4]",
+        "diameter = [-3.0e-4, 4.8e-4]",
+    );
     fails_with(&t, &["particles.random.diameter", "m"]);
 }
 
 #[test]
 fn unstable_timestep_is_refused() {
-    let t = SMALL.replace("[walls]", "[timestep]\nmode = \"fixed\"\ndt = 1e-5\n[walls]");
+    let t = SMALL.replace(
+        "[walls]",
+        "[timestep]\nmode = \"fixed\"\ndt = 1e-5\n[walls]",
+    );
     fails_with(&t, &["timestep.dt", "unstable"]);
 }
 
 #[test]
 fn walls_that_do_not_enclose_the_particles_are_refused() {
-    let t = SMALL.replace("[walls]", "[walls]\nbox_min = [0.001, 0.0]\nbox_max = [0.005, 0.005]");
+    let t = SMALL.replace(
+        "[walls]",
+        "[walls]\nbox_min = [0.001, 0.0]\nbox_max = [0.005, 0.005]",
+    );
     fails_with(&t, &["walls", "does not enclose"]);
 }
 
@@ -108,7 +133,12 @@ fn check_prints_derived_values() {
     let o = seepdem().arg("check").arg(&f).output().unwrap();
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
-    for n in ["particles:", "critical timestep", "wall xmin", "stage[2] confine"] {
+    for n in [
+        "particles:",
+        "critical timestep",
+        "wall xmin",
+        "stage[2] confine",
+    ] {
         assert!(s.contains(n), "{n} not in {s}");
     }
 }
@@ -118,9 +148,28 @@ fn run_writes_every_output_and_resume_matches() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "ok.toml", SMALL);
     let full = dir.path().join("full");
-    let o = seepdem().args(["run", f.to_str().unwrap(), "--out", full.to_str().unwrap(), "--quiet", "--threads", "2"]).output().unwrap();
+    let o = seepdem()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            full.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "2",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for name in ["summary.json", "timeseries.csv", "cracks.csv", "checkpoint.bin", "vtk/particles.pvd", "vtk/bonds.pvd", "vtk/cracks.pvd"] {
+    for name in [
+        "summary.json",
+        "timeseries.csv",
+        "cracks.csv",
+        "checkpoint.bin",
+        "vtk/particles.pvd",
+        "vtk/bonds.pvd",
+        "vtk/cracks.pvd",
+    ] {
         assert!(full.join(name).exists(), "{name} missing");
     }
     let ts = std::fs::read_to_string(full.join("timeseries.csv")).unwrap();
@@ -128,23 +177,51 @@ fn run_writes_every_output_and_resume_matches() {
     assert!(ts.lines().count() > 20);
     let pvd = std::fs::read_to_string(full.join("vtk/particles.pvd")).unwrap();
     assert!(pvd.contains("particles_000001000.vtu"));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(full.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(full.join("summary.json")).unwrap()).unwrap();
     assert!(s["bonds_installed"].as_u64().unwrap() > 50);
     // interrupted at 2200, resumed with 1 thread: same final state, same time series
     let part = dir.path().join("part");
-    let o = seepdem().args(["run", f.to_str().unwrap(), "--out", part.to_str().unwrap(), "--quiet", "--stop-at", "2200"]).output().unwrap();
+    let o = seepdem()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            part.to_str().unwrap(),
+            "--quiet",
+            "--stop-at",
+            "2200",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success());
     assert!(!part.join("summary.json").exists());
-    let o = seepdem().args(["resume", part.to_str().unwrap(), "--quiet", "--threads", "1"]).output().unwrap();
+    let o = seepdem()
+        .args([
+            "resume",
+            part.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["state_hash"], r["state_hash"]);
-    assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+    assert_eq!(
+        ts,
+        std::fs::read_to_string(part.join("timeseries.csv")).unwrap()
+    );
 }
 
 #[test]
 fn verify_json_is_one_line_with_the_keys() {
-    let o = seepdem().args(["verify", "bond-tension", "--json"]).output().unwrap();
+    let o = seepdem()
+        .args(["verify", "bond-tension", "--json"])
+        .output()
+        .unwrap();
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
     assert_eq!(s.trim().lines().count(), 1);
@@ -165,8 +242,12 @@ fn resume_of_a_folder_without_checkpoint_says_so() {
 
 #[test]
 fn readme_documents_every_scenario_key() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     for (key, _) in seepdem::scenario::UNITS {
-        assert!(readme.contains(&format!("`{key}`")), "README lacks the key `{key}`");
+        assert!(
+            readme.contains(&format!("`{key}`")),
+            "README lacks the key `{key}`"
+        );
     }
 }

@@ -30,7 +30,11 @@ pub struct GranularParams {
 impl GranularParams {
     /// Fill the derived constants once, so the contact kernel does no logarithms or divisions.
     pub fn prepare(&mut self) {
-        self.derived = [self.y_star(), self.g_star(), -2.0 * (5.0f64 / 6.0).sqrt() * self.beta()];
+        self.derived = [
+            self.y_star(),
+            self.g_star(),
+            -2.0 * (5.0f64 / 6.0).sqrt() * self.beta(),
+        ];
     }
 
     /// Y* for two particles of the same material: 1/Y* = 2(1−ν²)/Y.
@@ -108,12 +112,10 @@ pub fn rolling_cdt<D: Dim>(p: &GranularParams, kn: f64, g: &Geom<D>, out: &mut S
 }
 
 /// Contact with given (k_n, k_t, γ_n, γ_t): the shared body of `hertz` and `hooke`.
+/// `k` = (k_n, k_t, γ_n, γ_t).
 pub fn spring_dashpot<D: Dim>(
     p: &GranularParams,
-    kn: f64,
-    kt: f64,
-    gn: f64,
-    gt: f64,
+    [kn, kt, gn, gt]: [f64; 4],
     g: &Geom<D>,
     st: &mut PairState<D>,
     out: &mut StyleOut<D>,
@@ -128,8 +130,19 @@ pub fn spring_dashpot<D: Dim>(
     rolling_cdt(p, kn, g, out);
 }
 
-/// Reset the history of a contact that has opened.
-pub fn open<D: Dim>(st: &mut PairState<D>) {
-    st.fs = D::V::zero();
-    st.active = false;
+/// A granular style's whole contact: open contacts lose their history; touching ones get the spring–dashpot
+/// with the style's coefficients `k()` = (k_n, k_t, γ_n, γ_t).
+pub fn contact<D: Dim>(
+    p: &GranularParams,
+    g: &Geom<D>,
+    st: &mut PairState<D>,
+    out: &mut StyleOut<D>,
+    k: impl FnOnce() -> [f64; 4],
+) {
+    if g.overlap <= 0.0 {
+        st.fs = D::V::zero();
+        st.active = false;
+        return;
+    }
+    spring_dashpot(p, k(), g, st, out);
 }

@@ -63,7 +63,11 @@ pub fn force<D: Dim>(p: &LinearParams, g: &Geom<D>, st: &mut PairState<D>, out: 
     let limit = p.fric * fnl;
     let slipping = fs_mag > limit;
     if slipping {
-        fs = if fs_mag > 0.0 { fs * (limit / fs_mag) } else { D::V::zero() };
+        fs = if fs_mag > 0.0 {
+            fs * (limit / fs_mag)
+        } else {
+            D::V::zero()
+        };
     }
     st.fn_lin = fnl;
     st.fs = fs;

@@ -89,7 +89,12 @@ impl PbondParams {
         let (rb, a, i, j) = section(D::N, self.pb_rmul, r_min);
         let sigma_avg = -b.f_n / a;
         let sigma = sigma_avg + self.pb_mcf * b.m_b.norm() * rb / i;
-        let tau = b.f_s.norm() / a + if j > 0.0 { self.pb_mcf * b.m_t.abs() * rb / j } else { 0.0 };
+        let tau = b.f_s.norm() / a
+            + if j > 0.0 {
+                self.pb_mcf * b.m_t.abs() * rb / j
+            } else {
+                0.0
+            };
         let tan = self.pb_fa.to_radians().tan();
         let tau_c = if sigma_avg <= self.pb_ten {
             self.pb_coh - sigma_avg * tan

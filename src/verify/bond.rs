@@ -98,7 +98,12 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
     }
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
     let f = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_n;
-    checks.push(Check::relative(format!("{}D normal stiffness k̄nĀ", D::N), -f / stretch, kna, 0.001));
+    checks.push(Check::relative(
+        format!("{}D normal stiffness k̄nĀ", D::N),
+        -f / stretch,
+        kna,
+        0.001,
+    ));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
     let c = &w.cracks[0];
@@ -108,7 +113,10 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
         b.pb_ten,
         0.005,
     ));
-    checks.push(Check::boolean(format!("{}D crack type is tensile", D::N), c.tensile));
+    checks.push(Check::boolean(
+        format!("{}D crack type is tensile", D::N),
+        c.tensile,
+    ));
     checks.push(Check::relative(
         format!("{}D released energy ½F²/(k̄nĀ)", D::N),
         c.energy,
@@ -123,7 +131,10 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
     checks.push(Check::relative(
-        format!("{}D Table 1 (φ̄ = 40°): tensile stress at break vs c̄/tan φ̄", D::N),
+        format!(
+            "{}D Table 1 (φ̄ = 40°): tensile stress at break vs c̄/tan φ̄",
+            D::N
+        ),
         kna * stretch / a,
         b.pb_coh / b.pb_fa.to_radians().tan(),
         0.005,
@@ -150,7 +161,12 @@ fn shear<D: Dim>(checks: &mut Vec<Check>) {
     }
     w.particles.vel[1].set(0, 0.0);
     let f_pre = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_n;
-    checks.push(Check::relative(format!("{}D preload σ0", D::N), f_pre / a, sigma0, 0.001));
+    checks.push(Check::relative(
+        format!("{}D preload σ0", D::N),
+        f_pre / a,
+        sigma0,
+        0.001,
+    ));
     let y0 = w.particles.pos[1].get(1);
     let v = 2e-2;
     w.particles.vel[1].set(1, v);
@@ -159,18 +175,29 @@ fn shear<D: Dim>(checks: &mut Vec<Check>) {
     }
     let s = w.particles.pos[1].get(1) - y0;
     let fs = w.nlist.pairs[0].state.bond.as_ref().unwrap().f_s.norm();
-    checks.push(Check::relative(format!("{}D shear stiffness k̄sĀ", D::N), fs / s, ks * a, 0.001));
+    checks.push(Check::relative(
+        format!("{}D shear stiffness k̄sĀ", D::N),
+        fs / s,
+        ks * a,
+        0.001,
+    ));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let s = w.particles.pos[1].get(1) - y0;
     let c = &w.cracks[0];
     let tau_c = b.pb_coh + sigma0 * b.pb_fa.to_radians().tan();
     checks.push(Check::relative(
-        format!("{}D shear strength k̄s·s at break vs pb_coh − σ tan pb_fa", D::N),
+        format!(
+            "{}D shear strength k̄s·s at break vs pb_coh − σ tan pb_fa",
+            D::N
+        ),
         ks * s,
         tau_c,
         0.005,
     ));
-    checks.push(Check::boolean(format!("{}D crack type is shear", D::N), !c.tensile));
+    checks.push(Check::boolean(
+        format!("{}D crack type is shear", D::N),
+        !c.tensile,
+    ));
 }
 
 fn bending<D: Dim>(checks: &mut Vec<Check>, mcf: f64) {
@@ -189,7 +216,12 @@ fn bending<D: Dim>(checks: &mut Vec<Check>, mcf: f64) {
     }
     let theta = 2.0 * omega * w.time;
     let m = w.nlist.pairs[0].state.bond.as_ref().unwrap().m_b.norm();
-    checks.push(Check::relative(format!("{}D β̄={mcf} bending stiffness k̄nĪ", D::N), m / theta, kni, 0.001));
+    checks.push(Check::relative(
+        format!("{}D β̄={mcf} bending stiffness k̄nĪ", D::N),
+        m / theta,
+        kni,
+        0.001,
+    ));
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let theta = 2.0 * omega * w.time;
     let c = &w.cracks[0];
@@ -199,7 +231,10 @@ fn bending<D: Dim>(checks: &mut Vec<Check>, mcf: f64) {
         b.pb_ten * i / (mcf * rb),
         0.005,
     ));
-    checks.push(Check::boolean(format!("{}D β̄={mcf} crack type is tensile", D::N), c.tensile));
+    checks.push(Check::boolean(
+        format!("{}D β̄={mcf} crack type is tensile", D::N),
+        c.tensile,
+    ));
 }
 
 pub fn tension_report() -> Report {

@@ -20,7 +20,11 @@ pub fn gas(cycles: u64) -> (f64, f64, f64) {
         let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
         let x = Vec3::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5) * spacing;
         let a = p.push(x, r, 2500.0, MassConvention::Sphere);
-        p.vel[a] = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+        p.vel[a] = Vec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
     }
     let mut g = super::collision::material(1.0);
     g.coefficientFriction = 0.0;
@@ -64,8 +68,16 @@ pub fn report() -> Report {
     Report::new(
         "energy",
         vec![
-            Check::bound("relative energy drift |E_end − E_0|/E_0 after 100,000 cycles".into(), drift, 1e-4),
-            Check::bound("largest relative energy error sampled every 1,000 cycles".into(), worst, 1e-4),
+            Check::bound(
+                "relative energy drift |E_end − E_0|/E_0 after 100,000 cycles".into(),
+                drift,
+                1e-4,
+            ),
+            Check::bound(
+                "largest relative energy error sampled every 1,000 cycles".into(),
+                worst,
+                1e-4,
+            ),
         ],
     )
 }

@@ -8,8 +8,11 @@ use crate::scenario::Scenario;
 use crate::setup;
 
 pub fn small_specimen(size: f64) -> Scenario {
-    let mut sc = Scenario::parse(include_str!("../../examples/biaxial2d.toml"), "examples/biaxial2d.toml")
-        .expect("example parses");
+    let mut sc = Scenario::parse(
+        include_str!("../../examples/biaxial2d.toml"),
+        "examples/biaxial2d.toml",
+    )
+    .expect("example parses");
     sc.particles.random.as_mut().unwrap().box_max = vec![size, size];
     sc
 }
@@ -28,7 +31,12 @@ pub fn report() -> Report {
     let targets = [1e6, 1e6, 3e6, 3e6];
     let mut checks = vec![];
     for (wall, t) in w.walls.iter().zip(targets) {
-        checks.push(Check::relative(format!("wall {} stress reached", wall.name), wall.stress(), t, 0.01));
+        checks.push(Check::relative(
+            format!("wall {} stress reached", wall.name),
+            wall.stress(),
+            t,
+            0.01,
+        ));
     }
     // hold
     let mut worst = [0.0f64; 4];
@@ -40,11 +48,17 @@ pub fn report() -> Report {
     }
     for (k, wall) in w.walls.iter().enumerate() {
         checks.push(Check::bound(
-            format!("wall {} largest relative stress error over 5,000 held cycles", wall.name),
+            format!(
+                "wall {} largest relative stress error over 5,000 held cycles",
+                wall.name
+            ),
             worst[k],
             0.01,
         ));
     }
-    checks.push(Check::boolean("bonds were installed".into(), w.bond_count() > w.particles.len()));
+    checks.push(Check::boolean(
+        "bonds were installed".into(),
+        w.bond_count() > w.particles.len(),
+    ));
     Report::new("servo", checks)
 }
