@@ -77,9 +77,10 @@ pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
         + size_of::<f64>() // damping work
         + 2 * size_of::<u32>() // id, bonds0
         + 2
-        + size_of::<u32>(); // fixity, adj_start
+        + 2 * size_of::<u32>(); // fixity, i_start, j_start
     let pairs = w.nlist.pairs.capacity() * size_of::<crate::neighbor::Pair<D>>()
-        + w.nlist.adj.capacity() * size_of::<u32>()
+        + w.nlist.j_adj.capacity() * size_of::<u32>()
+        + w.touching.capacity()
         + w.scratch.capacity() * size_of::<crate::world::PairOut<D>>();
     // Each intact bond lives on the heap: its state plus the allocator's header (16 bytes on glibc).
     let bonds = w.bond_count() * (size_of::<crate::contact::pbond::BondState<D>>() + 16);

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod contact;
 pub mod math;
+pub mod measure;
 pub mod neighbor;
 pub mod output;
 pub mod particles;

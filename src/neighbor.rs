@@ -25,10 +25,12 @@ pub struct NeighborList<D: Dim> {
     /// Positions at the last build.
     pub ref_pos: Vec<D::V>,
     pub builds: u64,
-    /// Per-particle adjacency (CSR) into `pairs`: entry = pair index · 2 + side (0: particle is i, 1: it is j),
-    /// in increasing pair order, so that gathers sum in a fixed order for any thread count.
-    pub adj_start: Vec<u32>,
-    pub adj: Vec<u32>,
+    /// Pairs whose first particle is a: `i_start[a]..i_start[a + 1]` (the list is sorted by i).
+    pub i_start: Vec<u32>,
+    /// Pairs whose second particle is b: `j_adj[j_start[b]..j_start[b + 1]]`, in increasing pair order, so that
+    /// gathers sum in a fixed order for any thread count.
+    pub j_start: Vec<u32>,
+    pub j_adj: Vec<u32>,
 }
 
 impl<D: Dim> NeighborList<D> {
@@ -38,8 +40,9 @@ impl<D: Dim> NeighborList<D> {
             pairs: vec![],
             ref_pos: vec![],
             builds: 0,
-            adj_start: vec![0],
-            adj: vec![],
+            i_start: vec![0],
+            j_start: vec![0],
+            j_adj: vec![],
         }
     }
 
@@ -201,24 +204,24 @@ impl<D: Dim> NeighborList<D> {
     }
 
     pub fn build_adjacency(&mut self, n: usize) {
-        self.adj_start.clear();
-        self.adj_start.resize(n + 1, 0);
+        for v in [&mut self.i_start, &mut self.j_start] {
+            v.clear();
+            v.resize(n + 1, 0);
+        }
         for p in &self.pairs {
-            self.adj_start[p.i as usize + 1] += 1;
-            self.adj_start[p.j as usize + 1] += 1;
+            self.i_start[p.i as usize + 1] += 1;
+            self.j_start[p.j as usize + 1] += 1;
         }
         for k in 0..n {
-            self.adj_start[k + 1] += self.adj_start[k];
+            self.i_start[k + 1] += self.i_start[k];
+            self.j_start[k + 1] += self.j_start[k];
         }
-        let mut fill: Vec<u32> = self.adj_start[..n].to_vec();
-        self.adj.clear();
-        self.adj.resize(2 * self.pairs.len(), 0);
+        let mut fill: Vec<u32> = self.j_start[..n].to_vec();
+        self.j_adj.clear();
+        self.j_adj.resize(self.pairs.len(), 0);
         for (k, p) in self.pairs.iter().enumerate() {
-            let i = p.i as usize;
-            self.adj[fill[i] as usize] = (k as u32) << 1;
-            fill[i] += 1;
             let j = p.j as usize;
-            self.adj[fill[j] as usize] = ((k as u32) << 1) | 1;
+            self.j_adj[fill[j] as usize] = k as u32;
             fill[j] += 1;
         }
     }
@@ -267,8 +270,12 @@ mod tests {
         nl.build(&pos, &r, 0.0);
         let got: Vec<(u32, u32)> = nl.pairs.iter().map(|p| (p.i, p.j)).collect();
         assert_eq!(got, brute(&pos, &r, 0.005));
-        // adjacency lists each pair twice
-        assert_eq!(nl.adj.len(), 2 * got.len());
+        // each pair is listed once under its first and once under its second particle
+        assert_eq!(nl.j_adj.len(), got.len());
+        assert_eq!(*nl.i_start.last().unwrap() as usize, got.len());
+        for (a, w) in nl.i_start.windows(2).enumerate() {
+            assert!(nl.pairs[w[0] as usize..w[1] as usize].iter().all(|p| p.i as usize == a));
+        }
     }
 
     #[test]

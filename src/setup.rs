@@ -80,17 +80,30 @@ pub fn build<D: Dim>(
             };
             radii.push(0.5 * d);
         }
-        for &rad in &radii {
-            let mut x = D::V::zero();
-            for a in 0..n {
-                let lo = r.box_min[a] + rad * r.initial_scale;
-                let hi = r.box_max[a] - rad * r.initial_scale;
-                x.set(a, rng.gen_range(lo..hi));
-            }
-            p.push(x, rad * r.initial_scale, ps.density, conv);
+        let mut placed: Vec<(D::V, f64)> = radii
+            .iter()
+            .map(|&rad| {
+                let mut x = D::V::zero();
+                for a in 0..n {
+                    let lo = r.box_min[a] + rad * r.initial_scale;
+                    let hi = r.box_max[a] - rad * r.initial_scale;
+                    x.set(a, rng.gen_range(lo..hi));
+                }
+                (x, rad)
+            })
+            .collect();
+        // Number particles in spatial order (rows of cells one largest diameter high, as a lattice is), so that
+        // neighbours are close in memory: the pair kernel then reads particle data from cache.
+        let h = dmax;
+        let key = |x: &D::V| -> Vec<i64> {
+            (0..n).rev().map(|a| ((x.get(a) - r.box_min[a]) / h).floor() as i64).collect()
+        };
+        placed.sort_by(|a, b| key(&a.0).cmp(&key(&b.0)).then(a.0.get(0).total_cmp(&b.0.get(0))));
+        for (x, rad) in &placed {
+            p.push(*x, rad * r.initial_scale, ps.density, conv);
         }
         expansion = Some(Expansion {
-            final_radius: radii,
+            final_radius: placed.iter().map(|p| p.1).collect(),
             initial_scale: r.initial_scale,
         });
         box_lo = r.box_min.clone();

@@ -2,8 +2,10 @@
 //!
 //! 1. `kick_drift`: v += F/m·Δt/2, x += v·Δt (velocity Verlet, as LIGGGHTS `nve/sphere`); walls move;
 //! 2. `update_neighbors`: rebuild the Verlet list when the travel since the last build exceeds skin/2;
-//! 3. `pair_forces`: every pair in parallel, each writing only its own state and output slot;
-//! 4. `gather`: per particle, in the fixed adjacency order (identical sums for any thread count);
+//! 3. `pair_forces`: each particle walks its own pairs (i < j) in parallel, updating their states, summing its own
+//!    share and leaving the second particle's share in the pair's slot;
+//! 4. `gather`: each particle adds its shares as second particle, in pair order (identical sums for any thread
+//!    count);
 //! 5. `wall_forces`: wall contacts, serially in particle order;
 //! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
 //! 7. `servo`: box walls towards their target stress; then the next critical timestep.
@@ -60,9 +62,8 @@ pub struct Crack<D: Dim> {
 /// scale the servo gain: single precision is plenty and keeps the scratch small.
 #[derive(Copy, Clone, Debug)]
 pub struct PairOut<D: Dim> {
-    /// Force on j (i gets −f).
+    /// Force and moment on j (i's share is summed directly by the kernel).
     pub f: D::V,
-    pub t_i: D::A,
     pub t_j: D::A,
     pub k_tran: f32,
     pub k_s: f32,
@@ -73,7 +74,6 @@ impl<D: Dim> Default for PairOut<D> {
     fn default() -> Self {
         Self {
             f: D::V::zero(),
-            t_i: D::A::zero(),
             t_j: D::A::zero(),
             k_tran: 0.0,
             k_s: 0.0,
@@ -325,7 +325,7 @@ impl<D: Dim> World<D> {
 
     /// Geometry of pair (i, j) from particle state.
     #[inline]
-    fn pair_geom(p: &Particles<D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
+    fn pair_geom(p: &Kin<'_, D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
         let d = p.pos[j] - p.pos[i];
         let dist = d.norm();
         let n = if dist > 0.0 {
@@ -358,43 +358,88 @@ impl<D: Dim> World<D> {
         (g, xc, arm_i, arm_j)
     }
 
+    /// Pair forces fused with the first particle's sum: each particle walks its own pairs (i < j), adds i's share
+    /// (and its body forces) directly, and leaves j's share in the pair's slot for `gather`.
     fn pair_forces(&mut self) {
-        let p = &self.particles;
+        let Particles {
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+            id,
+            force,
+            torque,
+            ext_force,
+            ..
+        } = &mut self.particles;
+        let kin = Kin {
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+        };
         let model = &self.model;
         let dt = self.dt;
+        let g = self.params.gravity;
         let breaks = &self.breaks;
-        self.nlist
-            .pairs
+        let i_start = &self.nlist.i_start;
+        assert_eq!(self.scratch.len(), self.nlist.pairs.len());
+        assert_eq!(self.touching.len(), self.nlist.pairs.len());
+        assert_eq!(i_start.len(), force.len() + 1);
+        let pairs = Shared(self.nlist.pairs.as_mut_ptr());
+        let slots = Shared(self.scratch.as_mut_ptr());
+        let touch = Shared(self.touching.as_mut_ptr());
+        force
             .par_iter_mut()
-            .zip(
-                self.scratch
-                    .par_iter_mut()
-                    .zip(self.touching.par_iter_mut()),
-            )
+            .zip(torque.par_iter_mut())
+            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
             .enumerate()
-            .with_min_len(2048)
-            .for_each(|(k, (pair, (out, touching)))| {
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                let reach = p.radius[i] + p.radius[j];
-                if !pair.state.is_live() && (p.pos[j] - p.pos[i]).norm_sq() >= reach * reach {
-                    *touching = false;
-                    return;
+            .with_min_len(1024)
+            .for_each(|(i, ((fi, ti), (kti, kri)))| {
+                let (pairs, slots, touch) = (pairs, slots, touch);
+                let mut fa = ext_force[i] + g * kin.mass[i];
+                let mut ta = D::A::zero();
+                let (mut k1, mut k2) = (0.0f64, 0.0f64);
+                let r2 = kin.radius[i] * kin.radius[i];
+                for k in i_start[i] as usize..i_start[i + 1] as usize {
+                    // SAFETY: pairs i_start[i]..i_start[i+1] belong to particle i alone (the list is sorted by i,
+                    // the three arrays have the list's length, checked above), and each i is visited by exactly
+                    // one call: no two threads touch the same slot.
+                    let (pair, out, touching) =
+                        unsafe { (&mut *pairs.0.add(k), &mut *slots.0.add(k), &mut *touch.0.add(k)) };
+                    let j = pair.j as usize;
+                    let reach = kin.radius[i] + kin.radius[j];
+                    let d: D::V = kin.pos[j] - kin.pos[i];
+                    if !pair.state.is_live() && d.norm_sq() >= reach * reach {
+                        *touching = false;
+                        continue;
+                    }
+                    *touching = true;
+                    let (geo, xc, arm_i, arm_j) = Self::pair_geom(&kin, i, j, dt);
+                    let (s, broke): (StyleOut<D>, _) = model.force(&geo, &mut pair.state);
+                    let f = geo.n * s.f_n + s.f_s;
+                    let kt = s.k_n.max(s.k_s);
+                    fa -= f;
+                    ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
+                    k1 += kt;
+                    k2 += s.k_s * r2 + s.k_rot;
+                    *out = PairOut {
+                        f,
+                        t_j: D::cross_vv(&arm_j, &f) + s.m_j,
+                        k_tran: kt as f32,
+                        k_s: s.k_s as f32,
+                        k_rot: s.k_rot as f32,
+                    };
+                    if let Some(b) = broke {
+                        breaks.lock().unwrap().push((k, b, xc));
+                    }
                 }
-                *touching = true;
-                let (g, xc, arm_i, arm_j) = Self::pair_geom(p, i, j, dt);
-                let (s, broke): (StyleOut<D>, _) = model.force(&g, &mut pair.state);
-                let f = g.n * s.f_n + s.f_s;
-                *out = PairOut {
-                    f,
-                    t_i: D::cross_vv(&arm_i, &(-f)) - s.m_j,
-                    t_j: D::cross_vv(&arm_j, &f) + s.m_j,
-                    k_tran: s.k_n.max(s.k_s) as f32,
-                    k_s: s.k_s as f32,
-                    k_rot: s.k_rot as f32,
-                };
-                if let Some(b) = broke {
-                    breaks.lock().unwrap().push((k, b, xc));
-                }
+                *fi = fa;
+                *ti = ta;
+                *kti = k1;
+                *kri = k2;
             });
         // Crack events, in pair order whatever the thread count.
         let mut found = std::mem::take(&mut *self.breaks.lock().unwrap());
@@ -402,7 +447,7 @@ impl<D: Dim> World<D> {
         for &(k, b, xc) in &found {
             let pair = &self.nlist.pairs[k];
             let (i, j) = (pair.i as usize, pair.j as usize);
-            let d = p.pos[j] - p.pos[i];
+            let d = kin.pos[j] - kin.pos[i];
             self.cracks.push(Crack {
                 cycle: self.cycle,
                 time: self.time,
@@ -410,8 +455,8 @@ impl<D: Dim> World<D> {
                 normal: d * (1.0 / d.norm()),
                 tensile: b.tensile,
                 energy: b.energy,
-                id_i: p.id[i],
-                id_j: p.id[j],
+                id_i: id[i],
+                id_j: id[j],
                 sigma: b.sigma,
                 tau: b.tau,
                 tau_c: b.tau_c,
@@ -423,42 +468,31 @@ impl<D: Dim> World<D> {
         *self.breaks.lock().unwrap() = found;
     }
 
+    /// Add each particle's share as the second particle of its pairs, in pair order.
     fn gather(&mut self) {
         let p = &mut self.particles;
         let nl = &self.nlist;
         let scratch = &self.scratch;
         let touching = &self.touching;
-        let g = self.params.gravity;
+        let radius = &p.radius;
         p.force
             .par_iter_mut()
             .zip(p.torque.par_iter_mut())
             .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
             .enumerate()
             .with_min_len(2048)
-            .for_each(|(a, ((f, t), (kt, kr)))| {
-                let mut fa = p.ext_force[a] + g * p.mass[a];
-                let mut ta = D::A::zero();
-                let (mut k1, mut k2) = (0.0, 0.0);
-                let r2 = p.radius[a] * p.radius[a];
-                for &e in &nl.adj[nl.adj_start[a] as usize..nl.adj_start[a + 1] as usize] {
-                    if !touching[(e >> 1) as usize] {
+            .for_each(|(b, ((f, t), (kt, kr)))| {
+                let r2 = radius[b] * radius[b];
+                for &k in &nl.j_adj[nl.j_start[b] as usize..nl.j_start[b + 1] as usize] {
+                    if !touching[k as usize] {
                         continue;
                     }
-                    let o = &scratch[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        fa -= o.f;
-                        ta += o.t_i;
-                    } else {
-                        fa += o.f;
-                        ta += o.t_j;
-                    }
-                    k1 += o.k_tran as f64;
-                    k2 += o.k_s as f64 * r2 + o.k_rot as f64;
+                    let o = &scratch[k as usize];
+                    *f += o.f;
+                    *t += o.t_j;
+                    *kt += o.k_tran as f64;
+                    *kr += o.k_s as f64 * r2 + o.k_rot as f64;
                 }
-                *f = fa;
-                *t = ta;
-                *kt = k1;
-                *kr = k2;
             });
     }
 
@@ -708,7 +742,7 @@ impl<D: Dim> World<D> {
         let p = &self.particles;
         let mut e = 0.0;
         for pair in &self.nlist.pairs {
-            let (g, ..) = Self::pair_geom(p, pair.i as usize, pair.j as usize, 0.0);
+            let (g, ..) = Self::pair_geom(&Kin::of(p), pair.i as usize, pair.j as usize, 0.0);
             if g.overlap > 0.0 || pair.state.is_live() {
                 e += self.model.energy(&g, &pair.state);
             }
@@ -841,6 +875,38 @@ impl<D: Dim> World<D> {
         remove.iter().filter(|&&r| r).count()
     }
 }
+
+/// The particle arrays the pair kernel reads.
+struct Kin<'a, D: Dim> {
+    pos: &'a [D::V],
+    vel: &'a [D::V],
+    omega: &'a [D::A],
+    radius: &'a [f64],
+    mass: &'a [f64],
+}
+
+impl<'a, D: Dim> Kin<'a, D> {
+    fn of(p: &'a Particles<D>) -> Self {
+        Kin {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+            mass: &p.mass,
+        }
+    }
+}
+
+/// A raw pointer shared across the pair kernel's threads, each touching a disjoint range.
+struct Shared<T>(*mut T);
+impl<T> Clone for Shared<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Shared<T> {}
+unsafe impl<T> Send for Shared<T> {}
+unsafe impl<T> Sync for Shared<T> {}
 
 /// Names of the profiled pipeline stages.
 pub const STAGES: [&str; 8] = [
