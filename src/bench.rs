@@ -55,11 +55,9 @@ pub fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
         })
         .map(|kb| kb / 1024.0)
         .unwrap_or(f64::NAN)
@@ -102,12 +100,8 @@ fn height<D: Dim>(w: &World<D>) -> f64 {
 pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()> {
     let p = &w.particles;
     let ws = sc.walls.as_ref();
-    let lo = ws
-        .and_then(|w| w.box_min.clone())
-        .unwrap_or(vec![0.0; D::N]);
-    let hi = ws
-        .and_then(|w| w.box_max.clone())
-        .unwrap_or(vec![1.0; D::N]);
+    let lo = ws.and_then(|w| w.box_min.clone()).unwrap_or(vec![0.0; D::N]);
+    let hi = ws.and_then(|w| w.box_max.clone()).unwrap_or(vec![1.0; D::N]);
     let mut s = format!(
         "seepdem {} start state\n\n{} atoms\n1 atom types\n\n",
         sc.title,
@@ -137,11 +131,7 @@ pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()
     Ok(())
 }
 
-pub fn run(
-    name: &str,
-    threads: usize,
-    write_data_to: Option<&Path>,
-) -> Result<Option<BenchResult>> {
+pub fn run(name: &str, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
     let sc = scenario(name)?;
     match sc.dimension {
         2 => run_dim::<D2>(name, &sc, threads, write_data_to),

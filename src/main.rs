@@ -82,14 +82,8 @@ enum Cmd {
 }
 
 fn threads(n: Option<usize>) -> usize {
-    let n = n.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build_global();
+    let n = n.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
     n
 }
 
@@ -137,11 +131,7 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     println!("  particles: {}", p.len());
     let (rmin, rmax) = (p.min_radius(), p.max_radius());
     if let Some(ex) = &expansion {
-        let fmin = ex
-            .final_radius
-            .iter()
-            .cloned()
-            .fold(f64::INFINITY, f64::min);
+        let fmin = ex.final_radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let fmax = ex.final_radius.iter().cloned().fold(0.0, f64::max);
         println!(
             "  radius: {fmin:.4e} – {fmax:.4e} m after expansion (starts at × {})",
@@ -161,13 +151,14 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     );
     println!("  contact model: {}", w.model.name());
     let r = rmin;
-    let k = w
-        .model
-        .single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
+    let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
     println!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
     if let Some(b) = w.model.pbond() {
         let (rb, a, i, _) = seepdem::contact::pbond::section(D::N, b.pb_rmul, r);
-        println!("  bond of the smallest pair: R̄ = {rb:.4e} m, Ā = {a:.4e}, Ī = {i:.4e}; break force in tension {:.4e} N", b.pb_ten * a);
+        println!(
+            "  bond of the smallest pair: R̄ = {rb:.4e} m, Ā = {a:.4e}, Ī = {i:.4e}; break force in tension {:.4e} N",
+            b.pb_ten * a
+        );
         println!(
             "  bond shear strength at σ = 0: {:.4e} Pa; c̄/tan φ̄ = {:.4e} Pa (shear break in pure tension above it)",
             b.pb_coh,
@@ -182,10 +173,7 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         println!("  Rayleigh time: {tr:.4e} s");
     }
     w.prime();
-    println!(
-        "  timestep: {:?}, first cycle Δt = {:.4e} s",
-        w.params.timestep, w.dt
-    );
+    println!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
     println!("  neighbour skin: {:.4e} m", w.nlist.skin);
     for wall in &w.walls {
         println!(
@@ -227,10 +215,7 @@ fn main() -> ExitCode {
     let result: Result<()> = (|| {
         match cli.cmd {
             Cmd::Run { file, out, exec } => {
-                let stem = file
-                    .file_stem()
-                    .map(|s| s.to_os_string())
-                    .unwrap_or_default();
+                let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
                 let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
                 report(run::run_file(&file, &exec.options(&out))?, &out, exec.quiet);
             }

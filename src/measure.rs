@@ -66,7 +66,9 @@ pub fn damage_zone(cracks: &[(f64, f64, bool)], c: (f64, f64), r0: f64) -> Damag
         let k = ((0.95 * radii.len() as f64).ceil() as usize).clamp(1, radii.len()) - 1;
         radii[k] / r0
     };
-    let best = (0..9).max_by_key(|&b| (folded[b], std::cmp::Reverse(b))).filter(|&b| folded[b] > 0);
+    let best = (0..9)
+        .max_by_key(|&b| (folded[b], std::cmp::Reverse(b)))
+        .filter(|&b| folded[b] > 0);
     DamageZone {
         cracks: cracks.len(),
         damage_radius_ratio: rd,
@@ -153,7 +155,11 @@ mod tests {
         let z = damage_zone(&cracks, (0.0, 0.0), 1.0);
         assert!((z.damage_radius_ratio - 1.19).abs() < 1e-3, "{}", z.damage_radius_ratio);
         assert_eq!(z.crack_sector_counts.iter().sum::<usize>(), 3600);
-        assert!(z.crack_sector_counts.iter().all(|&c| c == 100), "{:?}", z.crack_sector_counts);
+        assert!(
+            z.crack_sector_counts.iter().all(|&c| c == 100),
+            "{:?}",
+            z.crack_sector_counts
+        );
         assert!(z.sector_extent_ratio.iter().all(|&e| e > 1.15 && e <= 1.2));
         assert_eq!(z.tensile_mean_radius_ratio.map(|r| (r * 1e3).round() / 1e3), Some(1.1));
         assert_eq!(z.shear_mean_radius_ratio, None);
@@ -208,7 +214,11 @@ mod tests {
         let st = circle_stress(&contacts, [0.0, 0.0], 20.0 * s);
         // counting error of a lattice in a circle ~ perimeter/area; 20 spacings → a few per mille
         assert!((st.sxx - force / s).abs() / (force / s) < 0.02, "{}", st.sxx);
-        assert!((st.syy - 2.0 * force / s).abs() / (2.0 * force / s) < 0.02, "{}", st.syy);
+        assert!(
+            (st.syy - 2.0 * force / s).abs() / (2.0 * force / s) < 0.02,
+            "{}",
+            st.syy
+        );
         assert!(st.sxy.abs() < 1e-9);
         assert!((st.angle1_deg.abs() - 90.0).abs() < 1e-9);
         assert!(st.s1 > st.s2);

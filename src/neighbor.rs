@@ -76,11 +76,8 @@ impl<D: Dim> NeighborList<D> {
             }
             let mut h = 2.0 * rmax + cut_extra;
             // Keep the grid at most ~2 cells per particle (sparse or spread-out sets).
-            let cells_for = |h: f64| -> f64 {
-                (0..D::N)
-                    .map(|k| ((hi.get(k) - lo.get(k)) / h).floor() + 1.0)
-                    .product()
-            };
+            let cells_for =
+                |h: f64| -> f64 { (0..D::N).map(|k| ((hi.get(k) - lo.get(k)) / h).floor() + 1.0).product() };
             while cells_for(h) > 2.0 * n as f64 + 64.0 {
                 h *= 1.5;
             }
@@ -280,11 +277,7 @@ mod tests {
 
     #[test]
     fn contact_state_survives_rebuild() {
-        let pos = vec![
-            Vec2::new(0.0, 0.0),
-            Vec2::new(0.019, 0.0),
-            Vec2::new(0.5, 0.0),
-        ];
+        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(0.019, 0.0), Vec2::new(0.5, 0.0)];
         let r = vec![0.01; 3];
         let mut nl = NeighborList::<D2>::new(0.002);
         nl.build(&pos, &r, 0.0);
@@ -295,11 +288,7 @@ mod tests {
         assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));
         // a bonded pair pulled beyond the cut-off is kept
         nl.pairs[0].state.bond = Some(Box::default());
-        let far = vec![
-            Vec2::new(0.0, 0.0),
-            Vec2::new(0.1, 0.0),
-            Vec2::new(0.5, 0.0),
-        ];
+        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(0.1, 0.0), Vec2::new(0.5, 0.0)];
         nl.build(&far, &r, 0.0);
         assert_eq!(nl.pairs.len(), 1);
         assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));

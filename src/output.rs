@@ -11,8 +11,8 @@ use vtkio::model::*;
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a file in {}", dir.display()))?;
+    let mut tmp =
+        tempfile::NamedTempFile::new_in(dir).with_context(|| format!("creating a file in {}", dir.display()))?;
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path)
@@ -43,6 +43,7 @@ pub fn timeseries_header<D: Dim>(w: &World<D>) -> String {
         h.push(format!("{}_stress_Pa", wall.name));
         h.push(format!("{}_position_m", wall.name));
     }
+    h.push("tunnel_convergence_m".into());
     h.push("stage".into());
     h.join(",")
 }
@@ -74,14 +75,13 @@ pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str) -> String {
             }
         ));
     }
+    r.push(w.convergence().map(|c| format!("{c:.9e}")).unwrap_or_default());
     r.push(stage.to_string());
     r.join(",")
 }
 
 pub fn cracks_csv<D: Dim>(w: &World<D>) -> String {
-    let mut s = String::from(
-        "cycle,time_s,x_m,y_m,z_m,nx,ny,nz,type,energy_J,sigma_Pa,tau_Pa,tau_c_Pa,id_i,id_j\n",
-    );
+    let mut s = String::from("cycle,time_s,x_m,y_m,z_m,nx,ny,nz,type,energy_J,sigma_Pa,tau_Pa,tau_c_Pa,id_i,id_j\n");
     for c in &w.cracks {
         let p = c.pos.to_vec();
         let n = c.normal.to_vec();
@@ -200,10 +200,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
             vectors("force", force),
             vectors("displacement", disp),
             scalars("spin", spin),
-            scalars(
-                "bonded_neighbours",
-                bonds.iter().map(|&b| b as f64).collect(),
-            ),
+            scalars("bonded_neighbours", bonds.iter().map(|&b| b as f64).collect()),
             scalars("damage", damage),
         ],
         vec![],
@@ -253,11 +250,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
         vec![],
     );
     let mut written = vec![];
-    for (name, vtk) in [
-        ("particles", particles),
-        ("bonds", bonds_vtk),
-        ("cracks", cracks_vtk),
-    ] {
+    for (name, vtk) in [("particles", particles), ("bonds", bonds_vtk), ("cracks", cracks_vtk)] {
         let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
         export(vtk, &path)?;
         written.push((name.to_string(), path));
@@ -274,9 +267,7 @@ pub fn write_pvd(dir: &Path, times: &[(u64, f64)]) -> Result<()> {
         for (cycle, t) in times {
             let file = format!("{name}_{cycle:09}.vtu");
             if dir.join(&file).exists() {
-                s += &format!(
-                    "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"
-                );
+                s += &format!("    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n");
             }
         }
         s += "  </Collection>\n</VTKFile>\n";

@@ -153,10 +153,7 @@ impl<D: Dim> Particles<D> {
 
     pub fn kinetic_energy(&self) -> f64 {
         (0..self.len())
-            .map(|i| {
-                0.5 * self.mass[i] * self.vel[i].norm_sq()
-                    + 0.5 * self.inertia[i] * self.omega[i].norm_sq()
-            })
+            .map(|i| 0.5 * self.mass[i] * self.vel[i].norm_sq() + 0.5 * self.inertia[i] * self.omega[i].norm_sq())
             .sum()
     }
 
@@ -188,12 +185,7 @@ mod tests {
     fn retain_maps_indices() {
         let mut p = Particles::<D2>::default();
         for k in 0..5 {
-            p.push(
-                crate::math::Vec2::new(k as f64, 0.0),
-                0.1,
-                1.0,
-                MassConvention::Disc,
-            );
+            p.push(crate::math::Vec2::new(k as f64, 0.0), 0.1, 1.0, MassConvention::Disc);
         }
         let map = p.retain(&[false, true, false, true, false]);
         assert_eq!(map, vec![Some(0), None, Some(1), None, Some(2)]);

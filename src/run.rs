@@ -71,6 +71,8 @@ pub struct Summary {
     pub unbalanced_ratio: f64,
     pub walls: Vec<WallSummary>,
     pub stages: Vec<StageSummary>,
+    /// The opening and its damage zone (after an `excavate` stage).
+    pub tunnel: Option<TunnelSummary>,
     pub neighbor_builds: u64,
     pub threads: usize,
     pub wall_clock_s: f64,
@@ -82,6 +84,18 @@ pub struct WallSummary {
     pub name: String,
     pub stress_pa: f64,
     pub position_m: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TunnelSummary {
+    pub center_m: [f64; 2],
+    pub r0_m: f64,
+    pub excavated_at_cycle: u64,
+    pub particles_removed: usize,
+    pub surface_particles: usize,
+    /// Mean inward radial displacement of the surface particles (m).
+    pub convergence_m: Option<f64>,
+    pub damage_zone: Option<crate::measure::DamageZone>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -98,8 +112,7 @@ pub enum Outcome {
 
 /// Start a run of a scenario file into `opts.out`.
 pub fn run_file(file: &Path, opts: &RunOptions) -> Result<Outcome> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
     let name = file.display().to_string();
     let sc = Scenario::parse(&text, &name)?;
     match sc.dimension {
@@ -127,8 +140,7 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    std::fs::create_dir_all(&opts.out)
-        .with_context(|| format!("creating {}", opts.out.display()))?;
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
     std::fs::write(opts.out.join("scenario.toml"), text)?;
     std::fs::write(
         opts.out.join("timeseries.csv"),
@@ -148,13 +160,35 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     drive(sc, &mut cp, opts)
 }
 
-/// Continue a run from `dir/checkpoint.bin`.
-pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
-    let path = dir.join(CHECKPOINT);
-    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+/// Read a checkpoint of a known dimension (a specimen to start from).
+pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
+    let bytes = checkpoint_bytes(path)?;
+    if bytes[8] as usize != D::N {
+        bail!(
+            "{} holds a {}D state, the scenario is {}D",
+            path.display(),
+            bytes[8],
+            D::N
+        );
+    }
+    let mut cp: Checkpoint<D> =
+        bincode::deserialize(&bytes[9..]).with_context(|| format!("decoding {}", path.display()))?;
+    cp.world.after_load();
+    Ok(cp)
+}
+
+fn checkpoint_bytes(path: &Path) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     if bytes.len() < 9 || &bytes[..8] != MAGIC {
         bail!("{} is not a seepdem checkpoint", path.display());
     }
+    Ok(bytes)
+}
+
+/// Continue a run from `dir/checkpoint.bin`.
+pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
+    let path = dir.join(CHECKPOINT);
+    let bytes = checkpoint_bytes(&path)?;
     let opts = RunOptions {
         out: dir.to_path_buf(),
         ..opts.clone()
@@ -194,10 +228,7 @@ fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
     bytes.push(D::N as u8);
     bincode::serialize_into(&mut bytes, cp)?;
     output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
-    output::write_atomic(
-        &dir.join("cracks.csv"),
-        output::cracks_csv(&cp.world).as_bytes(),
-    )
+    output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
 }
 
 /// Apply a stage's settings without logging (benchmarks, tests).
@@ -206,12 +237,7 @@ pub fn apply_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec) {
 }
 
 /// Run one stage to its end without any output (benchmark preparation, tests).
-pub fn run_stage_plain<D: Dim>(
-    sc: &Scenario,
-    w: &mut World<D>,
-    st: &mut RunState,
-    stage: &StageSpec,
-) -> u64 {
+pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage: &StageSpec) -> u64 {
     apply_stage(sc, w, stage);
     st.stage_cycle = 0;
     while st.stage_cycle < stage.cycles {
@@ -222,11 +248,7 @@ pub fn run_stage_plain<D: Dim>(
         st.stage_cycle += 1;
         if let Some(r) = stage.stop_ratio {
             if st.stage_cycle.is_multiple_of(50) && st.expansion.is_none() {
-                let tol = stage
-                    .servo
-                    .as_ref()
-                    .map(|s| s.tolerance)
-                    .unwrap_or(f64::INFINITY);
+                let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
                 if w.unbalanced_ratio() <= r && servo_error(w) <= tol {
                     break;
                 }
@@ -237,6 +259,14 @@ pub fn run_stage_plain<D: Dim>(
 }
 
 fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: &dyn Fn(String)) {
+    if let Some(x) = &stage.excavate {
+        let n = w.excavate([x.center[0], x.center[1]], x.radius);
+        let surface = w.tunnel.as_ref().map(|t| t.surface_ids.len()).unwrap_or(0);
+        log(format!(
+            "stage {}: excavated {n} particles inside R0 = {:e} m at {:?}; {surface} surface particles",
+            stage.name, x.radius, x.center
+        ));
+    }
     if let Some(b) = &stage.install_bonds {
         let n = w.install_bonds(b.gap);
         log(format!(
@@ -247,11 +277,7 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: 
     w.params.local_damping = stage.local_damping.unwrap_or(sc.damping.local);
     let base = sc.contact_model("").expect("validated").friction();
     w.model.set_friction(stage.friction.unwrap_or(base));
-    let planes = sc
-        .walls
-        .as_ref()
-        .map(|ws| ws.plane.clone())
-        .unwrap_or_default();
+    let planes = sc.walls.as_ref().map(|ws| ws.plane.clone()).unwrap_or_default();
     for wall in &mut w.walls {
         wall.servo = None;
         wall.vel = planes
@@ -295,8 +321,10 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     } else {
         let b = ProgressBar::new(total);
         b.set_style(
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles ({per_sec}, eta {eta}) {msg}")
-                .unwrap(),
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles ({per_sec}, eta {eta}) {msg}",
+            )
+            .unwrap(),
         );
         b
     };
@@ -312,11 +340,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             bar.println(m);
         }
     };
-    let mut ts = BufWriter::new(
-        OpenOptions::new()
-            .append(true)
-            .open(out.join("timeseries.csv"))?,
-    );
+    let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
     let every = sc.output.every;
     while cp.state.stage < sc.stages.len() {
         let stage = &sc.stages[cp.state.stage];
@@ -349,11 +373,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             if let Some(r) = stage.stop_ratio {
                 if cp.state.stage_cycle.is_multiple_of(50) && cp.state.expansion.is_none() {
                     let ratio = cp.world.unbalanced_ratio();
-                    let tol = stage
-                        .servo
-                        .as_ref()
-                        .map(|s| s.tolerance)
-                        .unwrap_or(f64::INFINITY);
+                    let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
                     if ratio <= r && servo_error(&cp.world) <= tol {
                         ended_by = format!("ratio {ratio:.2e} ≤ {r:e}");
                         break;
@@ -361,9 +381,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 }
             }
             let interrupt = opts.stop_at == Some(c);
-            if interrupt
-                || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every))
-            {
+            if interrupt || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every)) {
                 ts.flush()?;
                 cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
                 write_checkpoint(cp, out)?;
@@ -410,10 +428,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
-    output::write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&s)?.as_bytes(),
-    )?;
+    output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
     Ok(Outcome::Finished(Box::new(s)))
 }
 
@@ -480,6 +495,15 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
                 ended_by: e.clone(),
             })
             .collect(),
+        tunnel: w.tunnel.as_ref().map(|t| TunnelSummary {
+            center_m: t.center,
+            r0_m: t.r0,
+            excavated_at_cycle: t.cycle,
+            particles_removed: t.removed,
+            surface_particles: t.surface_ids.len(),
+            convergence_m: w.convergence(),
+            damage_zone: w.damage_zone(),
+        }),
         neighbor_builds: w.nlist.builds,
         threads,
         wall_clock_s: cp.state.elapsed_s,

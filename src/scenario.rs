@@ -35,6 +35,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("dimension", "2 or 3"),
     ("seed", "a non-negative integer"),
     ("gravity", "m/s², one component per dimension"),
+    ("start_from", "a path to a run folder's checkpoint.bin"),
     ("particles.density", "kg/m³"),
     ("particles.mass_convention", "\"disc\" or \"sphere\""),
     ("particles.skin", "m"),
@@ -48,10 +49,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("particles.random.diameter", "[min, max] in m"),
     ("particles.random.porosity", "a fraction in (0, 1)"),
     ("particles.random.initial_scale", "a fraction in (0, 1]"),
-    (
-        "contact.model",
-        "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\"",
-    ),
+    ("contact.model", "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\""),
     ("contact.emod", "Pa"),
     ("contact.kratio", "a ratio > 0"),
     ("contact.fric", "a coefficient ≥ 0"),
@@ -68,10 +66,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("contact.pb_mcf", "a factor in [0, 1]"),
     ("contact.youngsModulus", "Pa"),
     ("contact.poissonsRatio", "a ratio in [0, 0.5]"),
-    (
-        "contact.coefficientRestitution",
-        "a coefficient in (0.05, 1]",
-    ),
+    ("contact.coefficientRestitution", "a coefficient in (0.05, 1]"),
     ("contact.coefficientFriction", "a coefficient ≥ 0"),
     ("contact.characteristicVelocity", "m/s"),
     ("contact.coefficientRollingFriction", "a coefficient ≥ 0"),
@@ -85,10 +80,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("timestep.dt", "s"),
     ("walls.box_min", "m, one component per dimension"),
     ("walls.box_max", "m, one component per dimension"),
-    (
-        "walls.open",
-        "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax",
-    ),
+    ("walls.open", "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax"),
     ("walls.plane.name", "a name"),
     ("walls.plane.point", "m"),
     ("walls.plane.normal", "a direction into the domain"),
@@ -97,10 +89,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.cycles", "cycles (an integer ≥ 0)"),
     ("stage.stop_ratio", "a mean unbalanced-force ratio > 0"),
     ("stage.install_bonds.gap", "m"),
-    (
-        "stage.servo.stress",
-        "Pa, compression positive, one per axis",
-    ),
+    ("stage.servo.stress", "Pa, compression positive, one per axis"),
     ("stage.servo.gain", "PFC gain-factor in (0, 1]"),
     ("stage.servo.vmax", "m/s"),
     ("stage.servo.tolerance", "a relative stress error"),
@@ -108,6 +97,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.local_damping", "a fraction in [0, 1)"),
     ("stage.friction", "a coefficient ≥ 0"),
     ("stage.radius_expansion", "true or false"),
+    ("stage.excavate.center", "m, [x, y]"),
+    ("stage.excavate.radius", "m"),
     ("output.every", "cycles"),
     ("output.vtk_every", "cycles (0: at stage ends only)"),
     ("output.checkpoint_every", "cycles (0: at stage ends only)"),
@@ -144,7 +135,11 @@ pub struct Scenario {
     pub seed: u64,
     #[serde(default)]
     pub gravity: Option<Vec<f64>>,
-    pub particles: ParticlesSpec,
+    /// Start from a saved specimen (a run folder's `checkpoint.bin`) instead of generating particles.
+    #[serde(default)]
+    pub start_from: Option<String>,
+    #[serde(default)]
+    pub particles: Option<ParticlesSpec>,
     pub contact: ContactSpec,
     #[serde(default)]
     pub damping: DampingSpec,
@@ -306,6 +301,16 @@ pub struct StageSpec {
     pub friction: Option<f64>,
     #[serde(default)]
     pub radius_expansion: bool,
+    #[serde(default)]
+    pub excavate: Option<ExcavateSpec>,
+}
+
+/// Delete the particles whose centres lie inside a circle (2D) or a cylinder along z (3D).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcavateSpec {
+    pub center: Vec<f64>,
+    pub radius: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -372,11 +377,7 @@ impl Scenario {
             ScenarioError {
                 file: file.to_string(),
                 unit: unit_of(&path).to_string(),
-                path: if path == "." {
-                    "(top level)".into()
-                } else {
-                    path
-                },
+                path: if path == "." { "(top level)".into() } else { path },
                 message: msg,
             }
         })?;
@@ -401,14 +402,49 @@ impl Scenario {
         }
         let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
             if v.len() != n {
-                return Err(self.err(
-                    file,
-                    p,
-                    format!("has {} components, the scenario is {n}D", v.len()),
-                ));
+                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
             }
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(self.err(file, p, "has a component that is not a finite number"));
+            }
+            Ok(())
+        };
+        if let Some(g) = &self.gravity {
+            len("gravity", g)?;
+        }
+        let ps = match (&self.particles, &self.start_from) {
+            (Some(_), Some(_)) => {
+                return e("start_from", "give either start_from or [particles], not both".into());
+            }
+            (None, None) => {
+                return e(
+                    "particles",
+                    "is required (or start from a specimen with start_from)".into(),
+                )
+            }
+            (None, Some(_)) => {
+                if self.walls.is_some() {
+                    return e(
+                        "walls",
+                        "come from the specimen when start_from is given; leave [walls] out".into(),
+                    );
+                }
+                None
+            }
+            (Some(ps), None) => Some(ps),
+        };
+        if let Some(ps) = ps {
+            self.validate_particles(file, ps)?;
+        }
+        self.validate_rest(file)
+    }
+
+    fn validate_particles(&self, file: &str, ps: &ParticlesSpec) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
+            if v.len() != n {
+                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
             }
             Ok(())
         };
@@ -419,10 +455,6 @@ impl Scenario {
                 Err(self.err(file, p, format!("must be positive, got {v}")))
             }
         };
-        if let Some(g) = &self.gravity {
-            len("gravity", g)?;
-        }
-        let ps = &self.particles;
         positive("particles.density", ps.density)?;
         if let Some(s) = ps.skin {
             positive("particles.skin", s)?;
@@ -468,23 +500,39 @@ impl Scenario {
                 if r.diameter.len() != 2 || r.diameter[0] <= 0.0 || r.diameter[1] < r.diameter[0] {
                     return e(
                         "particles.random.diameter",
-                        format!(
-                            "must be [min, max] with 0 < min ≤ max, got {:?}",
-                            r.diameter
-                        ),
+                        format!("must be [min, max] with 0 < min ≤ max, got {:?}", r.diameter),
                     );
                 }
                 if !(r.porosity > 0.0 && r.porosity < 1.0) {
                     return e("particles.random.porosity", format!("got {}", r.porosity));
                 }
                 if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
-                    return e(
-                        "particles.random.initial_scale",
-                        format!("got {}", r.initial_scale),
-                    );
+                    return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
                 }
             }
         }
+        Ok(())
+    }
+
+    fn validate_rest(&self, file: &str) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
+            if v.len() != n {
+                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(self.err(file, p, "has a component that is not a finite number"));
+            }
+            Ok(())
+        };
+        let positive = |p: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(file, p, format!("must be positive, got {v}")))
+            }
+        };
         self.contact_model(file)?;
         if !(0.0..1.0).contains(&self.damping.local) {
             return e("damping.local", format!("got {}", self.damping.local));
@@ -517,10 +565,7 @@ impl Scenario {
                 len(&format!("walls.plane[{k}].point"), &p.point)?;
                 len(&format!("walls.plane[{k}].normal"), &p.normal)?;
                 if p.normal.iter().all(|x| *x == 0.0) {
-                    return e(
-                        &format!("walls.plane[{k}].normal"),
-                        "is the zero vector".into(),
-                    );
+                    return e(&format!("walls.plane[{k}].normal"), "is the zero vector".into());
                 }
                 if let Some(v) = &p.velocity {
                     len(&format!("walls.plane[{k}].velocity"), v)?;
@@ -536,10 +581,7 @@ impl Scenario {
                 if sv.stress.len() != n {
                     return e(
                         &p("servo.stress"),
-                        format!(
-                            "has {} entries, one per axis of the {n}D box",
-                            sv.stress.len()
-                        ),
+                        format!("has {} entries, one per axis of the {n}D box", sv.stress.len()),
                     );
                 }
                 for (a, st) in sv.stress.iter().enumerate() {
@@ -555,13 +597,8 @@ impl Scenario {
                     return e(&p("servo.gain"), format!("got {}", sv.gain));
                 }
                 positive(&p("servo.tolerance"), sv.tolerance)?;
-                if self
-                    .walls
-                    .as_ref()
-                    .map(|w| w.box_min.is_none() && w.box_max.is_none())
-                    .unwrap_or(true)
-                    && self.particles.random.is_none()
-                {
+                let random = self.particles.as_ref().map(|p| p.random.is_some()).unwrap_or(false);
+                if self.walls.is_none() && !random && self.start_from.is_none() {
                     return e(
                         &p("servo"),
                         "servo control needs box walls ([walls] box_min/box_max)".into(),
@@ -581,11 +618,17 @@ impl Scenario {
                     return e(&p("friction"), format!("got {f}"));
                 }
             }
-            if s.radius_expansion && self.particles.random.is_none() {
-                return e(
-                    &p("radius_expansion"),
-                    "needs a [particles.random] specimen".into(),
-                );
+            if s.radius_expansion && !self.particles.as_ref().map(|p| p.random.is_some()).unwrap_or(false) {
+                return e(&p("radius_expansion"), "needs a [particles.random] specimen".into());
+            }
+            if let Some(x) = &s.excavate {
+                if x.center.len() != 2 {
+                    return e(
+                        &p("excavate.center"),
+                        format!("has {} components, expected [x, y]", x.center.len()),
+                    );
+                }
+                positive(&p("excavate.radius"), x.radius)?;
             }
         }
         if self.output.every == 0 {
@@ -615,15 +658,7 @@ impl Scenario {
             "dp_mode",
             "lin_mode",
         ];
-        let bond = [
-            "pb_emod",
-            "pb_kratio",
-            "pb_ten",
-            "pb_coh",
-            "pb_fa",
-            "pb_rmul",
-            "pb_mcf",
-        ];
+        let bond = ["pb_emod", "pb_kratio", "pb_ten", "pb_coh", "pb_fa", "pb_rmul", "pb_mcf"];
         let gran = [
             "youngsModulus",
             "poissonsRatio",
@@ -661,9 +696,7 @@ impl Scenario {
             let path = format!("contact.{name}");
             match v {
                 None => Err(self.err(file, &path, format!("is required by model \"{}\"", c.model))),
-                Some(x) if !x.is_finite() || x < 0.0 => {
-                    Err(self.err(file, &path, format!("must be ≥ 0, got {x}")))
-                }
+                Some(x) if !x.is_finite() || x < 0.0 => Err(self.err(file, &path, format!("must be ≥ 0, got {x}"))),
                 Some(x) => Ok(x),
             }
         };
@@ -721,11 +754,7 @@ impl Scenario {
                 }
                 let e = pos("coefficientRestitution", c.coefficientRestitution)?;
                 if !(e > 0.05 && e <= 1.0) {
-                    return Err(self.err(
-                        file,
-                        "contact.coefficientRestitution",
-                        format!("got {e}"),
-                    ));
+                    return Err(self.err(file, "contact.coefficientRestitution", format!("got {e}")));
                 }
                 let rolling = c.rolling_friction.as_deref().unwrap_or("off");
                 let mu_r = match rolling {
@@ -740,13 +769,7 @@ impl Scenario {
                         0.0
                     }
                     "cdt" => need("coefficientRollingFriction", c.coefficientRollingFriction)?,
-                    r => {
-                        return Err(self.err(
-                            file,
-                            "contact.rolling_friction",
-                            format!("got \"{r}\""),
-                        ))
-                    }
+                    r => return Err(self.err(file, "contact.rolling_friction", format!("got \"{r}\""))),
                 };
                 let vc = if hooke {
                     pos("characteristicVelocity", c.characteristicVelocity)?
@@ -761,11 +784,7 @@ impl Scenario {
                     0.0
                 };
                 if !hooke && c.ktToKnUser.is_some() {
-                    return Err(self.err(
-                        file,
-                        "contact.ktToKnUser",
-                        "is a key of model \"hooke\" only",
-                    ));
+                    return Err(self.err(file, "contact.ktToKnUser", "is a key of model \"hooke\" only"));
                 }
                 let g = GranularParams {
                     youngsModulus: pos("youngsModulus", c.youngsModulus)?,

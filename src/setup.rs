@@ -22,13 +22,54 @@ pub fn vec_of<D: Dim>(v: &[f64]) -> D::V {
     D::V::from_slice(v)
 }
 
-pub fn build<D: Dim>(
+/// Build the world of a scenario: a generated specimen, or a saved one (`start_from`).
+pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
+    let (mut world, expansion) = match (&sc.start_from, &sc.particles) {
+        (Some(path), _) => (load_specimen::<D>(sc, file, path)?, None),
+        (None, Some(ps)) => generate::<D>(sc, file, ps)?,
+        (None, None) => unreachable!("validated: particles or start_from"),
+    };
+    let warnings = check_timestep(sc, file, &mut world)?;
+    Ok((world, expansion, warnings))
+}
+
+/// A specimen saved by an earlier run: its particles, bonds, contacts and walls, with this scenario's contact
+/// model, damping, gravity and timestep. Its crack catalogue is cleared: cracks count from here.
+fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<D>, ScenarioError> {
+    let fail = |m: String| sc.err(file, "start_from", m);
+    let cp = crate::run::read_checkpoint::<D>(std::path::Path::new(path)).map_err(|e| fail(format!("{e:#}")))?;
+    let mut w = cp.world;
+    w.model = sc.contact_model(file)?;
+    w.model.prepare();
+    w.params.local_damping = sc.damping.local;
+    if let Some(g) = &sc.gravity {
+        w.params.gravity = vec_of::<D>(g);
+    }
+    w.params.timestep = timestep_of(sc);
+    w.cracks.clear();
+    w.broken = [0, 0];
+    w.energy = Default::default();
+    w.after_load();
+    w.refresh_bounds();
+    Ok(w)
+}
+
+fn timestep_of(sc: &Scenario) -> Timestep {
+    match sc.timestep.mode.as_str() {
+        "fixed" => Timestep::Fixed(sc.timestep.dt.unwrap()),
+        _ => Timestep::Auto {
+            safety: sc.timestep.safety,
+        },
+    }
+}
+
+fn generate<D: Dim>(
     sc: &Scenario,
     file: &str,
-) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
+    ps: &crate::scenario::ParticlesSpec,
+) -> Result<(World<D>, Option<Expansion>), ScenarioError> {
     let n = D::N;
     let model = sc.contact_model(file)?;
-    let ps = &sc.particles;
     let conv = ps.mass_convention;
     let mut rng = ChaCha8Rng::seed_from_u64(sc.seed);
     let mut p = Particles::<D>::default();
@@ -56,9 +97,7 @@ pub fn build<D: Dim>(
             p.push(x, l.radius, ps.density, conv);
         }
         box_lo = origin.clone();
-        box_hi = (0..n)
-            .map(|a| origin[a] + l.counts[a] as f64 * l.spacing)
-            .collect();
+        box_hi = (0..n).map(|a| origin[a] + l.counts[a] as f64 * l.spacing).collect();
     } else {
         let r = ps.random.as_ref().unwrap();
         let (dmin, dmax) = (r.diameter[0], r.diameter[1]);
@@ -68,11 +107,7 @@ pub fn build<D: Dim>(
         let mut solid = 0.0;
         let mut radii = vec![];
         while solid < target {
-            let d = if dmax > dmin {
-                rng.gen_range(dmin..dmax)
-            } else {
-                dmin
-            };
+            let d = if dmax > dmin { rng.gen_range(dmin..dmax) } else { dmin };
             solid += if n == 2 {
                 std::f64::consts::PI / 4.0 * d * d
             } else {
@@ -96,7 +131,10 @@ pub fn build<D: Dim>(
         // neighbours are close in memory: the pair kernel then reads particle data from cache.
         let h = dmax;
         let key = |x: &D::V| -> Vec<i64> {
-            (0..n).rev().map(|a| ((x.get(a) - r.box_min[a]) / h).floor() as i64).collect()
+            (0..n)
+                .rev()
+                .map(|a| ((x.get(a) - r.box_min[a]) / h).floor() as i64)
+                .collect()
         };
         placed.sort_by(|a, b| key(&a.0).cmp(&key(&b.0)).then(a.0.get(0).total_cmp(&b.0.get(0))));
         for (x, rad) in &placed {
@@ -109,17 +147,8 @@ pub fn build<D: Dim>(
         box_lo = r.box_min.clone();
         box_hi = r.box_max.clone();
     }
-    let gravity = sc
-        .gravity
-        .as_ref()
-        .map(|g| vec_of::<D>(g))
-        .unwrap_or(D::V::zero());
-    let timestep = match sc.timestep.mode.as_str() {
-        "fixed" => Timestep::Fixed(sc.timestep.dt.unwrap()),
-        _ => Timestep::Auto {
-            safety: sc.timestep.safety,
-        },
-    };
+    let gravity = sc.gravity.as_ref().map(|g| vec_of::<D>(g)).unwrap_or(D::V::zero());
+    let timestep = timestep_of(sc);
     let params = Params {
         gravity,
         local_damping: sc.damping.local,
@@ -187,6 +216,12 @@ pub fn build<D: Dim>(
             }
         }
     }
+    Ok((world, expansion))
+}
+
+/// A fixed timestep is refused when surely unstable and warned about above 20 % of the reference time.
+fn check_timestep<D: Dim>(sc: &Scenario, file: &str, world: &mut World<D>) -> Result<Warnings, ScenarioError> {
+    let timestep = world.params.timestep.clone();
     let mut warnings = vec![];
     if let Timestep::Fixed(dt) = timestep {
         let single = world.single_contact_dt();
@@ -225,5 +260,5 @@ pub fn build<D: Dim>(
             }
         }
     }
-    Ok((world, expansion, warnings))
+    Ok(warnings)
 }

@@ -135,15 +135,26 @@ pub struct World<D: Dim> {
     pub rayleigh: Option<f64>,
     /// Bonds broken so far (tensile, shear).
     pub broken: [u64; 2],
+    /// The opening, once excavated.
+    pub tunnel: Option<Tunnel>,
+}
+
+/// A circular opening (2D) or a cylinder along z (3D) and the particles that form its surface.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Tunnel {
+    pub center: [f64; 2],
+    pub r0: f64,
+    /// Cycle of the excavation (cracks from then on form the damage zone).
+    pub cycle: u64,
+    pub removed: usize,
+    /// Surface particles: those the excavation circle cuts (centre outside, body overlapping the circle),
+    /// followed by id; with their initial distance from the centre.
+    pub surface_ids: Vec<u32>,
+    pub surface_d0: Vec<f64>,
 }
 
 impl<D: Dim> World<D> {
-    pub fn new(
-        particles: Particles<D>,
-        mut model: ContactModel,
-        params: Params<D>,
-        seed: u64,
-    ) -> Self {
+    pub fn new(particles: Particles<D>, mut model: ContactModel, params: Params<D>, seed: u64) -> Self {
         model.prepare();
         let skin = 0.2 * particles.min_radius().max(1e-300);
         let n = particles.len();
@@ -172,6 +183,7 @@ impl<D: Dim> World<D> {
             dt_floor: 0.0,
             rayleigh: None,
             broken: [0, 0],
+            tunnel: None,
         };
         w.refresh_bounds();
         w.dt = w.initial_dt();
@@ -197,9 +209,7 @@ impl<D: Dim> World<D> {
         for i in [argmin(&p.radius), argmin(&p.mass)].into_iter().flatten() {
             let r = p.radius[i];
             let m = p.mass[i];
-            let k = self
-                .model
-                .single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
+            let k = self.model.single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
             let kw = self.model.single_stiffness(D::N, r, m, r, r);
             best = best.min((m / k.max(kw)).sqrt());
             best = best.min((p.inertia[i] / (k.max(kw) * r * r)).sqrt());
@@ -231,8 +241,7 @@ impl<D: Dim> World<D> {
         self.applied_t.resize(n, D::A::zero());
         self.bonds0.resize(n, 0);
         self.damp_work.resize(n, 0.0);
-        self.scratch
-            .resize(self.nlist.pairs.len(), PairOut::default());
+        self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
         self.touching.resize(self.nlist.pairs.len(), false);
     }
 
@@ -289,11 +298,7 @@ impl<D: Dim> World<D> {
 
     /// Number of intact bonds.
     pub fn bond_count(&self) -> usize {
-        self.nlist
-            .pairs
-            .iter()
-            .filter(|p| p.state.bond.is_some())
-            .count()
+        self.nlist.pairs.iter().filter(|p| p.state.bond.is_some()).count()
     }
 
     /// Intact bonds per particle.
@@ -313,13 +318,7 @@ impl<D: Dim> World<D> {
         let now = self.bonds_per_particle();
         now.iter()
             .zip(&self.bonds0)
-            .map(|(&b, &b0)| {
-                if b0 > 0 {
-                    1.0 - b as f64 / b0 as f64
-                } else {
-                    0.0
-                }
-            })
+            .map(|(&b, &b0)| if b0 > 0 { 1.0 - b as f64 / b0 as f64 } else { 0.0 })
             .collect()
     }
 
@@ -328,11 +327,7 @@ impl<D: Dim> World<D> {
     fn pair_geom(p: &Kin<'_, D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
         let d = p.pos[j] - p.pos[i];
         let dist = d.norm();
-        let n = if dist > 0.0 {
-            d * (1.0 / dist)
-        } else {
-            D::V::zero()
-        };
+        let n = if dist > 0.0 { d * (1.0 / dist) } else { D::V::zero() };
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let overlap = ri + rj - dist;
         let xc = p.pos[i] + n * (ri - 0.5 * overlap);
@@ -580,16 +575,11 @@ impl<D: Dim> World<D> {
         let dt = self.dt;
         let alpha = self.params.local_damping;
         let p = &mut self.particles;
-        let (mass, inertia, fix, force, torque) =
-            (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
+        let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
         p.vel
             .par_iter_mut()
             .zip(p.omega.par_iter_mut())
-            .zip(
-                self.applied_f
-                    .par_iter_mut()
-                    .zip(self.applied_t.par_iter_mut()),
-            )
+            .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
             .zip(self.damp_work.par_iter_mut())
             .enumerate()
             .with_min_len(4096)
@@ -607,10 +597,7 @@ impl<D: Dim> World<D> {
                 }
                 if !fix[a].rotation {
                     let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
-                    work += alpha
-                        * (0..D::A::LEN)
-                            .map(|k| (t.get(k) * w.get(k)).abs())
-                            .sum::<f64>();
+                    work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
                     *at = td;
                     *w += td * (0.5 * dt / inertia[a]);
                 } else {
@@ -784,11 +771,7 @@ impl<D: Dim> World<D> {
             .filter(|(o, &t)| t && o.k_tran > 0.0)
             .fold((0.0, 0usize), |(s, c), (o, _)| (s + o.f.norm(), c + 1));
         if cnt == 0 || sum == 0.0 {
-            return if mean_unbal == 0.0 {
-                0.0
-            } else {
-                f64::INFINITY
-            };
+            return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
         }
         mean_unbal / (sum / cnt as f64)
     }
@@ -842,6 +825,83 @@ impl<D: Dim> World<D> {
         h.f(self.time);
         h.u(self.cycle);
         h.0
+    }
+
+    /// In-plane distance of particle `a` from a point.
+    fn plane_distance(&self, a: usize, c: [f64; 2]) -> f64 {
+        let x = &self.particles.pos[a];
+        ((x.get(0) - c[0]).powi(2) + (x.get(1) - c[1]).powi(2)).sqrt()
+    }
+
+    /// Excavate: delete the particles whose centres lie inside the circle (in the x–y plane) and record the
+    /// opening and its surface particles. Returns the number removed.
+    pub fn excavate(&mut self, center: [f64; 2], r0: f64) -> usize {
+        let remove: Vec<bool> = (0..self.particles.len())
+            .map(|a| self.plane_distance(a, center) < r0)
+            .collect();
+        let removed = self.delete(&remove);
+        let (mut ids, mut d0) = (vec![], vec![]);
+        for a in 0..self.particles.len() {
+            let d = self.plane_distance(a, center);
+            if d - self.particles.radius[a] < r0 {
+                ids.push(self.particles.id[a]);
+                d0.push(d);
+            }
+        }
+        self.tunnel = Some(Tunnel {
+            center,
+            r0,
+            cycle: self.cycle,
+            removed,
+            surface_ids: ids,
+            surface_d0: d0,
+        });
+        removed
+    }
+
+    /// Tunnel-wall convergence: mean inward radial displacement of the surface particles since excavation (m).
+    pub fn convergence(&self) -> Option<f64> {
+        let t = self.tunnel.as_ref()?;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (id, d0) in t.surface_ids.iter().zip(&t.surface_d0) {
+            // ids increase with index and deletions keep the order
+            if let Ok(a) = self.particles.id.binary_search(id) {
+                sum += d0 - self.plane_distance(a, t.center);
+                n += 1;
+            }
+        }
+        (n > 0).then(|| sum / n as f64)
+    }
+
+    /// The damage zone of the cracks since excavation.
+    pub fn damage_zone(&self) -> Option<crate::measure::DamageZone> {
+        let t = self.tunnel.as_ref()?;
+        let cracks: Vec<(f64, f64, bool)> = self
+            .cracks
+            .iter()
+            .filter(|c| c.cycle >= t.cycle)
+            .map(|c| (c.pos.get(0), c.pos.get(1), c.tensile))
+            .collect();
+        Some(crate::measure::damage_zone(&cracks, (t.center[0], t.center[1]), t.r0))
+    }
+
+    /// Touching contacts of the last cycle as (contact point, force on j, branch vector i→j), in the x–y plane.
+    pub fn contacts_xy(&self) -> Vec<([f64; 2], [f64; 2], [f64; 2])> {
+        let p = &self.particles;
+        let kin = Kin::of(p);
+        self.nlist
+            .pairs
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| self.touching[*k])
+            .map(|(k, pair)| {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                let (_, xc, _, _) = Self::pair_geom(&kin, i, j, 0.0);
+                let f = self.scratch[k].f;
+                let l = p.pos[j] - p.pos[i];
+                ([xc.get(0), xc.get(1)], [f.get(0), f.get(1)], [l.get(0), l.get(1)])
+            })
+            .collect()
     }
 
     /// Delete particles (excavation); their pairs and wall contacts go with them.

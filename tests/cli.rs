@@ -93,36 +93,24 @@ fn wrong_type_names_key_path_and_unit() {
 
 #[test]
 fn missing_key_is_named() {
-    fails_with(
-        &SMALL.replace("pb_coh = 3e6\n", ""),
-        &["contact.pb_coh", "required"],
-    );
+    fails_with(&SMALL.replace("pb_coh = 3e6\n", ""), &["contact.pb_coh", "required"]);
 }
 
 #[test]
 fn negative_radius_is_refused() {
-    let t = SMALL.replace(
-        "diameter = [3.0e-4, 4.8e-4]",
-        "diameter = [-3.0e-4, 4.8e-4]",
-    );
+    let t = SMALL.replace("diameter = [3.0e-4, 4.8e-4]", "diameter = [-3.0e-4, 4.8e-4]");
     fails_with(&t, &["particles.random.diameter", "m"]);
 }
 
 #[test]
 fn unstable_timestep_is_refused() {
-    let t = SMALL.replace(
-        "[walls]",
-        "[timestep]\nmode = \"fixed\"\ndt = 1e-5\n[walls]",
-    );
+    let t = SMALL.replace("[walls]", "[timestep]\nmode = \"fixed\"\ndt = 1e-5\n[walls]");
     fails_with(&t, &["timestep.dt", "unstable"]);
 }
 
 #[test]
 fn walls_that_do_not_enclose_the_particles_are_refused() {
-    let t = SMALL.replace(
-        "[walls]",
-        "[walls]\nbox_min = [0.001, 0.0]\nbox_max = [0.005, 0.005]",
-    );
+    let t = SMALL.replace("[walls]", "[walls]\nbox_min = [0.001, 0.0]\nbox_max = [0.005, 0.005]");
     fails_with(&t, &["walls", "does not enclose"]);
 }
 
@@ -133,12 +121,7 @@ fn check_prints_derived_values() {
     let o = seepdem().arg("check").arg(&f).output().unwrap();
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
-    for n in [
-        "particles:",
-        "critical timestep",
-        "wall xmin",
-        "stage[2] confine",
-    ] {
+    for n in ["particles:", "critical timestep", "wall xmin", "stage[2] confine"] {
         assert!(s.contains(n), "{n} not in {s}");
     }
 }
@@ -197,31 +180,19 @@ fn run_writes_every_output_and_resume_matches() {
     assert!(o.status.success());
     assert!(!part.join("summary.json").exists());
     let o = seepdem()
-        .args([
-            "resume",
-            part.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-        ])
+        .args(["resume", part.to_str().unwrap(), "--quiet", "--threads", "1"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["state_hash"], r["state_hash"]);
-    assert_eq!(
-        ts,
-        std::fs::read_to_string(part.join("timeseries.csv")).unwrap()
-    );
+    assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
 }
 
 #[test]
 fn verify_json_is_one_line_with_the_keys() {
-    let o = seepdem()
-        .args(["verify", "bond-tension", "--json"])
-        .output()
-        .unwrap();
+    let o = seepdem().args(["verify", "bond-tension", "--json"]).output().unwrap();
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
     assert_eq!(s.trim().lines().count(), 1);
@@ -242,12 +213,8 @@ fn resume_of_a_folder_without_checkpoint_says_so() {
 
 #[test]
 fn readme_documents_every_scenario_key() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     for (key, _) in seepdem::scenario::UNITS {
-        assert!(
-            readme.contains(&format!("`{key}`")),
-            "README lacks the key `{key}`"
-        );
+        assert!(readme.contains(&format!("`{key}`")), "README lacks the key `{key}`");
     }
 }

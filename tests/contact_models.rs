@@ -28,10 +28,7 @@ fn linear_dashpot_gives_the_closed_form_restitution() {
         let (e3, _, _, _) = collide::<D3>(model, 0.5, 1e-7);
         let want = (-std::f64::consts::PI * beta / (1.0f64 - beta * beta).sqrt()).exp();
         for e in [e2, e3] {
-            assert!(
-                ((e - want) / want).abs() < 0.005,
-                "β={beta}: e={e}, closed form {want}"
-            );
+            assert!(((e - want) / want).abs() < 0.005, "β={beta}: e={e}, closed form {want}");
         }
     }
 }
@@ -52,10 +49,7 @@ fn linear_incremental_mode_is_elastic_like_absolute() {
     };
     let (e0, t0, _, _) = collide::<D3>(lin(0), 0.5, 1e-7);
     let (e1, t1, _, _) = collide::<D3>(lin(1), 0.5, 1e-7);
-    assert!(
-        (e0 - 1.0).abs() < 1e-3 && (e1 - 1.0).abs() < 1e-3,
-        "{e0} {e1}"
-    );
+    assert!((e0 - 1.0).abs() < 1e-3 && (e1 - 1.0).abs() < 1e-3, "{e0} {e1}");
     assert!(((t1 - t0) / t0).abs() < 1e-3);
 }
 
@@ -124,11 +118,7 @@ fn rolling_friction_cdt_decelerates_at_the_closed_form_rate() {
 fn wall_moved_at_a_set_velocity() {
     let g = material(0.5);
     let mut w = sphere_on_floor(ContactModel::Hooke(g), 0.0, 100, 1e-6);
-    let mut side = Wall::new(
-        "pusher",
-        Vec3::new(-1.05e-3, 0.0, 0.0),
-        Vec3::new(1.0, 0.0, 0.0),
-    );
+    let mut side = Wall::new("pusher", Vec3::new(-1.05e-3, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
     side.vel = Vec3::new(0.01, 0.0, 0.0);
     w.walls.push(side);
     w.rebuild(0.0);
@@ -139,8 +129,5 @@ fn wall_moved_at_a_set_velocity() {
     let pusher = &w.walls[1];
     let travelled = pusher.point[0] + 1.05e-3;
     assert!((travelled - 0.01 * (w.time - t0)).abs() < 1e-12);
-    assert!(
-        w.particles.pos[0][0] > 0.5 * travelled,
-        "the particle was pushed"
-    );
+    assert!(w.particles.pos[0][0] > 0.5 * travelled, "the particle was pushed");
 }

@@ -30,11 +30,7 @@ pub struct GranularParams {
 impl GranularParams {
     /// Fill the derived constants once, so the contact kernel does no logarithms or divisions.
     pub fn prepare(&mut self) {
-        self.derived = [
-            self.y_star(),
-            self.g_star(),
-            -2.0 * (5.0f64 / 6.0).sqrt() * self.beta(),
-        ];
+        self.derived = [self.y_star(), self.g_star(), -2.0 * (5.0f64 / 6.0).sqrt() * self.beta()];
     }
 
     /// Y* for two particles of the same material: 1/Y* = 2(1−ν²)/Y.

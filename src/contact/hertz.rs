@@ -11,11 +11,7 @@ pub fn coefficients(p: &GranularParams, r_eff: f64, m_eff: f64, overlap: f64) ->
     let [ys, gs, c] = if p.derived[0] > 0.0 {
         p.derived
     } else {
-        [
-            p.y_star(),
-            p.g_star(),
-            -2.0 * (5.0f64 / 6.0).sqrt() * p.beta(),
-        ]
+        [p.y_star(), p.g_star(), -2.0 * (5.0f64 / 6.0).sqrt() * p.beta()]
     };
     let sqrt_rd = (r_eff * overlap).sqrt();
     let sn = 2.0 * ys * sqrt_rd;
@@ -29,13 +25,6 @@ pub fn contact_time(p: &GranularParams, r_eff: f64, m_eff: f64, v: f64) -> f64 {
     2.87 * (m_eff * m_eff / (r_eff * p.y_star().powi(2) * v)).powf(0.2)
 }
 
-pub fn force<D: Dim>(
-    p: &GranularParams,
-    g: &Geom<D>,
-    st: &mut PairState<D>,
-    out: &mut StyleOut<D>,
-) {
-    granular::contact(p, g, st, out, || {
-        coefficients(p, g.r_eff, g.m_eff, g.overlap)
-    });
+pub fn force<D: Dim>(p: &GranularParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) {
+    granular::contact(p, g, st, out, || coefficients(p, g.r_eff, g.m_eff, g.overlap));
 }

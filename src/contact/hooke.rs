@@ -19,11 +19,6 @@ pub fn coefficients(p: &GranularParams, r_eff: f64, m_eff: f64) -> [f64; 4] {
     [kn, kt, gn, gt]
 }
 
-pub fn force<D: Dim>(
-    p: &GranularParams,
-    g: &Geom<D>,
-    st: &mut PairState<D>,
-    out: &mut StyleOut<D>,
-) {
+pub fn force<D: Dim>(p: &GranularParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) {
     granular::contact(p, g, st, out, || coefficients(p, g.r_eff, g.m_eff));
 }

@@ -157,11 +157,7 @@ impl ContactModel {
 
     /// One pair, one cycle. Returns the force parts and, if a bond broke this cycle, the break.
     #[inline]
-    pub fn force<D: Dim>(
-        &self,
-        g: &Geom<D>,
-        st: &mut PairState<D>,
-    ) -> (StyleOut<D>, Option<pbond::Break>) {
+    pub fn force<D: Dim>(&self, g: &Geom<D>, st: &mut PairState<D>) -> (StyleOut<D>, Option<pbond::Break>) {
         let mut out = StyleOut::default();
         let mut broke = None;
         match self {

@@ -118,12 +118,7 @@ impl PbondParams {
 }
 
 /// Update an intact bond by one cycle, test it, and add its force and moment; returns a break if it broke.
-pub fn force<D: Dim>(
-    p: &PbondParams,
-    g: &Geom<D>,
-    st: &mut PairState<D>,
-    out: &mut StyleOut<D>,
-) -> Option<Break> {
+pub fn force<D: Dim>(p: &PbondParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) -> Option<Break> {
     let b = st.bond.as_deref_mut()?;
     let (_, a, i, j) = section(D::N, p.pb_rmul, g.r_min);
     let (kn, ks) = p.stiffness(g.l);

@@ -113,10 +113,7 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
         b.pb_ten,
         0.005,
     ));
-    checks.push(Check::boolean(
-        format!("{}D crack type is tensile", D::N),
-        c.tensile,
-    ));
+    checks.push(Check::boolean(format!("{}D crack type is tensile", D::N), c.tensile));
     checks.push(Check::relative(
         format!("{}D released energy ½F²/(k̄nĀ)", D::N),
         c.energy,
@@ -131,10 +128,7 @@ fn tension<D: Dim>(checks: &mut Vec<Check>) {
     until_break(&mut w, 1_000_000).expect("bond did not break");
     let stretch = (w.particles.pos[1] - w.particles.pos[0]).norm() - (RI + RJ);
     checks.push(Check::relative(
-        format!(
-            "{}D Table 1 (φ̄ = 40°): tensile stress at break vs c̄/tan φ̄",
-            D::N
-        ),
+        format!("{}D Table 1 (φ̄ = 40°): tensile stress at break vs c̄/tan φ̄", D::N),
         kna * stretch / a,
         b.pb_coh / b.pb_fa.to_radians().tan(),
         0.005,
@@ -186,18 +180,12 @@ fn shear<D: Dim>(checks: &mut Vec<Check>) {
     let c = &w.cracks[0];
     let tau_c = b.pb_coh + sigma0 * b.pb_fa.to_radians().tan();
     checks.push(Check::relative(
-        format!(
-            "{}D shear strength k̄s·s at break vs pb_coh − σ tan pb_fa",
-            D::N
-        ),
+        format!("{}D shear strength k̄s·s at break vs pb_coh − σ tan pb_fa", D::N),
         ks * s,
         tau_c,
         0.005,
     ));
-    checks.push(Check::boolean(
-        format!("{}D crack type is shear", D::N),
-        !c.tensile,
-    ));
+    checks.push(Check::boolean(format!("{}D crack type is shear", D::N), !c.tensile));
 }
 
 fn bending<D: Dim>(checks: &mut Vec<Check>, mcf: f64) {

@@ -75,10 +75,7 @@ pub fn hooke_report() -> Report {
         let g = material(e);
         for dim in [2, 3] {
             let (m_eff, r_eff) = if dim == 3 {
-                (
-                    0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9,
-                    0.5e-3,
-                )
+                (0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9, 0.5e-3)
             } else {
                 (0.5 * 2500.0 * std::f64::consts::PI * 1e-6, 0.5e-3)
             };
@@ -92,13 +89,7 @@ pub fn hooke_report() -> Report {
             } else {
                 collide::<D2>(model, 1.0, dt)
             };
-            push(
-                &mut checks,
-                format!("{dim}D e={e}: restitution"),
-                er,
-                e,
-                0.005,
-            );
+            push(&mut checks, format!("{dim}D e={e}: restitution"), er, e, 0.005);
             push(
                 &mut checks,
                 format!("{dim}D e={e}: contact duration"),
@@ -118,10 +109,7 @@ pub fn hertz_report() -> Report {
         let g = material(1.0);
         let v = 1.0;
         let (m_eff, r_eff) = if dim == 3 {
-            (
-                0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9,
-                0.5e-3,
-            )
+            (0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9, 0.5e-3)
         } else {
             (0.5 * 2500.0 * std::f64::consts::PI * 1e-6, 0.5e-3)
         };
@@ -142,22 +130,10 @@ pub fn hertz_report() -> Report {
             tc_closed,
             0.02,
         );
-        push(
-            &mut checks,
-            format!("{dim}D undamped: restitution"),
-            e1,
-            1.0,
-            0.005,
-        );
+        push(&mut checks, format!("{dim}D undamped: restitution"), e1, 1.0, 0.005);
         for e in [0.5, 0.9] {
             let (er, _, _, _) = run(material(e));
-            push(
-                &mut checks,
-                format!("{dim}D e={e}: restitution"),
-                er,
-                e,
-                0.005,
-            );
+            push(&mut checks, format!("{dim}D e={e}: restitution"), er, e, 0.005);
         }
     }
     Report::new("collision-hertz", checks)

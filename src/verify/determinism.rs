@@ -32,9 +32,7 @@ pub fn report() -> anyhow::Result<Report> {
             stop_at,
             threads,
         };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         pool.install(|| run::run_file(&file, &opts))
     };
     let h1 = hash(go(1, "t1", None)?);
@@ -53,10 +51,7 @@ pub fn report() -> anyhow::Result<Report> {
         "run stopped at cycle 2500 with a checkpoint".into(),
         was_stopped,
     )];
-    checks.push(Check::boolean(
-        format!("1 thread {h1} = 2 threads {h2}"),
-        h1 == h2,
-    ));
+    checks.push(Check::boolean(format!("1 thread {h1} = 2 threads {h2}"), h1 == h2));
     checks.push(Check::boolean(
         format!("uninterrupted {h1} = stopped and resumed {h3}"),
         h1 == h3,

@@ -126,9 +126,6 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "energy" => energy::report(),
         "servo" => servo::report(),
         "determinism" => determinism::report()?,
-        _ => anyhow::bail!(
-            "unknown verification problem '{name}'; known: {}",
-            NAMES.join(", ")
-        ),
+        _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

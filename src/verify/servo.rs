@@ -8,12 +8,9 @@ use crate::scenario::Scenario;
 use crate::setup;
 
 pub fn small_specimen(size: f64) -> Scenario {
-    let mut sc = Scenario::parse(
-        include_str!("../../examples/biaxial2d.toml"),
-        "examples/biaxial2d.toml",
-    )
-    .expect("example parses");
-    sc.particles.random.as_mut().unwrap().box_max = vec![size, size];
+    let mut sc = Scenario::parse(include_str!("../../examples/biaxial2d.toml"), "examples/biaxial2d.toml")
+        .expect("example parses");
+    sc.particles.as_mut().unwrap().random.as_mut().unwrap().box_max = vec![size, size];
     sc
 }
 

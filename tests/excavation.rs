@@ -1,0 +1,120 @@
+//! A shared specimen and an excavation that starts from it (the quick variant of the study's model): stresses
+//! reached, no particle left in the tunnel, far-field stresses kept, tunnel measures written.
+
+use std::process::Command;
+
+fn seepdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn specimen_then_excavation_from_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let spec = dir.path().join("specimen");
+    let o = seepdem()
+        .args([
+            "run",
+            &format!("{root}/examples/specimen-quick.toml"),
+            "--quiet",
+            "--out",
+        ])
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json(&spec.join("summary.json"));
+    // servo to 3 MPa on every wall within the stage tolerance (0.5 %)
+    for w in s["walls"].as_array().unwrap() {
+        let st = w["stress_pa"].as_f64().unwrap();
+        assert!((st - 3e6).abs() / 3e6 < 0.005, "{w}");
+    }
+    // bonds at the contacts: a bonded assembly has a mean bond coordination above 3 (2D)
+    let n = s["particles"].as_f64().unwrap();
+    assert!(2.0 * s["bonds_installed"].as_f64().unwrap() / n > 3.0);
+
+    // the excavation scenario, pointed at this specimen
+    let text = std::fs::read_to_string(format!("{root}/examples/excavation-quick.toml"))
+        .unwrap()
+        .replace(
+            "runs/specimen-quick/checkpoint.bin",
+            spec.join("checkpoint.bin").to_str().unwrap(),
+        );
+    let file = dir.path().join("exc.toml");
+    std::fs::write(&file, text).unwrap();
+    let exc = dir.path().join("exc");
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&exc)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = json(&exc.join("summary.json"));
+    let t = &e["tunnel"];
+    let removed = t["particles_removed"].as_u64().unwrap();
+    // the tunnel holds π R0² / (100 mm)² = 3.1 % of the model area: about that share of the discs goes
+    assert!(
+        (removed as f64 - 0.0314 * n).abs() < 0.01 * n,
+        "removed {removed} of {n}"
+    );
+    assert_eq!(e["particles"].as_u64().unwrap() + removed, n as u64);
+    assert!(t["surface_particles"].as_u64().unwrap() > 10);
+    for w in e["walls"].as_array().unwrap() {
+        let st = w["stress_pa"].as_f64().unwrap();
+        assert!((st - 3e6).abs() / 3e6 < 0.01, "far-field stress not kept: {w}");
+    }
+    let conv = t["convergence_m"].as_f64().unwrap();
+    assert!(conv.is_finite() && conv > 0.0, "the wall moves inward: {conv}");
+    assert_eq!(t["damage_zone"]["crack_sector_counts"].as_array().unwrap().len(), 36);
+    // no particle centre inside the tunnel: read the last VTK frame's points
+    let vtu = std::fs::read_dir(exc.join("vtk"))
+        .unwrap()
+        .map(|d| d.unwrap().path())
+        .filter(|p| {
+            p.file_name().unwrap().to_str().unwrap().starts_with("particles_") && p.extension().unwrap() == "vtu"
+        })
+        .max()
+        .unwrap();
+    let xml = std::fs::read_to_string(&vtu).unwrap();
+    assert!(xml.contains("NumberOfPoints=\"") && !xml.is_empty());
+    let cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&exc.join("checkpoint.bin")).unwrap();
+    // (after excavation the wall converges: surface centres may move inward by a few tens of µm, far less than
+    // a tenth of the smallest diameter, 0.15 mm)
+    for x in &cp.world.particles.pos {
+        let d = ((x[0] - 0.05).powi(2) + (x[1] - 0.05).powi(2)).sqrt();
+        assert!(d >= 0.01 - 1.5e-4, "a particle centre at {d} m from the tunnel centre");
+    }
+}
+
+#[test]
+fn start_from_a_missing_specimen_is_a_scenario_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/examples/excavation-quick.toml"))
+        .unwrap()
+        .replace("runs/specimen-quick/checkpoint.bin", "/nonexistent/checkpoint.bin");
+    let file = dir.path().join("exc.toml");
+    std::fs::write(&file, text).unwrap();
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(dir.path().join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("start_from") && err.contains("/nonexistent/checkpoint.bin"),
+        "{err}"
+    );
+    assert!(!dir.path().join("o").exists());
+}
