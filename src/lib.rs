@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod contact;
+pub mod figures;
 pub mod math;
 pub mod measure;
 pub mod neighbor;

@@ -29,8 +29,8 @@ pub fn damage_zone(cracks: &[(f64, f64, bool)], c: (f64, f64), r0: f64) -> Damag
     let mut radii: Vec<f64> = Vec::with_capacity(cracks.len());
     let mut counts = vec![0usize; 36];
     let mut extent = vec![0.0f64; 36];
-    let mut folded = vec![0usize; 9];
-    let mut folded_sum = vec![0.0f64; 9];
+    let mut folded = [0usize; 9];
+    let mut folded_sum = [0.0f64; 9];
     let (mut rt, mut nt, mut rs, mut ns) = (0.0, 0usize, 0.0, 0usize);
     for &(x, y, tensile) in cracks {
         let (dx, dy) = (x - c.0, y - c.1);

@@ -426,6 +426,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     bar.finish_and_clear();
     ts.flush()?;
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
+    crate::figures::write_all(&cp.world, &out.join("figures"))?;
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
     output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;

@@ -81,6 +81,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("walls.box_min", "m, one component per dimension"),
     ("walls.box_max", "m, one component per dimension"),
     ("walls.open", "names of box sides: xmin, xmax, ymin, ymax, zmin, zmax"),
+    ("walls.friction", "a coefficient ≥ 0"),
     ("walls.plane.name", "a name"),
     ("walls.plane.point", "m"),
     ("walls.plane.normal", "a direction into the domain"),
@@ -268,6 +269,10 @@ pub struct WallsSpec {
     pub box_max: Option<Vec<f64>>,
     #[serde(default)]
     pub open: Vec<String>,
+    /// Friction coefficient of particle–wall contacts (default: the contact model's). PFC's rigid servo walls
+    /// are usually frictionless.
+    #[serde(default)]
+    pub friction: Option<f64>,
     #[serde(default)]
     pub plane: Vec<PlaneSpec>,
 }

@@ -161,6 +161,12 @@ fn generate<D: Dim>(
 
     // Walls: a box (scenario box, else the generator's box) minus its open sides, then extra planes.
     if let Some(ws) = &sc.walls {
+        if let Some(mu) = ws.friction {
+            if mu.is_nan() || mu < 0.0 {
+                return Err(sc.err(file, "walls.friction", format!("must be ≥ 0, got {mu}")));
+            }
+        }
+        world.wall_friction = ws.friction;
         let lo = ws.box_min.clone().unwrap_or(box_lo.clone());
         let hi = ws.box_max.clone().unwrap_or(box_hi.clone());
         for a in 0..n {

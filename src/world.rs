@@ -97,6 +97,8 @@ pub struct EnergyBook {
 pub struct World<D: Dim> {
     pub particles: Particles<D>,
     pub model: ContactModel,
+    /// Friction of particle–wall contacts (None: the contact model's own).
+    pub wall_friction: Option<f64>,
     pub walls: Vec<Wall<D>>,
     pub nlist: NeighborList<D>,
     pub params: Params<D>,
@@ -161,6 +163,7 @@ impl<D: Dim> World<D> {
         let mut w = Self {
             particles,
             model,
+            wall_friction: None,
             walls: vec![],
             nlist: NeighborList::new(skin),
             params,
@@ -518,6 +521,15 @@ impl<D: Dim> World<D> {
     fn wall_forces(&mut self) {
         let p = &mut self.particles;
         let dt = self.dt;
+        let mut wall_model;
+        let model = match self.wall_friction {
+            Some(mu) if mu != self.model.friction() => {
+                wall_model = self.model.clone();
+                wall_model.set_friction(mu);
+                &wall_model
+            }
+            _ => &self.model,
+        };
         for w in &mut self.walls {
             let mut total = D::V::zero();
             let mut ksum = 0.0;
@@ -530,7 +542,7 @@ impl<D: Dim> World<D> {
                 }
                 let r = p.radius[a];
                 // Walls carry no bonds.
-                let (s, _) = self.model.force(&g, &mut c.state);
+                let (s, _) = model.force(&g, &mut c.state);
                 let f = wn * s.f_n + s.f_s;
                 p.force[a] += f;
                 p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;

@@ -36,6 +36,19 @@ fn specimen_then_excavation_from_it() {
     // bonds at the contacts: a bonded assembly has a mean bond coordination above 3 (2D)
     let n = s["particles"].as_f64().unwrap();
     assert!(2.0 * s["bonds_installed"].as_f64().unwrap() / n > 3.0);
+    // measurement circles (Love–Weber average of f ⊗ l) recover the servo stress inside the specimen: the mean
+    // over the grid within 5 %, no mean shear
+    let csv = std::fs::read_to_string(spec.join("figures/stress_circles.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() > 100);
+    let mean = |k: usize| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
+    assert!((mean(2) - 3e6).abs() / 3e6 < 0.05, "mean σxx {}", mean(2));
+    assert!((mean(3) - 3e6).abs() / 3e6 < 0.05, "mean σyy {}", mean(3));
+    assert!(mean(4).abs() / 3e6 < 0.05, "mean σxy {}", mean(4));
 
     // the excavation scenario, pointed at this specimen
     let text = std::fs::read_to_string(format!("{root}/examples/excavation-quick.toml"))
@@ -73,6 +86,16 @@ fn specimen_then_excavation_from_it() {
     let conv = t["convergence_m"].as_f64().unwrap();
     assert!(conv.is_finite() && conv > 0.0, "the wall moves inward: {conv}");
     assert_eq!(t["damage_zone"]["crack_sector_counts"].as_array().unwrap().len(), 36);
+    for f in [
+        "crack_map",
+        "force_chains",
+        "stress_cross",
+        "cracks_vs_cycle",
+        "crack_rose",
+    ] {
+        let png = std::fs::read(exc.join(format!("figures/{f}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{f}");
+    }
     // no particle centre inside the tunnel: read the last VTK frame's points
     let vtu = std::fs::read_dir(exc.join("vtk"))
         .unwrap()

@@ -1,0 +1,373 @@
+//! PNG figures a person can look at without ParaView (2D runs): crack map by type, force chains, the stress
+//! cross of measurement circles on a grid, cracks against cycle, and a rose diagram of crack orientations.
+
+use crate::math::{Dim, VecN};
+use crate::measure::{circle_stress, Stress2};
+use crate::world::World;
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+fn font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bundled DejaVu Sans (assets/fonts, Bitstream Vera licence) is valid TrueType.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("drawing a figure: {e:?}")
+}
+
+const SIZE: u32 = 900;
+
+/// The x–y extent of a run: its box walls, else its particles.
+pub fn extent<D: Dim>(w: &World<D>) -> (f64, f64, f64, f64) {
+    let p = &w.particles;
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, r) in p.pos.iter().zip(&p.radius) {
+        x0 = x0.min(x.get(0) - r);
+        x1 = x1.max(x.get(0) + r);
+        y0 = y0.min(x.get(1) - r);
+        y1 = y1.max(x.get(1) + r);
+    }
+    (x0, x1, y0, y1)
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn map_chart<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    ext: (f64, f64, f64, f64),
+) -> Result<Chart<'a, 'b>> {
+    root.fill(&WHITE).map_err(pe)?;
+    let (x0, x1, y0, y1) = ext;
+    let span = (x1 - x0).max(y1 - y0);
+    let mut c = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .build_cartesian_2d(x0..x0 + span, y0..y0 + span)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .disable_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    Ok(c)
+}
+
+/// Pixels per metre of a map chart.
+fn scale(ext: (f64, f64, f64, f64)) -> f64 {
+    let span = (ext.1 - ext.0).max(ext.3 - ext.2);
+    (SIZE as f64 - 100.0) / span
+}
+
+fn draw_particles<D: Dim>(
+    c: &mut Chart<'_, '_>,
+    w: &World<D>,
+    ext: (f64, f64, f64, f64),
+    style: ShapeStyle,
+) -> Result<()> {
+    let s = scale(ext);
+    let p = &w.particles;
+    c.draw_series(
+        p.pos
+            .iter()
+            .zip(&p.radius)
+            .map(|(x, r)| Circle::new((x.get(0), x.get(1)), ((r * s) as i32).max(1), style)),
+    )
+    .map_err(pe)?;
+    Ok(())
+}
+
+fn draw_tunnel<D: Dim>(c: &mut Chart<'_, '_>, w: &World<D>) -> Result<()> {
+    if let Some(t) = &w.tunnel {
+        let pts: Vec<(f64, f64)> = (0..=180)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::PI / 90.0;
+                (t.center[0] + t.r0 * a.cos(), t.center[1] + t.r0 * a.sin())
+            })
+            .collect();
+        c.draw_series(LineSeries::new(pts, BLACK.stroke_width(2))).map_err(pe)?;
+    }
+    Ok(())
+}
+
+pub fn crack_map<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
+    font();
+    let ext = extent(w);
+    let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
+    let (nt, ns) = (w.broken[0], w.broken[1]);
+    let mut c = map_chart(&root, &format!("Cracks: {nt} tensile (red), {ns} shear (blue)"), ext)?;
+    draw_particles(&mut c, w, ext, RGBColor(215, 215, 215).filled())?;
+    let s = scale(ext);
+    let size = ((0.5 * w.particles.min_radius() * s) as i32).max(2);
+    for (tensile, color) in [(true, RED), (false, BLUE)] {
+        c.draw_series(
+            w.cracks
+                .iter()
+                .filter(|k| k.tensile == tensile)
+                .map(|k| Circle::new((k.pos.get(0), k.pos.get(1)), size, color.filled())),
+        )
+        .map_err(pe)?
+        .label(if tensile { "tensile" } else { "shear" })
+        .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+    }
+    draw_tunnel(&mut c, w)?;
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+pub fn force_chains<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
+    font();
+    let ext = extent(w);
+    let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
+    let contacts = w.contacts_xy();
+    // compressive normal force of each contact: the force on j along the branch i→j
+    let fnorm: Vec<f64> = contacts
+        .iter()
+        .map(|(_, f, l)| {
+            let ln = (l[0] * l[0] + l[1] * l[1]).sqrt();
+            (f[0] * l[0] + f[1] * l[1]) / ln
+        })
+        .collect();
+    let fmax = fnorm.iter().cloned().fold(0.0, f64::max);
+    let mut c = map_chart(
+        &root,
+        &format!("Contact force chains (max {:.3e} N/m, compression)", fmax),
+        ext,
+    )?;
+    let mut order: Vec<usize> = (0..contacts.len()).filter(|&k| fnorm[k] > 0.0).collect();
+    order.sort_by(|&a, &b| fnorm[a].total_cmp(&fnorm[b]));
+    for k in order {
+        let q = fnorm[k] / fmax;
+        let (p, _, l) = &contacts[k];
+        let a = (p[0] - 0.5 * l[0], p[1] - 0.5 * l[1]);
+        let b = (p[0] + 0.5 * l[0], p[1] + 0.5 * l[1]);
+        let shade = (200.0 * (1.0 - q)) as u8;
+        let style = RGBColor(shade, shade, shade).stroke_width((1.0 + 5.0 * q) as u32);
+        c.draw_series(std::iter::once(PathElement::new(vec![a, b], style)))
+            .map_err(pe)?;
+    }
+    draw_tunnel(&mut c, w)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// Stresses in measurement circles on an n × n grid over the run's extent (circles of radius half the spacing;
+/// circles cutting the tunnel or holding fewer than 8 contacts are left out).
+pub fn stress_grid<D: Dim>(w: &World<D>, n: usize) -> Vec<Stress2> {
+    let (x0, x1, y0, y1) = extent(w);
+    let contacts = w.contacts_xy();
+    let (hx, hy) = ((x1 - x0) / n as f64, (y1 - y0) / n as f64);
+    let rad = 0.5 * hx.min(hy);
+    let mut out = vec![];
+    for i in 0..n {
+        for j in 0..n {
+            let c = [x0 + (i as f64 + 0.5) * hx, y0 + (j as f64 + 0.5) * hy];
+            if let Some(t) = &w.tunnel {
+                let d = ((c[0] - t.center[0]).powi(2) + (c[1] - t.center[1]).powi(2)).sqrt();
+                if d < t.r0 + rad {
+                    continue;
+                }
+            }
+            let s = circle_stress(&contacts, c, rad);
+            if s.contacts >= 8 {
+                out.push(s);
+            }
+        }
+    }
+    out
+}
+
+pub fn stress_cross<D: Dim>(w: &World<D>, stresses: &[Stress2], n: usize, path: &Path) -> Result<()> {
+    font();
+    let ext = extent(w);
+    let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
+    let smax = stresses.iter().map(|s| s.s1.abs().max(s.s2.abs())).fold(0.0, f64::max);
+    let mut c = map_chart(
+        &root,
+        &format!(
+            "Principal stresses in measurement circles (longest {:.2} MPa)",
+            smax / 1e6
+        ),
+        ext,
+    )?;
+    draw_particles(&mut c, w, ext, RGBColor(235, 235, 235).filled())?;
+    let half = 0.45 * (ext.1 - ext.0).max(ext.3 - ext.2) / n as f64;
+    for s in stresses {
+        let a = s.angle1_deg.to_radians();
+        for (v, ang) in [(s.s1, a), (s.s2, a + std::f64::consts::FRAC_PI_2)] {
+            let len = half * v.abs() / smax;
+            let (dx, dy) = (len * ang.cos(), len * ang.sin());
+            let color = if v >= 0.0 { BLACK } else { RED };
+            c.draw_series(std::iter::once(PathElement::new(
+                vec![(s.x - dx, s.y - dy), (s.x + dx, s.y + dy)],
+                color.stroke_width(2),
+            )))
+            .map_err(pe)?;
+        }
+    }
+    draw_tunnel(&mut c, w)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+pub fn cracks_vs_cycle<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
+    font();
+    let root = BitMapBackend::new(path, (SIZE, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let start = w.tunnel.as_ref().map(|t| t.cycle).unwrap_or(0);
+    let end = w.cycle.max(start + 1);
+    let total = (w.broken[0] + w.broken[1]).max(1);
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            if w.tunnel.is_some() {
+                "Cracks against cycles since excavation"
+            } else {
+                "Cracks against cycles"
+            },
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0u64..end - start, 0u64..total + total / 10 + 1)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc("cycles")
+        .y_desc("cracks")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    for (name, filter, color) in [
+        ("total", None, BLACK),
+        ("tensile", Some(true), RED),
+        ("shear", Some(false), BLUE),
+    ] {
+        let mut n = 0u64;
+        let mut pts = vec![(0u64, 0u64)];
+        for k in w.cracks.iter().filter(|k| k.cycle >= start) {
+            if filter.map(|t| t == k.tensile).unwrap_or(true) {
+                n += 1;
+                pts.push((k.cycle - start, n));
+            }
+        }
+        pts.push((end - start, n));
+        c.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(pe)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// Rose diagram of crack orientations: a crack lies across its broken bond, so its angle is the bond normal's
+/// plus 90°, taken modulo 180° and drawn in both directions (10° bins).
+pub fn crack_rose<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
+    font();
+    let mut bins = [0usize; 18];
+    for k in &w.cracks {
+        let a = k.normal.get(1).atan2(k.normal.get(0)).to_degrees() + 90.0;
+        let a = a.rem_euclid(180.0);
+        bins[((a / 10.0) as usize).min(17)] += 1;
+    }
+    let m = bins.iter().cloned().max().unwrap_or(0).max(1) as f64;
+    let root = BitMapBackend::new(path, (700, 720)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            format!("Crack orientations ({} cracks)", w.cracks.len()),
+            ("sans-serif", 22),
+        )
+        .margin(20)
+        .build_cartesian_2d(-1.1f64..1.1, -1.1f64..1.1)
+        .map_err(pe)?;
+    for ring in [0.25, 0.5, 0.75, 1.0] {
+        let pts: Vec<(f64, f64)> = (0..=120)
+            .map(|k| k as f64 * std::f64::consts::PI / 60.0)
+            .map(|a| (ring * a.cos(), ring * a.sin()))
+            .collect();
+        c.draw_series(LineSeries::new(pts, RGBColor(190, 190, 190)))
+            .map_err(pe)?;
+    }
+    for (b, &count) in bins.iter().enumerate() {
+        let r = count as f64 / m;
+        for base in [0.0, 180.0] {
+            let a0 = (base + b as f64 * 10.0).to_radians();
+            let a1 = (base + (b + 1) as f64 * 10.0).to_radians();
+            let mut pts = vec![(0.0, 0.0)];
+            for k in 0..=5 {
+                let a = a0 + (a1 - a0) * k as f64 / 5.0;
+                pts.push((r * a.cos(), r * a.sin()));
+            }
+            c.draw_series(std::iter::once(Polygon::new(
+                pts,
+                RGBColor(70, 110, 190).mix(0.8).filled(),
+            )))
+            .map_err(pe)?;
+        }
+    }
+    c.draw_series(std::iter::once(Text::new("0°", (1.02, 0.0), ("sans-serif", 16))))
+        .map_err(pe)?;
+    c.draw_series(std::iter::once(Text::new("90°", (-0.05, 1.05), ("sans-serif", 16))))
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// All figures of a 2D run into `dir`, and the measurement-circle stresses as CSV. 3D runs: none (ParaView).
+pub fn write_all<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<String>> {
+    if D::N != 2 || w.particles.is_empty() {
+        return Ok(vec![]);
+    }
+    std::fs::create_dir_all(dir)?;
+    let n = 12;
+    let stresses = stress_grid(w, n);
+    crack_map(w, &dir.join("crack_map.png"))?;
+    force_chains(w, &dir.join("force_chains.png"))?;
+    stress_cross(w, &stresses, n, &dir.join("stress_cross.png"))?;
+    cracks_vs_cycle(w, &dir.join("cracks_vs_cycle.png"))?;
+    crack_rose(w, &dir.join("crack_rose.png"))?;
+    let mut csv = String::from("x_m,y_m,sxx_Pa,syy_Pa,sxy_Pa,s1_Pa,s2_Pa,angle1_deg,contacts\n");
+    for s in &stresses {
+        csv += &format!(
+            "{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.3},{}\n",
+            s.x, s.y, s.sxx, s.syy, s.sxy, s.s1, s.s2, s.angle1_deg, s.contacts
+        );
+    }
+    crate::output::write_atomic(&dir.join("stress_circles.csv"), csv.as_bytes())?;
+    Ok([
+        "crack_map",
+        "force_chains",
+        "stress_cross",
+        "cracks_vs_cycle",
+        "crack_rose",
+    ]
+    .iter()
+    .map(|s| format!("{s}.png"))
+    .collect())
+}
