@@ -136,6 +136,12 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
                     .into());
             }
         }
+        for (m, name) in st.remove_walls.iter().enumerate() {
+            if !world.walls.iter().any(|w| &w.name == name) {
+                let path = format!("stage[{k}].remove_walls[{m}]");
+                return Err(sc.err(file, &path, format!("no wall is named \"{name}\"")).into());
+            }
+        }
     }
     for w in &warnings {
         eprintln!("warning: {w}");
@@ -246,19 +252,30 @@ pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunStat
         }
         w.cycle();
         st.stage_cycle += 1;
-        if let Some(r) = stage.stop_ratio {
-            if st.stage_cycle.is_multiple_of(50) && st.expansion.is_none() {
-                let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
-                if w.unbalanced_ratio() <= r && servo_error(w) <= tol {
-                    break;
-                }
-            }
+        if stop_reason(w, st, stage).is_some() {
+            break;
         }
     }
     st.stage_cycle
 }
 
+/// Why a stage may end now (checked every 50 cycles, after radius expansion and `min_cycles`): the mean
+/// unbalanced-force ratio is at most `stop_ratio` and every servo wall is within its tolerance.
+fn stop_reason<D: Dim>(w: &World<D>, st: &RunState, stage: &StageSpec) -> Option<String> {
+    let r = stage.stop_ratio?;
+    if !st.stage_cycle.is_multiple_of(50) || st.expansion.is_some() || st.stage_cycle < stage.min_cycles {
+        return None;
+    }
+    let ratio = w.unbalanced_ratio();
+    let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
+    (ratio <= r && servo_error(w) <= tol).then(|| format!("ratio {ratio:.2e} ≤ {r:e}"))
+}
+
 fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: &dyn Fn(String)) {
+    if !stage.remove_walls.is_empty() {
+        w.walls.retain(|wall| !stage.remove_walls.contains(&wall.name));
+        log(format!("stage {}: removed walls {:?}", stage.name, stage.remove_walls));
+    }
     if let Some(x) = &stage.excavate {
         let n = w.excavate([x.center[0], x.center[1]], x.radius);
         let surface = w.tunnel.as_ref().map(|t| t.surface_ids.len()).unwrap_or(0);
@@ -370,15 +387,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 output::write_vtk(&cp.world, &vtk_dir)?;
                 cp.state.vtk_frames.push((c, cp.world.time));
             }
-            if let Some(r) = stage.stop_ratio {
-                if cp.state.stage_cycle.is_multiple_of(50) && cp.state.expansion.is_none() {
-                    let ratio = cp.world.unbalanced_ratio();
-                    let tol = stage.servo.as_ref().map(|s| s.tolerance).unwrap_or(f64::INFINITY);
-                    if ratio <= r && servo_error(&cp.world) <= tol {
-                        ended_by = format!("ratio {ratio:.2e} ≤ {r:e}");
-                        break;
-                    }
-                }
+            if let Some(why) = stop_reason(&cp.world, &cp.state, stage) {
+                ended_by = why;
+                break;
             }
             let interrupt = opts.stop_at == Some(c);
             if interrupt || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every)) {

@@ -89,6 +89,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.name", "a name"),
     ("stage.cycles", "cycles (an integer ≥ 0)"),
     ("stage.stop_ratio", "a mean unbalanced-force ratio > 0"),
+    ("stage.min_cycles", "cycles"),
+    ("stage.remove_walls", "wall names"),
     ("stage.install_bonds.gap", "m"),
     ("stage.servo.stress", "Pa, compression positive, one per axis"),
     ("stage.servo.gain", "PFC gain-factor in (0, 1]"),
@@ -294,6 +296,12 @@ pub struct StageSpec {
     pub cycles: u64,
     #[serde(default)]
     pub stop_ratio: Option<f64>,
+    /// Cycles the stage runs at least before `stop_ratio` may end it.
+    #[serde(default)]
+    pub min_cycles: u64,
+    /// Box walls removed at the start of the stage (e.g. the lateral walls of a uniaxial test).
+    #[serde(default)]
+    pub remove_walls: Vec<String>,
     #[serde(default)]
     pub install_bonds: Option<BondInstallSpec>,
     #[serde(default)]

@@ -106,13 +106,27 @@ fn specimen_then_excavation_from_it() {
         .max()
         .unwrap();
     let xml = std::fs::read_to_string(&vtu).unwrap();
-    assert!(xml.contains("NumberOfPoints=\"") && !xml.is_empty());
-    let cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&exc.join("checkpoint.bin")).unwrap();
-    // (after excavation the wall converges: surface centres may move inward by a few tens of µm, far less than
-    // a tenth of the smallest diameter, 0.15 mm)
+    assert!(
+        xml.contains(&format!("NumberOfPoints=\"{}\"", e["particles"])),
+        "the last frame holds every particle"
+    );
+    // Excavation itself leaves no particle centre inside the circle (later, loose particles the unloading frees
+    // may move into the opening, as spalling does).
+    let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&spec.join("checkpoint.bin")).unwrap();
+    let before = cp.world.particles.len();
+    let gone = cp.world.excavate([0.05, 0.05], 0.01);
+    assert_eq!(gone as u64, removed);
+    assert_eq!(cp.world.particles.len() + gone, before);
     for x in &cp.world.particles.pos {
         let d = ((x[0] - 0.05).powi(2) + (x[1] - 0.05).powi(2)).sqrt();
-        assert!(d >= 0.01 - 1.5e-4, "a particle centre at {d} m from the tunnel centre");
+        assert!(d >= 0.01, "a particle centre at {d} m from the tunnel centre");
+    }
+    // the surface set: every particle the circle cuts, none that it does not
+    let t = cp.world.tunnel.as_ref().unwrap();
+    let p = &cp.world.particles;
+    for a in 0..p.len() {
+        let d = ((p.pos[a][0] - 0.05).powi(2) + (p.pos[a][1] - 0.05).powi(2)).sqrt();
+        assert_eq!(t.surface_ids.contains(&p.id[a]), d - p.radius[a] < 0.01);
     }
 }
 

@@ -39,3 +39,15 @@ fn servo() {
 fn determinism() {
     check("determinism");
 }
+#[test]
+fn thiem() {
+    check("thiem");
+}
+#[test]
+fn thiem_square() {
+    check("thiem-square");
+}
+#[test]
+fn diffusion() {
+    check("diffusion");
+}

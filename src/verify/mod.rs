@@ -5,6 +5,7 @@ pub mod bond;
 pub mod collision;
 pub mod determinism;
 pub mod energy;
+pub mod seepage;
 pub mod servo;
 
 use serde::Serialize;
@@ -40,6 +41,18 @@ impl Check {
             value,
             tolerance,
             pass: value <= tolerance,
+        }
+    }
+    /// `got` must be at least `min` (e.g. an observed order of convergence); value = shortfall.
+    pub fn at_least(metric: String, got: f64, min: f64) -> Self {
+        let value = (min - got).max(0.0);
+        Self {
+            metric: format!("{metric} ≥ {min}"),
+            got,
+            expected: min,
+            value,
+            tolerance: 0.0,
+            pass: value == 0.0,
         }
     }
     pub fn boolean(metric: String, ok: bool) -> Self {
@@ -114,6 +127,9 @@ pub const NAMES: &[&str] = &[
     "energy",
     "servo",
     "determinism",
+    "thiem",
+    "thiem-square",
+    "diffusion",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -126,6 +142,9 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "energy" => energy::report(),
         "servo" => servo::report(),
         "determinism" => determinism::report()?,
+        "thiem" => seepage::thiem()?,
+        "thiem-square" => seepage::thiem_square()?,
+        "diffusion" => seepage::diffusion()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }
