@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod contact;
 pub mod figures;
+pub mod fluid;
 pub mod math;
 pub mod measure;
 pub mod neighbor;

@@ -21,7 +21,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Time-series columns for a world.
-pub fn timeseries_header<D: Dim>(w: &World<D>) -> String {
+/// Time-series columns for a world, with `extra` columns (the seepage coupling's) before the stage name.
+pub fn timeseries_header<D: Dim>(w: &World<D>, extra: &[String]) -> String {
     let mut h = vec![
         "cycle",
         "time_s",
@@ -44,11 +45,12 @@ pub fn timeseries_header<D: Dim>(w: &World<D>) -> String {
         h.push(format!("{}_position_m", wall.name));
     }
     h.push("tunnel_convergence_m".into());
+    h.extend(extra.iter().cloned());
     h.push("stage".into());
     h.join(",")
 }
 
-pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str) -> String {
+pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str, extra: &[String]) -> String {
     let mut r = vec![
         w.cycle.to_string(),
         format!("{:.9e}", w.time),
@@ -76,6 +78,7 @@ pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str) -> String {
         ));
     }
     r.push(w.convergence().map(|c| format!("{c:.9e}")).unwrap_or_default());
+    r.extend(extra.iter().cloned());
     r.push(stage.to_string());
     r.join(",")
 }

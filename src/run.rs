@@ -36,6 +36,7 @@ pub struct RunState {
     pub elapsed_s: f64,
     /// Per stage: (name, cycles run, stop reason).
     pub stages_done: Vec<(String, u64, String)>,
+    pub fluid: crate::fluid::FluidState,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -73,6 +74,8 @@ pub struct Summary {
     pub stages: Vec<StageSummary>,
     /// The opening and its damage zone (after an `excavate` stage).
     pub tunnel: Option<TunnelSummary>,
+    /// The seepage coupling (with a `[fluid]` table).
+    pub fluid: Option<FluidSummary>,
     pub neighbor_builds: u64,
     pub threads: usize,
     pub wall_clock_s: f64,
@@ -84,6 +87,23 @@ pub struct WallSummary {
     pub name: String,
     pub stress_pa: f64,
     pub position_m: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct FluidSummary {
+    pub backend: String,
+    pub mode: coupling::coupler::Mode,
+    pub n_cycle: u64,
+    /// Fluid seconds per DEM second: fluid times below are in this scaled time (1 = physical).
+    pub time_scale: f64,
+    pub exchanges: u64,
+    pub fluid_time_s: f64,
+    pub monitor_points_m: Vec<Vec<f64>>,
+    /// The last exchange's cells: fluid time, exchanges, monitor heads (m), tunnel inflow (m³/s per m),
+    /// summed fluid force x, y (N per m), clamped cells — as in timeseries.csv.
+    pub last: Vec<String>,
+    pub columns: Vec<String>,
+    pub max_clamped_cells: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -150,7 +170,7 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     std::fs::write(opts.out.join("scenario.toml"), text)?;
     std::fs::write(
         opts.out.join("timeseries.csv"),
-        output::timeseries_header(&world) + "\n",
+        output::timeseries_header(&world, &fluid_header(sc)) + "\n",
     )?;
     world.prime();
     let state = RunState {
@@ -222,7 +242,7 @@ fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
         }
     }
     if kept.is_empty() {
-        kept = output::timeseries_header(&cp.world) + "\n";
+        kept = output::timeseries_header(&cp.world, &fluid_header(&sc)) + "\n";
     }
     output::write_atomic(&ts, kept.as_bytes())?;
     cp.state.vtk_frames.retain(|(c, _)| *c <= cp.world.cycle);
@@ -316,6 +336,17 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: 
     }
 }
 
+fn fluid_header(sc: &Scenario) -> Vec<String> {
+    sc.fluid.as_ref().map(crate::fluid::header).unwrap_or_default()
+}
+
+fn fluid_row(sc: &Scenario, st: &RunState) -> Vec<String> {
+    sc.fluid
+        .as_ref()
+        .map(|f| crate::fluid::row(f, &st.fluid))
+        .unwrap_or_default()
+}
+
 /// Relative error of the worst servo wall (0 without servo).
 pub fn servo_error<D: Dim>(w: &World<D>) -> f64 {
     w.walls
@@ -358,14 +389,35 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         }
     };
     let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
+    let mut fluid = if cp.state.fluid.started {
+        Some(crate::fluid::build(sc, &cp.world, &cp.state.fluid)?)
+    } else {
+        None
+    };
     let every = sc.output.every;
     while cp.state.stage < sc.stages.len() {
         let stage = &sc.stages[cp.state.stage];
         if !cp.state.started {
             start_stage(sc, &mut cp.world, stage, &log);
             cp.state.started = true;
+            if let Some(spec) = &sc.fluid {
+                if spec.start_stage == stage.name && !cp.state.fluid.started {
+                    cp.state.fluid.started = true;
+                    cp.state.fluid.start_cycle = cp.world.cycle;
+                    cp.state.fluid.last_time = cp.world.time;
+                    fluid = Some(crate::fluid::build(sc, &cp.world, &cp.state.fluid)?);
+                    log(format!(
+                        "stage {}: seepage coupling starts ({}, {:?}, Δt_CFD = {} cycles × Δt_DEM × time_scale {})",
+                        stage.name, spec.backend, spec.mode, spec.n_cycle, spec.time_scale
+                    ));
+                }
+            }
             if cp.world.cycle == 0 {
-                writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+                writeln!(
+                    ts,
+                    "{}",
+                    output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+                )?;
             }
         }
         bar.set_message(stage.name.clone());
@@ -374,11 +426,27 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             if stage.radius_expansion {
                 expand(&mut cp.world, &mut cp.state, stage.cycles);
             }
+            if let (Some(spec), Some(run)) = (&sc.fluid, fluid.as_mut()) {
+                // fluid first (the study's order), then the particles run N_cycle cycles with its forces
+                if let Err(e) = crate::fluid::maybe_exchange(spec, run, &mut cp.state.fluid, &mut cp.world) {
+                    ts.flush()?;
+                    write_checkpoint(cp, out)?;
+                    return Err(e.context(format!(
+                        "the run stopped at cycle {}; its checkpoint is intact ({}): `seepdem resume` retries",
+                        cp.world.cycle,
+                        out.join(CHECKPOINT).display()
+                    )));
+                }
+            }
             cp.world.cycle();
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
             if c.is_multiple_of(every) {
-                writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+                writeln!(
+                    ts,
+                    "{}",
+                    output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+                )?;
             }
             if c.is_multiple_of(1000) {
                 bar.set_position(done_before_stage(sc, &cp.state));
@@ -404,7 +472,11 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         }
         let c = cp.world.cycle;
         if !c.is_multiple_of(every) {
-            writeln!(ts, "{}", output::timeseries_row(&cp.world, &stage.name))?;
+            writeln!(
+                ts,
+                "{}",
+                output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+            )?;
         }
         log(format!(
             "stage {}: {} cycles, ended by {ended_by}; cracks {} tensile / {} shear, ratio {:.2e}{}",
@@ -515,6 +587,18 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             surface_particles: t.surface_ids.len(),
             convergence_m: w.convergence(),
             damage_zone: w.damage_zone(),
+        }),
+        fluid: sc.fluid.as_ref().map(|f| FluidSummary {
+            backend: f.backend.clone(),
+            mode: f.mode,
+            n_cycle: f.n_cycle,
+            time_scale: f.time_scale,
+            exchanges: cp.state.fluid.exchanges,
+            fluid_time_s: cp.state.fluid.fluid_time,
+            monitor_points_m: f.monitor.clone(),
+            last: cp.state.fluid.last_row.clone(),
+            columns: crate::fluid::header(f),
+            max_clamped_cells: cp.state.fluid.clamped_max,
         }),
         neighbor_builds: w.nlist.builds,
         threads,

@@ -102,6 +102,36 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.radius_expansion", "true or false"),
     ("stage.excavate.center", "m, [x, y]"),
     ("stage.excavate.radius", "m"),
+    ("fluid.backend", "\"embedded\""),
+    ("fluid.start_stage", "a stage name"),
+    ("fluid.mesh.kind", "\"square-tunnel\""),
+    ("fluid.mesh.center", "m, [x, y]"),
+    ("fluid.mesh.half_width", "m"),
+    ("fluid.mesh.r0", "m"),
+    ("fluid.mesh.n_r", "cells"),
+    ("fluid.mesh.n_theta", "cells, a multiple of 8"),
+    ("fluid.mode", "\"steady\" or \"transient\""),
+    ("fluid.n_cycle", "cycles"),
+    ("fluid.time_scale", "fluid seconds per DEM second"),
+    ("fluid.storage", "1/m"),
+    ("fluid.initial_head", "m"),
+    (
+        "fluid.boundary",
+        "per patch: { head = m } or { flux = m/s } or { no_flux = true }",
+    ),
+    ("fluid.beta", "dimensionless"),
+    ("fluid.diameter", "m"),
+    ("fluid.k0", "dimensionless (Kozeny constant)"),
+    ("fluid.porosity_range", "[min, max] fractions"),
+    ("fluid.density", "kg/m³"),
+    ("fluid.viscosity", "Pa·s"),
+    ("fluid.gravity", "m/s²"),
+    (
+        "fluid.void_fraction",
+        "{ model = \"circle\", radius = m } or { model = \"divided\" }",
+    ),
+    ("fluid.force", "{ model = \"seepage\" } or { model = \"di-felice\" }"),
+    ("fluid.monitor", "points [[x, y], ...] in m"),
     ("output.every", "cycles"),
     ("output.vtk_every", "cycles (0: at stage ends only)"),
     ("output.checkpoint_every", "cycles (0: at stage ends only)"),
@@ -154,6 +184,108 @@ pub struct Scenario {
     pub stages: Vec<StageSpec>,
     #[serde(default)]
     pub output: OutputSpec,
+    /// Seepage coupling (2D): the fluid mesh, boundary conditions and exchange settings.
+    #[serde(default)]
+    pub fluid: Option<FluidSpec>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSpec {
+    /// The seepage backend: "embedded" (the project's own finite-volume solver).
+    #[serde(default = "default_backend")]
+    pub backend: String,
+    /// The coupling starts with this stage (after its excavation, if any).
+    pub start_stage: String,
+    pub mesh: MeshSpec,
+    pub mode: coupling::coupler::Mode,
+    /// DEM cycles per coupling interval: Δt_CFD = n_cycle · Δt_DEM · time_scale.
+    pub n_cycle: u64,
+    /// Fluid seconds per DEM second (1: physical time).
+    #[serde(default = "one")]
+    pub time_scale: f64,
+    /// Specific storage S_s (1/m).
+    #[serde(default = "default_storage")]
+    pub storage: f64,
+    #[serde(default)]
+    pub initial_head: f64,
+    /// One boundary condition per mesh patch.
+    pub boundary: BTreeMap<String, BoundarySpec>,
+    /// Damage factor β of k = k_KC(ε)·exp(βD).
+    #[serde(default)]
+    pub beta: f64,
+    /// Characteristic diameter of Kozeny–Carman (m; default: the mean particle diameter).
+    #[serde(default)]
+    pub diameter: Option<f64>,
+    #[serde(default = "default_k0")]
+    pub k0: f64,
+    #[serde(default = "default_eps_range")]
+    pub porosity_range: Vec<f64>,
+    #[serde(default = "default_rho")]
+    pub density: f64,
+    #[serde(default = "default_mu")]
+    pub viscosity: f64,
+    #[serde(default = "default_g")]
+    pub gravity: f64,
+    pub void_fraction: coupling::exchange::VoidFraction,
+    #[serde(default = "default_force")]
+    pub force: coupling::exchange::ForceModel,
+    /// Points where the head is reported every interval (m, [x, y]).
+    #[serde(default)]
+    pub monitor: Vec<Vec<f64>>,
+}
+fn default_backend() -> String {
+    "embedded".into()
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_storage() -> f64 {
+    1e-4
+}
+fn default_k0() -> f64 {
+    180.0
+}
+fn default_eps_range() -> Vec<f64> {
+    vec![0.05, 0.95]
+}
+fn default_rho() -> f64 {
+    1000.0
+}
+fn default_mu() -> f64 {
+    1e-3
+}
+fn default_g() -> f64 {
+    9.81
+}
+fn default_force() -> coupling::exchange::ForceModel {
+    coupling::exchange::ForceModel::Seepage
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    /// "square-tunnel": the study's square with a central tunnel, an O-grid blended into the square.
+    pub kind: String,
+    pub center: Vec<f64>,
+    pub half_width: f64,
+    pub r0: f64,
+    pub n_r: usize,
+    pub n_theta: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundarySpec {
+    /// Fixed head (m).
+    #[serde(default)]
+    pub head: Option<f64>,
+    /// Fixed Darcy flux into the domain (m/s).
+    #[serde(default)]
+    pub flux: Option<f64>,
+    /// Impermeable.
+    #[serde(default)]
+    pub no_flux: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -642,6 +774,64 @@ impl Scenario {
                     );
                 }
                 positive(&p("excavate.radius"), x.radius)?;
+            }
+        }
+        if let Some(f) = &self.fluid {
+            if n != 2 {
+                return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
+            }
+            if f.backend != "embedded" {
+                return e(
+                    "fluid.backend",
+                    format!("got \"{}\"; this build has the embedded solver", f.backend),
+                );
+            }
+            if !self.stages.iter().any(|s| s.name == f.start_stage) {
+                return e("fluid.start_stage", format!("no stage is named \"{}\"", f.start_stage));
+            }
+            if f.mesh.kind != "square-tunnel" {
+                return e("fluid.mesh.kind", format!("got \"{}\"", f.mesh.kind));
+            }
+            if f.mesh.center.len() != 2 {
+                return e("fluid.mesh.center", "needs [x, y]".into());
+            }
+            positive("fluid.mesh.half_width", f.mesh.half_width)?;
+            positive("fluid.mesh.r0", f.mesh.r0)?;
+            if f.n_cycle == 0 {
+                return e("fluid.n_cycle", "must be ≥ 1".into());
+            }
+            positive("fluid.time_scale", f.time_scale)?;
+            positive("fluid.storage", f.storage)?;
+            positive("fluid.k0", f.k0)?;
+            positive("fluid.density", f.density)?;
+            positive("fluid.viscosity", f.viscosity)?;
+            positive("fluid.gravity", f.gravity)?;
+            if let Some(d) = f.diameter {
+                positive("fluid.diameter", d)?;
+            }
+            if f.porosity_range.len() != 2
+                || !(0.0 < f.porosity_range[0]
+                    && f.porosity_range[0] < f.porosity_range[1]
+                    && f.porosity_range[1] < 1.0)
+            {
+                return e("fluid.porosity_range", format!("got {:?}", f.porosity_range));
+            }
+            for (name, b) in &f.boundary {
+                let given = b.head.is_some() as u8 + b.flux.is_some() as u8 + b.no_flux as u8;
+                if given != 1 {
+                    return e(
+                        &format!("fluid.boundary.{name}"),
+                        "give exactly one of head, flux, no_flux = true".into(),
+                    );
+                }
+            }
+            if let coupling::exchange::VoidFraction::Circle { radius } = f.void_fraction {
+                positive("fluid.void_fraction.radius", radius)?;
+            }
+            for (k, m) in f.monitor.iter().enumerate() {
+                if m.len() != 2 {
+                    return e(&format!("fluid.monitor[{k}]"), "needs [x, y]".into());
+                }
             }
         }
         if self.output.every == 0 {

@@ -30,6 +30,7 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
         (None, None) => unreachable!("validated: particles or start_from"),
     };
     let warnings = check_timestep(sc, file, &mut world)?;
+    crate::fluid::check_spec(sc, file)?;
     Ok((world, expansion, warnings))
 }
 

@@ -13,7 +13,9 @@
 //!   `diffusion`) as functions that return their metrics, for `cargo test` and
 //!   `seepdem verify`.
 
+pub mod coupler;
 pub mod darcy;
+pub mod exchange;
 pub mod mesh;
 pub mod permeability;
 pub mod special;

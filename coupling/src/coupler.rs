@@ -1,0 +1,244 @@
+//! The coupler: one exchange per coupling interval, in the study's order (fluid first, then particles):
+//! map particles to cells, permeability per cell, solve the seepage over Δt_CFD on the chosen backend, and return
+//! one force per particle for the DEM's next N_cycle cycles.
+
+use crate::darcy::{BoundaryCondition, DarcySolver};
+use crate::exchange::{map_particles, particle_forces, CellFields, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction};
+use crate::mesh::{Mesh, Vec2};
+use crate::permeability::{Fluid, KozenyCarman};
+use crate::CouplingError;
+use serde::{Deserialize, Serialize};
+
+/// A seepage solver the coupler can drive (the embedded one here; OpenFOAM's come behind the same trait).
+pub trait SeepageBackend {
+    fn name(&self) -> &'static str;
+    fn mesh(&self) -> &Mesh;
+    fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError>;
+    fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError>;
+    /// Advance by `dt` (transient) or solve to steady state (`None`).
+    fn solve(&mut self, dt: Option<f64>) -> Result<(), CouplingError>;
+    fn head(&self) -> Vec<f64>;
+    fn gradient(&self) -> Vec<Vec2>;
+    fn darcy_velocity(&self) -> Vec<Vec2>;
+    fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError>;
+}
+
+/// The embedded finite-volume Darcy solver as a backend.
+pub struct Embedded(pub DarcySolver);
+
+impl SeepageBackend for Embedded {
+    fn name(&self) -> &'static str {
+        "embedded"
+    }
+    fn mesh(&self) -> &Mesh {
+        self.0.mesh()
+    }
+    fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError> {
+        self.0.set_conductivity(k)
+    }
+    fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
+        self.0.set_head(h)
+    }
+    fn solve(&mut self, dt: Option<f64>) -> Result<(), CouplingError> {
+        match dt {
+            Some(dt) => self.0.step(dt).map(|_| ()),
+            None => self.0.solve_steady().map(|_| ()),
+        }
+    }
+    fn head(&self) -> Vec<f64> {
+        self.0.head().to_vec()
+    }
+    fn gradient(&self) -> Vec<Vec2> {
+        self.0.gradient().to_vec()
+    }
+    fn darcy_velocity(&self) -> Vec<Vec2> {
+        self.0.darcy_velocity()
+    }
+    fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {
+        self.0.patch_outflow(patch)
+    }
+}
+
+/// Steady: the seepage is solved to steady state every interval; transient: S_s ∂h/∂t = ∇·(K∇h) over Δt_CFD.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    Steady,
+    Transient,
+}
+
+/// Everything one exchange needs besides the particles.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    pub void_fraction: VoidFraction,
+    pub force: ForceModel,
+    pub permeability: KozenyCarman,
+    pub fluid: Fluid,
+    pub mode: Mode,
+}
+
+/// What one exchange reports.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Exchange {
+    /// Cells whose porosity the clamp changed.
+    pub clamped: usize,
+    /// Head at each monitor point (m), None outside the mesh.
+    pub monitor_heads: Vec<Option<f64>>,
+    /// Outflow through each patch (m³/s per metre of thickness).
+    pub outflow: Vec<(String, f64)>,
+    /// Sum of the particle forces (N per metre of thickness).
+    pub total_force: [f64; 2],
+}
+
+pub struct Coupler {
+    pub backend: Box<dyn SeepageBackend + Send>,
+    pub settings: Settings,
+    locator: Locator,
+    pub fields: CellFields,
+    pub conductivity: Vec<f64>,
+    pub monitors: Vec<Vec2>,
+    patches: Vec<String>,
+}
+
+impl Coupler {
+    pub fn new(backend: Box<dyn SeepageBackend + Send>, settings: Settings, monitors: Vec<Vec2>) -> Self {
+        let locator = Locator::new(backend.mesh());
+        let patches = backend.mesh().patches.iter().map(|p| p.name.clone()).collect();
+        Coupler {
+            backend,
+            settings,
+            locator,
+            fields: CellFields::default(),
+            conductivity: vec![],
+            monitors,
+            patches,
+        }
+    }
+
+    /// The embedded backend on `mesh` with head boundary conditions per patch.
+    pub fn embedded(
+        mesh: Mesh,
+        bcs: &[(String, BoundaryCondition)],
+        storage: f64,
+        initial_head: f64,
+        settings: Settings,
+        monitors: Vec<Vec2>,
+    ) -> Result<Self, CouplingError> {
+        let n = mesh.n_cells();
+        let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+        let mut solver = DarcySolver::new(mesh, &b, Default::default())?;
+        solver.set_storage(&vec![storage; n])?;
+        solver.set_head(&vec![initial_head; n])?;
+        Ok(Coupler::new(Box::new(Embedded(solver)), settings, monitors))
+    }
+
+    /// Head at a point: the containing cell's value plus its gradient times the offset from the centre.
+    pub fn head_at(&self, head: &[f64], grad: &[Vec2], p: Vec2) -> Option<f64> {
+        let c = self.locator.locate(p)?;
+        let m = self.backend.mesh();
+        Some(head[c] + grad[c].dot(&(p - m.cell_centres[c])))
+    }
+
+    /// One coupling interval: fields, permeability, seepage over `dt_cfd` (fluid seconds), forces.
+    pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
+        let mesh = self.backend.mesh();
+        self.fields = map_particles(mesh, &self.locator, &self.settings.void_fraction, view);
+        let (k, clamped) =
+            self.settings.permeability.conductivity_field(&self.fields.porosity, &self.fields.damage, &self.settings.fluid)?;
+        self.backend.set_conductivity(&k)?;
+        self.conductivity = k;
+        let dt = match self.settings.mode {
+            Mode::Steady => None,
+            Mode::Transient => Some(dt_cfd),
+        };
+        self.backend.solve(dt)?;
+        let head = self.backend.head();
+        let grad = self.backend.gradient();
+        let q = self.backend.darcy_velocity();
+        let kc = &self.settings.permeability;
+        let inputs = ForceInputs {
+            rho: self.settings.fluid.density,
+            mu: self.settings.fluid.viscosity,
+            g: self.settings.fluid.gravity,
+            grad_h: &grad,
+            darcy: &q,
+            porosity: &self.fields.porosity,
+            eps_min: kc.eps_min,
+            eps_max: kc.eps_max,
+        };
+        let forces = particle_forces(self.backend.mesh(), &self.locator, &self.settings.force, view, inputs);
+        let total: Vec2 = forces.iter().sum();
+        let mut report = Exchange {
+            clamped,
+            monitor_heads: self.monitors.iter().map(|&p| self.head_at(&head, &grad, p)).collect(),
+            outflow: vec![],
+            total_force: [total.x, total.y],
+        };
+        for p in &self.patches {
+            report.outflow.push((p.clone(), self.backend.patch_outflow(p)?));
+        }
+        Ok((forces, report))
+    }
+}
+
+/// A copy of `mesh` moved by `d` (builders centre their meshes on the origin).
+pub fn translated(mut mesh: Mesh, d: Vec2) -> Mesh {
+    for p in &mut mesh.points {
+        *p += d;
+    }
+    for c in &mut mesh.cell_centres {
+        *c += d;
+    }
+    for f in &mut mesh.faces {
+        f.centre += d;
+    }
+    mesh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{square_with_tunnel, RingPlacement};
+
+    /// With no particles the coupler is a plain seepage solve: Thiem-like drawdown to the tunnel, heads between
+    /// the boundary values, inflow equal to the outflow through the outer sides.
+    #[test]
+    fn an_empty_domain_drains_to_the_tunnel() {
+        let mesh = translated(
+            square_with_tunnel(0.05, 0.01, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap(),
+            Vec2::new(0.05, 0.05),
+        );
+        let bcs: Vec<(String, BoundaryCondition)> = [("left", 25.0), ("right", 25.0), ("top", 25.0), ("bottom", 25.0), ("tunnel", 0.0)]
+            .iter()
+            .map(|(n, h)| (n.to_string(), BoundaryCondition::FixedHead(*h)))
+            .collect();
+        let settings = Settings {
+            void_fraction: VoidFraction::Circle { radius: 0.004 },
+            force: ForceModel::Seepage,
+            permeability: KozenyCarman::new(4e-4),
+            fluid: Fluid::default(),
+            mode: Mode::Steady,
+        };
+        let mut c = Coupler::embedded(mesh, &bcs, 1e-4, 0.0, settings, vec![Vec2::new(0.03, 0.05)]).unwrap();
+        let none: [Vec2; 0] = [];
+        let view = ParticleView {
+            pos: &none,
+            radius: &[],
+            vel: &none,
+            bonds0: &[],
+            bonds: &[],
+        };
+        let (f, r) = c.exchange(view, 1.0).unwrap();
+        assert!(f.is_empty());
+        // ε = 1 everywhere → clamped to eps_max in every cell
+        assert_eq!(r.clamped, c.fields.porosity.len());
+        let h = r.monitor_heads[0].unwrap();
+        // one radius from the wall of a tunnel in a square: Thiem with Re = 1.0787a gives
+        // 25 ln(2)/ln(1.0787·0.05/0.01) = 10.3 m (to the mesh's error, a few mm)
+        let want = 25.0 * 2f64.ln() / (1.0787 * 0.05 / 0.01f64).ln();
+        assert!((h - want).abs() < 0.05, "{h} vs {want}");
+        let inflow: f64 = r.outflow.iter().filter(|(n, _)| n == "tunnel").map(|(_, q)| *q).sum();
+        let outer: f64 = r.outflow.iter().filter(|(n, _)| n != "tunnel").map(|(_, q)| *q).sum();
+        assert!(inflow > 0.0 && (inflow + outer).abs() < 1e-9 * inflow, "{inflow} {outer}");
+    }
+}

@@ -1,0 +1,471 @@
+//! The data exchange of the unresolved coupling, in CFDEMcoupling's terms: a void-fraction model maps particles
+//! to cells (porosity ε, damage D, particle velocity Us), and a force model maps the cell fields back to one force
+//! per particle. Both are chosen by name. The DEM hands over a read-only [`ParticleView`]; nothing here knows the
+//! DEM's types.
+//!
+//! 2D convention: particles are discs of unit thickness (volume πr²·1 m), cells have the mesh thickness.
+
+use crate::mesh::{Mesh, Vec2};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// What the fluid side sees of the particles.
+#[derive(Clone, Copy, Debug)]
+pub struct ParticleView<'a> {
+    pub pos: &'a [Vec2],
+    pub radius: &'a [f64],
+    pub vel: &'a [Vec2],
+    /// Bonds installed at each particle, and bonds still intact (damage = broken/installed).
+    pub bonds0: &'a [u32],
+    pub bonds: &'a [u32],
+}
+
+/// How particles become cell porosity (CFDEM `voidFractionModel`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum VoidFraction {
+    /// The study's measurement circles: a circle of the given radius centred on each cell; ε = 1 − (solid area
+    /// inside the circle, exact disc–circle intersections)/(circle area). Damage and Us over the same circle.
+    Circle { radius: f64 },
+    /// CFDEM's `divided`: each disc split into 19 equal-area parts (centre, rings of 6 and 12) located in the
+    /// cells that contain their centroids; ε = 1 − solid/cell area.
+    Divided,
+}
+
+/// Cell fields from the particles.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CellFields {
+    pub porosity: Vec<f64>,
+    /// Broken over installed bonds of the particles counted in the cell (0 where none).
+    pub damage: Vec<f64>,
+    /// Solid-area-weighted particle velocity.
+    pub us: Vec<Vec2>,
+}
+
+/// Area of the intersection of two circles (radii a, b, centre distance d).
+pub fn circle_intersection(a: f64, b: f64, d: f64) -> f64 {
+    if d >= a + b {
+        return 0.0;
+    }
+    let (small, big) = if a < b { (a, b) } else { (b, a) };
+    if d <= big - small {
+        return PI * small * small;
+    }
+    let a2 = a * a;
+    let b2 = b * b;
+    let alpha = ((d * d + a2 - b2) / (2.0 * d * a)).clamp(-1.0, 1.0).acos();
+    let beta = ((d * d + b2 - a2) / (2.0 * d * b)).clamp(-1.0, 1.0).acos();
+    a2 * alpha + b2 * beta - 0.5 * ((-d + a + b) * (d + a - b) * (d - a + b) * (d + a + b)).max(0.0).sqrt()
+}
+
+/// A uniform bin grid over points, for neighbour queries.
+struct Bins {
+    lo: Vec2,
+    h: f64,
+    nx: usize,
+    ny: usize,
+    start: Vec<usize>,
+    items: Vec<usize>,
+}
+
+impl Bins {
+    fn new(points: &[Vec2], h: f64) -> Self {
+        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in points {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        if points.is_empty() {
+            lo = Vec2::zeros();
+            hi = Vec2::zeros();
+        }
+        let nx = (((hi.x - lo.x) / h) as usize + 1).min(4096);
+        let ny = (((hi.y - lo.y) / h) as usize + 1).min(4096);
+        let h = h.max((hi.x - lo.x) / nx as f64).max((hi.y - lo.y) / ny as f64);
+        let bin = |p: &Vec2| -> usize {
+            let i = (((p.x - lo.x) / h) as usize).min(nx - 1);
+            let j = (((p.y - lo.y) / h) as usize).min(ny - 1);
+            j * nx + i
+        };
+        let mut start = vec![0usize; nx * ny + 1];
+        for p in points {
+            start[bin(p) + 1] += 1;
+        }
+        for k in 0..nx * ny {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0usize; points.len()];
+        for (k, p) in points.iter().enumerate() {
+            let b = bin(p);
+            items[fill[b]] = k;
+            fill[b] += 1;
+        }
+        Bins {
+            lo,
+            h,
+            nx,
+            ny,
+            start,
+            items,
+        }
+    }
+
+    /// Items in the bins overlapping the square of half-width `r` around `c`.
+    fn near(&self, c: Vec2, r: f64, mut f: impl FnMut(usize)) {
+        let i0 = ((c.x - r - self.lo.x) / self.h).floor().max(0.0) as usize;
+        let j0 = ((c.y - r - self.lo.y) / self.h).floor().max(0.0) as usize;
+        let i1 = (((c.x + r - self.lo.x) / self.h).floor().max(0.0) as usize).min(self.nx - 1);
+        let j1 = (((c.y + r - self.lo.y) / self.h).floor().max(0.0) as usize).min(self.ny - 1);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let b = j * self.nx + i;
+                for &k in &self.items[self.start[b]..self.start[b + 1]] {
+                    f(k);
+                }
+            }
+        }
+    }
+}
+
+/// Locates points in the cells of a mesh (bins of cell centres, then point-in-polygon). It keeps its own copy
+/// of the cell polygons, so a coupler can own it beside its solver.
+pub struct Locator {
+    points: Vec<Vec2>,
+    cells: Vec<Vec<usize>>,
+    bins: Bins,
+    reach: f64,
+}
+
+impl Locator {
+    pub fn new(mesh: &Mesh) -> Self {
+        // bin the cell centres; a cell is found from any bin within its circumradius
+        let mut reach: f64 = 0.0;
+        for (c, verts) in mesh.cell_vertices.iter().enumerate() {
+            for &v in verts {
+                reach = reach.max((mesh.points[v] - mesh.cell_centres[c]).norm());
+            }
+        }
+        let n = mesh.n_cells().max(1) as f64;
+        let area: f64 = mesh.total_volume() / mesh.thickness;
+        let h = (area / n).sqrt().max(1e-300);
+        Locator {
+            points: mesh.points.clone(),
+            cells: mesh.cell_vertices.clone(),
+            bins: Bins::new(&mesh.cell_centres, h),
+            reach,
+        }
+    }
+
+    fn inside(&self, c: usize, p: Vec2) -> bool {
+        let v = &self.cells[c];
+        let pts = &self.points;
+        // convex or not: winding test by ray crossing
+        let mut inside = false;
+        let n = v.len();
+        for k in 0..n {
+            let a = pts[v[k]];
+            let b = pts[v[(k + 1) % n]];
+            if (a.y > p.y) != (b.y > p.y) {
+                let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+                if p.x < x {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// The cell containing `p`, or None outside the mesh.
+    pub fn locate(&self, p: Vec2) -> Option<usize> {
+        let mut best = None;
+        self.bins.near(p, self.reach, |c| {
+            if best.is_none() && self.inside(c, p) {
+                best = Some(c);
+            }
+        });
+        best
+    }
+}
+
+/// Offsets (radius fraction, angle) and weights of the 19 equal-area parts of a disc (`divided`).
+fn divided_parts() -> Vec<(f64, f64)> {
+    let mut parts = vec![(0.0, 0.0)];
+    // equal-area rings: centre disc holds 1/19, ring 1 holds 6/19 (radii √(1/19)…√(7/19)), ring 2 12/19
+    let r1 = (4.0f64 / 19.0).sqrt();
+    let r2 = (13.0f64 / 19.0).sqrt();
+    for k in 0..6 {
+        parts.push((r1, k as f64 * PI / 3.0));
+    }
+    for k in 0..12 {
+        parts.push((r2, (k as f64 + 0.5) * PI / 6.0));
+    }
+    parts
+}
+
+/// Map the particles to cell fields.
+pub fn map_particles(mesh: &Mesh, locator: &Locator, model: &VoidFraction, p: ParticleView<'_>) -> CellFields {
+    let nc = mesh.n_cells();
+    let mut solid = vec![0.0f64; nc];
+    let mut b0 = vec![0.0f64; nc];
+    let mut b1 = vec![0.0f64; nc];
+    let mut us = vec![Vec2::zeros(); nc];
+    let area_of = |k: usize| -> f64 { PI * p.radius[k] * p.radius[k] };
+    let denom: Vec<f64>;
+    match model {
+        VoidFraction::Circle { radius } => {
+            let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+            let bins = Bins::new(p.pos, (2.0 * rmax).max(*radius));
+            for c in 0..nc {
+                let centre = mesh.cell_centres[c];
+                bins.near(centre, radius + rmax, |k| {
+                    let d = (p.pos[k] - centre).norm();
+                    let a = circle_intersection(*radius, p.radius[k], d);
+                    if a > 0.0 {
+                        solid[c] += a;
+                        us[c] += p.vel[k] * a;
+                    }
+                    if d <= *radius {
+                        b0[c] += p.bonds0[k] as f64;
+                        b1[c] += p.bonds[k] as f64;
+                    }
+                });
+            }
+            denom = vec![PI * radius * radius; nc];
+        }
+        VoidFraction::Divided => {
+            let parts = divided_parts();
+            for k in 0..p.pos.len() {
+                let w = area_of(k) / parts.len() as f64;
+                let mut home = None;
+                for (m, &(f, ang)) in parts.iter().enumerate() {
+                    let q = p.pos[k] + Vec2::new(ang.cos(), ang.sin()) * (f * p.radius[k]);
+                    if let Some(c) = locator.locate(q) {
+                        solid[c] += w;
+                        us[c] += p.vel[k] * w;
+                        if m == 0 {
+                            home = Some(c);
+                        }
+                    }
+                }
+                if let Some(c) = home {
+                    b0[c] += p.bonds0[k] as f64;
+                    b1[c] += p.bonds[k] as f64;
+                }
+            }
+            denom = (0..nc).map(|c| mesh.cell_volumes[c] / mesh.thickness).collect();
+        }
+    }
+    let porosity = (0..nc).map(|c| 1.0 - solid[c] / denom[c]).collect();
+    let damage = (0..nc).map(|c| if b0[c] > 0.0 { 1.0 - b1[c] / b0[c] } else { 0.0 }).collect();
+    let us = (0..nc).map(|c| if solid[c] > 0.0 { us[c] / solid[c] } else { Vec2::zeros() }).collect();
+    CellFields { porosity, damage, us }
+}
+
+/// How cell fields become particle forces (CFDEM `forceModels`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ForceModel {
+    /// The study's seepage force F = −V_p ∇p/(1−ε), p = ρ_f g h the pore pressure.
+    Seepage,
+    /// Di Felice drag from the relative velocity (the study's C = (0.63 + 4.8/√Re_p)², χ = 3.7 −
+    /// 0.65 exp(−(1.5 − log10 Re)²/2)), per unit solid volume of the equivalent sphere, times the disc volume.
+    DiFelice,
+}
+
+/// Interpolate a cell field to a point: inverse-distance weights over the containing cell and its face
+/// neighbours (the containing cell alone when the point sits on its centre).
+pub fn interpolate(mesh: &Mesh, cell: usize, field: &[Vec2], p: Vec2) -> Vec2 {
+    let mut sum = Vec2::zeros();
+    let mut wsum = 0.0;
+    let mut add = |c: usize| {
+        let d = (mesh.cell_centres[c] - p).norm();
+        if d < 1e-12 {
+            return true;
+        }
+        let w = 1.0 / d;
+        sum += field[c] * w;
+        wsum += w;
+        false
+    };
+    if add(cell) {
+        return field[cell];
+    }
+    for &f in mesh.cell_faces(cell) {
+        let face = &mesh.faces[f];
+        if let Some(nb) = face.neighbour {
+            let other = if face.owner == cell { nb } else { face.owner };
+            if add(other) {
+                return field[other];
+            }
+        }
+    }
+    sum / wsum
+}
+
+/// Fluid properties the forces need.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceInputs<'a> {
+    pub rho: f64,
+    pub mu: f64,
+    pub g: f64,
+    /// Head gradient per cell (∇h), Darcy velocity per cell, porosity per cell.
+    pub grad_h: &'a [Vec2],
+    pub darcy: &'a [Vec2],
+    pub porosity: &'a [f64],
+    /// ε is clamped to [eps_min, eps_max] inside the force laws.
+    pub eps_min: f64,
+    pub eps_max: f64,
+}
+
+/// One force per particle (N per metre of thickness in 2D); particles outside the mesh get none.
+pub fn particle_forces(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &ForceModel,
+    p: ParticleView<'_>,
+    fin: ForceInputs<'_>,
+) -> Vec<Vec2> {
+    (0..p.pos.len())
+        .map(|k| {
+            let Some(c) = locator.locate(p.pos[k]) else {
+                return Vec2::zeros();
+            };
+            let eps = fin.porosity[c].clamp(fin.eps_min, fin.eps_max);
+            let vp = PI * p.radius[k] * p.radius[k];
+            match model {
+                ForceModel::Seepage => {
+                    let gh = interpolate(mesh, c, fin.grad_h, p.pos[k]);
+                    -(gh * (fin.rho * fin.g)) * (vp / (1.0 - eps))
+                }
+                ForceModel::DiFelice => {
+                    let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
+                    let ur = q / eps - p.vel[k];
+                    let speed = ur.norm();
+                    if speed == 0.0 {
+                        return Vec2::zeros();
+                    }
+                    let d = 2.0 * p.radius[k];
+                    let re = fin.rho * d * eps * speed / fin.mu;
+                    let cd = (0.63 + 4.8 / re.sqrt()).powi(2);
+                    let chi = 3.7 - 0.65 * (-(1.5 - re.log10()).powi(2) / 2.0).exp();
+                    // sphere of diameter d: F = ½ C_d ρ (πd²/4) |εU_r| εU_r ε^(−χ); per unit volume (πd³/6)
+                    let f_sphere = 0.5 * cd * fin.rho * (PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
+                    let per_volume = f_sphere / (PI * d * d * d / 6.0);
+                    ur * (per_volume * vp / speed)
+                }
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::rectangle;
+
+    #[test]
+    fn circle_intersection_limits() {
+        assert_eq!(circle_intersection(1.0, 1.0, 2.5), 0.0);
+        assert!((circle_intersection(2.0, 0.5, 0.3) - PI * 0.25).abs() < 1e-15);
+        // two unit circles at distance 1: 2π/3 − √3/2
+        let want = 2.0 * PI / 3.0 - 3f64.sqrt() / 2.0;
+        assert!((circle_intersection(1.0, 1.0, 1.0) - want).abs() < 1e-12);
+    }
+
+    /// A square packing of discs of radius r at spacing 2r has porosity 1 − π/4 everywhere.
+    fn square_packing(n: usize, r: f64) -> (Vec<Vec2>, Vec<f64>) {
+        let mut pos = vec![];
+        for i in 0..n {
+            for j in 0..n {
+                pos.push(Vec2::new((2 * i + 1) as f64 * r, (2 * j + 1) as f64 * r));
+            }
+        }
+        let rad = vec![r; pos.len()];
+        (pos, rad)
+    }
+
+    #[test]
+    fn porosity_of_a_regular_packing_within_one_percent() {
+        let r = 0.5e-3;
+        let (pos, rad) = square_packing(100, r); // 0.1 m square
+        let vel = vec![Vec2::new(1.0, -2.0); pos.len()];
+        let b0 = vec![4u32; pos.len()];
+        let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 4 == 0 { 3 } else { 4 }).collect();
+        let view = ParticleView {
+            pos: &pos,
+            radius: &rad,
+            vel: &vel,
+            bonds0: &b0,
+            bonds: &b1,
+        };
+        let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
+        let loc = Locator::new(&mesh);
+        let want = 1.0 - PI / 4.0;
+        for model in [VoidFraction::Circle { radius: 0.004 }, VoidFraction::Divided] {
+            let f = map_particles(&mesh, &loc, &model, view);
+            for c in 0..mesh.n_cells() {
+                let centre = mesh.cell_centres[c];
+                let interior = centre.x > 0.01 && centre.x < 0.09 && centre.y > 0.01 && centre.y < 0.09;
+                if interior || model == VoidFraction::Divided {
+                    assert!(((f.porosity[c] - want) / want).abs() < 0.01, "{model:?} cell {c}: {}", f.porosity[c]);
+                }
+                assert!((f.us[c] - Vec2::new(1.0, -2.0)).norm() < 1e-9);
+                // damage: a quarter of the particles lost one of four bonds → D ≈ 1/16
+                if interior {
+                    assert!((f.damage[c] - 1.0 / 16.0).abs() < 0.01, "{}", f.damage[c]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn locator_finds_every_cell_centre() {
+        let mesh = crate::mesh::square_with_tunnel(0.05, 0.01, 8, 32, crate::mesh::RingPlacement::VerticesOnCircle).unwrap();
+        let loc = Locator::new(&mesh);
+        for c in 0..mesh.n_cells() {
+            assert_eq!(loc.locate(mesh.cell_centres[c]), Some(c));
+        }
+        assert_eq!(loc.locate(Vec2::new(0.0, 0.0)), None, "inside the tunnel");
+    }
+
+    #[test]
+    fn summed_seepage_force_equals_the_pressure_gradient_over_the_solid() {
+        // uniform head gradient: the summed force is −∇p × (solid volume)/(1 − ε); with ε from the same
+        // particles, (solid volume)/(1 − ε) = the cell volume they fill, so ΣF = −∇p × V_cells within 1 %.
+        let r = 0.5e-3;
+        let (pos, rad) = square_packing(100, r);
+        let vel = vec![Vec2::zeros(); pos.len()];
+        let b = vec![0u32; pos.len()];
+        let view = ParticleView {
+            pos: &pos,
+            radius: &rad,
+            vel: &vel,
+            bonds0: &b,
+            bonds: &b,
+        };
+        let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
+        let loc = Locator::new(&mesh);
+        let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view);
+        let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
+        let q = vec![Vec2::zeros(); mesh.n_cells()];
+        let fin = ForceInputs {
+            rho: 1000.0,
+            mu: 1e-3,
+            g: 9.81,
+            grad_h: &gh,
+            darcy: &q,
+            porosity: &cells.porosity,
+            eps_min: 0.05,
+            eps_max: 0.95,
+        };
+        let f = particle_forces(&mesh, &loc, &ForceModel::Seepage, view, fin);
+        let total: Vec2 = f.iter().sum();
+        let grad_p = Vec2::new(0.3, -0.1) * (1000.0 * 9.81);
+        let solid: f64 = rad.iter().map(|r| PI * r * r).sum();
+        let eps = 1.0 - PI / 4.0;
+        let want = -grad_p * (solid / (1.0 - eps));
+        assert!((total - want).norm() / want.norm() < 0.01, "{total} vs {want}");
+    }
+}

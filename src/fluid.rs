@@ -1,0 +1,199 @@
+//! The seepage coupling inside a run: builds the coupler of a scenario's `[fluid]` table, exchanges every
+//! `n_cycle` cycles (fluid first, then the particles run with the new forces), and reports what it did.
+
+use crate::math::{Dim, VecN};
+use crate::scenario::{FluidSpec, Scenario};
+use crate::world::World;
+use anyhow::{Context, Result};
+use coupling::coupler::{translated, Coupler, Exchange, Settings};
+use coupling::darcy::BoundaryCondition;
+use coupling::exchange::ParticleView;
+use coupling::mesh::{square_with_tunnel, RingPlacement, Vec2};
+use coupling::permeability::{Fluid, KozenyCarman};
+use serde::{Deserialize, Serialize};
+
+/// What a checkpoint keeps of the coupling (the solver is rebuilt from it on resume).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct FluidState {
+    pub started: bool,
+    pub start_cycle: u64,
+    /// DEM time of the last exchange.
+    pub last_time: f64,
+    /// Fluid time so far (s): Σ Δt_CFD.
+    pub fluid_time: f64,
+    pub exchanges: u64,
+    pub head: Vec<f64>,
+    /// The last exchange's time-series cells.
+    pub last_row: Vec<String>,
+    pub clamped_max: usize,
+}
+
+pub struct FluidRun {
+    pub coupler: Coupler,
+    pub last: Option<Exchange>,
+}
+
+fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
+    let m = &spec.mesh;
+    let mesh = square_with_tunnel(m.half_width, m.r0, m.n_r, m.n_theta, RingPlacement::FaceCentresOnCircle)
+        .context("building the fluid mesh ([fluid.mesh])")?;
+    Ok(translated(mesh, Vec2::new(m.center[0], m.center[1])))
+}
+
+/// Check a `[fluid]` table against its mesh before anything runs: the mesh builds, and every patch has exactly
+/// one boundary condition.
+pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::ScenarioError> {
+    let Some(spec) = &sc.fluid else { return Ok(()) };
+    let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
+    let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
+    for p in &names {
+        if !spec.boundary.contains_key(*p) {
+            return Err(sc.err(
+                file,
+                &format!("fluid.boundary.{p}"),
+                format!("is missing: the mesh patches are {}", names.join(", ")),
+            ));
+        }
+    }
+    for name in spec.boundary.keys() {
+        if !names.contains(&name.as_str()) {
+            return Err(sc.err(
+                file,
+                &format!("fluid.boundary.{name}"),
+                format!("the mesh has no patch `{name}` (its patches: {})", names.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Build the coupler for a world (at the start of the coupling, or on resume with the saved head).
+pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<FluidRun> {
+    let spec = sc.fluid.as_ref().expect("fluid table");
+    let mesh = mesh_of(spec)?;
+    let mut bcs = vec![];
+    for p in &mesh.patches {
+        let b = spec
+            .boundary
+            .get(&p.name)
+            .with_context(|| format!("[fluid.boundary] has no condition for the mesh patch `{}`", p.name))?;
+        let bc = match (b.head, b.flux) {
+            (Some(h), _) => BoundaryCondition::FixedHead(h),
+            (None, Some(q)) => BoundaryCondition::FixedFlux(q),
+            _ => BoundaryCondition::NoFlux,
+        };
+        bcs.push((p.name.clone(), bc));
+    }
+    for name in spec.boundary.keys() {
+        if !mesh.patches.iter().any(|p| &p.name == name) {
+            anyhow::bail!(
+                "[fluid.boundary.{name}]: the mesh has no patch `{name}` (its patches: {})",
+                mesh.patches
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let d = spec.diameter.unwrap_or_else(|| {
+        let p = &w.particles;
+        2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64
+    });
+    let mut kc = KozenyCarman::new(d).with_beta(spec.beta);
+    kc.k0 = spec.k0;
+    kc.eps_min = spec.porosity_range[0];
+    kc.eps_max = spec.porosity_range[1];
+    let settings = Settings {
+        void_fraction: spec.void_fraction.clone(),
+        force: spec.force.clone(),
+        permeability: kc,
+        fluid: Fluid {
+            density: spec.density,
+            viscosity: spec.viscosity,
+            gravity: spec.gravity,
+        },
+        mode: spec.mode,
+    };
+    let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
+    let mut coupler = Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors)?;
+    if !state.head.is_empty() {
+        coupler.backend.set_head(&state.head)?;
+    }
+    Ok(FluidRun { coupler, last: None })
+}
+
+/// Time-series columns of the coupling.
+pub fn header(spec: &FluidSpec) -> Vec<String> {
+    let mut h = vec!["fluid_time_s".to_string(), "exchanges".into()];
+    for k in 0..spec.monitor.len() {
+        h.push(format!("monitor{}_head_m", k + 1));
+    }
+    h.extend([
+        "tunnel_inflow_m3_per_s".into(),
+        "fluid_force_x_N".into(),
+        "fluid_force_y_N".into(),
+        "clamped_cells".into(),
+    ]);
+    h
+}
+
+/// One exchange if this cycle closes a coupling interval. Returns whether it exchanged.
+pub fn maybe_exchange<D: Dim>(
+    spec: &FluidSpec,
+    run: &mut FluidRun,
+    st: &mut FluidState,
+    w: &mut World<D>,
+) -> Result<bool> {
+    if !(w.cycle - st.start_cycle).is_multiple_of(spec.n_cycle) {
+        return Ok(false);
+    }
+    let p = &w.particles;
+    let pos: Vec<Vec2> = p.pos.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
+    let vel: Vec<Vec2> = p.vel.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
+    let bonds = w.bonds_per_particle();
+    let view = ParticleView {
+        pos: &pos,
+        radius: &p.radius,
+        vel: &vel,
+        bonds0: &w.bonds0,
+        bonds: &bonds,
+    };
+    // Δt_CFD = the DEM time of this interval (N_cycle cycles of the possibly varying Δt_DEM) × time_scale
+    let dt_cfd = (w.time - st.last_time) * spec.time_scale;
+    let (forces, ex) = run
+        .coupler
+        .exchange(view, dt_cfd.max(f64::MIN_POSITIVE))
+        .with_context(|| format!("seepage exchange at cycle {}", w.cycle))?;
+    for (f, e) in w.particles.ext_force.iter_mut().zip(&forces) {
+        *f = D::V::from_slice(&[e.x, e.y]);
+    }
+    st.last_time = w.time;
+    st.fluid_time += dt_cfd;
+    st.exchanges += 1;
+    st.head = run.coupler.backend.head();
+    st.clamped_max = st.clamped_max.max(ex.clamped);
+    let inflow: f64 = ex.outflow.iter().filter(|(n, _)| n == "tunnel").map(|(_, q)| q).sum();
+    let mut row = vec![format!("{:.9e}", st.fluid_time), st.exchanges.to_string()];
+    for h in &ex.monitor_heads {
+        row.push(h.map(|h| format!("{h:.9e}")).unwrap_or_default());
+    }
+    row.extend([
+        format!("{inflow:.9e}"),
+        format!("{:.9e}", ex.total_force[0]),
+        format!("{:.9e}", ex.total_force[1]),
+        ex.clamped.to_string(),
+    ]);
+    st.last_row = row;
+    run.last = Some(ex);
+    Ok(true)
+}
+
+/// Time-series cells: the last exchange's, blanks before the coupling starts.
+pub fn row(spec: &FluidSpec, st: &FluidState) -> Vec<String> {
+    if st.last_row.is_empty() {
+        vec![String::new(); header(spec).len()]
+    } else {
+        st.last_row.clone()
+    }
+}

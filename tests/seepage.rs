@@ -1,0 +1,120 @@
+//! The coupled tunnel run on the embedded solver, end to end: water arrives at the monitor point after the
+//! excavation (the head rises from the dry start towards its steady value), the tunnel drains, the particles feel
+//! the seepage force, and a stopped-and-resumed coupled run ends bit-identical.
+
+use std::process::Command;
+
+fn seepdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+fn column(csv: &str, name: &str) -> Vec<Option<f64>> {
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = head
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    lines
+        .map(|l| l.split(',').nth(k).and_then(|v| v.parse().ok()))
+        .collect()
+}
+
+#[test]
+fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    // a shorter excavation stage keeps the test quick
+    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+        .unwrap()
+        .replace("cycles = 60000\nmin_cycles = 20000", "cycles = 6000\nmin_cycles = 6000");
+    let file = dir.path().join("t.toml");
+    std::fs::write(&file, &text).unwrap();
+    let out = dir.path().join("full");
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let head: Vec<f64> = column(&ts, "monitor1_head_m").into_iter().flatten().collect();
+    assert!(
+        head.len() > 10,
+        "monitor head recorded every row after the coupling starts"
+    );
+    // dry start, rising head, bounded by the boundary heads
+    assert!(head[0] < 1.0, "first {}", head[0]);
+    let last = *head.last().unwrap();
+    assert!(last > 5.0 && last < 25.0, "last {last}");
+    // while the water arrives (up to 99 % of the final head) the head only rises
+    let rising: Vec<f64> = head.iter().cloned().take_while(|&h| h < 0.99 * last).collect();
+    assert!(rising.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{rising:?}");
+    // then it stays within 1 % of its final value (the particles move little)
+    assert!(head[rising.len()..].iter().all(|&h| (h - last).abs() < 0.01 * last));
+    let inflow: Vec<f64> = column(&ts, "tunnel_inflow_m3_per_s").into_iter().flatten().collect();
+    assert!(*inflow.last().unwrap() > 0.0, "the tunnel drains");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let f = &s["fluid"];
+    assert_eq!(f["time_scale"], 1.0);
+    assert_eq!(f["exchanges"].as_u64().unwrap(), 6000 / 100);
+    // the seepage force points from the outer boundary towards the tunnel: on a symmetric problem the summed
+    // force is small compared with the force on one side; here just check it is finite and recorded
+    let fx: Vec<f64> = column(&ts, "fluid_force_x_N").into_iter().flatten().collect();
+    assert!(fx.iter().all(|v| v.is_finite()));
+
+    // stop in the middle of the coupled stage and resume: bit-identical end state and time series
+    let part = dir.path().join("part");
+    let stop = s["tunnel"]["excavated_at_cycle"].as_u64().unwrap() + 2550;
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .args(["--quiet", "--stop-at", &stop.to_string(), "--out"])
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = seepdem().arg("resume").arg(&part).arg("--quiet").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["state_hash"], r["state_hash"]);
+    assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+}
+
+#[test]
+fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+        .unwrap()
+        .replace(
+            "tunnel = { head = 0.0 }",
+            "tunnel = { head = 0.0 }\nroof = { head = 1.0 }",
+        );
+    let file = dir.path().join("t.toml");
+    std::fs::write(&file, &text).unwrap();
+    for cmd in ["check", "run"] {
+        let o = seepdem()
+            .arg(cmd)
+            .arg(&file)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(dir.path().join("o"))
+            .output();
+        let o = if cmd == "check" {
+            seepdem().arg(cmd).arg(&file).output()
+        } else {
+            o
+        }
+        .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("fluid.boundary.roof") && err.contains("no patch"), "{err}");
+    }
+    assert!(!dir.path().join("o").exists(), "nothing is written");
+}
