@@ -371,3 +371,79 @@ pub fn write_all<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<String>> {
     .map(|s| format!("{s}.png"))
     .collect())
 }
+
+/// A colour from blue (low) through green to red (high), t in [0, 1].
+fn ramp(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let r = (255.0 * (1.5 - (4.0 * t - 3.0).abs()).clamp(0.0, 1.0)) as u8;
+    let g = (255.0 * (1.5 - (4.0 * t - 2.0).abs()).clamp(0.0, 1.0)) as u8;
+    let b = (255.0 * (1.5 - (4.0 * t - 1.0).abs()).clamp(0.0, 1.0)) as u8;
+    RGBColor(r, g, b)
+}
+
+fn cell_map<D: Dim>(
+    w: &World<D>,
+    run: &crate::fluid::FluidRun,
+    values: &[f64],
+    title: &str,
+    path: &Path,
+    log: bool,
+) -> Result<()> {
+    font();
+    let mesh = run.coupler.backend.mesh();
+    let tr = |v: f64| if log { v.max(1e-300).log10() } else { v };
+    let lo = values.iter().cloned().map(tr).fold(f64::INFINITY, f64::min);
+    let hi = values.iter().cloned().map(tr).fold(f64::NEG_INFINITY, f64::max);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let ext = {
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for p in &mesh.points {
+            x0 = x0.min(p.x);
+            x1 = x1.max(p.x);
+            y0 = y0.min(p.y);
+            y1 = y1.max(p.y);
+        }
+        (x0, x1, y0, y1)
+    };
+    let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
+    let range = if log {
+        format!("log10 from {lo:.2} (blue) to {hi:.2} (red)")
+    } else {
+        format!("from {lo:.3} (blue) to {hi:.3} (red)")
+    };
+    let mut c = map_chart(&root, &format!("{title}: {range}"), ext)?;
+    for (k, verts) in mesh.cell_vertices.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = verts.iter().map(|&v| (mesh.points[v].x, mesh.points[v].y)).collect();
+        let col = ramp((tr(values[k]) - lo) / span);
+        c.draw_series(std::iter::once(Polygon::new(pts, col.filled())))
+            .map_err(pe)?;
+    }
+    draw_tunnel(&mut c, w)?;
+    for m in &run.coupler.monitors {
+        c.draw_series(std::iter::once(Cross::new((m.x, m.y), 8, BLACK.stroke_width(2))))
+            .map_err(pe)?;
+    }
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// Maps of the seepage: head (with the monitor points), hydraulic conductivity (log), porosity and damage.
+pub fn fluid_maps<D: Dim>(w: &World<D>, run: &crate::fluid::FluidRun, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let head = run.coupler.backend.head();
+    cell_map(w, run, &head, "Head (m)", &dir.join("head_map.png"), false)?;
+    let f = &run.coupler.fields;
+    if !run.coupler.conductivity.is_empty() {
+        cell_map(
+            w,
+            run,
+            &run.coupler.conductivity,
+            "Hydraulic conductivity (m/s)",
+            &dir.join("conductivity_map.png"),
+            true,
+        )?;
+        cell_map(w, run, &f.porosity, "Porosity", &dir.join("porosity_map.png"), false)?;
+        cell_map(w, run, &f.damage, "Damage D", &dir.join("damage_map.png"), false)?;
+    }
+    Ok(())
+}

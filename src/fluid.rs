@@ -197,3 +197,78 @@ pub fn row(spec: &FluidSpec, st: &FluidState) -> Vec<String> {
         st.last_row.clone()
     }
 }
+
+/// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
+/// damage, Darcy velocity, head gradient, particle velocity.
+pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()> {
+    use vtkio::model::*;
+    let mesh = run.coupler.backend.mesh();
+    let mut pts = Vec::with_capacity(3 * mesh.points.len());
+    for p in &mesh.points {
+        pts.extend([p.x, p.y, 0.0]);
+    }
+    let mut conn = vec![];
+    let mut offsets = vec![];
+    for c in &mesh.cell_vertices {
+        conn.extend(c.iter().map(|&v| v as u64));
+        offsets.push(conn.len() as u64);
+    }
+    let n = mesh.n_cells();
+    let head = run.coupler.backend.head();
+    let vec3 = |v: &[Vec2]| -> Vec<f64> { v.iter().flat_map(|q| [q.x, q.y, 0.0]).collect() };
+    let scal = |name: &str, data: Vec<f64>| {
+        Attribute::DataArray(DataArray {
+            name: name.into(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data: IOBuffer::F64(data),
+        })
+    };
+    let vect = |name: &str, data: Vec<f64>| {
+        Attribute::DataArray(DataArray {
+            name: name.into(),
+            elem: ElementType::Vectors,
+            data: IOBuffer::F64(data),
+        })
+    };
+    let f = &run.coupler.fields;
+    let or_zero = |v: &Vec<f64>| if v.len() == n { v.clone() } else { vec![0.0; n] };
+    let cell = vec![
+        scal("head_m", head),
+        scal("K_m_per_s", or_zero(&run.coupler.conductivity)),
+        scal("voidfraction", or_zero(&f.porosity)),
+        scal("damage", or_zero(&f.damage)),
+        vect("U_darcy_m_per_s", vec3(&run.coupler.backend.darcy_velocity())),
+        vect("grad_h", vec3(&run.coupler.backend.gradient())),
+        vect(
+            "Us_m_per_s",
+            if f.us.len() == n { vec3(&f.us) } else { vec![0.0; 3 * n] },
+        ),
+    ];
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        byte_order: ByteOrder::LittleEndian,
+        title: "seepdem fluid".into(),
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(pts),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: conn,
+                    offsets,
+                },
+                types: vec![CellType::Polygon; n],
+            },
+            data: Attributes { point: vec![], cell },
+        }),
+    };
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join(format!("fluid_{cycle:09}.vtu"));
+    let tmp = path.with_extension("tmp.vtu");
+    vtk.export(&tmp)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
+    std::fs::rename(&tmp, &path)?;
+    Ok(())
+}

@@ -263,7 +263,14 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
 
 /// `.pvd` collections (ParaView time series) for every `<name>_<cycle>.vtu` in `dir`, with times from `times`.
 pub fn write_pvd(dir: &Path, times: &[(u64, f64)]) -> Result<()> {
-    for name in ["particles", "bonds", "cracks"] {
+    for name in ["particles", "bonds", "cracks", "fluid"] {
+        if name == "fluid"
+            && !times
+                .iter()
+                .any(|(c, _)| dir.join(format!("fluid_{c:09}.vtu")).exists())
+        {
+            continue;
+        }
         let mut s = String::from(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
         );

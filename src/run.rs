@@ -453,6 +453,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             }
             if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
                 output::write_vtk(&cp.world, &vtk_dir)?;
+                if let Some(run) = &fluid {
+                    crate::fluid::write_vtk(run, c, &vtk_dir)?;
+                }
                 cp.state.vtk_frames.push((c, cp.world.time));
             }
             if let Some(why) = stop_reason(&cp.world, &cp.state, stage) {
@@ -496,6 +499,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             .stages_done
             .push((stage.name.clone(), cp.state.stage_cycle, ended_by));
         output::write_vtk(&cp.world, &vtk_dir)?;
+        if let Some(run) = &fluid {
+            crate::fluid::write_vtk(run, c, &vtk_dir)?;
+        }
         if cp.state.vtk_frames.last().map(|f| f.0) != Some(c) {
             cp.state.vtk_frames.push((c, cp.world.time));
         }
@@ -510,6 +516,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     ts.flush()?;
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
     crate::figures::write_all(&cp.world, &out.join("figures"))?;
+    if let Some(run) = &fluid {
+        crate::figures::fluid_maps(&cp.world, run, &out.join("figures"))?;
+    }
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
     output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;

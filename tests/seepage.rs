@@ -66,6 +66,21 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     // force is small compared with the force on one side; here just check it is finite and recorded
     let fx: Vec<f64> = column(&ts, "fluid_force_x_N").into_iter().flatten().collect();
     assert!(fx.iter().all(|v| v.is_finite()));
+    for m in ["head_map", "conductivity_map", "porosity_map", "damage_map"] {
+        let png = std::fs::read(out.join(format!("figures/{m}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{m}");
+    }
+    let pvd = std::fs::read_to_string(out.join("vtk/fluid.pvd")).unwrap();
+    let frame = pvd
+        .lines()
+        .filter_map(|l| l.split("file=\"").nth(1))
+        .last()
+        .unwrap()
+        .trim_end_matches("\"/>");
+    let vtu = std::fs::read_to_string(out.join("vtk").join(frame)).unwrap();
+    for field in ["head_m", "K_m_per_s", "voidfraction", "damage", "U_darcy_m_per_s"] {
+        assert!(vtu.contains(&format!("Name=\"{field}\"")), "{field} in {frame}");
+    }
 
     // stop in the middle of the coupled stage and resume: bit-identical end state and time series
     let part = dir.path().join("part");
