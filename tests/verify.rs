@@ -51,3 +51,7 @@ fn thiem_square() {
 fn diffusion() {
     check("diffusion");
 }
+#[test]
+fn mapping() {
+    check("mapping");
+}

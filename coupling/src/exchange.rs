@@ -392,7 +392,7 @@ mod tests {
         let (pos, rad) = square_packing(100, r); // 0.1 m square
         let vel = vec![Vec2::new(1.0, -2.0); pos.len()];
         let b0 = vec![4u32; pos.len()];
-        let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 4 == 0 { 3 } else { 4 }).collect();
+        let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 2 == 0 { 3 } else { 4 }).collect();
         let view = ParticleView {
             pos: &pos,
             radius: &rad,
@@ -403,7 +403,9 @@ mod tests {
         let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
         let loc = Locator::new(&mesh);
         let want = 1.0 - PI / 4.0;
-        for model in [VoidFraction::Circle { radius: 0.004 }, VoidFraction::Divided] {
+        // circles of 10 particle diameters: a smaller circle samples the lattice unevenly (a 4-diameter circle is
+        // off by up to 3.6 % depending on where it sits, 8 diameters by 1 %)
+        for model in [VoidFraction::Circle { radius: 0.01 }, VoidFraction::Divided] {
             let f = map_particles(&mesh, &loc, &model, view);
             for c in 0..mesh.n_cells() {
                 let centre = mesh.cell_centres[c];
@@ -412,9 +414,9 @@ mod tests {
                     assert!(((f.porosity[c] - want) / want).abs() < 0.01, "{model:?} cell {c}: {}", f.porosity[c]);
                 }
                 assert!((f.us[c] - Vec2::new(1.0, -2.0)).norm() < 1e-9);
-                // damage: a quarter of the particles lost one of four bonds → D ≈ 1/16
+                // damage: every other particle lost one of its four bonds → D = 1/8 (2 %)
                 if interior {
-                    assert!((f.damage[c] - 1.0 / 16.0).abs() < 0.01, "{}", f.damage[c]);
+                    assert!((f.damage[c] - 0.125).abs() < 0.02 * 0.125, "{}", f.damage[c]);
                 }
             }
         }

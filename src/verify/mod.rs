@@ -130,6 +130,7 @@ pub const NAMES: &[&str] = &[
     "thiem",
     "thiem-square",
     "diffusion",
+    "mapping",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -145,6 +146,7 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "thiem" => seepage::thiem()?,
         "thiem-square" => seepage::thiem_square()?,
         "diffusion" => seepage::diffusion()?,
+        "mapping" => seepage::mapping()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -82,3 +82,101 @@ pub fn diffusion() -> anyhow::Result<Report> {
     }
     Ok(Report::new("diffusion", c))
 }
+
+/// `mapping`: particles → cells → forces on a regular packing (discs of radius r at spacing 2r, ε = 1 − π/4):
+/// the porosity recovered in every interior cell within 1 % by both void-fraction models; exp(βD) applied
+/// exactly; the summed seepage force equal to −∇p × (solid volume)/(1 − ε) = −∫∇p dV over the cells within 1 %.
+pub fn mapping() -> anyhow::Result<Report> {
+    use coupling::exchange::{
+        map_particles, particle_forces, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction,
+    };
+    use coupling::mesh::{rectangle, Vec2};
+    use std::f64::consts::PI;
+    let r = 0.5e-3;
+    let n = 100;
+    let mut pos = vec![];
+    for i in 0..n {
+        for j in 0..n {
+            pos.push(Vec2::new((2 * i + 1) as f64 * r, (2 * j + 1) as f64 * r));
+        }
+    }
+    let rad = vec![r; pos.len()];
+    let vel = vec![Vec2::zeros(); pos.len()];
+    let b0 = vec![4u32; pos.len()];
+    let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 2 == 0 { 3 } else { 4 }).collect();
+    let view = ParticleView {
+        pos: &pos,
+        radius: &rad,
+        vel: &vel,
+        bonds0: &b0,
+        bonds: &b1,
+    };
+    let mesh = rectangle(0.1, 0.1, 10, 10).map_err(err)?;
+    let loc = Locator::new(&mesh);
+    let want = 1.0 - PI / 4.0;
+    let mut checks = vec![];
+    // circles of 10 diameters (4 diameters sample the lattice unevenly: up to 3.6 % off)
+    for (name, model) in [
+        ("circle", VoidFraction::Circle { radius: 0.01 }),
+        ("divided", VoidFraction::Divided),
+    ] {
+        let f = map_particles(&mesh, &loc, &model, view);
+        let worst = (0..mesh.n_cells())
+            .filter(|&c| {
+                let x = mesh.cell_centres[c];
+                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
+            })
+            .map(|c| ((f.porosity[c] - want) / want).abs())
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell porosity error vs 1 − π/4"),
+            worst,
+            0.01,
+        ));
+        // every other particle lost one of its four bonds: D = 1/8 wherever whole pattern periods are counted
+        let dworst = (0..mesh.n_cells())
+            .filter(|&c| {
+                let x = mesh.cell_centres[c];
+                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
+            })
+            .map(|c| (f.damage[c] - 0.125).abs() / 0.125)
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell damage error vs 1/8"),
+            dworst,
+            0.02,
+        ));
+    }
+    // exp(βD): k(ε, D)/k(ε, 0) = exp(βD) exactly
+    let kc = coupling::KozenyCarman::new(4e-4).with_beta(5.0);
+    let ratio = kc.permeability(0.2, 0.3) / kc.permeability(0.2, 0.0);
+    checks.push(Check::relative(
+        "k(ε, D)/k(ε, 0) against exp(βD), β = 5, D = 0.3".into(),
+        ratio,
+        (1.5f64).exp(),
+        1e-14,
+    ));
+    let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view);
+    let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
+    let q = vec![Vec2::zeros(); mesh.n_cells()];
+    let fin = ForceInputs {
+        rho: 1000.0,
+        mu: 1e-3,
+        g: 9.81,
+        grad_h: &gh,
+        darcy: &q,
+        porosity: &cells.porosity,
+        eps_min: 0.05,
+        eps_max: 0.95,
+    };
+    let f = particle_forces(&mesh, &loc, &ForceModel::Seepage, view, fin);
+    let total: Vec2 = f.iter().sum();
+    let grad_p = Vec2::new(0.3, -0.1) * (1000.0 * 9.81);
+    let integral = -grad_p * (mesh.total_volume());
+    checks.push(Check::bound(
+        "|Σ F_seepage + ∫∇p dV| / |∫∇p dV| over the packed domain".into(),
+        (total - integral).norm() / integral.norm(),
+        0.01,
+    ));
+    Ok(Report::new("mapping", checks))
+}
