@@ -218,3 +218,21 @@ fn readme_documents_every_scenario_key() {
         assert!(readme.contains(&format!("`{key}`")), "README lacks the key `{key}`");
     }
 }
+
+/// Every example parses and validates (those that start from a specimen are checked up to the missing file).
+#[test]
+fn every_example_is_a_valid_scenario() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().map(|e| e != "toml").unwrap_or(true) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let sc = seepdem::scenario::Scenario::parse(&text, path.to_str().unwrap());
+        assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
+        n += 1;
+    }
+    assert!(n >= 17, "{n} examples");
+}
