@@ -55,3 +55,7 @@ fn diffusion() {
 fn mapping() {
     check("mapping");
 }
+#[test]
+fn subcycling() {
+    check("subcycling");
+}

@@ -98,13 +98,19 @@ pub struct Coupler {
     pub conductivity: Vec<f64>,
     pub monitors: Vec<Vec2>,
     patches: Vec<String>,
+    circle_areas: Option<Vec<f64>>,
 }
 
 impl Coupler {
     pub fn new(backend: Box<dyn SeepageBackend + Send>, settings: Settings, monitors: Vec<Vec2>) -> Self {
         let locator = Locator::new(backend.mesh());
         let patches = backend.mesh().patches.iter().map(|p| p.name.clone()).collect();
+        let circle_areas = match settings.void_fraction {
+            VoidFraction::Circle { radius } => Some(crate::exchange::circle_domain_areas(backend.mesh(), &locator, radius)),
+            VoidFraction::Divided => None,
+        };
         Coupler {
+            circle_areas,
             backend,
             settings,
             locator,
@@ -142,7 +148,7 @@ impl Coupler {
     /// One coupling interval: fields, permeability, seepage over `dt_cfd` (fluid seconds), forces.
     pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
         let mesh = self.backend.mesh();
-        self.fields = map_particles(mesh, &self.locator, &self.settings.void_fraction, view);
+        self.fields = map_particles(mesh, &self.locator, &self.settings.void_fraction, view, self.circle_areas.as_deref());
         let (k, clamped) =
             self.settings.permeability.conductivity_field(&self.fields.porosity, &self.fields.damage, &self.settings.fluid)?;
         self.backend.set_conductivity(&k)?;

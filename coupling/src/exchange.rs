@@ -204,8 +204,39 @@ fn divided_parts() -> Vec<(f64, f64)> {
     parts
 }
 
-/// Map the particles to cell fields.
-pub fn map_particles(mesh: &Mesh, locator: &Locator, model: &VoidFraction, p: ParticleView<'_>) -> CellFields {
+/// The area of each cell's measurement circle that lies inside the seepage domain (a circle near the tunnel or the
+/// outer boundary reaches out of the rock: counting that part as pore space would make the porosity, and hence
+/// K, spuriously high there). Sampled on a polar grid of 32 rings × 64 rays, equal-area rings.
+pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f64> {
+    let (nr, nt) = (32usize, 64usize);
+    let full = PI * radius * radius;
+    (0..mesh.n_cells())
+        .map(|c| {
+            let centre = mesh.cell_centres[c];
+            let mut inside = 0usize;
+            for i in 0..nr {
+                let r = radius * ((i as f64 + 0.5) / nr as f64).sqrt();
+                for j in 0..nt {
+                    let a = 2.0 * PI * (j as f64 + 0.5 * (i % 2) as f64) / nt as f64;
+                    if locator.locate(centre + Vec2::new(a.cos(), a.sin()) * r).is_some() {
+                        inside += 1;
+                    }
+                }
+            }
+            full * inside as f64 / (nr * nt) as f64
+        })
+        .collect()
+}
+
+/// Map the particles to cell fields. `circle_areas`: for the circle model, the part of each circle inside the
+/// domain ([`circle_domain_areas`]); None counts the whole circle.
+pub fn map_particles(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &VoidFraction,
+    p: ParticleView<'_>,
+    circle_areas: Option<&[f64]>,
+) -> CellFields {
     let nc = mesh.n_cells();
     let mut solid = vec![0.0f64; nc];
     let mut b0 = vec![0.0f64; nc];
@@ -232,7 +263,10 @@ pub fn map_particles(mesh: &Mesh, locator: &Locator, model: &VoidFraction, p: Pa
                     }
                 });
             }
-            denom = vec![PI * radius * radius; nc];
+            denom = match circle_areas {
+                Some(a) => a.to_vec(),
+                None => vec![PI * radius * radius; nc],
+            };
         }
         VoidFraction::Divided => {
             let parts = divided_parts();
@@ -406,7 +440,7 @@ mod tests {
         // circles of 10 particle diameters: a smaller circle samples the lattice unevenly (a 4-diameter circle is
         // off by up to 3.6 % depending on where it sits, 8 diameters by 1 %)
         for model in [VoidFraction::Circle { radius: 0.01 }, VoidFraction::Divided] {
-            let f = map_particles(&mesh, &loc, &model, view);
+            let f = map_particles(&mesh, &loc, &model, view, None);
             for c in 0..mesh.n_cells() {
                 let centre = mesh.cell_centres[c];
                 let interior = centre.x > 0.01 && centre.x < 0.09 && centre.y > 0.01 && centre.y < 0.09;
@@ -420,6 +454,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn circle_areas_inside_the_domain() {
+        // a cell whose circle lies wholly in the rock keeps πR²; at a straight outer side about half is kept
+        let mesh = rectangle(0.1, 0.1, 20, 20).unwrap();
+        let loc = Locator::new(&mesh);
+        let a = circle_domain_areas(&mesh, &loc, 0.01);
+        let full = PI * 1e-4;
+        for c in 0..mesh.n_cells() {
+            let x = mesh.cell_centres[c];
+            if x.x > 0.011 && x.x < 0.089 && x.y > 0.011 && x.y < 0.089 {
+                assert!((a[c] - full).abs() < 1e-12);
+            }
+        }
+        // the cell at (0.0025, 0.05): the circle's part with x > 0 is a circle minus a segment at distance 0.0025
+        let c = (0..mesh.n_cells()).find(|&c| (mesh.cell_centres[c] - Vec2::new(0.0025, 0.0525)).norm() < 1e-9).unwrap();
+        let (r, d) = (0.01f64, 0.0025f64);
+        let segment = r * r * (d / r).acos() - d * (r * r - d * d).sqrt();
+        let want = full - segment;
+        assert!(((a[c] - want) / want).abs() < 0.01, "{} vs {want}", a[c]);
     }
 
     #[test]
@@ -449,7 +504,7 @@ mod tests {
         };
         let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
         let loc = Locator::new(&mesh);
-        let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view);
+        let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view, None);
         let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
         let q = vec![Vec2::zeros(); mesh.n_cells()];
         let fin = ForceInputs {

@@ -131,6 +131,7 @@ pub const NAMES: &[&str] = &[
     "thiem-square",
     "diffusion",
     "mapping",
+    "subcycling",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -147,6 +148,7 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "thiem-square" => seepage::thiem_square()?,
         "diffusion" => seepage::diffusion()?,
         "mapping" => seepage::mapping()?,
+        "subcycling" => seepage::subcycling()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -120,7 +120,7 @@ pub fn mapping() -> anyhow::Result<Report> {
         ("circle", VoidFraction::Circle { radius: 0.01 }),
         ("divided", VoidFraction::Divided),
     ] {
-        let f = map_particles(&mesh, &loc, &model, view);
+        let f = map_particles(&mesh, &loc, &model, view, None);
         let worst = (0..mesh.n_cells())
             .filter(|&c| {
                 let x = mesh.cell_centres[c];
@@ -156,7 +156,7 @@ pub fn mapping() -> anyhow::Result<Report> {
         (1.5f64).exp(),
         1e-14,
     ));
-    let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view);
+    let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view, None);
     let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
     let q = vec![Vec2::zeros(); mesh.n_cells()];
     let fin = ForceInputs {
@@ -179,4 +179,66 @@ pub fn mapping() -> anyhow::Result<Report> {
         0.01,
     ));
     Ok(Report::new("mapping", checks))
+}
+
+/// `subcycling`: the coupled quick tunnel (transient 25 m head) with an exchange every 100 and every 25 cycles:
+/// the monitor head and the summed seepage force at the end of a 3,000-cycle coupled stage differ by < 1 %.
+pub fn subcycling() -> anyhow::Result<Report> {
+    use crate::run::{run_file, Outcome, RunOptions};
+    let dir = tempfile::tempdir()?;
+    let spec_text = include_str!("../../examples/specimen-quick.toml");
+    let spec_file = dir.path().join("specimen.toml");
+    std::fs::write(&spec_file, spec_text)?;
+    let opts = |out: &str| RunOptions {
+        out: dir.path().join(out),
+        quiet: true,
+        stop_at: None,
+        threads: rayon::current_num_threads(),
+    };
+    run_file(&spec_file, &opts("specimen"))?;
+    let tunnel = include_str!("../../examples/tunnel-quick.toml");
+    // the tunnel scenario's excavation and fluid tables, started from the specimen
+    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").expect("excavate stage")..];
+    let head = &tunnel[..tunnel.find("[particles]").expect("particles table")];
+    let mut results = vec![];
+    for n in [100u64, 25] {
+        let text = format!(
+            "{}start_from = \"{}\"\n\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n\n[damping]\nlocal = 0.7\n\n{}",
+            head.replace("\ntitle", "\n# subcycling\ntitle"),
+            dir.path().join("specimen/checkpoint.bin").display(),
+            tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 3000").replace("n_cycle = 100", &format!("n_cycle = {n}"))
+        );
+        let file = dir.path().join(format!("n{n}.toml"));
+        std::fs::write(&file, text)?;
+        let Outcome::Finished(s) = run_file(&file, &opts(&format!("n{n}")))? else {
+            anyhow::bail!("run n_cycle = {n} did not finish");
+        };
+        let f = s.fluid.expect("fluid summary");
+        let col = |name: &str| -> f64 {
+            let k = f.columns.iter().position(|c| c == name).unwrap();
+            f.last[k].parse().unwrap_or(f64::NAN)
+        };
+        results.push((
+            col("monitor1_head_m"),
+            col("fluid_force_x_N"),
+            col("fluid_force_y_N"),
+            col("tunnel_inflow_m3_per_s"),
+        ));
+    }
+    let (a, b) = (results[0], results[1]);
+    let fa = (a.1 * a.1 + a.2 * a.2).sqrt();
+    let fb = (b.1 * b.1 + b.2 * b.2).sqrt();
+    let df = ((a.1 - b.1).powi(2) + (a.2 - b.2).powi(2)).sqrt();
+    Ok(Report::new(
+        "subcycling",
+        vec![
+            Check::relative("monitor head, N_cycle = 25 vs 100".into(), b.0, a.0, 0.01),
+            Check::bound(
+                format!("|ΣF(25) − ΣF(100)| / |ΣF(100)| ({fb:.3e} vs {fa:.3e} N/m)"),
+                df / fa,
+                0.01,
+            ),
+            Check::relative("tunnel inflow, N_cycle = 25 vs 100".into(), b.3, a.3, 0.01),
+        ],
+    ))
 }
