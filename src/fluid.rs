@@ -201,8 +201,40 @@ pub fn row(spec: &FluidSpec, st: &FluidState) -> Vec<String> {
 /// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
 /// damage, Darcy velocity, head gradient, particle velocity.
 pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()> {
-    use vtkio::model::*;
     let mesh = run.coupler.backend.mesh();
+    let n = mesh.n_cells();
+    let f = &run.coupler.fields;
+    let or_zero = |v: &Vec<f64>| if v.len() == n { v.clone() } else { vec![0.0; n] };
+    let scalars = vec![
+        ("head_m", run.coupler.backend.head()),
+        ("K_m_per_s", or_zero(&run.coupler.conductivity)),
+        ("voidfraction", or_zero(&f.porosity)),
+        ("damage", or_zero(&f.damage)),
+    ];
+    let vectors = vec![
+        ("U_darcy_m_per_s", run.coupler.backend.darcy_velocity()),
+        ("grad_h", run.coupler.backend.gradient()),
+        (
+            "Us_m_per_s",
+            if f.us.len() == n {
+                f.us.clone()
+            } else {
+                vec![Vec2::zeros(); n]
+            },
+        ),
+    ];
+    std::fs::create_dir_all(dir)?;
+    write_mesh_vtk(mesh, &scalars, &vectors, &dir.join(format!("fluid_{cycle:09}.vtu")))
+}
+
+/// A 2D fluid mesh as VTK polygons with cell fields.
+pub fn write_mesh_vtk(
+    mesh: &coupling::mesh::Mesh,
+    scalars: &[(&str, Vec<f64>)],
+    vectors: &[(&str, Vec<Vec2>)],
+    path: &std::path::Path,
+) -> Result<()> {
+    use vtkio::model::*;
     let mut pts = Vec::with_capacity(3 * mesh.points.len());
     for p in &mesh.points {
         pts.extend([p.x, p.y, 0.0]);
@@ -214,39 +246,24 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
         offsets.push(conn.len() as u64);
     }
     let n = mesh.n_cells();
-    let head = run.coupler.backend.head();
-    let vec3 = |v: &[Vec2]| -> Vec<f64> { v.iter().flat_map(|q| [q.x, q.y, 0.0]).collect() };
-    let scal = |name: &str, data: Vec<f64>| {
-        Attribute::DataArray(DataArray {
-            name: name.into(),
+    let mut cell = vec![];
+    for (name, v) in scalars {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
             elem: ElementType::Scalars {
                 num_comp: 1,
                 lookup_table: None,
             },
-            data: IOBuffer::F64(data),
-        })
-    };
-    let vect = |name: &str, data: Vec<f64>| {
-        Attribute::DataArray(DataArray {
-            name: name.into(),
+            data: IOBuffer::F64(v.clone()),
+        }));
+    }
+    for (name, v) in vectors {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
             elem: ElementType::Vectors,
-            data: IOBuffer::F64(data),
-        })
-    };
-    let f = &run.coupler.fields;
-    let or_zero = |v: &Vec<f64>| if v.len() == n { v.clone() } else { vec![0.0; n] };
-    let cell = vec![
-        scal("head_m", head),
-        scal("K_m_per_s", or_zero(&run.coupler.conductivity)),
-        scal("voidfraction", or_zero(&f.porosity)),
-        scal("damage", or_zero(&f.damage)),
-        vect("U_darcy_m_per_s", vec3(&run.coupler.backend.darcy_velocity())),
-        vect("grad_h", vec3(&run.coupler.backend.gradient())),
-        vect(
-            "Us_m_per_s",
-            if f.us.len() == n { vec3(&f.us) } else { vec![0.0; 3 * n] },
-        ),
-    ];
+            data: IOBuffer::F64(v.iter().flat_map(|q| [q.x, q.y, 0.0]).collect()),
+        }));
+    }
     let vtk = Vtk {
         version: Version::new((1, 0)),
         byte_order: ByteOrder::LittleEndian,
@@ -264,11 +281,9 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
             data: Attributes { point: vec![], cell },
         }),
     };
-    std::fs::create_dir_all(dir)?;
-    let path = dir.join(format!("fluid_{cycle:09}.vtu"));
     let tmp = path.with_extension("tmp.vtu");
     vtk.export(&tmp)
         .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
-    std::fs::rename(&tmp, &path)?;
+    std::fs::rename(&tmp, path)?;
     Ok(())
 }

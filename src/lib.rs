@@ -12,6 +12,7 @@ pub mod output;
 pub mod particles;
 pub mod run;
 pub mod scenario;
+pub mod seepage;
 pub mod setup;
 pub mod verify;
 pub mod walls;

@@ -55,6 +55,13 @@ enum Cmd {
     },
     /// Validate a scenario and print the derived values.
     Check { file: PathBuf },
+    /// Run the embedded seepage solver alone on a seepage scenario (mesh, boundary conditions, K, S_s, steps).
+    Seepage {
+        file: PathBuf,
+        /// Output folder (default: runs/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Continue a run from its folder's checkpoint.
     Resume {
         dir: PathBuf,
@@ -220,6 +227,21 @@ fn main() -> ExitCode {
                 report(run::run_file(&file, &exec.options(&out))?, &out, exec.quiet);
             }
             Cmd::Check { file } => check(&file)?,
+            Cmd::Seepage { file, out } => {
+                let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
+                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
+                let s = seepdem::seepage::run(&file, &out)?;
+                println!(
+                    "seepage: {} cells, {} step(s), head {:.4} – {:.4} m, outflow {:?}, monitors {:?}; outputs in {}",
+                    s.cells,
+                    s.steps,
+                    s.head_min_m,
+                    s.head_max_m,
+                    s.outflow_m3_per_s,
+                    s.monitor_heads_m,
+                    out.display()
+                );
+            }
             Cmd::Resume { dir, exec } => {
                 report(run::resume(&dir, &exec.options(&dir))?, &dir, exec.quiet);
             }

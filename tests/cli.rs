@@ -230,9 +230,17 @@ fn every_example_is_a_valid_scenario() {
             continue;
         }
         let text = std::fs::read_to_string(&path).unwrap();
-        let sc = seepdem::scenario::Scenario::parse(&text, path.to_str().unwrap());
-        assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
+        let name = path.file_name().unwrap().to_str().unwrap();
+        if name.starts_with("seepage-") {
+            // `seepdem seepage` scenarios: the solver alone
+            let sc = seepdem::seepage::SeepageScenario::parse(&text, name);
+            assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
+            sc.unwrap().build_mesh(name).unwrap();
+        } else {
+            let sc = seepdem::scenario::Scenario::parse(&text, path.to_str().unwrap());
+            assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
+        }
         n += 1;
     }
-    assert!(n >= 17, "{n} examples");
+    assert!(n >= 18, "{n} examples");
 }

@@ -74,7 +74,7 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     let frame = pvd
         .lines()
         .filter_map(|l| l.split("file=\"").nth(1))
-        .last()
+        .next_back()
         .unwrap()
         .trim_end_matches("\"/>");
     let vtu = std::fs::read_to_string(out.join("vtk").join(frame)).unwrap();

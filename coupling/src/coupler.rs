@@ -3,7 +3,9 @@
 //! one force per particle for the DEM's next N_cycle cycles.
 
 use crate::darcy::{BoundaryCondition, DarcySolver};
-use crate::exchange::{map_particles, particle_forces, CellFields, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction};
+use crate::exchange::{
+    map_particles, particle_forces, CellFields, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction,
+};
 use crate::mesh::{Mesh, Vec2};
 use crate::permeability::{Fluid, KozenyCarman};
 use crate::CouplingError;
@@ -106,7 +108,9 @@ impl Coupler {
         let locator = Locator::new(backend.mesh());
         let patches = backend.mesh().patches.iter().map(|p| p.name.clone()).collect();
         let circle_areas = match settings.void_fraction {
-            VoidFraction::Circle { radius } => Some(crate::exchange::circle_domain_areas(backend.mesh(), &locator, radius)),
+            VoidFraction::Circle { radius } => {
+                Some(crate::exchange::circle_domain_areas(backend.mesh(), &locator, radius))
+            }
             VoidFraction::Divided => None,
         };
         Coupler {
@@ -148,9 +152,18 @@ impl Coupler {
     /// One coupling interval: fields, permeability, seepage over `dt_cfd` (fluid seconds), forces.
     pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
         let mesh = self.backend.mesh();
-        self.fields = map_particles(mesh, &self.locator, &self.settings.void_fraction, view, self.circle_areas.as_deref());
-        let (k, clamped) =
-            self.settings.permeability.conductivity_field(&self.fields.porosity, &self.fields.damage, &self.settings.fluid)?;
+        self.fields = map_particles(
+            mesh,
+            &self.locator,
+            &self.settings.void_fraction,
+            view,
+            self.circle_areas.as_deref(),
+        );
+        let (k, clamped) = self.settings.permeability.conductivity_field(
+            &self.fields.porosity,
+            &self.fields.damage,
+            &self.settings.fluid,
+        )?;
         self.backend.set_conductivity(&k)?;
         self.conductivity = k;
         let dt = match self.settings.mode {
@@ -214,10 +227,16 @@ mod tests {
             square_with_tunnel(0.05, 0.01, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap(),
             Vec2::new(0.05, 0.05),
         );
-        let bcs: Vec<(String, BoundaryCondition)> = [("left", 25.0), ("right", 25.0), ("top", 25.0), ("bottom", 25.0), ("tunnel", 0.0)]
-            .iter()
-            .map(|(n, h)| (n.to_string(), BoundaryCondition::FixedHead(*h)))
-            .collect();
+        let bcs: Vec<(String, BoundaryCondition)> = [
+            ("left", 25.0),
+            ("right", 25.0),
+            ("top", 25.0),
+            ("bottom", 25.0),
+            ("tunnel", 0.0),
+        ]
+        .iter()
+        .map(|(n, h)| (n.to_string(), BoundaryCondition::FixedHead(*h)))
+        .collect();
         let settings = Settings {
             void_fraction: VoidFraction::Circle { radius: 0.004 },
             force: ForceModel::Seepage,
@@ -245,6 +264,9 @@ mod tests {
         assert!((h - want).abs() < 0.05, "{h} vs {want}");
         let inflow: f64 = r.outflow.iter().filter(|(n, _)| n == "tunnel").map(|(_, q)| *q).sum();
         let outer: f64 = r.outflow.iter().filter(|(n, _)| n != "tunnel").map(|(_, q)| *q).sum();
-        assert!(inflow > 0.0 && (inflow + outer).abs() < 1e-9 * inflow, "{inflow} {outer}");
+        assert!(
+            inflow > 0.0 && (inflow + outer).abs() < 1e-9 * inflow,
+            "{inflow} {outer}"
+        );
     }
 }

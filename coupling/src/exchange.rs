@@ -292,8 +292,18 @@ pub fn map_particles(
         }
     }
     let porosity = (0..nc).map(|c| 1.0 - solid[c] / denom[c]).collect();
-    let damage = (0..nc).map(|c| if b0[c] > 0.0 { 1.0 - b1[c] / b0[c] } else { 0.0 }).collect();
-    let us = (0..nc).map(|c| if solid[c] > 0.0 { us[c] / solid[c] } else { Vec2::zeros() }).collect();
+    let damage = (0..nc)
+        .map(|c| if b0[c] > 0.0 { 1.0 - b1[c] / b0[c] } else { 0.0 })
+        .collect();
+    let us = (0..nc)
+        .map(|c| {
+            if solid[c] > 0.0 {
+                us[c] / solid[c]
+            } else {
+                Vec2::zeros()
+            }
+        })
+        .collect();
     CellFields { porosity, damage, us }
 }
 
@@ -445,7 +455,11 @@ mod tests {
                 let centre = mesh.cell_centres[c];
                 let interior = centre.x > 0.01 && centre.x < 0.09 && centre.y > 0.01 && centre.y < 0.09;
                 if interior || model == VoidFraction::Divided {
-                    assert!(((f.porosity[c] - want) / want).abs() < 0.01, "{model:?} cell {c}: {}", f.porosity[c]);
+                    assert!(
+                        ((f.porosity[c] - want) / want).abs() < 0.01,
+                        "{model:?} cell {c}: {}",
+                        f.porosity[c]
+                    );
                 }
                 assert!((f.us[c] - Vec2::new(1.0, -2.0)).norm() < 1e-9);
                 // damage: every other particle lost one of its four bonds → D = 1/8 (2 %)
@@ -463,14 +477,15 @@ mod tests {
         let loc = Locator::new(&mesh);
         let a = circle_domain_areas(&mesh, &loc, 0.01);
         let full = PI * 1e-4;
-        for c in 0..mesh.n_cells() {
-            let x = mesh.cell_centres[c];
+        for (x, ac) in mesh.cell_centres.iter().zip(&a) {
             if x.x > 0.011 && x.x < 0.089 && x.y > 0.011 && x.y < 0.089 {
-                assert!((a[c] - full).abs() < 1e-12);
+                assert!((ac - full).abs() < 1e-12);
             }
         }
         // the cell at (0.0025, 0.05): the circle's part with x > 0 is a circle minus a segment at distance 0.0025
-        let c = (0..mesh.n_cells()).find(|&c| (mesh.cell_centres[c] - Vec2::new(0.0025, 0.0525)).norm() < 1e-9).unwrap();
+        let c = (0..mesh.n_cells())
+            .find(|&c| (mesh.cell_centres[c] - Vec2::new(0.0025, 0.0525)).norm() < 1e-9)
+            .unwrap();
         let (r, d) = (0.01f64, 0.0025f64);
         let segment = r * r * (d / r).acos() - d * (r * r - d * d).sqrt();
         let want = full - segment;
@@ -479,7 +494,8 @@ mod tests {
 
     #[test]
     fn locator_finds_every_cell_centre() {
-        let mesh = crate::mesh::square_with_tunnel(0.05, 0.01, 8, 32, crate::mesh::RingPlacement::VerticesOnCircle).unwrap();
+        let mesh =
+            crate::mesh::square_with_tunnel(0.05, 0.01, 8, 32, crate::mesh::RingPlacement::VerticesOnCircle).unwrap();
         let loc = Locator::new(&mesh);
         for c in 0..mesh.n_cells() {
             assert_eq!(loc.locate(mesh.cell_centres[c]), Some(c));

@@ -16,6 +16,8 @@
 pub mod coupler;
 pub mod darcy;
 pub mod exchange;
+pub mod foam;
+pub mod gmsh;
 pub mod mesh;
 pub mod permeability;
 pub mod special;

@@ -1,0 +1,650 @@
+//! Gmsh `.msh` reader: format 2.2 (ASCII) and 4.1 (ASCII and binary), plane meshes of
+//! triangles and quadrilaterals, into a [`Mesh`].
+//!
+//! * Cells: every 3-node triangle and 4-node quadrilateral (duplicates, as Gmsh writes an element
+//!   once per physical surface, are merged). All their nodes must lie in one plane `z = const`;
+//!   the mesh uses (x, y).
+//! * Patches: the physical curves, named by `$PhysicalNames` (`patch<tag>` when unnamed), in
+//!   ascending tag order; a boundary edge that no physical line element covers goes to a patch
+//!   `defaultFaces` (gmshToFoam's name), listed last. Only patches with faces are created; a line
+//!   in several physical curves goes to the first one listed for it.
+//! * Not supported (an error says so): second-order elements, 3D elements, binary 2.2, 4.0.
+//!
+//! No crate is used: `mshio` (the only maintained-looking one, last released 2020) reads 4.1 only,
+//! skips `$PhysicalNames`, and would still need a 2.2 parser next to it.
+//!
+//! Malformed input gives a [`ReadError`] with the file and line (ASCII) or byte offset (binary).
+
+pub use crate::foam::ReadError;
+use crate::foam::{read_file, Location};
+use crate::mesh::{polygon_area_centroid, Mesh, Vec2};
+use std::collections::{BTreeSet, HashMap};
+use std::path::Path;
+
+type R<T> = Result<T, ReadError>;
+
+struct Cur<'a> {
+    data: &'a [u8],
+    pos: usize,
+    file: &'a str,
+    /// the file is binary: errors give byte offsets
+    binary_file: bool,
+    /// inside the binary data of a section
+    raw: bool,
+    size_bytes: usize,
+}
+
+impl<'a> Cur<'a> {
+    fn err(&self, at: usize, msg: impl Into<String>) -> ReadError {
+        let loc = if self.binary_file {
+            Location::Byte(at)
+        } else {
+            let at = at.min(self.data.len());
+            Location::Line(1 + self.data[..at].iter().filter(|&&b| b == b'\n').count())
+        };
+        ReadError::new(self.file, loc, msg)
+    }
+
+    fn skip_ws(&mut self) {
+        while self.pos < self.data.len() && self.data[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+    }
+
+    fn word_opt(&mut self) -> R<Option<(&'a str, usize)>> {
+        self.skip_ws();
+        if self.pos >= self.data.len() {
+            return Ok(None);
+        }
+        let start = self.pos;
+        while self.pos < self.data.len() && !self.data[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        let w = std::str::from_utf8(&self.data[start..self.pos]).map_err(|_| self.err(start, "invalid UTF-8"))?;
+        Ok(Some((w, start)))
+    }
+
+    fn word(&mut self, what: &str) -> R<(&'a str, usize)> {
+        match self.word_opt()? {
+            Some(w) => Ok(w),
+            None => Err(self.err(self.data.len(), format!("unexpected end of file, expected {what}"))),
+        }
+    }
+
+    fn take(&mut self, n: usize, what: &str) -> R<&'a [u8]> {
+        let start = self.pos;
+        match start.checked_add(n) {
+            Some(e) if e <= self.data.len() => {
+                self.pos = e;
+                Ok(&self.data[start..e])
+            }
+            _ => Err(self.err(start, format!("unexpected end of file in binary {what}"))),
+        }
+    }
+
+    fn parse_word<T: std::str::FromStr>(&mut self, what: &str) -> R<T> {
+        let (w, at) = self.word(what)?;
+        w.parse::<T>().map_err(|_| {
+            let w: String = w.chars().take(40).collect();
+            self.err(at, format!("expected {what}, found `{w}`"))
+        })
+    }
+
+    /// `size_t` in binary data, an unsigned integer in ASCII.
+    fn size(&mut self, what: &str) -> R<usize> {
+        if self.raw {
+            let at = self.pos;
+            let b = self.take(self.size_bytes, what)?;
+            let v = if b.len() == 8 {
+                let mut a = [0u8; 8];
+                a.copy_from_slice(b);
+                u64::from_le_bytes(a)
+            } else {
+                let mut a = [0u8; 4];
+                a.copy_from_slice(b);
+                u32::from_le_bytes(a) as u64
+            };
+            usize::try_from(v).map_err(|_| self.err(at, format!("{what} {v} too large")))
+        } else {
+            self.parse_word::<usize>(what)
+        }
+    }
+
+    /// `int` in binary data, an integer in ASCII.
+    fn int(&mut self, what: &str) -> R<i64> {
+        if self.raw {
+            let b = self.take(4, what)?;
+            let mut a = [0u8; 4];
+            a.copy_from_slice(b);
+            Ok(i32::from_le_bytes(a) as i64)
+        } else {
+            self.parse_word::<i64>(what)
+        }
+    }
+
+    fn real(&mut self, what: &str) -> R<f64> {
+        if self.raw {
+            let b = self.take(8, what)?;
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            Ok(f64::from_le_bytes(a))
+        } else {
+            self.parse_word::<f64>(what)
+        }
+    }
+
+    /// After a section keyword of a binary file: the data starts after the line break.
+    fn begin_raw(&mut self) -> R<()> {
+        if self.binary_file {
+            if self.data[self.pos..].starts_with(b"\r\n") {
+                self.pos += 2;
+            } else if self.data[self.pos..].starts_with(b"\n") {
+                self.pos += 1;
+            } else {
+                return Err(self.err(self.pos, "expected a line break before the binary data"));
+            }
+            self.raw = true;
+        }
+        Ok(())
+    }
+
+    fn end(&mut self, section: &str) -> R<()> {
+        self.raw = false;
+        let want = format!("$End{section}");
+        let (w, at) = self.word(&want)?;
+        if w == want {
+            Ok(())
+        } else {
+            let w: String = w.chars().take(40).collect();
+            Err(self.err(at, format!("expected `{want}`, found `{w}`")))
+        }
+    }
+
+    fn quoted(&mut self) -> R<String> {
+        self.skip_ws();
+        let start = self.pos;
+        if self.pos >= self.data.len() || self.data[self.pos] != b'"' {
+            return Err(self.err(start, "expected a quoted name"));
+        }
+        let s = start + 1;
+        match self.data[s..].iter().position(|&b| b == b'"') {
+            Some(i) => {
+                self.pos = s + i + 1;
+                std::str::from_utf8(&self.data[s..s + i])
+                    .map(str::to_string)
+                    .map_err(|_| self.err(start, "invalid UTF-8"))
+            }
+            None => Err(self.err(start, "unterminated name")),
+        }
+    }
+}
+
+/// Number of nodes of a Gmsh element type, and its dimension.
+fn element_info(t: i64) -> Option<(usize, u8)> {
+    Some(match t {
+        1 => (2, 1),
+        2 => (3, 2),
+        3 => (4, 2),
+        4 => (4, 3),
+        5 => (8, 3),
+        6 => (6, 3),
+        7 => (5, 3),
+        8 => (3, 1),
+        9 => (6, 2),
+        10 => (9, 2),
+        11 => (10, 3),
+        12 => (27, 3),
+        13 => (18, 3),
+        14 => (14, 3),
+        15 => (1, 0),
+        16 => (8, 2),
+        17 => (20, 3),
+        18 => (15, 3),
+        19 => (13, 3),
+        20 => (9, 2),
+        21 => (10, 2),
+        26 => (4, 1),
+        27 => (5, 1),
+        _ => return None,
+    })
+}
+
+#[derive(Default)]
+struct Raw {
+    node_index: HashMap<u64, usize>,
+    coords: Vec<[f64; 3]>,
+    /// where each node was read
+    node_at: Vec<usize>,
+    /// node tags of each cell, and where it was read
+    cells: Vec<(Vec<u64>, usize)>,
+    /// node tags and physical tag of each line element
+    lines: Vec<([u64; 2], Option<i64>)>,
+    names: HashMap<(i64, i64), String>,
+    entity_phys: HashMap<(i64, i64), Vec<i64>>,
+}
+
+impl Raw {
+    fn add_node(&mut self, cur: &Cur, at: usize, tag: u64, xyz: [f64; 3]) -> R<()> {
+        if !xyz.iter().all(|c| c.is_finite()) {
+            return Err(cur.err(at, format!("node {tag} has a non-finite coordinate")));
+        }
+        if self.node_index.insert(tag, self.coords.len()).is_some() {
+            return Err(cur.err(at, format!("node tag {tag} appears twice")));
+        }
+        self.coords.push(xyz);
+        self.node_at.push(at);
+        Ok(())
+    }
+
+    fn add_element(&mut self, cur: &Cur, at: usize, ty: i64, nodes: Vec<u64>, phys: Option<i64>) -> R<()> {
+        match ty {
+            1 => self.lines.push(([nodes[0], nodes[1]], phys)),
+            2 | 3 => self.cells.push((nodes, at)),
+            15 => {}
+            _ => {
+                let dim = element_info(ty).map(|i| i.1).unwrap_or(0);
+                let what = if dim == 3 {
+                    "3D elements: only plane 2D meshes are supported"
+                } else {
+                    "second-order elements are not supported (mesh with -order 1)"
+                };
+                return Err(cur.err(at, format!("element type {ty}: {what}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Read a `.msh` file (2.2 ASCII, 4.1 ASCII or binary) as a plane [`Mesh`] of thickness
+/// `thickness`.
+pub fn read_msh(path: &Path, thickness: f64) -> Result<Mesh, ReadError> {
+    let data = read_file(path)?;
+    parse_msh(&data, &path.display().to_string(), thickness)
+}
+
+/// [`read_msh`] from memory; `file` names the data in error messages.
+pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadError> {
+    let mut cur = Cur {
+        data,
+        pos: 0,
+        file,
+        binary_file: false,
+        raw: false,
+        size_bytes: 8,
+    };
+    if !(thickness > 0.0 && thickness.is_finite()) {
+        return Err(cur.err(0, format!("thickness must be positive and finite, got {thickness}")));
+    }
+    let mut version: Option<u32> = None;
+    let mut raw = Raw::default();
+    let mut have_nodes = false;
+    while let Some((w, at)) = cur.word_opt()? {
+        match w {
+            "$MeshFormat" => {
+                let (v, vat) = cur.word("the format version")?;
+                let file_type: i64 = cur.parse_word("the file type")?;
+                let size: usize = cur.parse_word("the data size")?;
+                version = Some(match v {
+                    "2" | "2.0" | "2.1" | "2.2" => 2,
+                    "4.1" => 4,
+                    _ => {
+                        let v: String = v.chars().take(20).collect();
+                        return Err(cur.err(vat, format!("msh version {v} not supported (2.2 or 4.1)")));
+                    }
+                });
+                if file_type == 1 {
+                    if version == Some(2) {
+                        return Err(cur.err(vat, "binary msh 2.2 is not supported (use ASCII, or 4.1)"));
+                    }
+                    if size != 8 && size != 4 {
+                        return Err(cur.err(vat, format!("data size {size} not supported")));
+                    }
+                    cur.binary_file = true;
+                    cur.size_bytes = size;
+                    cur.begin_raw()?;
+                    let one = cur.int("the endianness check")?;
+                    if one != 1 {
+                        return Err(cur.err(vat, "big-endian binary msh is not supported"));
+                    }
+                } else if file_type != 0 {
+                    return Err(cur.err(vat, format!("file type {file_type} (0 or 1 expected)")));
+                }
+                cur.end("MeshFormat")?;
+            }
+            "$PhysicalNames" => {
+                let n: usize = cur.parse_word("the number of physical names")?;
+                for _ in 0..n {
+                    let dim: i64 = cur.parse_word("a physical dimension")?;
+                    let tag: i64 = cur.parse_word("a physical tag")?;
+                    let name = cur.quoted()?;
+                    raw.names.insert((dim, tag), name);
+                }
+                cur.end("PhysicalNames")?;
+            }
+            "$Entities" => {
+                if version != Some(4) {
+                    return Err(cur.err(at, "$Entities before a 4.1 $MeshFormat"));
+                }
+                cur.begin_raw()?;
+                entities(&mut cur, &mut raw)?;
+                cur.end("Entities")?;
+            }
+            "$Nodes" => {
+                match version {
+                    Some(2) => nodes2(&mut cur, &mut raw)?,
+                    Some(_) => {
+                        cur.begin_raw()?;
+                        nodes4(&mut cur, &mut raw)?;
+                    }
+                    None => return Err(cur.err(at, "$Nodes before $MeshFormat")),
+                }
+                have_nodes = true;
+                cur.end("Nodes")?;
+            }
+            "$Elements" => {
+                if !have_nodes {
+                    return Err(cur.err(at, "$Elements before $Nodes"));
+                }
+                match version {
+                    Some(2) => elements2(&mut cur, &mut raw)?,
+                    _ => {
+                        cur.begin_raw()?;
+                        elements4(&mut cur, &mut raw)?;
+                    }
+                }
+                cur.end("Elements")?;
+            }
+            _ if w.starts_with('$') => {
+                // an unknown section: skip to its end marker
+                let marker = format!("$End{}", &w[1..]);
+                let from = cur.pos;
+                match data[from..].windows(marker.len()).position(|x| x == marker.as_bytes()) {
+                    Some(i) => cur.pos = from + i + marker.len(),
+                    None => return Err(cur.err(at, format!("section {w} has no {marker}"))),
+                }
+            }
+            _ => {
+                let w: String = w.chars().take(40).collect();
+                return Err(cur.err(at, format!("expected a `$Section`, found `{w}`")));
+            }
+        }
+    }
+    if version.is_none() {
+        return Err(cur.err(0, "no $MeshFormat section: not a Gmsh mesh"));
+    }
+    build(&cur, raw, thickness)
+}
+
+fn nodes2(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let n: usize = cur.parse_word("the number of nodes")?;
+    for _ in 0..n {
+        cur.skip_ws();
+        let at = cur.pos;
+        let tag: u64 = cur.parse_word("a node tag")?;
+        let xyz = [cur.real("x")?, cur.real("y")?, cur.real("z")?];
+        raw.add_node(cur, at, tag, xyz)?;
+    }
+    Ok(())
+}
+
+fn elements2(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let n: usize = cur.parse_word("the number of elements")?;
+    for _ in 0..n {
+        cur.skip_ws();
+        let at = cur.pos;
+        let _id: u64 = cur.parse_word("an element tag")?;
+        let ty: i64 = cur.parse_word("an element type")?;
+        let (nn, _) = element_info(ty).ok_or_else(|| cur.err(at, format!("unknown element type {ty}")))?;
+        let ntags: usize = cur.parse_word("the number of element tags")?;
+        let mut phys = None;
+        for i in 0..ntags {
+            let t: i64 = cur.parse_word("an element tag")?;
+            if i == 0 && t != 0 {
+                phys = Some(t);
+            }
+        }
+        let mut nodes = Vec::with_capacity(nn);
+        for _ in 0..nn {
+            nodes.push(cur.parse_word::<u64>("a node tag")?);
+        }
+        raw.add_element(cur, at, ty, nodes, phys)?;
+    }
+    Ok(())
+}
+
+fn entities(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let counts = [
+        cur.size("the number of points")?,
+        cur.size("the number of curves")?,
+        cur.size("the number of surfaces")?,
+        cur.size("the number of volumes")?,
+    ];
+    for (dim, &n) in counts.iter().enumerate() {
+        for _ in 0..n {
+            let tag = cur.int("an entity tag")?;
+            let n_coords = if dim == 0 { 3 } else { 6 };
+            for _ in 0..n_coords {
+                cur.real("an entity coordinate")?;
+            }
+            let np = cur.size("the number of physical tags")?;
+            let mut phys = Vec::new();
+            for _ in 0..np {
+                phys.push(cur.int("a physical tag")?);
+            }
+            if dim > 0 {
+                let nb = cur.size("the number of bounding entities")?;
+                for _ in 0..nb {
+                    cur.int("a bounding entity")?;
+                }
+            }
+            raw.entity_phys.insert((dim as i64, tag), phys);
+        }
+    }
+    Ok(())
+}
+
+fn nodes4(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let n_blocks = cur.size("the number of node blocks")?;
+    let _n = cur.size("the number of nodes")?;
+    let _min = cur.size("the minimum node tag")?;
+    let _max = cur.size("the maximum node tag")?;
+    for _ in 0..n_blocks {
+        let dim = cur.int("an entity dimension")?;
+        let _tag = cur.int("an entity tag")?;
+        let parametric = cur.int("the parametric flag")?;
+        let n = cur.size("the number of nodes in the block")?;
+        let mut tags = Vec::new();
+        for _ in 0..n {
+            cur.skip_ws_if_text();
+            tags.push((cur.pos, cur.size("a node tag")? as u64));
+        }
+        let extra = if parametric != 0 { dim.clamp(0, 3) as usize } else { 0 };
+        for (at, tag) in tags {
+            let xyz = [cur.real("x")?, cur.real("y")?, cur.real("z")?];
+            for _ in 0..extra {
+                cur.real("a parametric coordinate")?;
+            }
+            raw.add_node(cur, at, tag, xyz)?;
+        }
+    }
+    Ok(())
+}
+
+fn elements4(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let n_blocks = cur.size("the number of element blocks")?;
+    let _n = cur.size("the number of elements")?;
+    let _min = cur.size("the minimum element tag")?;
+    let _max = cur.size("the maximum element tag")?;
+    for _ in 0..n_blocks {
+        cur.skip_ws_if_text();
+        let bat = cur.pos;
+        let dim = cur.int("an entity dimension")?;
+        let tag = cur.int("an entity tag")?;
+        let ty = cur.int("an element type")?;
+        let n = cur.size("the number of elements in the block")?;
+        let (nn, _) = element_info(ty).ok_or_else(|| cur.err(bat, format!("unknown element type {ty}")))?;
+        let phys = raw.entity_phys.get(&(dim, tag)).and_then(|p| p.first().copied());
+        for _ in 0..n {
+            cur.skip_ws_if_text();
+            let at = cur.pos;
+            let _etag = cur.size("an element tag")?;
+            let mut nodes = Vec::with_capacity(nn);
+            for _ in 0..nn {
+                nodes.push(cur.size("a node tag")? as u64);
+            }
+            raw.add_element(cur, at, ty, nodes, phys)?;
+        }
+    }
+    Ok(())
+}
+
+impl Cur<'_> {
+    fn skip_ws_if_text(&mut self) {
+        if !self.raw {
+            self.skip_ws();
+        }
+    }
+}
+
+fn build(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
+    if raw.cells.is_empty() {
+        return Err(cur.err(cur.data.len(), "no triangles or quadrilaterals in the mesh"));
+    }
+    // cells as node indices, duplicates merged
+    let mut seen = std::collections::HashSet::new();
+    let mut cells: Vec<Vec<usize>> = Vec::new();
+    for (tags, at) in &raw.cells {
+        let mut idx = Vec::with_capacity(tags.len());
+        for t in tags {
+            idx.push(
+                *raw.node_index
+                    .get(t)
+                    .ok_or_else(|| cur.err(*at, format!("element refers to unknown node {t}")))?,
+            );
+        }
+        let mut key = idx.clone();
+        key.sort_unstable();
+        if key.windows(2).any(|w| w[0] == w[1]) {
+            return Err(cur.err(*at, "element repeats a node"));
+        }
+        if seen.insert(key) {
+            let pts: Vec<Vec2> = idx
+                .iter()
+                .map(|&v| Vec2::new(raw.coords[v][0], raw.coords[v][1]))
+                .collect();
+            let (area, _) = polygon_area_centroid(&pts);
+            if !(area.abs() > 0.0 && area.is_finite()) {
+                return Err(cur.err(*at, format!("element has zero or non-finite area ({area})")));
+            }
+            cells.push(idx);
+        }
+    }
+    // keep the used nodes, in file order
+    let mut map = vec![usize::MAX; raw.coords.len()];
+    for c in &cells {
+        for &v in c {
+            map[v] = 0;
+        }
+    }
+    let mut points = Vec::new();
+    let mut zs = Vec::new();
+    for (i, m) in map.iter_mut().enumerate() {
+        if *m == 0 {
+            *m = points.len();
+            points.push(Vec2::new(raw.coords[i][0], raw.coords[i][1]));
+            zs.push((raw.coords[i][2], raw.node_at[i]));
+        }
+    }
+    let (mut lo, mut hi) = (Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY));
+    for p in &points {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let extent = (hi - lo).max();
+    let z0 = zs[0].0;
+    if let Some(&(z, at)) = zs.iter().find(|(z, _)| (z - z0).abs() > 1e-9 * extent) {
+        return Err(cur.err(
+            at,
+            format!("the mesh is not plane: a node at z = {z}, the first at z = {z0} (only plane z = const meshes)"),
+        ));
+    }
+    for c in cells.iter_mut() {
+        for v in c.iter_mut() {
+            *v = map[*v];
+        }
+    }
+    // boundary edges and their physical curves
+    let mut count: HashMap<(usize, usize), u32> = HashMap::new();
+    for c in &cells {
+        for i in 0..c.len() {
+            let (a, b) = (c[i], c[(i + 1) % c.len()]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let mut line_phys: HashMap<(usize, usize), i64> = HashMap::new();
+    for (tags, phys) in &raw.lines {
+        if let (Some(p), Some(&a), Some(&b)) = (phys, raw.node_index.get(&tags[0]), raw.node_index.get(&tags[1])) {
+            let (a, b) = (map[a], map[b]);
+            if a != usize::MAX && b != usize::MAX {
+                line_phys.entry((a.min(b), a.max(b))).or_insert(*p);
+            }
+        }
+    }
+    let mut boundary: Vec<((usize, usize), Option<i64>)> = count
+        .iter()
+        .filter(|(_, &n)| n == 1)
+        .map(|(&e, _)| (e, line_phys.get(&e).copied()))
+        .collect();
+    boundary.sort_unstable();
+    let tags: BTreeSet<i64> = boundary.iter().filter_map(|(_, p)| *p).collect();
+    let mut names: Vec<String> = Vec::new();
+    let mut tag_patch: HashMap<i64, usize> = HashMap::new();
+    for t in &tags {
+        let name = raw.names.get(&(1, *t)).cloned().unwrap_or_else(|| format!("patch{t}"));
+        let i = match names.iter().position(|n| *n == name) {
+            Some(i) => i,
+            None => {
+                names.push(name);
+                names.len() - 1
+            }
+        };
+        tag_patch.insert(*t, i);
+    }
+    let default = if boundary.iter().any(|(_, p)| p.is_none()) {
+        names.push("defaultFaces".into());
+        names.len() - 1
+    } else {
+        usize::MAX
+    };
+    let key = |p: Vec2, q: Vec2| {
+        let a = [p.x.to_bits(), p.y.to_bits()];
+        let b = [q.x.to_bits(), q.y.to_bits()];
+        if a <= b {
+            [a[0], a[1], b[0], b[1]]
+        } else {
+            [b[0], b[1], a[0], a[1]]
+        }
+    };
+    let mut classes: HashMap<[u64; 4], usize> = HashMap::new();
+    for ((a, b), p) in &boundary {
+        let patch = p.map(|t| tag_patch[&t]).unwrap_or(default);
+        if let Some(old) = classes.insert(key(points[*a], points[*b]), patch) {
+            if old != patch {
+                return Err(ReadError::new(
+                    cur.file,
+                    Location::Whole,
+                    format!(
+                        "two boundary edges at {:?} (duplicate nodes?)",
+                        (points[*a] + points[*b]) * 0.5
+                    ),
+                ));
+            }
+        }
+    }
+    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    // what can still fail here is topological (an edge shared by three cells): the whole mesh
+    Mesh::from_polygons(points, cells, &name_refs, thickness, |p, q| {
+        classes.get(&key(p, q)).copied()
+    })
+    .map_err(|e| ReadError::new(cur.file, Location::Whole, e.to_string()))
+}

@@ -1,0 +1,433 @@
+//! `seepdem seepage FILE`: the embedded seepage solver alone, as a user validating it would run it — a mesh, a
+//! boundary condition per patch, K (uniform, an expression in x, y and r, or per cell from a file), S_s, time
+//! steps and monitor points — writing the same fluid outputs as a coupled run.
+
+use crate::scenario::{unit_of, BoundarySpec, ScenarioError};
+use anyhow::{Context, Result};
+use coupling::darcy::{BoundaryCondition, DarcySolver};
+use coupling::mesh::{annulus, rectangle, square_with_tunnel, Mesh, RingPlacement, Vec2};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeepageScenario {
+    #[serde(default)]
+    pub title: String,
+    pub mesh: SeepageMesh,
+    pub boundary: BTreeMap<String, BoundarySpec>,
+    pub conductivity: Conductivity,
+    /// Specific storage S_s (1/m), transient runs.
+    #[serde(default = "default_storage")]
+    pub storage: f64,
+    #[serde(default)]
+    pub initial_head: f64,
+    /// Steady (one solve) or transient: `steps` implicit-Euler steps of `dt` seconds.
+    pub mode: coupling::coupler::Mode,
+    #[serde(default)]
+    pub dt: Option<f64>,
+    #[serde(default)]
+    pub steps: Option<u64>,
+    #[serde(default)]
+    pub monitor: Vec<Vec<f64>>,
+}
+
+fn default_storage() -> f64 {
+    1e-4
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeepageMesh {
+    /// "square-tunnel" (center, half_width, r0, n_r, n_theta), "annulus" (center, r0, re, n_r, n_theta) or
+    /// "rectangle" (lx, ly, nx, ny).
+    pub kind: String,
+    #[serde(default)]
+    pub center: Option<Vec<f64>>,
+    #[serde(default)]
+    pub half_width: Option<f64>,
+    #[serde(default)]
+    pub r0: Option<f64>,
+    #[serde(default)]
+    pub re: Option<f64>,
+    #[serde(default)]
+    pub n_r: Option<usize>,
+    #[serde(default)]
+    pub n_theta: Option<usize>,
+    #[serde(default)]
+    pub lx: Option<f64>,
+    #[serde(default)]
+    pub ly: Option<f64>,
+    #[serde(default)]
+    pub nx: Option<usize>,
+    #[serde(default)]
+    pub ny: Option<usize>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conductivity {
+    /// K (m/s) everywhere.
+    #[serde(default)]
+    pub uniform: Option<f64>,
+    /// K (m/s) as an expression of x, y and r (distance from the mesh centre), e.g. a damage halo
+    /// "1e-7 * (1 + 99 * exp(-(r - 0.01) / 0.005))"; functions exp, ln, sqrt, abs, min, max, pow.
+    #[serde(default)]
+    pub expression: Option<String>,
+    /// K (m/s) per cell, one value per line in cell order.
+    #[serde(default)]
+    pub file: Option<String>,
+}
+
+fn err(file: &str, path: &str, message: impl Into<String>) -> ScenarioError {
+    ScenarioError {
+        file: file.into(),
+        path: path.into(),
+        unit: unit_of_seepage(path).into(),
+        message: message.into(),
+    }
+}
+
+fn unit_of_seepage(path: &str) -> &'static str {
+    match path {
+        "conductivity.uniform" | "conductivity.expression" => "m/s",
+        "storage" => "1/m",
+        "dt" => "s",
+        "steps" => "an integer ≥ 1",
+        p if p.starts_with("mesh.n") => "cells",
+        p if p.starts_with("mesh.") => "m",
+        p if p.starts_with("boundary") => "per patch: { head = m } or { flux = m/s } or { no_flux = true }",
+        p => unit_of(p),
+    }
+}
+
+impl SeepageScenario {
+    pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        let de = toml::Deserializer::new(text);
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            err(file, &path, inner.message().to_string())
+        })
+    }
+
+    pub fn build_mesh(&self, file: &str) -> Result<(Mesh, Vec2), ScenarioError> {
+        let m = &self.mesh;
+        let need = |v: Option<f64>, k: &str| {
+            v.filter(|x| *x > 0.0)
+                .ok_or_else(|| err(file, &format!("mesh.{k}"), "is required and must be positive"))
+        };
+        let needn = |v: Option<usize>, k: &str| {
+            v.filter(|x| *x > 0)
+                .ok_or_else(|| err(file, &format!("mesh.{k}"), "is required"))
+        };
+        let centre = match &m.center {
+            Some(c) if c.len() == 2 => Vec2::new(c[0], c[1]),
+            Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
+            None => Vec2::zeros(),
+        };
+        let built = match m.kind.as_str() {
+            "square-tunnel" => square_with_tunnel(
+                need(m.half_width, "half_width")?,
+                need(m.r0, "r0")?,
+                needn(m.n_r, "n_r")?,
+                needn(m.n_theta, "n_theta")?,
+                RingPlacement::FaceCentresOnCircle,
+            ),
+            "annulus" => annulus(
+                need(m.r0, "r0")?,
+                need(m.re, "re")?,
+                needn(m.n_r, "n_r")?,
+                needn(m.n_theta, "n_theta")?,
+                RingPlacement::FaceCentresOnCircle,
+            ),
+            "rectangle" => rectangle(
+                need(m.lx, "lx")?,
+                need(m.ly, "ly")?,
+                needn(m.nx, "nx")?,
+                needn(m.ny, "ny")?,
+            ),
+            k => {
+                return Err(err(
+                    file,
+                    "mesh.kind",
+                    format!("got \"{k}\" (square-tunnel, annulus, rectangle)"),
+                ))
+            }
+        }
+        .map_err(|e| err(file, "mesh", e.to_string()))?;
+        let mesh = if m.kind == "rectangle" {
+            built
+        } else {
+            coupling::coupler::translated(built, centre)
+        };
+        Ok((mesh, centre))
+    }
+}
+
+/// K per cell from the `[conductivity]` table.
+fn conductivity(
+    sc: &SeepageScenario,
+    file: &str,
+    mesh: &Mesh,
+    centre: Vec2,
+    base: &Path,
+) -> Result<Vec<f64>, ScenarioError> {
+    let c = &sc.conductivity;
+    let given = c.uniform.is_some() as u8 + c.expression.is_some() as u8 + c.file.is_some() as u8;
+    if given != 1 {
+        return Err(err(
+            file,
+            "conductivity",
+            "give exactly one of uniform, expression, file",
+        ));
+    }
+    let n = mesh.n_cells();
+    let k: Vec<f64> = if let Some(u) = c.uniform {
+        vec![u; n]
+    } else if let Some(expr) = &c.expression {
+        let tree =
+            evalexpr::build_operator_tree(expr).map_err(|e| err(file, "conductivity.expression", e.to_string()))?;
+        let mut ctx = evalexpr::HashMapContext::new();
+        use evalexpr::{ContextWithMutableFunctions, ContextWithMutableVariables, Function, Value};
+        let unary = |f: fn(f64) -> f64| Function::new(move |a: &Value| Ok(Value::Float(f(a.as_number()?))));
+        let binary = |f: fn(f64, f64) -> f64| {
+            Function::new(move |a: &Value| {
+                let t = a.as_tuple()?;
+                if t.len() != 2 {
+                    return Err(evalexpr::EvalexprError::wrong_function_argument_amount(t.len(), 2));
+                }
+                Ok(Value::Float(f(t[0].as_number()?, t[1].as_number()?)))
+            })
+        };
+        for (name, f) in [
+            ("exp", f64::exp as fn(f64) -> f64),
+            ("ln", f64::ln),
+            ("sqrt", f64::sqrt),
+            ("abs", f64::abs),
+        ] {
+            ctx.set_function(name.into(), unary(f)).expect("register");
+        }
+        for (name, f) in [
+            ("min", f64::min as fn(f64, f64) -> f64),
+            ("max", f64::max),
+            ("pow", f64::powf),
+        ] {
+            ctx.set_function(name.into(), binary(f)).expect("register");
+        }
+        let mut out = Vec::with_capacity(n);
+        for x in &mesh.cell_centres {
+            ctx.set_value("x".into(), Value::Float(x.x)).expect("set");
+            ctx.set_value("y".into(), Value::Float(x.y)).expect("set");
+            ctx.set_value("r".into(), Value::Float((x - centre).norm()))
+                .expect("set");
+            let v = tree
+                .eval_with_context(&ctx)
+                .and_then(|v| v.as_number())
+                .map_err(|e| err(file, "conductivity.expression", format!("at ({}, {}): {e}", x.x, x.y)))?;
+            out.push(v);
+        }
+        out
+    } else {
+        let path = base.join(c.file.as_ref().unwrap());
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| err(file, "conductivity.file", format!("{}: {e}", path.display())))?;
+        let mut out = vec![];
+        for (line, l) in text.lines().enumerate() {
+            let l = l.trim();
+            if l.is_empty() || l.starts_with('#') {
+                continue;
+            }
+            out.push(l.parse::<f64>().map_err(|e| {
+                err(
+                    file,
+                    "conductivity.file",
+                    format!("{} line {}: {e}", path.display(), line + 1),
+                )
+            })?);
+        }
+        if out.len() != n {
+            return Err(err(
+                file,
+                "conductivity.file",
+                format!("{} has {} values, the mesh has {n} cells", path.display(), out.len()),
+            ));
+        }
+        out
+    };
+    if let Some(bad) = k.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(err(
+            file,
+            "conductivity",
+            format!("K must be positive and finite; cell {bad} has {}", k[bad]),
+        ));
+    }
+    Ok(k)
+}
+
+#[derive(Debug, Serialize)]
+pub struct SeepageSummary {
+    pub title: String,
+    pub cells: usize,
+    pub mode: coupling::coupler::Mode,
+    pub steps: u64,
+    pub time_s: f64,
+    pub outflow_m3_per_s: BTreeMap<String, f64>,
+    pub monitor_heads_m: Vec<Option<f64>>,
+    pub head_min_m: f64,
+    pub head_max_m: f64,
+    pub units: &'static str,
+}
+
+/// Run a seepage scenario file into `out`.
+pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
+    let name = file.display().to_string();
+    let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
+    let sc = SeepageScenario::parse(&text, &name)?;
+    let (mesh, centre) = sc.build_mesh(&name)?;
+    let base = file.parent().unwrap_or(Path::new("."));
+    let k = conductivity(&sc, &name, &mesh, centre, base)?;
+    let mut bcs = vec![];
+    for p in &mesh.patches {
+        let b = sc.boundary.get(&p.name).ok_or_else(|| {
+            err(
+                &name,
+                &format!("boundary.{}", p.name),
+                format!(
+                    "is missing (mesh patches: {})",
+                    mesh.patches
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?;
+        let given = b.head.is_some() as u8 + b.flux.is_some() as u8 + b.no_flux as u8;
+        if given != 1 {
+            return Err(err(
+                &name,
+                &format!("boundary.{}", p.name),
+                "give exactly one of head, flux, no_flux = true",
+            )
+            .into());
+        }
+        bcs.push((
+            p.name.clone(),
+            match (b.head, b.flux) {
+                (Some(h), _) => BoundaryCondition::FixedHead(h),
+                (None, Some(q)) => BoundaryCondition::FixedFlux(q),
+                _ => BoundaryCondition::NoFlux,
+            },
+        ));
+    }
+    for key in sc.boundary.keys() {
+        if !mesh.patches.iter().any(|p| &p.name == key) {
+            return Err(err(&name, &format!("boundary.{key}"), "the mesh has no such patch").into());
+        }
+    }
+    let (steps, dt) = match sc.mode {
+        coupling::coupler::Mode::Steady => (1, None),
+        coupling::coupler::Mode::Transient => {
+            let dt = sc
+                .dt
+                .filter(|d| *d > 0.0)
+                .ok_or_else(|| err(&name, "dt", "a transient run needs dt > 0"))?;
+            let steps = sc
+                .steps
+                .filter(|s| *s > 0)
+                .ok_or_else(|| err(&name, "steps", "a transient run needs steps ≥ 1"))?;
+            (steps, Some(dt))
+        }
+    };
+    let n = mesh.n_cells();
+    let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+    let mut solver = DarcySolver::new(mesh.clone(), &b, Default::default())?;
+    solver.set_conductivity(&k)?;
+    solver.set_storage(&vec![sc.storage; n])?;
+    solver.set_head(&vec![sc.initial_head; n])?;
+    let locator = coupling::exchange::Locator::new(&mesh);
+    let monitors: Vec<Vec2> = sc
+        .monitor
+        .iter()
+        .map(|m| Vec2::new(m[0], m.get(1).cloned().unwrap_or(0.0)))
+        .collect();
+    let head_at = |s: &DarcySolver, p: Vec2| -> Option<f64> {
+        let c = locator.locate(p)?;
+        Some(s.head()[c] + s.gradient()[c].dot(&(p - mesh.cell_centres[c])))
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut series = std::io::BufWriter::new(std::fs::File::create(out.join("timeseries.csv"))?);
+    let mut header = vec!["step".to_string(), "time_s".into()];
+    header.extend((0..monitors.len()).map(|k| format!("monitor{}_head_m", k + 1)));
+    header.extend(mesh.patches.iter().map(|p| format!("{}_outflow_m3_per_s", p.name)));
+    writeln!(series, "{}", header.join(","))?;
+    let mut time = 0.0;
+    for step in 1..=steps {
+        match dt {
+            Some(dt) => {
+                solver.step(dt)?;
+                time += dt;
+            }
+            None => {
+                solver.solve_steady()?;
+            }
+        }
+        let mut row = vec![step.to_string(), format!("{time:.9e}")];
+        row.extend(
+            monitors
+                .iter()
+                .map(|&p| head_at(&solver, p).map(|h| format!("{h:.9e}")).unwrap_or_default()),
+        );
+        for p in &mesh.patches {
+            row.push(format!("{:.9e}", solver.patch_outflow(&p.name)?));
+        }
+        writeln!(series, "{}", row.join(","))?;
+    }
+    series.flush()?;
+    let q = solver.darcy_velocity();
+    crate::fluid::write_mesh_vtk(
+        &mesh,
+        &[("head_m", solver.head().to_vec()), ("K_m_per_s", k.clone())],
+        &[("U_darcy_m_per_s", q.clone()), ("grad_h", solver.gradient().to_vec())],
+        &out.join("fluid.vtu"),
+    )?;
+    let mut cells = String::from("cell,x_m,y_m,head_m,K_m_per_s,qx_m_per_s,qy_m_per_s\n");
+    for c in 0..n {
+        let x = mesh.cell_centres[c];
+        cells += &format!(
+            "{c},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.6e}\n",
+            x.x,
+            x.y,
+            solver.head()[c],
+            k[c],
+            q[c].x,
+            q[c].y
+        );
+    }
+    crate::output::write_atomic(&out.join("cells.csv"), cells.as_bytes())?;
+    let head = solver.head();
+    let summary = SeepageSummary {
+        title: sc.title.clone(),
+        cells: n,
+        mode: sc.mode,
+        steps,
+        time_s: time,
+        outflow_m3_per_s: mesh
+            .patches
+            .iter()
+            .map(|p| Ok((p.name.clone(), solver.patch_outflow(&p.name)?)))
+            .collect::<Result<_, coupling::CouplingError>>()?,
+        monitor_heads_m: monitors.iter().map(|&p| head_at(&solver, p)).collect(),
+        head_min_m: head.iter().cloned().fold(f64::INFINITY, f64::min),
+        head_max_m: head.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        units: "SI; 2D per metre of thickness (flow rates in m³/s per m)",
+    };
+    crate::output::write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
+}

@@ -1,0 +1,109 @@
+//! `seepdem seepage`: the solver alone from a scenario file, checked against Thiem through the command line.
+
+use std::process::Command;
+
+fn seepdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+const ANNULUS: &str = r#"
+title = "thiem through the command line"
+mode = "steady"
+monitor = [[3.0, 0.0]]
+[mesh]
+kind = "annulus"
+r0 = 1.0
+re = 10.0
+n_r = 60
+n_theta = 96
+[conductivity]
+uniform = 1e-5
+[boundary]
+tunnel = { head = 0.0 }
+outer = { head = 25.0 }
+"#;
+
+#[test]
+fn steady_annulus_matches_thiem() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("a.toml");
+    std::fs::write(&f, ANNULUS).unwrap();
+    let out = dir.path().join("out");
+    let o = seepdem()
+        .arg("seepage")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    // inflow 2πKΔH/ln(Re/R0) per metre (0.1 %); head at r = 3: 25 ln 3 / ln 10 (1e-3 of the range)
+    let q = s["outflow_m3_per_s"]["tunnel"].as_f64().unwrap();
+    let want = 2.0 * std::f64::consts::PI * 1e-5 * 25.0 / 10f64.ln();
+    assert!(((q - want) / want).abs() < 1e-3, "{q} vs {want}");
+    let h = s["monitor_heads_m"][0].as_f64().unwrap();
+    assert!((h - 25.0 * 3f64.ln() / 10f64.ln()).abs() < 0.025, "{h}");
+    for f in ["cells.csv", "fluid.vtu", "timeseries.csv"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn transient_expression_run_and_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    // a halo expression in r, transient from a dry start: the monitor head rises step by step
+    let t = ANNULUS
+        .replace(
+            "mode = \"steady\"",
+            "mode = \"transient\"\ndt = 0.5\nsteps = 20\nstorage = 1e-4",
+        )
+        .replace(
+            "uniform = 1e-5",
+            "expression = \"1e-5 * (1 + 9 * exp(-(r - 1.0) / 0.5))\"",
+        );
+    let f = dir.path().join("t.toml");
+    std::fs::write(&f, &t).unwrap();
+    let out = dir.path().join("t");
+    let o = seepdem()
+        .arg("seepage")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let h: Vec<f64> = ts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(h.len(), 20);
+    assert!(h.windows(2).all(|w| w[1] >= w[0]), "{h:?}");
+    // a broken expression and a missing patch are scenario errors naming the key
+    for (bad, key) in [
+        (
+            t.replace("exp(-(r - 1.0) / 0.5)", "exp(-(r - 1.0) / "),
+            "conductivity.expression",
+        ),
+        (t.replace("outer = { head = 25.0 }", ""), "boundary.outer"),
+    ] {
+        let f = dir.path().join("bad.toml");
+        std::fs::write(&f, bad).unwrap();
+        let o = seepdem()
+            .arg("seepage")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.path().join("bad"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(key),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}
