@@ -278,10 +278,12 @@ pub struct SeepageSummary {
     pub monitor_heads_m: Vec<Option<f64>>,
     pub head_min_m: f64,
     pub head_max_m: f64,
+    /// Wall-clock seconds per solver step (the solve only: assembly, factorisation, corrections, gradients).
+    pub solve_seconds_per_step: f64,
     pub units: &'static str,
 }
 
-/// Run a seepage scenario file into `out`.
+/// Run a seepage scenario file into `out`. Also returns the seconds spent in the solver per step.
 pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     let name = file.display().to_string();
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
@@ -365,7 +367,9 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     header.extend(mesh.patches.iter().map(|p| format!("{}_outflow_m3_per_s", p.name)));
     writeln!(series, "{}", header.join(","))?;
     let mut time = 0.0;
+    let mut solve_s = 0.0;
     for step in 1..=steps {
+        let t0 = std::time::Instant::now();
         match dt {
             Some(dt) => {
                 solver.step(dt)?;
@@ -375,6 +379,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
                 solver.solve_steady()?;
             }
         }
+        solve_s += t0.elapsed().as_secs_f64();
         let mut row = vec![step.to_string(), format!("{time:.9e}")];
         row.extend(
             monitors
@@ -408,6 +413,19 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         );
     }
     crate::output::write_atomic(&out.join("cells.csv"), cells.as_bytes())?;
+    // the mesh itself, for other codes run on the same cells (the FiPy benchmark reads it)
+    let patches: BTreeMap<String, Vec<[usize; 2]>> = mesh
+        .patches
+        .iter()
+        .map(|p| (p.name.clone(), p.faces().map(|f| mesh.faces[f].vertices).collect()))
+        .collect();
+    let mesh_json = serde_json::json!({
+        "points": mesh.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+        "cells": mesh.cell_vertices,
+        "patches": patches,
+        "thickness": mesh.thickness,
+    });
+    crate::output::write_atomic(&out.join("mesh.json"), serde_json::to_string(&mesh_json)?.as_bytes())?;
     let head = solver.head();
     let summary = SeepageSummary {
         title: sc.title.clone(),
@@ -423,6 +441,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         monitor_heads_m: monitors.iter().map(|&p| head_at(&solver, p)).collect(),
         head_min_m: head.iter().cloned().fold(f64::INFINITY, f64::min),
         head_max_m: head.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        solve_seconds_per_step: solve_s / steps as f64,
         units: "SI; 2D per metre of thickness (flow rates in m³/s per m)",
     };
     crate::output::write_atomic(
