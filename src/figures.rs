@@ -445,5 +445,30 @@ pub fn fluid_maps<D: Dim>(w: &World<D>, run: &crate::fluid::FluidRun, dir: &Path
         cell_map(w, run, &f.porosity, "Porosity", &dir.join("porosity_map.png"), false)?;
         cell_map(w, run, &f.damage, "Damage D", &dir.join("damage_map.png"), false)?;
     }
+    let q: Vec<f64> = run.coupler.backend.darcy_velocity().iter().map(|v| v.norm()).collect();
+    cell_map(
+        w,
+        run,
+        &q,
+        "Seepage (Darcy) velocity (m/s)",
+        &dir.join("velocity_map.png"),
+        true,
+    )?;
+    let fl = &run.coupler.settings.fluid;
+    let fs: Vec<f64> = run
+        .coupler
+        .backend
+        .gradient()
+        .iter()
+        .map(|g| g.norm() * fl.density * fl.gravity)
+        .collect();
+    cell_map(
+        w,
+        run,
+        &fs,
+        "Seepage force per unit volume (N/m³)",
+        &dir.join("seepage_force_map.png"),
+        true,
+    )?;
     Ok(())
 }

@@ -211,9 +211,16 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
         ("voidfraction", or_zero(&f.porosity)),
         ("damage", or_zero(&f.damage)),
     ];
+    let grad = run.coupler.backend.gradient();
+    let fl = &run.coupler.settings.fluid;
     let vectors = vec![
         ("U_darcy_m_per_s", run.coupler.backend.darcy_velocity()),
-        ("grad_h", run.coupler.backend.gradient()),
+        // the seepage force on the skeleton per unit bulk volume, −∇p = −ρg∇h (N/m³)
+        (
+            "seepage_force_N_per_m3",
+            grad.iter().map(|g| -g * (fl.density * fl.gravity)).collect(),
+        ),
+        ("grad_h", grad.clone()),
         (
             "Us_m_per_s",
             if f.us.len() == n {
