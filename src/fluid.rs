@@ -26,6 +26,10 @@ pub struct FluidState {
     /// The last exchange's time-series cells.
     pub last_row: Vec<String>,
     pub clamped_max: usize,
+    /// Wall-clock seconds spent in exchanges (mapping, permeability, solve, forces) and in the coupled part of
+    /// the run (cycles and exchanges): their ratio is the coupling overhead.
+    pub exchange_s: f64,
+    pub coupled_s: f64,
 }
 
 pub struct FluidRun {
@@ -161,6 +165,7 @@ pub fn maybe_exchange<D: Dim>(
     };
     // Δt_CFD = the DEM time of this interval (N_cycle cycles of the possibly varying Δt_DEM) × time_scale
     let dt_cfd = (w.time - st.last_time) * spec.time_scale;
+    let t0 = std::time::Instant::now();
     let (forces, ex) = run
         .coupler
         .exchange(view, dt_cfd.max(f64::MIN_POSITIVE))
@@ -168,6 +173,7 @@ pub fn maybe_exchange<D: Dim>(
     for (f, e) in w.particles.ext_force.iter_mut().zip(&forces) {
         *f = D::V::from_slice(&[e.x, e.y]);
     }
+    st.exchange_s += t0.elapsed().as_secs_f64();
     st.last_time = w.time;
     st.fluid_time += dt_cfd;
     st.exchanges += 1;

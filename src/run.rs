@@ -104,6 +104,10 @@ pub struct FluidSummary {
     pub last: Vec<String>,
     pub columns: Vec<String>,
     pub max_clamped_cells: usize,
+    /// Wall-clock seconds in exchanges and in the coupled cycles, and their ratio (the coupling overhead).
+    pub exchange_seconds: f64,
+    pub coupled_seconds: f64,
+    pub coupling_overhead: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -426,6 +430,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             if stage.radius_expansion {
                 expand(&mut cp.world, &mut cp.state, stage.cycles);
             }
+            let coupled_t0 = fluid.as_ref().map(|_| std::time::Instant::now());
             if let (Some(spec), Some(run)) = (&sc.fluid, fluid.as_mut()) {
                 // fluid first (the study's order), then the particles run N_cycle cycles with its forces
                 if let Err(e) = crate::fluid::maybe_exchange(spec, run, &mut cp.state.fluid, &mut cp.world) {
@@ -439,6 +444,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 }
             }
             cp.world.cycle();
+            if let Some(t) = coupled_t0 {
+                cp.state.fluid.coupled_s += t.elapsed().as_secs_f64();
+            }
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
             if c.is_multiple_of(every) {
@@ -608,6 +616,9 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             last: cp.state.fluid.last_row.clone(),
             columns: crate::fluid::header(f),
             max_clamped_cells: cp.state.fluid.clamped_max,
+            exchange_seconds: cp.state.fluid.exchange_s,
+            coupled_seconds: cp.state.fluid.coupled_s,
+            coupling_overhead: cp.state.fluid.exchange_s / cp.state.fluid.coupled_s.max(1e-300),
         }),
         neighbor_builds: w.nlist.builds,
         threads,

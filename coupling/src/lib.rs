@@ -19,6 +19,7 @@ pub mod exchange;
 pub mod foam;
 pub mod gmsh;
 pub mod mesh;
+pub mod openfoam;
 pub mod permeability;
 pub mod special;
 pub mod verify;
