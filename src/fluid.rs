@@ -120,7 +120,27 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
         mode: spec.mode,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
-    let mut coupler = Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors)?;
+    let mut coupler = match spec.backend.as_str() {
+        "restart" => {
+            // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
+            let n = mesh.n_cells();
+            let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, Default::default())
+                .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
+            foam.set_storage(&vec![spec.storage; n])?;
+            use coupling::coupler::SeepageBackend;
+            foam.set_head(&vec![spec.initial_head; n])?;
+            Coupler::new(Box::new(foam), settings, monitors)
+        }
+        _ => {
+            let options = match spec.schemes.as_str() {
+                // the discretisation laplacianFoam uses (`Gauss linear corrected`, 3 correctors), for comparisons
+                "openfoam" => coupling::openfoam::FoamOptions::default().darcy_options(),
+                _ => Default::default(),
+            };
+            Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors, options)?
+        }
+    };
     if !state.head.is_empty() {
         coupler.backend.set_head(&state.head)?;
     }
@@ -168,7 +188,7 @@ pub fn maybe_exchange<D: Dim>(
     let t0 = std::time::Instant::now();
     let (forces, ex) = run
         .coupler
-        .exchange(view, dt_cfd.max(f64::MIN_POSITIVE))
+        .exchange(view, dt_cfd)
         .with_context(|| format!("seepage exchange at cycle {}", w.cycle))?;
     for (f, e) in w.particles.ext_force.iter_mut().zip(&forces) {
         *f = D::V::from_slice(&[e.x, e.y]);

@@ -102,7 +102,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.radius_expansion", "true or false"),
     ("stage.excavate.center", "m, [x, y]"),
     ("stage.excavate.radius", "m"),
-    ("fluid.backend", "\"embedded\""),
+    ("fluid.backend", "\"embedded\" or \"restart\""),
+    ("fluid.schemes", "\"accurate\" or \"openfoam\""),
     ("fluid.start_stage", "a stage name"),
     ("fluid.mesh.kind", "\"square-tunnel\""),
     ("fluid.mesh.center", "m, [x, y]"),
@@ -195,6 +196,11 @@ pub struct FluidSpec {
     /// The seepage backend: "embedded" (the project's own finite-volume solver).
     #[serde(default = "default_backend")]
     pub backend: String,
+    /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
+    /// correction; second order on the study's skewed square mesh) or "openfoam" (laplacianFoam's
+    /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends).
+    #[serde(default = "default_schemes")]
+    pub schemes: String,
     /// The coupling starts with this stage (after its excavation, if any).
     pub start_stage: String,
     pub mesh: MeshSpec,
@@ -236,6 +242,9 @@ pub struct FluidSpec {
 }
 fn default_backend() -> String {
     "embedded".into()
+}
+fn default_schemes() -> String {
+    "accurate".into()
 }
 fn one() -> f64 {
     1.0
@@ -780,11 +789,17 @@ impl Scenario {
             if n != 2 {
                 return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
             }
-            if f.backend != "embedded" {
+            if f.backend != "embedded" && f.backend != "restart" {
                 return e(
                     "fluid.backend",
-                    format!("got \"{}\"; this build has the embedded solver", f.backend),
+                    format!(
+                        "got \"{}\" (\"embedded\", or \"restart\": OpenFOAM's laplacianFoam per interval)",
+                        f.backend
+                    ),
                 );
+            }
+            if f.schemes != "accurate" && f.schemes != "openfoam" {
+                return e("fluid.schemes", format!("got \"{}\"", f.schemes));
             }
             if !self.stages.iter().any(|s| s.name == f.start_stage) {
                 return e("fluid.start_stage", format!("no stage is named \"{}\"", f.start_stage));

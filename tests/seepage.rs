@@ -133,3 +133,72 @@ fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
     }
     assert!(!dir.path().join("o").exists(), "nothing is written");
 }
+
+/// The same coupled interval sequence on the embedded solver and on OpenFOAM's stock laplacianFoam (restart
+/// mode): the monitor head and the tunnel inflow agree to 1e-8 relative (the two solve the same discrete
+/// equations; the difference is the linear-solver tolerance), and the cracks are the same. Skipped with the reason
+/// printed when OpenFOAM is not installed, unless SEEPDEM_REQUIRE_OPENFOAM=1 (CI sets it).
+#[test]
+fn restart_backend_matches_the_embedded_solver_in_a_coupled_run() {
+    let have = Command::new("sh")
+        .args(["-c", "command -v laplacianFoam"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !have {
+        if std::env::var("SEEPDEM_REQUIRE_OPENFOAM").is_ok_and(|v| v == "1") {
+            panic!("OpenFOAM is required (SEEPDEM_REQUIRE_OPENFOAM=1) but laplacianFoam is not on PATH: apt-get install openfoam");
+        }
+        println!("SKIPPED: laplacianFoam is not on PATH (apt-get install openfoam)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let spec = dir.path().join("specimen");
+    let o = seepdem()
+        .args([
+            "run",
+            &format!("{root}/examples/specimen-quick.toml"),
+            "--quiet",
+            "--out",
+        ])
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
+    let mut last = vec![];
+    for backend in ["embedded", "restart"] {
+        let text = format!(
+            "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
+            spec.join("checkpoint.bin").display(),
+            tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 600")
+                .replace("mode = \"transient\"", &format!("mode = \"transient\"\nbackend = \"{backend}\"\nschemes = \"openfoam\""))
+        );
+        let file = dir.path().join(format!("{backend}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.path().join(backend);
+        let o = seepdem()
+            .arg("run")
+            .arg(&file)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{backend}: {}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        last.push(s);
+    }
+    let (a, b) = (&last[0], &last[1]);
+    assert_eq!(a["fluid"]["exchanges"], 6);
+    assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"]);
+    let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_str().unwrap().parse::<f64>().unwrap();
+    for (k, what) in [(2, "monitor head"), (3, "tunnel inflow")] {
+        let (x, y) = (cell(a, k), cell(b, k));
+        assert!(((x - y) / x).abs() < 1e-8, "{what}: embedded {x}, restart {y}");
+    }
+    assert_eq!(a["cracks_total"], b["cracks_total"]);
+}

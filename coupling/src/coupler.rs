@@ -125,7 +125,7 @@ impl Coupler {
         }
     }
 
-    /// The embedded backend on `mesh` with head boundary conditions per patch.
+    /// The embedded backend on `mesh` with head boundary conditions per patch and the given schemes.
     pub fn embedded(
         mesh: Mesh,
         bcs: &[(String, BoundaryCondition)],
@@ -133,10 +133,11 @@ impl Coupler {
         initial_head: f64,
         settings: Settings,
         monitors: Vec<Vec2>,
+        options: crate::darcy::DarcyOptions,
     ) -> Result<Self, CouplingError> {
         let n = mesh.n_cells();
         let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-        let mut solver = DarcySolver::new(mesh, &b, Default::default())?;
+        let mut solver = DarcySolver::new(mesh, &b, options)?;
         solver.set_storage(&vec![storage; n])?;
         solver.set_head(&vec![initial_head; n])?;
         Ok(Coupler::new(Box::new(Embedded(solver)), settings, monitors))
@@ -170,7 +171,10 @@ impl Coupler {
             Mode::Steady => None,
             Mode::Transient => Some(dt_cfd),
         };
-        self.backend.solve(dt)?;
+        // at the very start of a transient coupling no fluid time has passed: nothing to advance
+        if dt != Some(0.0) {
+            self.backend.solve(dt)?;
+        }
         let head = self.backend.head();
         let grad = self.backend.gradient();
         let q = self.backend.darcy_velocity();
@@ -244,7 +248,16 @@ mod tests {
             fluid: Fluid::default(),
             mode: Mode::Steady,
         };
-        let mut c = Coupler::embedded(mesh, &bcs, 1e-4, 0.0, settings, vec![Vec2::new(0.03, 0.05)]).unwrap();
+        let mut c = Coupler::embedded(
+            mesh,
+            &bcs,
+            1e-4,
+            0.0,
+            settings,
+            vec![Vec2::new(0.03, 0.05)],
+            Default::default(),
+        )
+        .unwrap();
         let none: [Vec2; 0] = [];
         let view = ParticleView {
             pos: &none,
