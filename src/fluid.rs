@@ -30,6 +30,8 @@ pub struct FluidState {
     /// the run (cycles and exchanges): their ratio is the coupling overhead.
     pub exchange_s: f64,
     pub coupled_s: f64,
+    /// Porosity of the last exchange (for ∂ε/∂t after a resume).
+    pub prev_porosity: Vec<f64>,
 }
 
 pub struct FluidRun {
@@ -118,6 +120,7 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
             gravity: spec.gravity,
         },
         mode: spec.mode,
+        porosity_source: spec.porosity_source,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
     let mut coupler = match spec.backend.as_str() {
@@ -144,6 +147,7 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
     if !state.head.is_empty() {
         coupler.backend.set_head(&state.head)?;
     }
+    coupler.prev_porosity.clone_from(&state.prev_porosity);
     Ok(FluidRun { coupler, last: None })
 }
 
@@ -198,7 +202,15 @@ pub fn maybe_exchange<D: Dim>(
     st.fluid_time += dt_cfd;
     st.exchanges += 1;
     st.head = run.coupler.backend.head();
+    if ex.clamped > 0 && st.clamped_max == 0 {
+        eprintln!(
+            "note: cycle {}: porosity clamped to [{}, {}] in {} fluid cells (fluid.porosity_range); the count per \
+             exchange is the time series' clamped_cells",
+            w.cycle, spec.porosity_range[0], spec.porosity_range[1], ex.clamped
+        );
+    }
     st.clamped_max = st.clamped_max.max(ex.clamped);
+    st.prev_porosity.clone_from(&run.coupler.prev_porosity);
     let inflow: f64 = ex.outflow.iter().filter(|(n, _)| n == "tunnel").map(|(_, q)| q).sum();
     let mut row = vec![format!("{:.9e}", st.fluid_time), st.exchanges.to_string()];
     for h in &ex.monitor_heads {

@@ -131,8 +131,12 @@ pub const UNITS: &[(&str, &str)] = &[
         "fluid.void_fraction",
         "{ model = \"circle\", radius = m } or { model = \"divided\" }",
     ),
-    ("fluid.force", "{ model = \"seepage\" } or { model = \"di-felice\" }"),
+    (
+        "fluid.force",
+        "{ model = \"seepage\" }, \"di-felice\", \"ergun-wen-yu\" or \"koch-hill\"",
+    ),
     ("fluid.monitor", "points [[x, y], ...] in m"),
+    ("fluid.porosity_source", "true or false"),
     ("output.every", "cycles"),
     ("output.vtk_every", "cycles (0: at stage ends only)"),
     ("output.checkpoint_every", "cycles (0: at stage ends only)"),
@@ -236,6 +240,9 @@ pub struct FluidSpec {
     pub void_fraction: coupling::exchange::VoidFraction,
     #[serde(default = "default_force")]
     pub force: coupling::exchange::ForceModel,
+    /// Add q = −∂ε/∂t per cell to the transient seepage (the skeleton's volume change; off by default).
+    #[serde(default)]
+    pub porosity_source: bool,
     /// Points where the head is reported every interval (m, [x, y]).
     #[serde(default)]
     pub monitor: Vec<Vec<f64>>,

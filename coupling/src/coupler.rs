@@ -17,6 +17,8 @@ pub trait SeepageBackend {
     fn mesh(&self) -> &Mesh;
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError>;
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError>;
+    /// A volumetric source per cell (1/s); backends that cannot take one say so.
+    fn set_source(&mut self, q: &[f64]) -> Result<(), CouplingError>;
     /// Advance by `dt` (transient) or solve to steady state (`None`).
     fn solve(&mut self, dt: Option<f64>) -> Result<(), CouplingError>;
     fn head(&self) -> Vec<f64>;
@@ -40,6 +42,9 @@ impl SeepageBackend for Embedded {
     }
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.0.set_head(h)
+    }
+    fn set_source(&mut self, q: &[f64]) -> Result<(), CouplingError> {
+        self.0.set_source(q)
     }
     fn solve(&mut self, dt: Option<f64>) -> Result<(), CouplingError> {
         match dt {
@@ -77,6 +82,9 @@ pub struct Settings {
     pub permeability: KozenyCarman,
     pub fluid: Fluid,
     pub mode: Mode,
+    /// Add the skeleton's volume change as a source, q = −∂ε/∂t per cell (transient mode): a compacting
+    /// skeleton expels water, a dilating one draws it in.
+    pub porosity_source: bool,
 }
 
 /// What one exchange reports.
@@ -101,6 +109,8 @@ pub struct Coupler {
     pub monitors: Vec<Vec2>,
     patches: Vec<String>,
     circle_areas: Option<Vec<f64>>,
+    /// Porosity of the previous exchange (for ∂ε/∂t).
+    pub prev_porosity: Vec<f64>,
 }
 
 impl Coupler {
@@ -114,6 +124,7 @@ impl Coupler {
             VoidFraction::Divided => None,
         };
         Coupler {
+            prev_porosity: vec![],
             circle_areas,
             backend,
             settings,
@@ -171,6 +182,20 @@ impl Coupler {
             Mode::Steady => None,
             Mode::Transient => Some(dt_cfd),
         };
+        if self.settings.porosity_source && self.settings.mode == Mode::Transient {
+            let q: Vec<f64> = if self.prev_porosity.len() == self.fields.porosity.len() && dt_cfd > 0.0 {
+                self.fields
+                    .porosity
+                    .iter()
+                    .zip(&self.prev_porosity)
+                    .map(|(e, e0)| -(e - e0) / dt_cfd)
+                    .collect()
+            } else {
+                vec![0.0; self.fields.porosity.len()]
+            };
+            self.backend.set_source(&q)?;
+        }
+        self.prev_porosity.clone_from(&self.fields.porosity);
         // at the very start of a transient coupling no fluid time has passed: nothing to advance
         if dt != Some(0.0) {
             self.backend.solve(dt)?;
@@ -247,6 +272,7 @@ mod tests {
             permeability: KozenyCarman::new(4e-4),
             fluid: Fluid::default(),
             mode: Mode::Steady,
+            porosity_source: false,
         };
         let mut c = Coupler::embedded(
             mesh,
@@ -281,5 +307,61 @@ mod tests {
             inflow > 0.0 && (inflow + outer).abs() < 1e-9 * inflow,
             "{inflow} {outer}"
         );
+    }
+
+    /// q = −∂ε/∂t: when the particles shrink between two exchanges (ε rises), the water drawn into the pores
+    /// comes in through the one open patch: its inflow equals Σ Δε·V/Δt (storage made negligible).
+    #[test]
+    fn porosity_source_balances_the_patch_flow() {
+        use crate::exchange::ForceModel;
+        use crate::mesh::rectangle;
+        let mesh = rectangle(0.02, 0.02, 10, 10).unwrap();
+        let vol: Vec<f64> = mesh.cell_volumes.clone();
+        let bcs: Vec<(String, BoundaryCondition)> = vec![
+            ("left".into(), BoundaryCondition::NoFlux),
+            ("top".into(), BoundaryCondition::NoFlux),
+            ("bottom".into(), BoundaryCondition::NoFlux),
+            ("right".into(), BoundaryCondition::FixedHead(0.0)),
+        ];
+        let settings = Settings {
+            void_fraction: VoidFraction::Divided,
+            force: ForceModel::Seepage,
+            permeability: KozenyCarman::new(1e-3),
+            fluid: Fluid::default(),
+            mode: Mode::Transient,
+            porosity_source: true,
+        };
+        let mut c = Coupler::embedded(mesh, &bcs, 1e-12, 0.0, settings, vec![], Default::default()).unwrap();
+        let mut pos = vec![];
+        for i in 0..20 {
+            for j in 0..20 {
+                pos.push(Vec2::new((i as f64 + 0.5) * 1e-3, (j as f64 + 0.5) * 1e-3));
+            }
+        }
+        let vel = vec![Vec2::zeros(); pos.len()];
+        let b = vec![0u32; pos.len()];
+        let mut eps = vec![];
+        for r in [0.45e-3, 0.40e-3] {
+            let rad = vec![r; pos.len()];
+            let view = ParticleView {
+                pos: &pos,
+                radius: &rad,
+                vel: &vel,
+                bonds0: &b,
+                bonds: &b,
+            };
+            let (_, ex) = c.exchange(view, 0.5).unwrap();
+            eps.push(c.fields.porosity.clone());
+            if eps.len() == 2 {
+                let drawn: f64 = (0..vol.len()).map(|k| (eps[1][k] - eps[0][k]) * vol[k]).sum::<f64>() / 0.5;
+                let right = ex.outflow.iter().find(|(n, _)| n == "right").unwrap().1;
+                assert!(drawn > 0.0);
+                assert!(
+                    ((-right - drawn) / drawn).abs() < 1e-6,
+                    "inflow {} vs Σ Δε V/Δt {drawn}",
+                    -right
+                );
+            }
+        }
     }
 }

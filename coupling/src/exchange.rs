@@ -316,6 +316,45 @@ pub enum ForceModel {
     /// Di Felice drag from the relative velocity (the study's C = (0.63 + 4.8/√Re_p)², χ = 3.7 −
     /// 0.65 exp(−(1.5 − log10 Re)²/2)), per unit solid volume of the equivalent sphere, times the disc volume.
     DiFelice,
+    /// CFDEM's `GidaspowDrag` (Ergun below ε = 0.8, Wen & Yu above): β = 150 φν ρ/(ε d²) + 1.75 ρ|U_r|/d, or
+    /// ¾ ρ ε C_d|U_r| ε^(−2.65)/d with C_d = 24/Re (1 + 0.15 Re^0.687); F = V_p β U_r.
+    ErgunWenYu,
+    /// CFDEM's `KochHillDrag`: F0(φ), F3(φ), F = ε(F0 + ½F3 Re), β = 18 ν ρ ε F/d²; F = V_p β U_r.
+    KochHill,
+}
+
+/// The drag coefficient β (kg/(m³·s)) per unit particle volume of the named drag laws, with φ = 1 − ε,
+/// Re = ε d |U_r| ρ/μ (CFDEM's forms, dem-models.md §3.5).
+pub fn drag_beta(model: &ForceModel, eps: f64, d: f64, speed: f64, rho: f64, mu: f64) -> f64 {
+    let nu = mu / rho;
+    let phi = 1.0 - eps;
+    let re = eps * d * speed / nu;
+    match model {
+        ForceModel::ErgunWenYu => {
+            if eps > 0.8 {
+                let cd_ur = if re > 0.0 {
+                    24.0 * nu / (d * eps) * (1.0 + 0.15 * re.powf(0.687))
+                } else {
+                    24.0 * nu / (d * eps)
+                };
+                0.75 * rho * eps * cd_ur / (d * eps.powf(2.65))
+            } else {
+                150.0 * phi * nu * rho / (eps * d * d) + 1.75 * speed * rho / d
+            }
+        }
+        ForceModel::KochHill => {
+            let f0 = if phi < 0.4 {
+                (1.0 + 3.0 * (phi / 2.0).sqrt() + 135.0 / 64.0 * phi * phi.max(1e-300).ln() + 16.14 * phi)
+                    / (1.0 + 0.681 * phi - 8.48 * phi * phi + 8.16 * phi.powi(3))
+            } else {
+                10.0 * phi / eps.powi(3)
+            };
+            let f3 = 0.0673 + 0.212 * phi + 0.0232 / eps.powi(5);
+            let f = eps * (f0 + 0.5 * f3 * re);
+            18.0 * nu * rho * eps * f / (d * d)
+        }
+        _ => 0.0,
+    }
 }
 
 /// Interpolate a cell field to a point: inverse-distance weights over the containing cell and its face
@@ -382,6 +421,12 @@ pub fn particle_forces(
                 ForceModel::Seepage => {
                     let gh = interpolate(mesh, c, fin.grad_h, p.pos[k]);
                     -(gh * (fin.rho * fin.g)) * (vp / (1.0 - eps))
+                }
+                ForceModel::ErgunWenYu | ForceModel::KochHill => {
+                    let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
+                    let ur = q / eps - p.vel[k];
+                    let beta = drag_beta(model, eps, 2.0 * p.radius[k], ur.norm(), fin.rho, fin.mu);
+                    ur * (beta * vp)
                 }
                 ForceModel::DiFelice => {
                     let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
@@ -468,6 +513,28 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A packed bed under Ergun's pressure drop ΔP/L = 150 μ(1−ε)²U/(ε³d²) + 1.75 ρ(1−ε)U²/(ε³d) (U superficial):
+    /// in the volume-averaged balance −ε∇p − β_G(u_f − u_s) = 0 (CFDEM model A), the drag per unit bed volume,
+    /// (1−ε)·β·U_r with U_r = U/ε, carries the fluid's share ε·ΔP/L (the solid's share (1−ε)ΔP/L is the
+    /// pressure-gradient force).
+    #[test]
+    fn ergun_drag_reproduces_the_ergun_pressure_drop() {
+        let (eps, d, mu, rho) = (0.4, 1e-3, 1e-3, 1000.0);
+        let u_sup = 1e-6;
+        let ur = u_sup / eps;
+        let beta = drag_beta(&ForceModel::ErgunWenYu, eps, d, ur, rho, mu);
+        let per_bed_volume = (1.0 - eps) * beta * ur;
+        let ergun = 150.0 * mu * (1.0 - eps).powi(2) * u_sup / (eps.powi(3) * d * d)
+            + 1.75 * rho * (1.0 - eps) * u_sup * u_sup / (eps.powi(3) * d);
+        assert!(
+            ((per_bed_volume - eps * ergun) / ergun).abs() < 1e-6,
+            "{per_bed_volume} vs ε·{ergun}"
+        );
+        // Koch–Hill in the same limit gives a drag of the same order (its own fit to lattice-Boltzmann data)
+        let kh = drag_beta(&ForceModel::KochHill, eps, d, ur, rho, mu) * (1.0 - eps) * ur;
+        assert!(kh > 0.3 * eps * ergun && kh < 3.0 * eps * ergun, "{kh} vs ε·{ergun}");
     }
 
     #[test]

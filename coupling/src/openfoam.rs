@@ -603,6 +603,16 @@ impl SeepageBackend for FoamRestart {
         self.k.copy_from_slice(k);
         Ok(())
     }
+    fn set_source(&mut self, q: &[f64]) -> Result<(), CouplingError> {
+        if q.iter().any(|v| *v != 0.0) {
+            return Err(CouplingError::Parameter(
+                "the restart backend runs stock laplacianFoam, which takes no source term: switch off \
+                 fluid.porosity_source or use the embedded backend"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.shadow.set_head(h)?;
         self.head.copy_from_slice(h);
