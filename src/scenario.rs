@@ -546,6 +546,26 @@ impl Scenario {
         Ok(sc)
     }
 
+    /// A vector key must have one finite component per dimension.
+    fn check_len(&self, file: &str, p: &str, v: &[f64]) -> Result<(), ScenarioError> {
+        let n = self.dimension as usize;
+        if v.len() != n {
+            return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(self.err(file, p, "has a component that is not a finite number"));
+        }
+        Ok(())
+    }
+
+    fn check_positive(&self, file: &str, p: &str, v: f64) -> Result<(), ScenarioError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(file, p, format!("must be positive, got {v}")))
+        }
+    }
+
     pub fn err(&self, file: &str, path: &str, message: impl Into<String>) -> ScenarioError {
         ScenarioError {
             file: file.to_string(),
@@ -561,15 +581,7 @@ impl Scenario {
         if n != 2 && n != 3 {
             return e("dimension", format!("got {}", self.dimension));
         }
-        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
-            if v.len() != n {
-                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
-            }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(self.err(file, p, "has a component that is not a finite number"));
-            }
-            Ok(())
-        };
+        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
         if let Some(g) = &self.gravity {
             len("gravity", g)?;
         }
@@ -603,19 +615,8 @@ impl Scenario {
     fn validate_particles(&self, file: &str, ps: &ParticlesSpec) -> Result<(), ScenarioError> {
         let e = |p: &str, m: String| Err(self.err(file, p, m));
         let n = self.dimension as usize;
-        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
-            if v.len() != n {
-                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
-            }
-            Ok(())
-        };
-        let positive = |p: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(self.err(file, p, format!("must be positive, got {v}")))
-            }
-        };
+        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
+        let positive = |p: &str, v: f64| self.check_positive(file, p, v);
         positive("particles.density", ps.density)?;
         if let Some(s) = ps.skin {
             positive("particles.skin", s)?;
@@ -678,22 +679,8 @@ impl Scenario {
     fn validate_rest(&self, file: &str) -> Result<(), ScenarioError> {
         let e = |p: &str, m: String| Err(self.err(file, p, m));
         let n = self.dimension as usize;
-        let len = |p: &str, v: &[f64]| -> Result<(), ScenarioError> {
-            if v.len() != n {
-                return Err(self.err(file, p, format!("has {} components, the scenario is {n}D", v.len())));
-            }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(self.err(file, p, "has a component that is not a finite number"));
-            }
-            Ok(())
-        };
-        let positive = |p: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(self.err(file, p, format!("must be positive, got {v}")))
-            }
-        };
+        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
+        let positive = |p: &str, v: f64| self.check_positive(file, p, v);
         self.contact_model(file)?;
         if !(0.0..1.0).contains(&self.damping.local) {
             return e("damping.local", format!("got {}", self.damping.local));
