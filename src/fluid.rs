@@ -83,11 +83,7 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
             .boundary
             .get(&p.name)
             .with_context(|| format!("[fluid.boundary] has no condition for the mesh patch `{}`", p.name))?;
-        let bc = match (b.head, b.flux) {
-            (Some(h), _) => BoundaryCondition::FixedHead(h),
-            (None, Some(q)) => BoundaryCondition::FixedFlux(q),
-            _ => BoundaryCondition::NoFlux,
-        };
+        let bc = b.condition();
         bcs.push((p.name.clone(), bc));
     }
     for name in spec.boundary.keys() {

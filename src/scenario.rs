@@ -304,6 +304,18 @@ pub struct BoundarySpec {
     pub no_flux: bool,
 }
 
+impl BoundarySpec {
+    /// The solver's condition (validation has made sure exactly one of the three is given).
+    pub fn condition(&self) -> coupling::darcy::BoundaryCondition {
+        use coupling::darcy::BoundaryCondition as B;
+        match (self.head, self.flux) {
+            (Some(h), _) => B::FixedHead(h),
+            (None, Some(q)) => B::FixedFlux(q),
+            _ => B::NoFlux,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSpec {

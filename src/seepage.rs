@@ -316,14 +316,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
             )
             .into());
         }
-        bcs.push((
-            p.name.clone(),
-            match (b.head, b.flux) {
-                (Some(h), _) => BoundaryCondition::FixedHead(h),
-                (None, Some(q)) => BoundaryCondition::FixedFlux(q),
-                _ => BoundaryCondition::NoFlux,
-            },
-        ));
+        bcs.push((p.name.clone(), b.condition()));
     }
     for key in sc.boundary.keys() {
         if !mesh.patches.iter().any(|p| &p.name == key) {
