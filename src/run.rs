@@ -22,7 +22,7 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Stop (with a checkpoint) once the world reaches this cycle, as if interrupted.
     pub stop_at: Option<u64>,
-    /// Print progress messages.
+    /// Worker threads the run uses (reported in the summary).
     pub threads: usize,
 }
 

@@ -757,13 +757,6 @@ impl<D: Dim> World<D> {
         e
     }
 
-    pub fn gravity_energy(&self) -> f64 {
-        let p = &self.particles;
-        (0..p.len())
-            .map(|a| -p.mass[a] * self.params.gravity.dot(&p.pos[a]))
-            .sum()
-    }
-
     /// PFC's mechanical ratio: mean unbalanced force over mean contact force.
     pub fn unbalanced_ratio(&self) -> f64 {
         let p = &self.particles;

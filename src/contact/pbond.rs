@@ -24,14 +24,11 @@ pub struct PbondParams {
     pub pb_mcf: f64,
 }
 
-/// Bond state (PFC `pb_state`): 3 bonded. A broken bond is removed from its pair; the crack catalogue records
-/// whether it broke in tension (PFC 1) or shear (PFC 2).
-pub const BONDED: u8 = 3;
-
+/// An intact bond's force and moment (a pair holds one while bonded; PFC `pb_state` 3). A broken bond is removed
+/// from its pair and the crack catalogue records whether it broke in tension (PFC 1) or shear (PFC 2).
 #[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct BondState<D: Dim> {
-    pub state: u8,
     /// Normal force, compression positive (N).
     pub f_n: f64,
     /// Shear force on particle j (N).
@@ -45,7 +42,6 @@ pub struct BondState<D: Dim> {
 impl<D: Dim> Default for BondState<D> {
     fn default() -> Self {
         Self {
-            state: BONDED,
             f_n: 0.0,
             f_s: D::V::zero(),
             m_b: D::A::zero(),
