@@ -357,6 +357,18 @@ pub fn drag_beta(model: &ForceModel, eps: f64, d: f64, speed: f64, rho: f64, mu:
     }
 }
 
+/// n × n discs of radius r touching on a square lattice (spacing 2r) from the origin: porosity 1 − π/4
+/// everywhere, the regular packing the mapping is verified on. Returns (centres, radii).
+pub fn square_packing(n: usize, r: f64) -> (Vec<Vec2>, Vec<f64>) {
+    let mut pos = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            pos.push(Vec2::new((2 * i + 1) as f64 * r, (2 * j + 1) as f64 * r));
+        }
+    }
+    (pos, vec![r; n * n])
+}
+
 /// Interpolate a cell field to a point: inverse-distance weights over the containing cell and its face
 /// neighbours (the containing cell alone when the point sits on its centre).
 pub fn interpolate(mesh: &Mesh, cell: usize, field: &[Vec2], p: Vec2) -> Vec2 {
@@ -461,18 +473,6 @@ mod tests {
         // two unit circles at distance 1: 2π/3 − √3/2
         let want = 2.0 * PI / 3.0 - 3f64.sqrt() / 2.0;
         assert!((circle_intersection(1.0, 1.0, 1.0) - want).abs() < 1e-12);
-    }
-
-    /// A square packing of discs of radius r at spacing 2r has porosity 1 − π/4 everywhere.
-    fn square_packing(n: usize, r: f64) -> (Vec<Vec2>, Vec<f64>) {
-        let mut pos = vec![];
-        for i in 0..n {
-            for j in 0..n {
-                pos.push(Vec2::new((2 * i + 1) as f64 * r, (2 * j + 1) as f64 * r));
-            }
-        }
-        let rad = vec![r; pos.len()];
-        (pos, rad)
     }
 
     #[test]

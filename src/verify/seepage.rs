@@ -94,13 +94,7 @@ pub fn mapping() -> anyhow::Result<Report> {
     use std::f64::consts::PI;
     let r = 0.5e-3;
     let n = 100;
-    let mut pos = vec![];
-    for i in 0..n {
-        for j in 0..n {
-            pos.push(Vec2::new((2 * i + 1) as f64 * r, (2 * j + 1) as f64 * r));
-        }
-    }
-    let rad = vec![r; pos.len()];
+    let (pos, rad) = coupling::exchange::square_packing(n, r);
     let vel = vec![Vec2::zeros(); pos.len()];
     let b0 = vec![4u32; pos.len()];
     let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 2 == 0 { 3 } else { 4 }).collect();
