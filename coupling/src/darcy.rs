@@ -39,12 +39,23 @@
 //!
 //! # Linear algebra
 //!
-//! The matrix pattern is fixed by the mesh. Cells are renumbered once by reverse Cuthill–McKee
-//! to keep the fill of the Cholesky factor small; the symbolic factorisation is computed on the
-//! first solve and kept; when K, S_s, Δt or a boundary type change only the numeric
-//! factorisation is redone, and when only the right-hand side changes (boundary values,
-//! sources, the previous time level, the deferred correction) only the two triangular solves
-//! run. [`DarcySolver::factorisation_counts`] reports how often each happened.
+//! The matrix pattern is fixed by the mesh. Cells are renumbered once by approximate minimum
+//! degree (AMD, Amestoy–Davis–Duff) to keep the fill of the Cholesky factor small (on the
+//! 20,480-cell square tunnel: 0.56 M non-zeros against 2.6 M with a banded reverse
+//! Cuthill–McKee order); the symbolic factorisation is computed on the first solve and kept;
+//! when K, S_s, Δt or a boundary type change only the numeric factorisation is redone, and
+//! when only the right-hand side changes (boundary values, sources, the previous time level,
+//! the deferred correction) only the two triangular solves run.
+//! [`DarcySolver::factorisation_counts`] reports how often each happened.
+//!
+//! # Converging the deferred correction
+//!
+//! With the accurate options the correctors run until the head stops changing. The plain
+//! sweep `h ← A⁻¹(b + C h)` (what OpenFOAM's correctors do) contracts slowly on strongly skewed
+//! cells (about 0.6 per sweep on the study's square mesh); Anderson acceleration (Walker & Ni
+//! 2011: each new iterate mixes the last `m` sweeps by a small least-squares fit of their
+//! residuals, which for this affine map is equivalent to GMRES) reaches the same fixed point in
+//! far fewer sweeps. [`DarcyOptions::anderson_depth`] = 0 gives the plain sweeps.
 
 use crate::mesh::{Mesh, Vec2};
 use crate::CouplingError;
@@ -105,24 +116,32 @@ pub struct DarcyOptions {
     /// `nNonOrthogonalCorrectors`); skipped on orthogonal meshes.
     pub n_non_orth_correctors: usize,
     /// Stop the correctors early when the largest head change of a sweep falls below this
-    /// (absolute, in metres).
+    /// fraction of the head range of the solution (max − min over the cells; 1 m when the
+    /// head is uniform). 0 runs all `n_non_orth_correctors`.
     pub non_orth_tolerance: f64,
     /// Apply the non-orthogonal correction on fixed-head boundary faces too.
     pub correct_boundary: bool,
+    /// Anderson acceleration of the corrector sweeps: the number of earlier sweeps mixed
+    /// into each iterate (0: plain sweeps, as OpenFOAM's correctors).
+    #[serde(default)]
+    pub anderson_depth: usize,
 }
 
 impl Default for DarcyOptions {
     /// The accurate set: harmonic K, least-squares gradients, the correction on boundary faces
-    /// too, and correctors until the head changes by less than 1e-9 m (at most 20). On the
-    /// study's square mesh (43° non-orthogonality) this converges at second order, where the
-    /// OpenFOAM set ([`DarcyOptions::openfoam`]) stalls near first order (README).
+    /// too, and Anderson-accelerated correctors until a sweep changes the head by less than 1e-6
+    /// of its range (at most 30; the iteration error is then ~100× below the discretisation
+    /// error of the verification meshes). On the study's square mesh (43° non-orthogonality) this converges at
+    /// second order, where the OpenFOAM set ([`DarcyOptions::openfoam`]) stalls near first
+    /// order (README).
     fn default() -> Self {
         DarcyOptions {
             face_conductivity: FaceConductivity::Harmonic,
             gradient: GradientScheme::LeastSquares,
-            n_non_orth_correctors: 20,
-            non_orth_tolerance: 1e-9,
+            n_non_orth_correctors: 30,
+            non_orth_tolerance: 1e-6,
             correct_boundary: true,
+            anderson_depth: 5,
         }
     }
 }
@@ -138,6 +157,7 @@ impl DarcyOptions {
             n_non_orth_correctors: 3,
             non_orth_tolerance: 0.0,
             correct_boundary: false,
+            anderson_depth: 0,
         }
     }
 }
@@ -151,48 +171,132 @@ pub struct SolveReport {
     pub last_correction: f64,
 }
 
-/// Reverse Cuthill–McKee ordering of a graph given as adjacency lists: returns `perm` with
-/// `perm[new] = old`.
-pub fn reverse_cuthill_mckee(adj: &[Vec<usize>]) -> Vec<usize> {
-    let n = adj.len();
-    let mut visited = vec![false; n];
-    let mut order = Vec::with_capacity(n);
-    let bfs = |start: usize, visited: &mut [bool], out: &mut Vec<usize>| -> usize {
-        // returns the last node of the last level with the smallest degree
-        let mut q = VecDeque::new();
-        q.push_back(start);
-        visited[start] = true;
-        let first = out.len();
-        while let Some(v) = q.pop_front() {
-            out.push(v);
-            let mut nb: Vec<usize> = adj[v].iter().cloned().filter(|&u| !visited[u]).collect();
-            nb.sort_by_key(|&u| (adj[u].len(), u));
-            for u in nb {
-                visited[u] = true;
-                q.push_back(u);
+/// Anderson acceleration (type II, depth `m`) of a fixed-point iteration `x ← G(x)`:
+/// given the input `x_k` and the output `g_k = G(x_k)`, the next input is
+/// `g_k − ΔG γ` with `γ` minimising `‖f_k − ΔF γ‖₂`, `f = g − x` and `ΔF`, `ΔG` the differences
+/// of the last `m` residuals and outputs. Depth 0 is the plain iteration.
+struct Anderson {
+    depth: usize,
+    x: Vec<f64>,
+    f_prev: Option<Vec<f64>>,
+    g_prev: Vec<f64>,
+    df: VecDeque<Vec<f64>>,
+    dg: VecDeque<Vec<f64>>,
+}
+
+impl Anderson {
+    fn new(depth: usize, n: usize) -> Anderson {
+        Anderson {
+            depth,
+            x: if depth > 0 { vec![0.0; n] } else { Vec::new() },
+            f_prev: None,
+            g_prev: Vec::new(),
+            df: VecDeque::new(),
+            dg: VecDeque::new(),
+        }
+    }
+
+    /// Forget everything (the map's linear part changed).
+    fn clear_history(&mut self) {
+        self.f_prev = None;
+        self.df.clear();
+        self.dg.clear();
+    }
+
+    /// A new fixed-point problem with the same linear part: the differences stay valid (they
+    /// do not depend on the right-hand side), the last residual does not.
+    fn start_solve(&mut self) {
+        self.f_prev = None;
+    }
+
+    /// Record the input `x_k` of the coming evaluation of `G`.
+    fn remember_input(&mut self, x: &[f64]) {
+        if self.depth > 0 {
+            self.x.copy_from_slice(x);
+        }
+    }
+
+    /// Given `g = G(x_k)` in place, replace it by the accelerated next input.
+    fn mix(&mut self, g: &mut [f64]) {
+        if self.depth == 0 {
+            return;
+        }
+        let f: Vec<f64> = g.iter().zip(&self.x).map(|(g, x)| g - x).collect();
+        if let Some(fp) = &self.f_prev {
+            self.df.push_back(f.iter().zip(fp).map(|(a, b)| a - b).collect());
+            self.dg
+                .push_back(g.iter().zip(&self.g_prev).map(|(a, b)| a - b).collect());
+            if self.df.len() > self.depth {
+                self.df.pop_front();
+                self.dg.pop_front();
             }
         }
-        *out[first..]
-            .iter()
-            .rev()
-            .take(8)
-            .min_by_key(|&&u| adj[u].len())
-            .unwrap()
-    };
-    let mut by_degree: Vec<usize> = (0..n).collect();
-    by_degree.sort_by_key(|&v| (adj[v].len(), v));
-    for &s in &by_degree {
-        if visited[s] {
-            continue;
+        self.g_prev = g.to_vec();
+        let m = self.df.len();
+        if m > 0 {
+            // normal equations ΔFᵀΔF γ = ΔFᵀ f (m ≤ depth, a few): an SVD of the small Gram
+            // matrix with a relative cut-off drops the nearly dependent directions
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            let gram = DMatrix::from_fn(m, m, |i, j| dot(&self.df[i], &self.df[j]));
+            let rhs = DMatrix::from_fn(m, 1, |i, _| dot(&self.df[i], &f));
+            let svd = gram.svd(true, true);
+            let cutoff = 1e-12 * svd.singular_values.max();
+            if let Ok(gamma) = svd.solve(&rhs, cutoff) {
+                for (j, dg) in self.dg.iter().enumerate() {
+                    let c = gamma[(j, 0)];
+                    for (gi, d) in g.iter_mut().zip(dg) {
+                        *gi -= c * d;
+                    }
+                }
+            }
         }
-        // pseudo-peripheral start: one extra BFS from the far end of a first sweep
-        let mut scratch = Vec::new();
-        let mut vis2 = visited.clone();
-        let far = bfs(s, &mut vis2, &mut scratch);
-        bfs(far, &mut visited, &mut order);
+        self.f_prev = Some(f);
     }
-    order.reverse();
-    order
+}
+
+/// Solve `L Lᵀ x = b` in place with the lower-triangular Cholesky factor `L` (CSC, rows sorted,
+/// the diagonal first in each column, as nalgebra-sparse's `CscCholesky` stores it). The same
+/// arithmetic as `CscCholesky::solve_mut`, on the raw slices: half its time on the tunnel mesh.
+fn cholesky_solve(l: &CscMatrix<f64>, x: &mut [f64]) {
+    let (offsets, rows, values) = (l.col_offsets(), l.row_indices(), l.values());
+    let n = x.len();
+    for k in 0..n {
+        let (s, e) = (offsets[k], offsets[k + 1]);
+        let xk = x[k] / values[s];
+        x[k] = xk;
+        for (&i, &v) in rows[s + 1..e].iter().zip(&values[s + 1..e]) {
+            x[i] -= v * xk;
+        }
+    }
+    for k in (0..n).rev() {
+        let (s, e) = (offsets[k], offsets[k + 1]);
+        let mut xk = x[k];
+        for (&i, &v) in rows[s + 1..e].iter().zip(&values[s + 1..e]) {
+            xk -= v * x[i];
+        }
+        x[k] = xk / values[s];
+    }
+}
+
+/// Fill-reducing ordering of a symmetric sparsity graph given as adjacency lists
+/// (approximate minimum degree): returns `perm` with `perm[new] = old`.
+pub fn fill_reducing_order(adj: &[Vec<usize>]) -> Vec<usize> {
+    let n = adj.len();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut rows = Vec::new();
+    col_ptr.push(0usize);
+    for (v, nb) in adj.iter().enumerate() {
+        let mut r: Vec<usize> = nb.iter().cloned().chain(std::iter::once(v)).collect();
+        r.sort_unstable();
+        r.dedup();
+        rows.extend_from_slice(&r);
+        col_ptr.push(rows.len());
+    }
+    match amd::order(n, &col_ptr, &rows, &amd::Control::default()) {
+        Ok((perm, _, _)) => perm,
+        // AMD refuses only malformed input, which the sorted pattern above is not
+        Err(_) => (0..n).collect(),
+    }
 }
 
 struct Geometry {
@@ -207,6 +311,9 @@ struct Geometry {
     dn: Vec<f64>,
     non_orthogonal: bool,
     boundary_non_orthogonal: bool,
+    /// per cell: the inverse of the least-squares normal matrix Σ d dᵀ/|d|² over its faces
+    /// (zero where it is singular), constant for the mesh
+    ls_inverse: Vec<nalgebra::Matrix2<f64>>,
 }
 
 impl Geometry {
@@ -220,7 +327,9 @@ impl Geometry {
             dn: vec![0.0; mesh.n_internal_faces],
             non_orthogonal: false,
             boundary_non_orthogonal: false,
+            ls_inverse: Vec::new(),
         };
+        let mut mats = vec![nalgebra::Matrix2::<f64>::zeros(); mesh.n_cells()];
         for (fi, f) in mesh.faces.iter().enumerate() {
             let xp = mesh.cell_centres[f.owner];
             let d = match f.neighbour {
@@ -239,7 +348,10 @@ impl Geometry {
                 }
             }
             g.corr[fi] = k;
+            let dd = d * d.transpose() / d.norm_squared();
+            mats[f.owner] += dd;
             if let Some(nb) = f.neighbour {
+                mats[nb] += dd;
                 let dp = f.normal.dot(&(f.centre - xp)).abs();
                 let dn = f.normal.dot(&(mesh.cell_centres[nb] - f.centre)).abs();
                 g.dp[fi] = dp;
@@ -247,6 +359,10 @@ impl Geometry {
                 g.w[fi] = dn / (dp + dn);
             }
         }
+        g.ls_inverse = mats
+            .iter()
+            .map(|m| m.try_inverse().unwrap_or_else(nalgebra::Matrix2::zeros))
+            .collect();
         g
     }
 }
@@ -277,8 +393,20 @@ pub struct DarcySolver {
     n_symbolic: usize,
     n_numeric: usize,
     n_solves: usize,
-    work: DMatrix<f64>,
+    work: Vec<f64>,
     rhs: Vec<f64>,
+    /// the head at the start of the current transient step (the old time level)
+    h_old: Vec<f64>,
+    /// the gradient whose non-orthogonal correction entered the last solve (for the fluxes)
+    grad_flux: Vec<Vec2>,
+    /// face conductivity × face area per face \[m³/s per m of head gradient\]
+    kf_area: Vec<f64>,
+    /// the previous step's old level and Δt, to extrapolate the first correction of a step
+    /// (forgotten, with the Anderson history, when the matrix changes)
+    last_step: Option<(Vec<f64>, f64)>,
+    /// corrector acceleration; its history depends only on the matrix and the correction
+    /// operator, so it is kept from solve to solve until K, Δt or a boundary kind change
+    anderson: Anderson,
 }
 
 impl DarcySolver {
@@ -311,7 +439,7 @@ impl DarcySolver {
             adj[f.owner].push(nb);
             adj[nb].push(f.owner);
         }
-        let perm = reverse_cuthill_mckee(&adj);
+        let perm = fill_reducing_order(&adj);
         let mut iperm = vec![0; n];
         for (new, &old) in perm.iter().enumerate() {
             iperm[old] = new;
@@ -341,7 +469,7 @@ impl DarcySolver {
             })
             .collect();
         let nnz = pattern_rows.len();
-        Ok(DarcySolver {
+        let mut solver = DarcySolver {
             opts,
             geo,
             bcs: bc_list,
@@ -362,10 +490,17 @@ impl DarcySolver {
             n_symbolic: 0,
             n_numeric: 0,
             n_solves: 0,
-            work: DMatrix::zeros(n, 1),
+            work: vec![0.0; n],
             rhs: vec![0.0; n],
+            h_old: vec![0.0; n],
+            kf_area: Vec::new(),
+            grad_flux: vec![Vec2::zeros(); n],
+            last_step: None,
+            anderson: Anderson::new(opts.anderson_depth, n),
             mesh,
-        })
+        };
+        solver.refresh_face_conductance();
+        Ok(solver)
     }
 
     pub fn mesh(&self) -> &Mesh {
@@ -394,6 +529,7 @@ impl DarcySolver {
             return Err(CouplingError::NonPositive { what: "K", cell: c });
         }
         self.k.copy_from_slice(k);
+        self.refresh_face_conductance();
         self.matrix_for = None;
         Ok(())
     }
@@ -428,7 +564,9 @@ impl DarcySolver {
     pub fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.check_len("h", h.len())?;
         self.head.copy_from_slice(h);
+        self.last_step = None;
         self.update_gradient();
+        self.grad_flux.copy_from_slice(&self.grad);
         Ok(())
     }
 
@@ -480,6 +618,14 @@ impl DarcySolver {
         self.factor.as_ref().map(|f| f.l().nnz())
     }
 
+    /// Face conductivity times face area, per face, from the current K (cached in `kf_area`).
+    fn refresh_face_conductance(&mut self) {
+        let kf: Vec<f64> = (0..self.mesh.n_faces())
+            .map(|fi| self.face_k(fi) * self.mesh.faces[fi].area)
+            .collect();
+        self.kf_area = kf;
+    }
+
     fn face_k(&self, fi: usize) -> f64 {
         let f = &self.mesh.faces[fi];
         let kp = self.k[f.owner];
@@ -505,7 +651,7 @@ impl DarcySolver {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for fi in 0..self.mesh.n_internal_faces {
             let f = &self.mesh.faces[fi];
-            let c = self.face_k(fi) * f.area * self.geo.delta[fi];
+            let c = self.kf_area[fi] * self.geo.delta[fi];
             let (p, nb) = (f.owner, f.neighbour.unwrap());
             self.values[self.diag_pos[p]] += c;
             self.values[self.diag_pos[nb]] += c;
@@ -558,6 +704,11 @@ impl DarcySolver {
         }
         self.n_numeric += 1;
         self.matrix_for = Some(dt);
+        // what the correctors learnt belongs to the old operator; forgetting it here also keeps
+        // a coupled run (K new every interval) a function of the head alone, so a resumed run
+        // from a checkpoint of the head is bit-identical
+        self.anderson.clear_history();
+        self.last_step = None;
         Ok(())
     }
 
@@ -574,7 +725,6 @@ impl DarcySolver {
 
     fn update_gradient(&mut self) {
         let mesh = &self.mesh;
-        let n = mesh.n_cells();
         let mut grad = std::mem::take(&mut self.grad);
         grad.iter_mut().for_each(|g| *g = Vec2::zeros());
         match self.opts.gradient {
@@ -600,11 +750,8 @@ impl DarcySolver {
                 }
             }
             GradientScheme::LeastSquares => {
-                let mut mats = vec![nalgebra::Matrix2::<f64>::zeros(); n];
-                let mut add = |c: usize, d: Vec2, dh: f64, grad: &mut Vec<Vec2>| {
-                    let w = 1.0 / d.norm_squared();
-                    mats[c] += d * d.transpose() * w;
-                    grad[c] += d * (w * dh);
+                let add = |c: usize, d: Vec2, dh: f64, grad: &mut Vec<Vec2>| {
+                    grad[c] += d * (dh / d.norm_squared());
                 };
                 for f in &mesh.faces[..mesh.n_internal_faces] {
                     let nb = f.neighbour.unwrap();
@@ -621,8 +768,8 @@ impl DarcySolver {
                         add(f.owner, d, dh, &mut grad);
                     }
                 }
-                for c in 0..n {
-                    grad[c] = mats[c].try_inverse().map(|m| m * grad[c]).unwrap_or_else(Vec2::zeros);
+                for (g, m) in grad.iter_mut().zip(&self.geo.ls_inverse) {
+                    *g = m * *g;
                 }
             }
         }
@@ -631,16 +778,16 @@ impl DarcySolver {
 
     /// Explicit (deferred) part of the face flux of K∇h, owner → neighbour (outward on the
     /// boundary), from the current gradient.
-    fn correction_flux(&self, fi: usize) -> f64 {
+    fn correction_flux(&self, fi: usize, grad: &[Vec2]) -> f64 {
         let f = &self.mesh.faces[fi];
         let k = self.geo.corr[fi];
         match f.neighbour {
             Some(nb) => {
                 let w = self.geo.w[fi];
-                let gf = self.grad[f.owner] * w + self.grad[nb] * (1.0 - w);
-                self.face_k(fi) * f.area * k.dot(&gf)
+                let gf = grad[f.owner] * w + grad[nb] * (1.0 - w);
+                self.kf_area[fi] * k.dot(&gf)
             }
-            None => self.k[f.owner] * f.area * k.dot(&self.grad[f.owner]),
+            None => self.k[f.owner] * f.area * k.dot(&grad[f.owner]),
         }
     }
 
@@ -650,13 +797,13 @@ impl DarcySolver {
         for (c, r) in rhs.iter_mut().enumerate() {
             *r = self.source[c] * mesh.cell_volumes[c];
             if let Some(dt) = dt {
-                *r += self.ss[c] * mesh.cell_volumes[c] / dt * self.head[c];
+                *r += self.ss[c] * mesh.cell_volumes[c] / dt * self.h_old[c];
             }
         }
         if with_correction && self.geo.non_orthogonal {
             for fi in 0..mesh.n_internal_faces {
                 let f = &mesh.faces[fi];
-                let cf = self.correction_flux(fi);
+                let cf = self.correction_flux(fi, &self.grad);
                 rhs[f.owner] += cf;
                 rhs[f.neighbour.unwrap()] -= cf;
             }
@@ -668,7 +815,7 @@ impl DarcySolver {
                     BoundaryCondition::FixedHead(h) => {
                         rhs[f.owner] += self.k[f.owner] * f.area * self.geo.delta[fi] * h;
                         if with_correction && self.opts.correct_boundary {
-                            rhs[f.owner] += self.correction_flux(fi);
+                            rhs[f.owner] += self.correction_flux(fi, &self.grad);
                         }
                     }
                     BoundaryCondition::FixedFlux(q) => rhs[f.owner] += q * f.area,
@@ -680,15 +827,14 @@ impl DarcySolver {
     }
 
     fn linear_solve(&mut self) -> f64 {
-        let n = self.mesh.n_cells();
-        for c in 0..n {
-            self.work[(self.iperm[c], 0)] = self.rhs[c];
+        for (c, &r) in self.rhs.iter().enumerate() {
+            self.work[self.iperm[c]] = r;
         }
-        self.factor.as_ref().unwrap().solve_mut(&mut self.work);
+        cholesky_solve(self.factor.as_ref().unwrap().l(), &mut self.work);
         self.n_solves += 1;
         let mut change = 0.0f64;
         for (new, &old) in self.perm.iter().enumerate() {
-            let v = self.work[(new, 0)];
+            let v = self.work[new];
             change = change.max((v - self.head[old]).abs());
             self.head[old] = v;
         }
@@ -699,39 +845,72 @@ impl DarcySolver {
         self.geo.non_orthogonal || (self.opts.correct_boundary && self.geo.boundary_non_orthogonal)
     }
 
+    /// One sweep of the deferred correction, `h ← A⁻¹(b + C h)`: the correction from the
+    /// gradient of the current head, then the linear solve. Returns the largest head change.
+    fn sweep(&mut self, dt: Option<f64>) -> f64 {
+        self.update_gradient();
+        self.build_rhs(dt, true);
+        self.linear_solve()
+    }
+
+    /// A sweep that changed the head by `change` ends the correctors: at most the tolerance
+    /// times the head range (never with a zero tolerance).
+    fn corrections_converged(&self, change: f64) -> bool {
+        let (lo, hi) = self
+            .head
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &h| (a.min(h), b.max(h)));
+        let range = if hi > lo { hi - lo } else { 1.0 };
+        change <= self.opts.non_orth_tolerance * range
+    }
+
     fn solve_with(&mut self, dt: Option<f64>) -> Result<SolveReport, CouplingError> {
         self.ensure_factor(dt)?;
-        let h_old = if dt.is_some() { Some(self.head.clone()) } else { None };
-        // first solve: deferred correction from the gradient of the current (previous) head
         let correct = self.needs_correction();
+        let last_step = self.last_step.take();
+        if let Some(dt) = dt {
+            self.h_old.copy_from_slice(&self.head);
+            // first solve: the deferred correction from the head extrapolated to the new level
+            // (the converged result does not depend on it; it saves correctors)
+            if let (true, Some((h_prev, dt_prev))) = (correct && self.opts.anderson_depth > 0, &last_step) {
+                let r = dt / dt_prev;
+                for (h, p) in self.head.iter_mut().zip(h_prev) {
+                    *h += r * (*h - p);
+                }
+                self.update_gradient();
+            }
+            self.last_step = Some((self.h_old.clone(), dt));
+        }
         self.build_rhs(dt, correct);
         let mut report = SolveReport {
             linear_solves: 0,
             last_correction: 0.0,
         };
-        let restore = |s: &mut DarcySolver| {
-            if let Some(h) = &h_old {
-                s.head.copy_from_slice(h);
-            }
-        };
-        let _ = self.linear_solve();
+        // the first solve's change is measured from the head its correction came from, so
+        // when it is within the tolerance the correction is already converged
+        let change0 = self.linear_solve();
         report.linear_solves += 1;
-        if correct {
-            for _ in 0..self.opts.n_non_orth_correctors {
-                self.update_gradient();
-                // the right-hand side needs the old time level, not the new iterate
-                let h_new = self.head.clone();
-                restore(self);
-                self.build_rhs(dt, true);
-                self.head.copy_from_slice(&h_new);
-                let change = self.linear_solve();
+        if correct && self.opts.n_non_orth_correctors > 0 && !self.corrections_converged(change0) {
+            let mut anderson = std::mem::replace(&mut self.anderson, Anderson::new(0, 0));
+            anderson.start_solve();
+            let n_corr = self.opts.n_non_orth_correctors;
+            for it in 0..n_corr {
+                anderson.remember_input(&self.head);
+                let change = self.sweep(dt);
                 report.linear_solves += 1;
                 report.last_correction = change;
-                if change <= self.opts.non_orth_tolerance {
+                if self.corrections_converged(change) {
                     break;
                 }
+                if it + 1 < n_corr {
+                    anderson.mix(&mut self.head);
+                }
             }
+            self.anderson = anderson;
         }
+        // the fluxes keep the correction the last solve used, so they balance to round-off
+        // whatever the corrector tolerance (OpenFOAM's fvMatrix::flux() does the same)
+        self.grad_flux.copy_from_slice(&self.grad);
         self.update_gradient();
         Ok(report)
     }
@@ -752,8 +931,9 @@ impl DarcySolver {
         self.solve_with(Some(dt))
     }
 
-    /// Flux of K∇h through every face (owner → neighbour, outward on the boundary) \[m³/s\].
-    /// The Darcy discharge is its negative.
+    /// Flux of K∇h through every face (owner → neighbour, outward on the boundary) \[m³/s\],
+    /// the last solve's discrete flux: its two-point part from the head, its non-orthogonal
+    /// part from the gradient that solve was corrected with. The Darcy discharge is its negative.
     fn face_gradient_flux(&self) -> Vec<f64> {
         let mesh = &self.mesh;
         let correct = self.needs_correction();
@@ -761,9 +941,9 @@ impl DarcySolver {
         for (fi, o) in out.iter_mut().enumerate().take(mesh.n_internal_faces) {
             let f = &mesh.faces[fi];
             let nb = f.neighbour.unwrap();
-            let mut v = self.face_k(fi) * f.area * self.geo.delta[fi] * (self.head[nb] - self.head[f.owner]);
+            let mut v = self.kf_area[fi] * self.geo.delta[fi] * (self.head[nb] - self.head[f.owner]);
             if correct && self.geo.non_orthogonal {
-                v += self.correction_flux(fi);
+                v += self.correction_flux(fi, &self.grad_flux);
             }
             *o = v;
         }
@@ -774,7 +954,7 @@ impl DarcySolver {
                     BoundaryCondition::FixedHead(h) => {
                         let mut v = self.k[f.owner] * f.area * self.geo.delta[fi] * (h - self.head[f.owner]);
                         if correct && self.opts.correct_boundary {
-                            v += self.correction_flux(fi);
+                            v += self.correction_flux(fi, &self.grad_flux);
                         }
                         v
                     }
@@ -832,48 +1012,47 @@ mod tests {
     use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement};
 
     #[test]
-    fn rcm_is_a_permutation_and_narrows_the_band() {
-        // a 30 x 30 grid numbered in a scrambled order
-        let n = 30;
-        let scramble = |i: usize| (i * 7919) % (n * n);
+    fn amd_is_a_permutation_and_cuts_the_fill() {
+        // a 60 x 60 five-point grid: natural (banded) order against the fill-reducing order
+        let n = 60;
         let mut adj = vec![Vec::new(); n * n];
         for j in 0..n {
             for i in 0..n {
-                let a = scramble(j * n + i);
+                let a = j * n + i;
                 if i + 1 < n {
-                    let b = scramble(j * n + i + 1);
-                    adj[a].push(b);
-                    adj[b].push(a);
+                    adj[a].push(a + 1);
+                    adj[a + 1].push(a);
                 }
                 if j + 1 < n {
-                    let b = scramble((j + 1) * n + i);
-                    adj[a].push(b);
-                    adj[b].push(a);
+                    adj[a].push(a + n);
+                    adj[a + n].push(a);
                 }
             }
         }
-        let perm = reverse_cuthill_mckee(&adj);
+        let fill = |perm: &[usize]| {
+            let mut iperm = vec![0; perm.len()];
+            for (k, &o) in perm.iter().enumerate() {
+                iperm[o] = k;
+            }
+            let mut coo = nalgebra_sparse::CooMatrix::new(n * n, n * n);
+            for (v, nb) in adj.iter().enumerate() {
+                coo.push(iperm[v], iperm[v], 4.5);
+                for &u in nb {
+                    coo.push(iperm[v], iperm[u], -1.0);
+                }
+            }
+            CscCholesky::factor(&CscMatrix::from(&coo)).unwrap().l().nnz()
+        };
+        let perm = fill_reducing_order(&adj);
         let mut seen = perm.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..n * n).collect::<Vec<_>>());
-        let mut iperm = vec![0; n * n];
-        for (k, &o) in perm.iter().enumerate() {
-            iperm[o] = k;
-        }
-        let bw = |map: &dyn Fn(usize) -> usize| {
-            let mut b = 0usize;
-            for (v, nb) in adj.iter().enumerate() {
-                for &u in nb {
-                    b = b.max(map(v).abs_diff(map(u)));
-                }
-            }
-            b
-        };
-        let before = bw(&|v| v);
-        let after = bw(&|v| iperm[v]);
-        // a 30 x 30 grid has an optimal bandwidth of 30; RCM gets within 2x of it
-        assert!(after <= 60, "bandwidth {after} (was {before})");
-        assert!(before > 500);
+        let natural = fill(&(0..n * n).collect::<Vec<_>>());
+        let amd = fill(&perm);
+        // the band order fills n per column (≈ n³ = 216,000); minimum degree is O(n² log n):
+        // at most half of it here
+        assert!(natural > 200_000, "natural fill {natural}");
+        assert!(2 * amd < natural, "AMD fill {amd} against natural {natural}");
     }
 
     #[test]
@@ -1110,7 +1289,10 @@ mod tests {
             .zip(steady.head())
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        // after 200 s (many diffusion times, D = 100 m²/s over 10 m) the transient is steady
-        assert!(err < 1e-8, "{err}");
+        // after 200 s (many diffusion times, D = 100 m²/s over 10 m) the transient is steady;
+        // each solution is within ρ/(1 − ρ) · tolerance · range of the corrected fixed point
+        // (ρ ≈ 0.6 per sweep here), so the two agree to a few times tolerance × 25 m
+        let tol = DarcyOptions::default().non_orth_tolerance * 25.0;
+        assert!(err < 3.0 * tol, "{err} (tolerance {tol} m)");
     }
 }

@@ -119,6 +119,7 @@ impl FoamOptions {
             n_non_orth_correctors: self.n_non_orth_correctors,
             non_orth_tolerance: 0.0,
             correct_boundary: false,
+            anderson_depth: 0,
         }
     }
 }
