@@ -472,3 +472,119 @@ pub fn fluid_maps<D: Dim>(w: &World<D>, run: &crate::fluid::FluidRun, dir: &Path
     )?;
     Ok(())
 }
+
+/// A curve of a figure: points, colour, legend.
+type Curve = (Vec<(f64, f64)>, RGBColor, &'static str);
+
+/// The loading curve of a calibration test: `stress_strain.png` (uniaxial: σ_a against ε_a and against the
+/// lateral strain, drawn to the left as −ε_l, with the peak and the tangent modulus at 50 %) or
+/// `force_displacement.png` (Brazilian: platen force against platen closure, with the peak).
+pub fn calibration_curve(
+    spec: &crate::calibration::CalibrationSpec,
+    st: &crate::calibration::CalibState,
+    dir: &Path,
+) -> Result<()> {
+    use crate::calibration::Test;
+    if st.samples.len() < 2 {
+        return Ok(());
+    }
+    font();
+    std::fs::create_dir_all(dir)?;
+    let s = &st.samples;
+    let (name, title, xd, yd, curves): (&str, String, &str, &str, Vec<Curve>) = match spec.test {
+        Test::Uniaxial => {
+            let u = crate::calibration::uniaxial(s);
+            let title = match &u {
+                Some(u) => format!(
+                    "Uniaxial: UCS {:.2} MPa, E50 (tangent) {:.2} GPa, ν50 {:.3}",
+                    u.ucs_pa / 1e6,
+                    u.young_modulus_tangent_pa.unwrap_or(f64::NAN) / 1e9,
+                    u.poisson_ratio_tangent.unwrap_or(f64::NAN)
+                ),
+                None => "Uniaxial compression".into(),
+            };
+            let mut curves = vec![
+                (
+                    s.iter().map(|p| (100.0 * p.axial_strain, p.stress / 1e6)).collect(),
+                    BLACK,
+                    "axial strain",
+                ),
+                (
+                    s.iter().map(|p| (-100.0 * p.lateral_strain, p.stress / 1e6)).collect(),
+                    BLUE,
+                    "lateral strain (−ε_l)",
+                ),
+            ];
+            if let Some((e, top)) = u.as_ref().and_then(|u| Some((u.young_modulus_tangent_pa?, u.ucs_pa))) {
+                curves.push((
+                    vec![(0.0, s[0].stress / 1e6), (100.0 * (top - s[0].stress) / e, top / 1e6)],
+                    RED,
+                    "tangent modulus at 50 %",
+                ));
+            }
+            ("stress_strain.png", title, "strain (%)", "axial stress (MPa)", curves)
+        }
+        Test::Brazilian => {
+            let b = crate::calibration::brazilian(s, st.w0);
+            let title = match &b {
+                Some(b) => format!(
+                    "Brazilian: peak {:.1} kN/m, σt = 2F/(πDt) = {:.3} MPa",
+                    b.peak_force_n_per_m / 1e3,
+                    b.tensile_strength_pa / 1e6
+                ),
+                None => "Brazilian test".into(),
+            };
+            let curves = vec![(
+                s.iter().map(|p| (1e3 * p.closure, p.force / 1e3)).collect(),
+                BLACK,
+                "platen force",
+            )];
+            (
+                "force_displacement.png",
+                title,
+                "platen closure (mm)",
+                "force (kN per m)",
+                curves,
+            )
+        }
+    };
+    let (mut x0, mut x1, mut y1) = (0.0f64, 0.0f64, 0.0f64);
+    for (pts, _, _) in &curves {
+        for &(x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+    }
+    let pad = 0.05 * (x1 - x0).max(1e-12);
+    let path = dir.join(name);
+    let root = BitMapBackend::new(&path, (SIZE, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0 - pad..x1 + pad, 0.0..1.1 * y1.max(1e-12))
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc(xd)
+        .y_desc(yd)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    for (pts, color, label) in curves {
+        c.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(pe)?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}

@@ -2,6 +2,7 @@
 //! tunnels, built to exchange porosity, damage-based permeability and pressure/drag fields with seepage solvers.
 
 pub mod bench;
+pub mod calibration;
 pub mod contact;
 pub mod figures;
 pub mod fluid;

@@ -107,12 +107,58 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
                     s.cracks_shear,
                     out.display()
                 );
+                if let Some(c) = &s.calibration {
+                    print_calibration(c);
+                }
             }
         }
         Outcome::Interrupted { cycle } => {
             println!("stopped at cycle {cycle}; checkpoint in {}", out.display());
         }
     }
+}
+
+fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
+    let mpa = |x: f64| x / 1e6;
+    let opt = |x: Option<f64>, scale: f64, digits: usize| {
+        x.map(|v| format!("{:.digits$}", v / scale))
+            .unwrap_or_else(|| "—".into())
+    };
+    println!(
+        "calibration ({:?}): specimen {:.2} mm × {:.2} mm × 1 m, closing speed {:e} m/s (strain rate {:.3e} /s)",
+        c.test,
+        1e3 * c.width_m,
+        1e3 * c.height_m,
+        c.platen_closing_speed_m_per_s,
+        c.strain_rate_per_s
+    );
+    if let Some(u) = &c.uniaxial {
+        println!(
+            "  UCS {:.3} MPa at ε_a {:.4} %; E50 tangent {} GPa, secant {} GPa; ν50 tangent {}, secant {}; \
+             cracks at peak {} tensile / {} shear",
+            mpa(u.ucs_pa),
+            100.0 * u.axial_strain_at_peak,
+            opt(u.young_modulus_tangent_pa, 1e9, 3),
+            opt(u.young_modulus_secant_pa, 1e9, 3),
+            opt(u.poisson_ratio_tangent, 1.0, 3),
+            opt(u.poisson_ratio_secant, 1.0, 3),
+            u.cracks_tensile_at_peak,
+            u.cracks_shear_at_peak
+        );
+    }
+    if let Some(b) = &c.brazilian {
+        println!(
+            "  peak force {:.4e} N/m, σ_t = 2F/(πDt) = {:.4} MPa; cracks at peak {} tensile / {} shear",
+            b.peak_force_n_per_m,
+            mpa(b.tensile_strength_pa),
+            b.cracks_tensile_at_peak,
+            b.cracks_shear_at_peak
+        );
+    }
+    println!(
+        "  cracks at the end: {} tensile / {} shear",
+        c.cracks_tensile_end, c.cracks_shear_end
+    );
 }
 
 fn check(file: &Path) -> Result<()> {

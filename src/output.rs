@@ -50,7 +50,8 @@ pub fn timeseries_header<D: Dim>(w: &World<D>, extra: &[String]) -> String {
     h.join(",")
 }
 
-pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str, extra: &[String]) -> String {
+/// One time-series row; `walls` are the walls of the header (a removed wall's cells are left empty).
+pub fn timeseries_row<D: Dim>(w: &World<D>, walls: &[String], stage: &str, extra: &[String]) -> String {
     let mut r = vec![
         w.cycle.to_string(),
         format!("{:.9e}", w.time),
@@ -65,7 +66,12 @@ pub fn timeseries_row<D: Dim>(w: &World<D>, stage: &str, extra: &[String]) -> St
         w.broken[1].to_string(),
         format!("{:.6e}", w.unbalanced_ratio()),
     ];
-    for wall in &w.walls {
+    for name in walls {
+        let Some(wall) = w.walls.iter().find(|x| &x.name == name) else {
+            r.push(String::new());
+            r.push(String::new());
+            continue;
+        };
         r.push(format!("{:.9e}", wall.stress()));
         let a = wall.box_side.map(|(a, _)| a).unwrap_or(0);
         r.push(format!(

@@ -37,6 +37,10 @@ pub struct RunState {
     /// Per stage: (name, cycles run, stop reason).
     pub stages_done: Vec<(String, u64, String)>,
     pub fluid: crate::fluid::FluidState,
+    /// The walls named in the time-series header (removed walls keep their columns, left empty).
+    pub ts_walls: Vec<String>,
+    /// A calibration test's measurement (with a `[calibration]` table).
+    pub calib: crate::calibration::CalibState,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -76,6 +80,8 @@ pub struct Summary {
     pub tunnel: Option<TunnelSummary>,
     /// The seepage coupling (with a `[fluid]` table).
     pub fluid: Option<FluidSummary>,
+    /// A calibration test's results (with a `[calibration]` table).
+    pub calibration: Option<crate::calibration::CalibrationSummary>,
     pub neighbor_builds: u64,
     pub threads: usize,
     pub wall_clock_s: f64,
@@ -167,6 +173,19 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
             }
         }
     }
+    if sc.calibration.is_some() {
+        for name in ["ymin", "ymax"] {
+            if !world.walls.iter().any(|w| w.name == name && w.box_side.is_some()) {
+                return Err(sc
+                    .err(
+                        file,
+                        "calibration",
+                        format!("the platens are the box walls ymin and ymax; there is no box wall \"{name}\""),
+                    )
+                    .into());
+            }
+        }
+    }
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -174,11 +193,12 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     std::fs::write(opts.out.join("scenario.toml"), text)?;
     std::fs::write(
         opts.out.join("timeseries.csv"),
-        output::timeseries_header(&world, &fluid_header(sc)) + "\n",
+        output::timeseries_header(&world, &extra_header(sc)) + "\n",
     )?;
     world.prime();
     let state = RunState {
         expansion,
+        ts_walls: world.walls.iter().map(|w| w.name.clone()).collect(),
         ..Default::default()
     };
     let mut cp = Checkpoint {
@@ -246,7 +266,7 @@ fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
         }
     }
     if kept.is_empty() {
-        kept = output::timeseries_header(&cp.world, &fluid_header(&sc)) + "\n";
+        kept = output::timeseries_header(&cp.world, &extra_header(&sc)) + "\n";
     }
     output::write_atomic(&ts, kept.as_bytes())?;
     cp.state.vtk_frames.retain(|(c, _)| *c <= cp.world.cycle);
@@ -300,6 +320,13 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: 
         w.walls.retain(|wall| !stage.remove_walls.contains(&wall.name));
         log(format!("stage {}: removed walls {:?}", stage.name, stage.remove_walls));
     }
+    if let Some(x) = &stage.carve {
+        let n = w.carve([x.center[0], x.center[1]], x.radius);
+        log(format!(
+            "stage {}: carved a disc of radius {:e} m at {:?}: {n} particles outside it removed",
+            stage.name, x.radius, x.center
+        ));
+    }
     if let Some(x) = &stage.excavate {
         let n = w.excavate([x.center[0], x.center[1]], x.radius);
         let surface = w.tunnel.as_ref().map(|t| t.surface_ids.len()).unwrap_or(0);
@@ -340,15 +367,25 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: 
     }
 }
 
-fn fluid_header(sc: &Scenario) -> Vec<String> {
-    sc.fluid.as_ref().map(crate::fluid::header).unwrap_or_default()
+/// Time-series columns after the walls': the fluid's, then the calibration test's.
+fn extra_header(sc: &Scenario) -> Vec<String> {
+    let mut h = sc.fluid.as_ref().map(crate::fluid::header).unwrap_or_default();
+    if sc.calibration.is_some() {
+        h.extend(crate::calibration::header());
+    }
+    h
 }
 
-fn fluid_row(sc: &Scenario, st: &RunState) -> Vec<String> {
-    sc.fluid
+fn extra_row<D: Dim>(sc: &Scenario, st: &RunState, w: &World<D>) -> Vec<String> {
+    let mut r = sc
+        .fluid
         .as_ref()
         .map(|f| crate::fluid::row(f, &st.fluid))
-        .unwrap_or_default()
+        .unwrap_or_default();
+    if let Some(c) = &sc.calibration {
+        r.extend(crate::calibration::row(c, &st.calib, w));
+    }
+    r
 }
 
 /// Relative error of the worst servo wall (0 without servo).
@@ -404,6 +441,17 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         if !cp.state.started {
             start_stage(sc, &mut cp.world, stage, &log);
             cp.state.started = true;
+            if let Some(c) = sc.calibration.as_ref().filter(|c| c.stage == stage.name) {
+                cp.state.calib.begin(&cp.world);
+                log(format!(
+                    "stage {}: {:?} test starts: width {:.4e} m, height {:.4e} m, {} particles in the lateral-strain fit",
+                    stage.name,
+                    c.test,
+                    cp.state.calib.w0,
+                    cp.state.calib.h0,
+                    cp.state.calib.gauge_ids.len()
+                ));
+            }
             if let Some(spec) = &sc.fluid {
                 if spec.start_stage == stage.name && !cp.state.fluid.started {
                     cp.state.fluid.started = true;
@@ -420,7 +468,12 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 writeln!(
                     ts,
                     "{}",
-                    output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+                    output::timeseries_row(
+                        &cp.world,
+                        &cp.state.ts_walls,
+                        &stage.name,
+                        &extra_row(sc, &cp.state, &cp.world)
+                    )
                 )?;
             }
         }
@@ -453,7 +506,12 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 writeln!(
                     ts,
                     "{}",
-                    output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+                    output::timeseries_row(
+                        &cp.world,
+                        &cp.state.ts_walls,
+                        &stage.name,
+                        &extra_row(sc, &cp.state, &cp.world)
+                    )
                 )?;
             }
             if c.is_multiple_of(1000) {
@@ -469,6 +527,12 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             if let Some(why) = stop_reason(&cp.world, &cp.state, stage) {
                 ended_by = why;
                 break;
+            }
+            if let Some(c) = sc.calibration.as_ref().filter(|c| c.stage == stage.name) {
+                if let Some(why) = cp.state.calib.step(c, &cp.world) {
+                    ended_by = why;
+                    break;
+                }
             }
             let interrupt = opts.stop_at == Some(c);
             if interrupt || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every)) {
@@ -486,7 +550,12 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             writeln!(
                 ts,
                 "{}",
-                output::timeseries_row(&cp.world, &stage.name, &fluid_row(sc, &cp.state))
+                output::timeseries_row(
+                    &cp.world,
+                    &cp.state.ts_walls,
+                    &stage.name,
+                    &extra_row(sc, &cp.state, &cp.world)
+                )
             )?;
         }
         log(format!(
@@ -524,6 +593,9 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     ts.flush()?;
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
     crate::figures::write_all(&cp.world, &out.join("figures"))?;
+    if let Some(c) = &sc.calibration {
+        crate::figures::calibration_curve(c, &cp.state.calib, &out.join("figures"))?;
+    }
     if let Some(run) = &fluid {
         crate::figures::fluid_maps(&cp.world, run, &out.join("figures"))?;
     }
@@ -620,9 +692,28 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             coupled_seconds: cp.state.fluid.coupled_s,
             coupling_overhead: cp.state.fluid.exchange_s / cp.state.fluid.coupled_s.max(1e-300),
         }),
+        calibration: sc
+            .calibration
+            .as_ref()
+            .filter(|_| cp.state.calib.started)
+            .map(|c| crate::calibration::summary(c, &cp.state.calib, closing_speed(sc, c))),
         neighbor_builds: w.nlist.builds,
         threads,
         wall_clock_s: cp.state.elapsed_s,
         units: "SI; stresses positive in compression; 2D quantities per metre of thickness",
     }
+}
+
+/// The platens' closing speed in a calibration's loading stage: ymin's upward plus ymax's downward speed (m/s).
+fn closing_speed(sc: &Scenario, c: &crate::calibration::CalibrationSpec) -> f64 {
+    let Some(st) = sc.stages.iter().find(|s| s.name == c.stage) else {
+        return 0.0;
+    };
+    let vy = |name: &str| {
+        st.wall_velocity
+            .get(name)
+            .and_then(|v| v.get(1).copied())
+            .unwrap_or(0.0)
+    };
+    vy("ymin") - vy("ymax")
 }

@@ -102,6 +102,11 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.radius_expansion", "true or false"),
     ("stage.excavate.center", "m, [x, y]"),
     ("stage.excavate.radius", "m"),
+    ("stage.carve.center", "m, [x, y]"),
+    ("stage.carve.radius", "m"),
+    ("calibration.test", "\"uniaxial\" or \"brazilian\""),
+    ("calibration.stage", "a stage name"),
+    ("calibration.post_peak", "a fraction in (0, 1)"),
     ("fluid.backend", "\"embedded\" or \"restart\""),
     ("fluid.schemes", "\"accurate\" or \"openfoam\""),
     ("fluid.start_stage", "a stage name"),
@@ -192,6 +197,9 @@ pub struct Scenario {
     /// Seepage coupling (2D): the fluid mesh, boundary conditions and exchange settings.
     #[serde(default)]
     pub fluid: Option<FluidSpec>,
+    /// A laboratory calibration test (2D): uniaxial compression or Brazilian, measured in one loading stage.
+    #[serde(default)]
+    pub calibration: Option<crate::calibration::CalibrationSpec>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -476,6 +484,9 @@ pub struct StageSpec {
     pub radius_expansion: bool,
     #[serde(default)]
     pub excavate: Option<ExcavateSpec>,
+    /// Keep only the particles whose centres lie inside a circle (a Brazilian disc cut from a compacted box).
+    #[serde(default)]
+    pub carve: Option<ExcavateSpec>,
 }
 
 /// Delete the particles whose centres lie inside a circle (2D) or a cylinder along z (3D).
@@ -789,6 +800,26 @@ impl Scenario {
                     );
                 }
                 positive(&p("excavate.radius"), x.radius)?;
+            }
+            if let Some(x) = &s.carve {
+                if n != 2 || x.center.len() != 2 {
+                    return e(
+                        &p("carve.center"),
+                        format!("needs a 2D scenario and [x, y], got {:?}", x.center),
+                    );
+                }
+                positive(&p("carve.radius"), x.radius)?;
+            }
+        }
+        if let Some(c) = &self.calibration {
+            if n != 2 {
+                return e("calibration", "the calibration tests are 2D: set dimension = 2".into());
+            }
+            if !self.stages.iter().any(|s| s.name == c.stage) {
+                return e("calibration.stage", format!("no stage is named \"{}\"", c.stage));
+            }
+            if !(c.post_peak > 0.0 && c.post_peak < 1.0) {
+                return e("calibration.post_peak", format!("got {}", c.post_peak));
             }
         }
         if let Some(f) = &self.fluid {

@@ -864,6 +864,15 @@ impl<D: Dim> World<D> {
         removed
     }
 
+    /// Carve: keep only the particles whose centres lie inside the circle (in the x–y plane), as a Brazilian disc
+    /// is cut from a compacted box. Returns the number removed.
+    pub fn carve(&mut self, center: [f64; 2], radius: f64) -> usize {
+        let remove: Vec<bool> = (0..self.particles.len())
+            .map(|a| self.plane_distance(a, center) > radius)
+            .collect();
+        self.delete(&remove)
+    }
+
     /// Tunnel-wall convergence: mean inward radial displacement of the surface particles since excavation (m).
     pub fn convergence(&self) -> Option<f64> {
         let t = self.tunnel.as_ref()?;
