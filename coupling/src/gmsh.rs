@@ -1,14 +1,46 @@
 //! Gmsh `.msh` reader: format 2.2 (ASCII) and 4.1 (ASCII and binary), plane meshes of
-//! triangles and quadrilaterals, into a [`Mesh`].
+//! triangles and quadrilaterals, and one-layer extrusions of them along z, into a [`Mesh`].
+//!
+//! **Plane meshes** (no prisms or hexahedra in the file):
 //!
 //! * Cells: every 3-node triangle and 4-node quadrilateral (duplicates, as Gmsh writes an element
 //!   once per physical surface, are merged). All their nodes must lie in one plane `z = const`;
-//!   the mesh uses (x, y).
+//!   the mesh uses (x, y). The thickness is the `thickness` argument.
 //! * Patches: the physical curves, named by `$PhysicalNames` (`patch<tag>` when unnamed), in
 //!   ascending tag order; a boundary edge that no physical line element covers goes to a patch
 //!   `defaultFaces` (gmshToFoam's name), listed last. Only patches with faces are created; a line
 //!   in several physical curves goes to the first one listed for it.
-//! * Not supported (an error says so): second-order elements, 3D elements, binary 2.2, 4.0.
+//!
+//! **One-layer extrusions** (as an OpenFOAM user makes a 2D case in Gmsh:
+//! `Extrude {0, 0, t} { Surface{…}; Layers{1}; Recombine; }`, physical surfaces for the sides
+//! and for front/back, a physical volume; a file with any 6-node prism or 8-node hexahedron):
+//!
+//! * Every node of the prisms, hexahedra, triangles and quadrilaterals lies on one of exactly
+//!   two levels, the lowest and the highest z of the prisms and hexahedra (to 1e-9 of the mesh
+//!   size); otherwise an error names the first such node's line (two or more layers, a surface
+//!   not normal to z). Each element must have one face on each level, joined by edges parallel
+//!   to z (a slanted extrusion is an error at the element's line).
+//! * Cells: each prism's or hexahedron's face on the lower level, in (x, y); prisms and
+//!   hexahedra may be mixed. Cell `c` is the `c`-th distinct volume element of the file
+//!   (duplicates merged; gmshToFoam keeps the same order on the test files). Gmsh's node order
+//!   gives either orientation (a downward extrusion reverses it); the loops are stored
+//!   counter-clockwise, as [`Mesh::from_polygons`] does for every reader.
+//! * Patches: the side faces (quadrilaterals of a physical surface with an edge on each level)
+//!   give their lower edge to the patch of the physical surface, named by `$PhysicalNames` of
+//!   dimension 2 (`patch<tag>` when unnamed), in ascending tag order; boundary edges with no
+//!   physical side face go to `defaultFaces`, listed last. The front and back faces (triangles and
+//!   quadrilaterals lying in one level) are the `empty` pair of the 2D case and make no patch;
+//!   line elements (physical curves) are not used.
+//! * Thickness: as for a one-layer polyMesh ([`crate::foam::PolyMesh::to_mesh_2d`]), the
+//!   distance between the two levels. **The `thickness` argument of [`read_msh`] / [`parse_msh`]
+//!   is not used for an extruded mesh** (it must still be positive and finite); it is the
+//!   thickness of plane meshes only. Read [`Mesh::thickness`] for the depth a file gave.
+//!
+//! Compared with gmshToFoam (v1912) on the same 2.2 files, then [`crate::foam`]'s reader: the
+//! same cells, centres, volumes and patches (`tests/readers.rs`).
+//!
+//! Not supported (an error says so): second-order elements, tetrahedra and pyramids (only
+//! one-layer extrusions of triangles or quadrilaterals are read), binary 2.2, 4.0.
 //!
 //! No crate is used: `mshio` (the only maintained-looking one, last released 2020) reads 4.1 only,
 //! skips `$PhysicalNames`, and would still need a 2.2 parser next to it.
@@ -212,11 +244,14 @@ fn element_info(t: i64) -> Option<(usize, u8)> {
 #[derive(Default)]
 struct Raw {
     node_index: HashMap<u64, usize>,
+    node_tags: Vec<u64>,
     coords: Vec<[f64; 3]>,
-    /// where each node was read
+    /// where each node's coordinates were read
     node_at: Vec<usize>,
-    /// node tags of each cell, and where it was read
-    cells: Vec<(Vec<u64>, usize)>,
+    /// triangles and quadrilaterals: node tags, physical tag, where read
+    faces: Vec<(Vec<u64>, Option<i64>, usize)>,
+    /// prisms and hexahedra: node tags, where read
+    solids: Vec<(Vec<u64>, usize)>,
     /// node tags and physical tag of each line element
     lines: Vec<([u64; 2], Option<i64>)>,
     names: HashMap<(i64, i64), String>,
@@ -224,13 +259,15 @@ struct Raw {
 }
 
 impl Raw {
-    fn add_node(&mut self, cur: &Cur, at: usize, tag: u64, xyz: [f64; 3]) -> R<()> {
+    /// `tag_at`: where the tag was read; `at`: where the coordinates were.
+    fn add_node(&mut self, cur: &Cur, tag_at: usize, at: usize, tag: u64, xyz: [f64; 3]) -> R<()> {
         if !xyz.iter().all(|c| c.is_finite()) {
             return Err(cur.err(at, format!("node {tag} has a non-finite coordinate")));
         }
         if self.node_index.insert(tag, self.coords.len()).is_some() {
-            return Err(cur.err(at, format!("node tag {tag} appears twice")));
+            return Err(cur.err(tag_at, format!("node tag {tag} appears twice")));
         }
+        self.node_tags.push(tag);
         self.coords.push(xyz);
         self.node_at.push(at);
         Ok(())
@@ -239,24 +276,42 @@ impl Raw {
     fn add_element(&mut self, cur: &Cur, at: usize, ty: i64, nodes: Vec<u64>, phys: Option<i64>) -> R<()> {
         match ty {
             1 => self.lines.push(([nodes[0], nodes[1]], phys)),
-            2 | 3 => self.cells.push((nodes, at)),
+            2 | 3 => self.faces.push((nodes, phys, at)),
+            5 | 6 => self.solids.push((nodes, at)),
             15 => {}
+            4 | 7 => {
+                let what = if ty == 4 { "a tetrahedron" } else { "a pyramid" };
+                return Err(cur.err(
+                    at,
+                    format!(
+                        "element type {ty} ({what}): of 3D meshes only one-layer extrusions of triangles or \
+                         quadrilaterals (prisms, hexahedra: `Extrude {{…}} {{ Surface{{…}}; Layers{{1}}; \
+                         Recombine; }}`) are read"
+                    ),
+                ));
+            }
             _ => {
-                let dim = element_info(ty).map(|i| i.1).unwrap_or(0);
-                let what = if dim == 3 {
-                    "3D elements: only plane 2D meshes are supported"
-                } else {
-                    "second-order elements are not supported (mesh with -order 1)"
-                };
-                return Err(cur.err(at, format!("element type {ty}: {what}")));
+                return Err(cur.err(
+                    at,
+                    format!("element type {ty}: second-order elements are not supported (mesh with -order 1)"),
+                ));
             }
         }
         Ok(())
     }
+
+    /// The index of node `tag`, for the element read at `at`.
+    fn node(&self, cur: &Cur, tag: u64, at: usize) -> R<usize> {
+        self.node_index
+            .get(&tag)
+            .copied()
+            .ok_or_else(|| cur.err(at, format!("element refers to unknown node {tag}")))
+    }
 }
 
-/// Read a `.msh` file (2.2 ASCII, 4.1 ASCII or binary) as a plane [`Mesh`] of thickness
-/// `thickness`.
+/// Read a `.msh` file (2.2 ASCII, 4.1 ASCII or binary) as a [`Mesh`]: a plane mesh gets the
+/// thickness `thickness`; a one-layer extrusion along z gets its depth (the distance between its
+/// two z levels) and `thickness` is not used (see the [module docs](self)).
 pub fn read_msh(path: &Path, thickness: f64) -> Result<Mesh, ReadError> {
     let data = read_file(path)?;
     parse_msh(&data, &path.display().to_string(), thickness)
@@ -382,7 +437,7 @@ fn nodes2(cur: &mut Cur, raw: &mut Raw) -> R<()> {
         let at = cur.pos;
         let tag: u64 = cur.parse_word("a node tag")?;
         let xyz = [cur.real("x")?, cur.real("y")?, cur.real("z")?];
-        raw.add_node(cur, at, tag, xyz)?;
+        raw.add_node(cur, at, at, tag, xyz)?;
     }
     Ok(())
 }
@@ -459,12 +514,14 @@ fn nodes4(cur: &mut Cur, raw: &mut Raw) -> R<()> {
             tags.push((cur.pos, cur.size("a node tag")? as u64));
         }
         let extra = if parametric != 0 { dim.clamp(0, 3) as usize } else { 0 };
-        for (at, tag) in tags {
+        for (tag_at, tag) in tags {
+            cur.skip_ws_if_text();
+            let at = cur.pos;
             let xyz = [cur.real("x")?, cur.real("y")?, cur.real("z")?];
             for _ in 0..extra {
                 cur.real("a parametric coordinate")?;
             }
-            raw.add_node(cur, at, tag, xyz)?;
+            raw.add_node(cur, tag_at, at, tag, xyz)?;
         }
     }
     Ok(())
@@ -507,65 +564,99 @@ impl Cur<'_> {
 }
 
 fn build(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
-    if raw.cells.is_empty() {
-        return Err(cur.err(cur.data.len(), "no triangles or quadrilaterals in the mesh"));
+    if raw.solids.is_empty() {
+        build_plane(cur, raw, thickness)
+    } else {
+        build_extruded(cur, raw)
+    }
+}
+
+/// The cell's vertex loop as node indices, or `None` for a duplicate of an earlier element.
+fn element_nodes(
+    cur: &Cur,
+    raw: &Raw,
+    tags: &[u64],
+    at: usize,
+    seen: &mut std::collections::HashSet<Vec<usize>>,
+) -> R<Option<Vec<usize>>> {
+    let idx = tags.iter().map(|&t| raw.node(cur, t, at)).collect::<R<Vec<usize>>>()?;
+    let mut key = idx.clone();
+    key.sort_unstable();
+    if key.windows(2).any(|w| w[0] == w[1]) {
+        return Err(cur.err(at, "element repeats a node"));
+    }
+    Ok(seen.insert(key).then_some(idx))
+}
+
+fn check_area(cur: &Cur, raw: &Raw, idx: &[usize], at: usize) -> R<()> {
+    let pts: Vec<Vec2> = idx
+        .iter()
+        .map(|&v| Vec2::new(raw.coords[v][0], raw.coords[v][1]))
+        .collect();
+    let (area, _) = polygon_area_centroid(&pts);
+    if !(area.abs() > 0.0 && area.is_finite()) {
+        return Err(cur.err(at, format!("element has zero or non-finite area ({area})")));
+    }
+    Ok(())
+}
+
+/// The used nodes (`use_[i]`), renumbered in file order: the map from node index to point index
+/// (`usize::MAX` for the others) and the (x, y) points.
+fn plane_points(raw: &Raw, use_: &[bool]) -> (Vec<usize>, Vec<Vec2>) {
+    let mut map = vec![usize::MAX; raw.coords.len()];
+    let mut points = Vec::new();
+    for (i, m) in map.iter_mut().enumerate() {
+        if use_[i] {
+            *m = points.len();
+            points.push(Vec2::new(raw.coords[i][0], raw.coords[i][1]));
+        }
+    }
+    (map, points)
+}
+
+/// The largest (x, y) extent of some nodes.
+fn extent(raw: &Raw, nodes: impl Iterator<Item = usize>) -> f64 {
+    let (mut lo, mut hi) = (Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY));
+    for v in nodes {
+        let p = Vec2::new(raw.coords[v][0], raw.coords[v][1]);
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
+    }
+    (hi - lo).max()
+}
+
+fn build_plane(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
+    if raw.faces.is_empty() {
+        return Err(cur.err(
+            cur.data.len(),
+            "no triangles, quadrilaterals, prisms or hexahedra in the mesh",
+        ));
     }
     // cells as node indices, duplicates merged
     let mut seen = std::collections::HashSet::new();
     let mut cells: Vec<Vec<usize>> = Vec::new();
-    for (tags, at) in &raw.cells {
-        let mut idx = Vec::with_capacity(tags.len());
-        for t in tags {
-            idx.push(
-                *raw.node_index
-                    .get(t)
-                    .ok_or_else(|| cur.err(*at, format!("element refers to unknown node {t}")))?,
-            );
-        }
-        let mut key = idx.clone();
-        key.sort_unstable();
-        if key.windows(2).any(|w| w[0] == w[1]) {
-            return Err(cur.err(*at, "element repeats a node"));
-        }
-        if seen.insert(key) {
-            let pts: Vec<Vec2> = idx
-                .iter()
-                .map(|&v| Vec2::new(raw.coords[v][0], raw.coords[v][1]))
-                .collect();
-            let (area, _) = polygon_area_centroid(&pts);
-            if !(area.abs() > 0.0 && area.is_finite()) {
-                return Err(cur.err(*at, format!("element has zero or non-finite area ({area})")));
-            }
+    for (tags, _, at) in &raw.faces {
+        if let Some(idx) = element_nodes(cur, &raw, tags, *at, &mut seen)? {
+            check_area(cur, &raw, &idx, *at)?;
             cells.push(idx);
         }
     }
     // keep the used nodes, in file order
-    let mut map = vec![usize::MAX; raw.coords.len()];
-    for c in &cells {
-        for &v in c {
-            map[v] = 0;
-        }
+    let mut used = vec![false; raw.coords.len()];
+    for &v in cells.iter().flatten() {
+        used[v] = true;
     }
-    let mut points = Vec::new();
-    let mut zs = Vec::new();
-    for (i, m) in map.iter_mut().enumerate() {
-        if *m == 0 {
-            *m = points.len();
-            points.push(Vec2::new(raw.coords[i][0], raw.coords[i][1]));
-            zs.push((raw.coords[i][2], raw.node_at[i]));
-        }
-    }
-    let (mut lo, mut hi) = (Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY));
-    for p in &points {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    let extent = (hi - lo).max();
-    let z0 = zs[0].0;
-    if let Some(&(z, at)) = zs.iter().find(|(z, _)| (z - z0).abs() > 1e-9 * extent) {
+    let (map, points) = plane_points(&raw, &used);
+    let extent = extent(&raw, (0..used.len()).filter(|&i| used[i]));
+    let first = (0..used.len()).find(|&i| used[i]).unwrap_or(0);
+    let z0 = raw.coords[first][2];
+    if let Some(i) = (0..used.len()).find(|&i| used[i] && (raw.coords[i][2] - z0).abs() > 1e-9 * extent) {
         return Err(cur.err(
-            at,
-            format!("the mesh is not plane: a node at z = {z}, the first at z = {z0} (only plane z = const meshes)"),
+            raw.node_at[i],
+            format!(
+                "the mesh is not plane: a node at z = {}, the first at z = {z0} (only plane z = const meshes)",
+                raw.coords[i][2]
+            ),
         ));
     }
     for c in cells.iter_mut() {
@@ -573,7 +664,212 @@ fn build(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
             *v = map[*v];
         }
     }
-    // boundary edges and their physical curves
+    // the physical curves of the edges
+    let mut edge_phys: HashMap<(usize, usize), i64> = HashMap::new();
+    for (tags, phys) in &raw.lines {
+        if let (Some(p), Some(&a), Some(&b)) = (phys, raw.node_index.get(&tags[0]), raw.node_index.get(&tags[1])) {
+            let (a, b) = (map[a], map[b]);
+            if a != usize::MAX && b != usize::MAX {
+                edge_phys.entry((a.min(b), a.max(b))).or_insert(*p);
+            }
+        }
+    }
+    finish(cur, &raw, points, cells, &edge_phys, 1, thickness)
+}
+
+/// Gmsh's local faces and edges of a prism (6 nodes) and a hexahedron (8 nodes).
+const PRISM_FACES: &[&[usize]] = &[&[0, 1, 2], &[3, 4, 5], &[0, 1, 4, 3], &[1, 2, 5, 4], &[2, 0, 3, 5]];
+const PRISM_EDGES: &[[usize; 2]] = &[[0, 1], [1, 2], [2, 0], [3, 4], [4, 5], [5, 3], [0, 3], [1, 4], [2, 5]];
+const HEX_FACES: &[&[usize]] = &[
+    &[0, 1, 2, 3],
+    &[4, 5, 6, 7],
+    &[0, 1, 5, 4],
+    &[1, 2, 6, 5],
+    &[2, 3, 7, 6],
+    &[3, 0, 4, 7],
+];
+const HEX_EDGES: &[[usize; 2]] = &[
+    [0, 1],
+    [1, 2],
+    [2, 3],
+    [3, 0],
+    [4, 5],
+    [5, 6],
+    [6, 7],
+    [7, 4],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+/// A one-layer extrusion along z: prisms and hexahedra between two z levels.
+fn build_extruded(cur: &Cur, raw: Raw) -> R<Mesh> {
+    let mut seen = std::collections::HashSet::new();
+    let mut solids: Vec<(Vec<usize>, usize)> = Vec::new();
+    for (tags, at) in &raw.solids {
+        if let Some(idx) = element_nodes(cur, &raw, tags, *at, &mut seen)? {
+            solids.push((idx, *at));
+        }
+    }
+    // the two z levels: the lowest and the highest node of the prisms and hexahedra
+    let (mut z_lo, mut z_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in solids.iter().flat_map(|(s, _)| s) {
+        z_lo = z_lo.min(raw.coords[v][2]);
+        z_hi = z_hi.max(raw.coords[v][2]);
+    }
+    let depth = z_hi - z_lo;
+    let tol = 1e-9 * extent(&raw, solids.iter().flat_map(|(s, _)| s.iter().copied())).max(depth);
+    if !(depth > tol && depth.is_finite()) {
+        return Err(cur.err(
+            solids[0].1,
+            format!("the 3D elements are flat (all nodes at z = {z_lo})"),
+        ));
+    }
+    // every node of a 3D element or of a boundary face lies on one of the two levels
+    let mut faces: Vec<(Vec<usize>, Option<i64>, usize)> = Vec::new();
+    for (tags, phys, at) in &raw.faces {
+        let idx = tags.iter().map(|&t| raw.node(cur, t, *at)).collect::<R<Vec<usize>>>()?;
+        faces.push((idx, *phys, *at));
+    }
+    let mut used = vec![false; raw.coords.len()];
+    for &v in solids
+        .iter()
+        .flat_map(|(s, _)| s)
+        .chain(faces.iter().flat_map(|(f, _, _)| f))
+    {
+        used[v] = true;
+    }
+    let level = |v: usize| -> Option<bool> {
+        let z = raw.coords[v][2];
+        if (z - z_lo).abs() <= tol {
+            Some(false)
+        } else if (z - z_hi).abs() <= tol {
+            Some(true)
+        } else {
+            None
+        }
+    };
+    if let Some(v) = (0..used.len()).find(|&v| used[v] && level(v).is_none()) {
+        return Err(cur.err(
+            raw.node_at[v],
+            format!(
+                "node {} at z = {} lies on neither z level of the extrusion (z = {z_lo}, z = {z_hi}): only \
+                 one-layer extrusions along z are read (not several layers, nor a surface tilted out of the \
+                 (x, y) plane)",
+                raw.node_tags[v], raw.coords[v][2]
+            ),
+        ));
+    }
+    let upper = |v: usize| level(v) == Some(true);
+    let xy = |v: usize| Vec2::new(raw.coords[v][0], raw.coords[v][1]);
+    let above = |a: usize, b: usize, at: usize| -> R<()> {
+        if (xy(a) - xy(b)).norm() <= tol {
+            return Ok(());
+        }
+        Err(cur.err(
+            at,
+            format!(
+                "not extruded straight along z: node {} at (x, y) = ({}, {}) is joined to node {} at ({}, {}) on \
+                 the other z level",
+                raw.node_tags[a],
+                raw.coords[a][0],
+                raw.coords[a][1],
+                raw.node_tags[b],
+                raw.coords[b][0],
+                raw.coords[b][1]
+            ),
+        ))
+    };
+    // the cells: each element's face on the lower level
+    let mut cells: Vec<Vec<usize>> = Vec::with_capacity(solids.len());
+    for (s, at) in &solids {
+        let (table, edges) = if s.len() == 6 {
+            (PRISM_FACES, PRISM_EDGES)
+        } else {
+            (HEX_FACES, HEX_EDGES)
+        };
+        let half = s.len() / 2;
+        let lower = table
+            .iter()
+            .find(|f| f.len() == half && f.iter().all(|&i| !upper(s[i])))
+            .filter(|_| s.iter().filter(|&&v| upper(v)).count() == half)
+            .ok_or_else(|| {
+                cur.err(
+                    *at,
+                    format!(
+                        "the element does not have one face on each z level (z = {z_lo}, z = {z_hi}): not a \
+                         one-layer extrusion along z"
+                    ),
+                )
+            })?;
+        for &[i, j] in edges {
+            if upper(s[i]) != upper(s[j]) {
+                above(s[i], s[j], *at)?;
+            }
+        }
+        let loop_: Vec<usize> = lower.iter().map(|&i| s[i]).collect();
+        check_area(cur, &raw, &loop_, *at)?;
+        cells.push(loop_);
+    }
+    let mut on_cells = vec![false; raw.coords.len()];
+    for &v in cells.iter().flatten() {
+        on_cells[v] = true;
+    }
+    let (map, points) = plane_points(&raw, &on_cells);
+    for c in cells.iter_mut() {
+        for v in c.iter_mut() {
+            *v = map[*v];
+        }
+    }
+    // the side faces of the physical surfaces: quadrilaterals with two nodes on each level; the
+    // faces lying in one level (front and back) make no patch
+    let mut edge_phys: HashMap<(usize, usize), i64> = HashMap::new();
+    for (f, phys, at) in &faces {
+        let Some(p) = phys else { continue };
+        let n_up = f.iter().filter(|&&v| upper(v)).count();
+        if n_up == 0 || n_up == f.len() {
+            continue;
+        }
+        let n = f.len();
+        let first = (0..n).find(|&i| !upper(f[i]) && !upper(f[(i + 1) % n]));
+        let (a, b) = match first {
+            Some(i) if n == 4 && n_up == 2 => {
+                let (a, b) = (f[i], f[(i + 1) % 4]);
+                above(a, f[(i + 3) % 4], *at)?;
+                above(b, f[(i + 2) % 4], *at)?;
+                (a, b)
+            }
+            _ => {
+                return Err(cur.err(
+                    *at,
+                    format!(
+                        "a {} with {n_up} of its {n} nodes on the upper z level: neither a side face (a \
+                         quadrilateral with an edge on each level) nor a front or back face",
+                        if n == 3 { "triangle" } else { "quadrilateral" }
+                    ),
+                ))
+            }
+        };
+        let (a, b) = (map[a], map[b]);
+        if a != usize::MAX && b != usize::MAX {
+            edge_phys.entry((a.min(b), a.max(b))).or_insert(*p);
+        }
+    }
+    finish(cur, &raw, points, cells, &edge_phys, 2, depth)
+}
+
+/// The patches and the [`Mesh`]: a boundary edge goes to the patch of its physical group
+/// (`edge_phys`, named by `$PhysicalNames` of dimension `dim`), the others to `defaultFaces`.
+fn finish(
+    cur: &Cur,
+    raw: &Raw,
+    points: Vec<Vec2>,
+    cells: Vec<Vec<usize>>,
+    edge_phys: &HashMap<(usize, usize), i64>,
+    dim: i64,
+    thickness: f64,
+) -> R<Mesh> {
     let mut count: HashMap<(usize, usize), u32> = HashMap::new();
     for c in &cells {
         for i in 0..c.len() {
@@ -581,26 +877,21 @@ fn build(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
             *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
         }
     }
-    let mut line_phys: HashMap<(usize, usize), i64> = HashMap::new();
-    for (tags, phys) in &raw.lines {
-        if let (Some(p), Some(&a), Some(&b)) = (phys, raw.node_index.get(&tags[0]), raw.node_index.get(&tags[1])) {
-            let (a, b) = (map[a], map[b]);
-            if a != usize::MAX && b != usize::MAX {
-                line_phys.entry((a.min(b), a.max(b))).or_insert(*p);
-            }
-        }
-    }
     let mut boundary: Vec<((usize, usize), Option<i64>)> = count
         .iter()
         .filter(|(_, &n)| n == 1)
-        .map(|(&e, _)| (e, line_phys.get(&e).copied()))
+        .map(|(&e, _)| (e, edge_phys.get(&e).copied()))
         .collect();
     boundary.sort_unstable();
     let tags: BTreeSet<i64> = boundary.iter().filter_map(|(_, p)| *p).collect();
     let mut names: Vec<String> = Vec::new();
     let mut tag_patch: HashMap<i64, usize> = HashMap::new();
     for t in &tags {
-        let name = raw.names.get(&(1, *t)).cloned().unwrap_or_else(|| format!("patch{t}"));
+        let name = raw
+            .names
+            .get(&(dim, *t))
+            .cloned()
+            .unwrap_or_else(|| format!("patch{t}"));
         let i = match names.iter().position(|n| *n == name) {
             Some(i) => i,
             None => {
@@ -611,8 +902,10 @@ fn build(cur: &Cur, raw: Raw, thickness: f64) -> R<Mesh> {
         tag_patch.insert(*t, i);
     }
     let default = if boundary.iter().any(|(_, p)| p.is_none()) {
-        names.push("defaultFaces".into());
-        names.len() - 1
+        names.iter().position(|n| n == "defaultFaces").unwrap_or_else(|| {
+            names.push("defaultFaces".into());
+            names.len() - 1
+        })
     } else {
         usize::MAX
     };

@@ -717,7 +717,7 @@ fn gmsh_errors_name_file_and_line() {
         ("136 1 1 0", "136 1 1 0.5", "not plane"),
         ("18 3 2 3 3", "18 9 2 3 3", "second-order"),
         ("143 2 1 0", "143 2 one 0", "expected y"),
-        ("18 3 2 3 3", "18 4 2 3 3", "3D elements"),
+        ("18 3 2 3 3", "18 4 2 3 3", "only one-layer extrusions"),
         ("$EndNodes", "$EndNodez", "$EndNodes"),
     ];
     for (from, to, msg) in cases {
