@@ -1218,3 +1218,362 @@ fn real_gmsh_484_output() {
     assert_eq!(quad[0].n_cells(), 194);
     assert_eq!(quad[0].cell_vertices, quad[1].cell_vertices);
 }
+
+// ------------------------------------------------------------------------------------------------
+// Gmsh one-layer extrusions (tests/data/gmsh_4.8.4_extruded)
+// ------------------------------------------------------------------------------------------------
+
+fn ext(f: &str) -> PathBuf {
+    data(&format!("gmsh_4.8.4_extruded/{f}"))
+}
+
+fn patch_sizes(m: &Mesh) -> Vec<(&str, usize)> {
+    m.patches.iter().map(|p| (p.name.as_str(), p.size)).collect()
+}
+
+/// `a` and `b` are the same mesh: cells, centres and face centres to 1e-12 relative (of the
+/// coordinates' size, here 2 m), volumes and face areas to 1e-12 relative, the same patches.
+fn same_mesh(a: &Mesh, b: &Mesh) {
+    assert_eq!(a.n_cells(), b.n_cells());
+    assert_eq!(patch_sizes(a), patch_sizes(b));
+    assert_eq!(a.n_internal_faces, b.n_internal_faces);
+    let scale = 2.0;
+    for c in 0..a.n_cells() {
+        assert_eq!(a.cell_vertices[c].len(), b.cell_vertices[c].len());
+        assert!(close(a.cell_centres[c], b.cell_centres[c], 1e-12 * scale), "cell {c}");
+        let (va, vb) = (a.cell_volumes[c], b.cell_volumes[c]);
+        assert!((va - vb).abs() <= 1e-12 * vb, "cell {c}: {va} {vb}");
+    }
+    for (fa, fb) in a.faces.iter().zip(&b.faces) {
+        assert_eq!((fa.owner, fa.neighbour, fa.patch), (fb.owner, fb.neighbour, fb.patch));
+        assert!(close(fa.centre, fb.centre, 1e-12 * scale));
+        assert!((fa.area - fb.area).abs() <= 1e-12 * fb.area);
+        assert!(close(fa.normal, fb.normal, 1e-12));
+    }
+}
+
+/// One-layer extrusions of the tunnel square (prisms from triangles, hexahedra from recombined
+/// quadrilaterals), in 2.2, 4.1 and binary 4.1: the same mesh as the plane 2D mesh of the same
+/// surface, with the extrusion depth as thickness and the side surfaces as patches.
+#[test]
+fn gmsh_extruded_prisms_and_hexahedra() {
+    for (kind, n_cells, depth, names) in [
+        ("prism", 136, 0.3, ["bottom", "right", "top", "left", "tunnel"]),
+        ("hex", 96, 0.25, ["bottom", "right", "top", "tunnel", "defaultFaces"]),
+    ] {
+        // the thickness argument is for plane meshes only: an extruded mesh has its own
+        let m = read_msh(&ext(&format!("tunnel_{kind}_22.msh")), 1.0).unwrap();
+        assert!((m.thickness - depth).abs() < 1e-15, "{kind}: {}", m.thickness);
+        let plane = read_msh(&ext(&format!("tunnel_{kind}_plane_22.msh")), m.thickness).unwrap();
+        assert_eq!(m.n_cells(), n_cells);
+        let want = if kind == "prism" { 3 } else { 4 };
+        assert!(m.cell_vertices.iter().all(|c| c.len() == want));
+        let got: Vec<&str> = m.patches.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(got, names, "{kind}");
+        same_mesh(&m, &plane);
+        // the same points; Gmsh numbers the tunnel's nodes the other way round in the extrusion
+        let sorted = |m: &Mesh| {
+            let mut p: Vec<[f64; 2]> = m.points.iter().map(|p| [p.x, p.y]).collect();
+            p.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            p
+        };
+        assert_eq!(sorted(&m), sorted(&plane));
+        check_orientation(&m);
+        let total: f64 = m.cell_volumes.iter().sum();
+        assert!((total - plane.total_volume()).abs() <= 1e-12 * total);
+        for f in [format!("tunnel_{kind}_41.msh"), format!("tunnel_{kind}_41_bin.msh")] {
+            let other = read_msh(&ext(&f), 7.0).unwrap();
+            same_mesh(&other, &m);
+            assert_eq!(other.cell_vertices, m.cell_vertices, "{f}");
+            assert!((other.thickness - m.thickness).abs() < 1e-15, "{f}");
+        }
+    }
+}
+
+/// The first line (1-based) for which `f` holds.
+fn first_line(text: &str, f: impl Fn(&[&str]) -> bool) -> usize {
+    let at = text.lines().position(|l| f(&l.split_whitespace().collect::<Vec<_>>()));
+    at.expect("a matching line") + 1
+}
+
+/// What the reader refuses, named by file and line: two cell layers (the first node between the
+/// levels), tetrahedra, second-order hexahedra, a slanted extrusion (the first element).
+#[test]
+fn gmsh_extrusions_refused_with_file_and_line() {
+    // the first line of `section` whose words satisfy the test
+    type Words = fn(&[&str]) -> bool;
+    let cases: [(&str, &str, &str, Words); 5] = [
+        ("two_layers_22.msh", "lies on neither z level", "Nodes", |w| {
+            w.len() == 4 && w[3] == "0.05"
+        }),
+        ("two_layers_41.msh", "lies on neither z level", "Nodes", |w| {
+            w.len() == 3 && w[2] == "0.05"
+        }),
+        (
+            "tets_22.msh",
+            "only one-layer extrusions of triangles or quadrilaterals",
+            "Elements",
+            |w| w.len() > 2 && w[1] == "4",
+        ),
+        ("hex_order2_22.msh", "second-order", "Elements", |w| {
+            w.len() > 2 && w[1] != "15"
+        }),
+        ("tilted_22.msh", "not extruded straight along z", "Elements", |w| {
+            w.len() > 2 && w[1] == "5"
+        }),
+    ];
+    for (file, msg, section, words) in cases {
+        let path = ext(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let start = line_of(&text, &format!("${section}"));
+        let rest: Vec<&str> = text.lines().skip(start).collect();
+        let line = start + first_line(&rest.join("\n"), words);
+        let e = read_msh(&path, 1.0).unwrap_err();
+        println!("{e}");
+        assert_eq!(e.file, path.display().to_string());
+        assert!(e.message.contains(msg), "{e}");
+        assert_eq!(e.location, Location::Line(line), "{e}");
+    }
+    // the second-order file's hexahedra are refused too, not only its faces (the element count
+    // is left too large: the first hexahedron fails before it matters)
+    let path = ext("hex_order2_22.msh");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let hexes: String = text
+        .lines()
+        .filter(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            !(w.len() > 2 && w[1] == "10")
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let e = parse_msh(hexes.as_bytes(), "o2.msh", 1.0).unwrap_err();
+    assert!(e.message.contains("element type 12: second-order"), "{e}");
+    assert_eq!(
+        e.location,
+        Location::Line(first_line(&hexes, |w| w.len() > 2 && w[1] == "12"))
+    );
+}
+
+/// Side faces that are not the quadrilateral between two lower and two upper nodes, a hexahedron
+/// not between the two levels, an unknown node: errors at the element's line.
+#[test]
+fn gmsh_extruded_face_errors() {
+    let base = std::fs::read_to_string(ext("tunnel_hex_22.msh")).unwrap();
+    let lines: Vec<&str> = base.lines().skip_while(|l| *l != "$Elements").collect();
+    // a side quadrilateral of `bottom` (physical 2): its nodes are lower, lower, upper, upper
+    let side = *lines
+        .iter()
+        .find(|l| l.split_whitespace().nth(1) == Some("3") && l.split_whitespace().nth(3) == Some("2"))
+        .unwrap();
+    let w: Vec<&str> = side.split_whitespace().collect();
+    let (head, n) = (w[..5].join(" "), &w[5..]);
+    let hex = *lines.iter().find(|l| l.split_whitespace().nth(1) == Some("5")).unwrap();
+    let h: Vec<&str> = hex.split_whitespace().collect();
+    let (hhead, hn) = (h[..5].join(" "), &h[5..]);
+    let cases = [
+        // lower nodes diagonal
+        (
+            side,
+            format!("{head} {} {} {} {}", n[0], n[2], n[1], n[3]),
+            "neither a side face",
+        ),
+        // a triangle across the two levels
+        (
+            side,
+            format!("{} 2 {} {} {} {}", w[0], w[2..5].join(" "), n[0], n[1], n[2]),
+            "a triangle with",
+        ),
+        // a side face's upper edge shifted along the boundary: not vertical
+        (
+            side,
+            format!("{head} {} {} {} {}", n[0], n[1], n[3], n[2]),
+            "not extruded straight",
+        ),
+        // a tangled hexahedron: its lower nodes are not one of its faces
+        (
+            hex,
+            format!(
+                "{hhead} {} {} {} {} {} {} {} {}",
+                hn[0], hn[1], hn[4], hn[3], hn[2], hn[5], hn[6], hn[7]
+            ),
+            "does not have one face on each z level",
+        ),
+        (
+            hex,
+            format!(
+                "{hhead} {} {} {} {} {} {} {} 99999",
+                hn[0], hn[1], hn[2], hn[3], hn[4], hn[5], hn[6]
+            ),
+            "unknown node 99999",
+        ),
+    ];
+    for (from, to, msg) in cases {
+        let text = base.replacen(from, &to, 1);
+        let e = match parse_msh(text.as_bytes(), "x.msh", 1.0) {
+            Ok(_) => panic!("{from} -> {to}: read"),
+            Err(e) => e,
+        };
+        assert!(e.message.contains(msg), "{to}: {e}");
+        assert_eq!(e.location, Location::Line(line_of(&text, &to)), "{e}");
+    }
+    // a hexahedron numbered from another face (its local face 0 1 5 4 on the lower level) is read
+    let rotated = format!(
+        "{hhead} {} {} {} {} {} {} {} {}",
+        hn[0], hn[1], hn[5], hn[4], hn[3], hn[2], hn[6], hn[7]
+    );
+    let m = parse_msh(base.replacen(hex, &rotated, 1).as_bytes(), "r.msh", 1.0).unwrap();
+    same_mesh(&m, &read_msh(&ext("tunnel_hex_22.msh"), 1.0).unwrap());
+    // without its physical side surfaces (their physical tag 0) every boundary edge is
+    // `defaultFaces`; without the front/back surface nothing changes
+    let unphysical = |drop: &dyn Fn(&str) -> bool| -> String {
+        let body: Vec<String> = base
+            .lines()
+            .map(|l| {
+                let mut w: Vec<&str> = l.split_whitespace().collect();
+                if w.len() > 8 && w[1] == "3" && drop(w[3]) {
+                    w[3] = "0";
+                }
+                w.join(" ")
+            })
+            .collect();
+        body.join("\n")
+    };
+    let m = parse_msh(unphysical(&|p| p != "1").as_bytes(), "s.msh", 1.0).unwrap();
+    assert_eq!(patch_sizes(&m), [("defaultFaces", 40)]);
+    let m0 = read_msh(&ext("tunnel_hex_22.msh"), 1.0).unwrap();
+    let m = parse_msh(unphysical(&|p| p == "1").as_bytes(), "s.msh", 1.0).unwrap();
+    same_mesh(&m, &m0);
+}
+
+fn gmsh_to_foam_available() -> Result<(), String> {
+    match std::process::Command::new("gmshToFoam")
+        .arg("-help")
+        .env("WM_PROJECT_DIR", wm_project_dir())
+        .output()
+    {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(format!(
+            "`gmshToFoam -help` failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        )),
+        Err(e) => Err(format!(
+            "`gmshToFoam` not found ({e}); install with `apt-get install -y openfoam`"
+        )),
+    }
+}
+
+/// OpenFOAM's own conversion of the extruded Gmsh meshes: `gmshToFoam` (v1912 reads msh 2.2),
+/// the front/back patches set to `empty` as a user does, then our polyMesh reader: the same
+/// cells, centres, volumes, patch names and sizes (and face centres) as our Gmsh reader gives.
+/// Skipped, with the reason printed, when OpenFOAM is not installed (set
+/// `SEEPDEM_REQUIRE_OPENFOAM=1` to make that a failure).
+#[test]
+fn extruded_gmsh_against_gmsh_to_foam() {
+    if let Err(why) = gmsh_to_foam_available() {
+        if std::env::var("SEEPDEM_REQUIRE_OPENFOAM").is_ok_and(|v| v == "1") {
+            panic!("OpenFOAM is required: {why}");
+        }
+        println!("SKIPPED extruded_gmsh_against_gmsh_to_foam: {why}");
+        return;
+    }
+    for (file, empties) in [
+        ("tunnel_prism_22.msh", &["front", "back"][..]),
+        ("tunnel_hex_22.msh", &["frontAndBack"][..]),
+    ] {
+        let ours = read_msh(&ext(file), 1.0).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let case = dir.path();
+        std::fs::create_dir_all(case.join("system")).unwrap();
+        std::fs::write(
+            case.join("system/controlDict"),
+            "FoamFile { version 2.0; format ascii; class dictionary; object controlDict; }\n\
+             application laplacianFoam; startFrom startTime; startTime 0; stopAt endTime; endTime 1;\n\
+             deltaT 1; writeControl timeStep; writeInterval 1; writeFormat ascii; writePrecision 17;\n",
+        )
+        .unwrap();
+        let out = std::process::Command::new("gmshToFoam")
+            .arg("-case")
+            .arg(case)
+            .arg(ext(file))
+            .env("WM_PROJECT_DIR", wm_project_dir())
+            .env("USER", std::env::var("USER").unwrap_or_else(|_| "seepdem".into()))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "gmshToFoam failed:\n{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        // gmshToFoam makes every physical surface a `patch`: front and back become `empty`
+        let bpath = case.join("constant/polyMesh/boundary");
+        let mut boundary = std::fs::read_to_string(&bpath).unwrap();
+        for name in empties {
+            let at = boundary.find(&format!("\n    {name}\n")).expect(name);
+            let t = at + boundary[at..].find("patch;").unwrap();
+            boundary.replace_range(t..t + 6, "empty;");
+        }
+        std::fs::write(&bpath, boundary).unwrap();
+        let pm = PolyMesh::read_case(case).unwrap();
+        let theirs = pm.to_mesh_2d().unwrap();
+        assert_eq!(theirs.n_cells(), ours.n_cells(), "{file}");
+        assert!((theirs.thickness - ours.thickness).abs() < 1e-15, "{file}");
+        // gmshToFoam keeps the cell order of the file
+        let mut max_dc: f64 = 0.0;
+        let mut max_dv: f64 = 0.0;
+        for c in 0..ours.n_cells() {
+            max_dc = max_dc.max((theirs.cell_centres[c] - ours.cell_centres[c]).norm());
+            max_dv = max_dv.max((theirs.cell_volumes[c] - ours.cell_volumes[c]).abs() / ours.cell_volumes[c]);
+        }
+        println!("{file}: max |ΔC| = {max_dc:.2e} m, max |ΔV|/V = {max_dv:.2e}");
+        assert!(max_dc < 1e-12 * 2.0 && max_dv < 1e-12, "{file}");
+        let mut a = patch_sizes(&ours);
+        let mut b = patch_sizes(&theirs);
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "{file}");
+        for p in &ours.patches {
+            let q = &theirs.patches[theirs.patch_index(&p.name).unwrap()];
+            let centres = |m: &Mesh, p: &coupling::mesh::Patch| {
+                let mut c: Vec<[f64; 2]> = p.faces().map(|f| [m.faces[f].centre.x, m.faces[f].centre.y]).collect();
+                c.sort_by(|x, y| x.partial_cmp(y).unwrap());
+                c
+            };
+            for (x, y) in centres(&ours, p).iter().zip(&centres(&theirs, q)) {
+                assert!(
+                    close(Vec2::new(x[0], x[1]), Vec2::new(y[0], y[1]), 2e-12),
+                    "{file} {}",
+                    p.name
+                );
+            }
+        }
+    }
+}
+
+/// A hand-written mixed extrusion: a hexahedron numbered clockwise from above and a prism
+/// numbered from its upper face, z from 0 to 0.5, one physical side surface.
+#[test]
+fn gmsh_mixed_prism_and_hexahedron() {
+    let text = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n\
+                $PhysicalNames\n2\n2 7 \"slope\"\n3 8 \"v\"\n$EndPhysicalNames\n\
+                $Nodes\n10\n\
+                1 0 0 0\n2 1 0 0\n3 1 1 0\n4 0 1 0\n5 2 0 0\n\
+                11 0 0 0.5\n12 1 0 0.5\n13 1 1 0.5\n14 0 1 0.5\n15 2 0 0.5\n$EndNodes\n\
+                $Elements\n3\n\
+                1 5 2 8 1 1 4 3 2 11 14 13 12\n\
+                2 6 2 8 1 12 15 13 2 5 3\n\
+                3 3 2 7 2 5 3 13 15\n$EndElements\n";
+    let m = parse_msh(text.as_bytes(), "mixed.msh", 1.0).unwrap();
+    assert_eq!(m.thickness, 0.5);
+    assert_eq!(m.n_cells(), 2);
+    assert_eq!(m.cell_vertices[0].len(), 4);
+    assert_eq!(m.cell_vertices[1].len(), 3);
+    assert_eq!(m.cell_volumes, vec![0.5, 0.25]);
+    assert!(close(m.cell_centres[0], Vec2::new(0.5, 0.5), 1e-15));
+    assert!(close(m.cell_centres[1], Vec2::new(4.0 / 3.0, 1.0 / 3.0), 1e-15));
+    assert_eq!(patch_sizes(&m), [("slope", 1), ("defaultFaces", 4)]);
+    let slope = &m.faces[m.patches[0].start];
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    assert!(close(slope.normal, Vec2::new(s, s), 1e-15));
+    assert!((slope.area - 0.5 * 2f64.sqrt()).abs() < 1e-15);
+    check_orientation(&m);
+}
