@@ -870,6 +870,10 @@ fn msh_sources() -> Vec<Vec<u8>> {
         "square_hole_41.msh",
         "square_hole_41_binary.msh",
         "gmsh_4.8.4/holeq_41_bin.msh",
+        "gmsh_4.8.4_extruded/tunnel_prism_22.msh",
+        "gmsh_4.8.4_extruded/tunnel_hex_41.msh",
+        "gmsh_4.8.4_extruded/tunnel_hex_41_bin.msh",
+        "gmsh_4.8.4_extruded/tunnel_prism_41_bin.msh",
     ]
     .iter()
     .map(|f| std::fs::read(data(f)).unwrap())
@@ -918,9 +922,31 @@ proptest! {
     }
 
     #[test]
-    fn fuzz_gmsh(src in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
+    fn fuzz_gmsh(src in 0usize..9, ops in prop::collection::vec(op(), 1..6)) {
         let b = mutate(&msh_sources()[src], &ops);
         let _ = parse_msh(&b, "fuzz", 1.0);
+    }
+
+    /// Extruded meshes with words swapped for other words of the same file (node tags, element
+    /// types, coordinates, z levels): well-formed files that reach the extrusion checks.
+    #[test]
+    fn fuzz_gmsh_extruded_words(
+        src in 0usize..3,
+        edits in prop::collection::vec((any::<usize>(), any::<usize>(), any::<usize>()), 1..6),
+    ) {
+        let f = ["tunnel_prism_22.msh", "tunnel_hex_22.msh", "tunnel_hex_41.msh"][src];
+        let text = std::fs::read_to_string(ext(f)).unwrap();
+        let mut lines: Vec<Vec<&str>> = text.lines().map(|l| l.split_whitespace().collect()).collect();
+        let words: Vec<&str> = text.split_whitespace().collect();
+        for (l, k, w) in edits {
+            let line = &mut lines[l % text.lines().count()];
+            if !line.is_empty() {
+                let k = k % line.len();
+                line[k] = words[w % words.len()];
+            }
+        }
+        let b: Vec<String> = lines.iter().map(|l| l.join(" ")).collect();
+        let _ = parse_msh(b.join("\n").as_bytes(), "fuzz", 1.0);
     }
 }
 
