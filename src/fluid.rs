@@ -30,6 +30,9 @@ pub struct FluidState {
     /// the run (cycles and exchanges): their ratio is the coupling overhead.
     pub exchange_s: f64,
     pub coupled_s: f64,
+    /// `exchange_s` by part (the particle view copy is in `map`).
+    #[serde(default)]
+    pub exchange_parts_s: coupling::coupler::ExchangeSeconds,
     /// Porosity of the last exchange (for ∂ε/∂t after a resume).
     pub prev_porosity: Vec<f64>,
 }
@@ -172,6 +175,7 @@ pub fn maybe_exchange<D: Dim>(
     if !(w.cycle - st.start_cycle).is_multiple_of(spec.n_cycle) {
         return Ok(false);
     }
+    let t0 = std::time::Instant::now();
     let p = &w.particles;
     let pos: Vec<Vec2> = p.pos.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
     let vel: Vec<Vec2> = p.vel.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
@@ -185,7 +189,7 @@ pub fn maybe_exchange<D: Dim>(
     };
     // Δt_CFD = the DEM time of this interval (N_cycle cycles of the possibly varying Δt_DEM) × time_scale
     let dt_cfd = (w.time - st.last_time) * spec.time_scale;
-    let t0 = std::time::Instant::now();
+    let t_view = t0.elapsed().as_secs_f64();
     let (forces, ex) = run
         .coupler
         .exchange(view, dt_cfd)
@@ -194,6 +198,9 @@ pub fn maybe_exchange<D: Dim>(
         *f = D::V::from_slice(&[e.x, e.y]);
     }
     st.exchange_s += t0.elapsed().as_secs_f64();
+    let mut parts = ex.seconds;
+    parts.map += t_view;
+    st.exchange_parts_s += parts;
     st.last_time = w.time;
     st.fluid_time += dt_cfd;
     st.exchanges += 1;

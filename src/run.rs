@@ -112,6 +112,9 @@ pub struct FluidSummary {
     pub max_clamped_cells: usize,
     /// Wall-clock seconds in exchanges and in the coupled cycles, and their ratio (the coupling overhead).
     pub exchange_seconds: f64,
+    /// `exchange_seconds` by part: map (particle view, porosity, damage, K), solve, forces (and monitors, patch
+    /// flows).
+    pub exchange_seconds_by_part: coupling::coupler::ExchangeSeconds,
     pub coupled_seconds: f64,
     pub coupling_overhead: f64,
 }
@@ -689,6 +692,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             columns: crate::fluid::header(f),
             max_clamped_cells: cp.state.fluid.clamped_max,
             exchange_seconds: cp.state.fluid.exchange_s,
+            exchange_seconds_by_part: cp.state.fluid.exchange_parts_s,
             coupled_seconds: cp.state.fluid.coupled_s,
             coupling_overhead: cp.state.fluid.exchange_s / cp.state.fluid.coupled_s.max(1e-300),
         }),

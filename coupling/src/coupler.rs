@@ -25,6 +25,14 @@ pub trait SeepageBackend {
     fn gradient(&self) -> Vec<Vec2>;
     fn darcy_velocity(&self) -> Vec<Vec2>;
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError>;
+    /// The outflow of every patch, in mesh order (backends that can do it in one pass override this).
+    fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
+        self.mesh()
+            .patches
+            .iter()
+            .map(|p| Ok((p.name.clone(), self.patch_outflow(&p.name)?)))
+            .collect()
+    }
 }
 
 /// The embedded finite-volume Darcy solver as a backend.
@@ -64,6 +72,9 @@ impl SeepageBackend for Embedded {
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {
         self.0.patch_outflow(patch)
     }
+    fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
+        Ok(self.0.patch_outflows())
+    }
 }
 
 /// Steady: the seepage is solved to steady state every interval; transient: S_s ∂h/∂t = ∇·(K∇h) over Δt_CFD.
@@ -98,6 +109,25 @@ pub struct Exchange {
     pub outflow: Vec<(String, f64)>,
     /// Sum of the particle forces (N per metre of thickness).
     pub total_force: [f64; 2],
+    /// Wall-clock seconds of this exchange's parts: particles → cells (porosity, damage, K), the seepage solve,
+    /// cells → particles (forces, monitors, patch flows).
+    pub seconds: ExchangeSeconds,
+}
+
+/// Where an exchange's time went (wall-clock seconds).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ExchangeSeconds {
+    pub map: f64,
+    pub solve: f64,
+    pub forces: f64,
+}
+
+impl std::ops::AddAssign for ExchangeSeconds {
+    fn add_assign(&mut self, o: ExchangeSeconds) {
+        self.map += o.map;
+        self.solve += o.solve;
+        self.forces += o.forces;
+    }
 }
 
 pub struct Coupler {
@@ -107,7 +137,6 @@ pub struct Coupler {
     pub fields: CellFields,
     pub conductivity: Vec<f64>,
     pub monitors: Vec<Vec2>,
-    patches: Vec<String>,
     circle_areas: Option<Vec<f64>>,
     /// Porosity of the previous exchange (for ∂ε/∂t).
     pub prev_porosity: Vec<f64>,
@@ -116,7 +145,6 @@ pub struct Coupler {
 impl Coupler {
     pub fn new(backend: Box<dyn SeepageBackend + Send>, settings: Settings, monitors: Vec<Vec2>) -> Self {
         let locator = Locator::new(backend.mesh());
-        let patches = backend.mesh().patches.iter().map(|p| p.name.clone()).collect();
         let circle_areas = match settings.void_fraction {
             VoidFraction::Circle { radius } => {
                 Some(crate::exchange::circle_domain_areas(backend.mesh(), &locator, radius))
@@ -132,7 +160,6 @@ impl Coupler {
             fields: CellFields::default(),
             conductivity: vec![],
             monitors,
-            patches,
         }
     }
 
@@ -163,6 +190,7 @@ impl Coupler {
 
     /// One coupling interval: fields, permeability, seepage over `dt_cfd` (fluid seconds), forces.
     pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
+        let t0 = std::time::Instant::now();
         let mesh = self.backend.mesh();
         self.fields = map_particles(
             mesh,
@@ -196,10 +224,12 @@ impl Coupler {
             self.backend.set_source(&q)?;
         }
         self.prev_porosity.clone_from(&self.fields.porosity);
+        let t1 = std::time::Instant::now();
         // at the very start of a transient coupling no fluid time has passed: nothing to advance
         if dt != Some(0.0) {
             self.backend.solve(dt)?;
         }
+        let t2 = std::time::Instant::now();
         let head = self.backend.head();
         let grad = self.backend.gradient();
         let q = self.backend.darcy_velocity();
@@ -219,12 +249,15 @@ impl Coupler {
         let mut report = Exchange {
             clamped,
             monitor_heads: self.monitors.iter().map(|&p| self.head_at(&head, &grad, p)).collect(),
-            outflow: vec![],
+            outflow: self.backend.patch_outflows()?,
             total_force: [total.x, total.y],
+            seconds: ExchangeSeconds::default(),
         };
-        for p in &self.patches {
-            report.outflow.push((p.clone(), self.backend.patch_outflow(p)?));
-        }
+        report.seconds = ExchangeSeconds {
+            map: (t1 - t0).as_secs_f64(),
+            solve: (t2 - t1).as_secs_f64(),
+            forces: t2.elapsed().as_secs_f64(),
+        };
         Ok((forces, report))
     }
 }

@@ -6,6 +6,7 @@
 //! 2D convention: particles are discs of unit thickness (volume πr²·1 m), cells have the mesh thickness.
 
 use crate::mesh::{Mesh, Vec2};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -177,15 +178,57 @@ impl Locator {
         inside
     }
 
-    /// The cell containing `p`, or None outside the mesh.
+    /// The cell containing `p`, or None outside the mesh. The bins are searched in rings of growing
+    /// distance from `p`'s bin and the search stops at the first cell that contains `p`: on a graded mesh the
+    /// reach (the largest cell's circumradius) spans many bins of small cells, and the containing cell is
+    /// almost always in the first ring.
     pub fn locate(&self, p: Vec2) -> Option<usize> {
-        let mut best = None;
-        self.bins.near(p, self.reach, |c| {
-            if best.is_none() && self.inside(c, p) {
-                best = Some(c);
+        let b = &self.bins;
+        let (nx, ny) = (b.nx as i64, b.ny as i64);
+        let ip = ((p.x - b.lo.x) / b.h).floor();
+        let jp = ((p.y - b.lo.y) / b.h).floor();
+        if !(ip.is_finite() && jp.is_finite()) {
+            return None;
+        }
+        let kmax = (self.reach / b.h).ceil() as i64 + 1;
+        let (ip, jp) = (ip as i64, jp as i64);
+        let check = |i: i64, j: i64| -> Option<usize> {
+            if i < 0 || j < 0 || i >= nx || j >= ny {
+                return None;
             }
-        });
-        best
+            let bin = (j * nx + i) as usize;
+            b.items[b.start[bin]..b.start[bin + 1]]
+                .iter()
+                .copied()
+                .find(|&c| self.inside(c, p))
+        };
+        for k in 0..=kmax {
+            // the ring of bins at Chebyshev distance k (only the part that can overlap the grid)
+            if ip + k < 0 || jp + k < 0 || ip - k >= nx || jp - k >= ny {
+                continue;
+            }
+            if k == 0 {
+                if let Some(c) = check(ip, jp) {
+                    return Some(c);
+                }
+                continue;
+            }
+            for i in (ip - k)..=(ip + k) {
+                for j in [jp - k, jp + k] {
+                    if let Some(c) = check(i, j) {
+                        return Some(c);
+                    }
+                }
+            }
+            for j in (jp - k + 1)..(jp + k) {
+                for i in [ip - k, ip + k] {
+                    if let Some(c) = check(i, j) {
+                        return Some(c);
+                    }
+                }
+            }
+        }
+        None
     }
 }
 
@@ -206,13 +249,27 @@ fn divided_parts() -> Vec<(f64, f64)> {
 
 /// The area of each cell's measurement circle that lies inside the seepage domain (a circle near the tunnel or the
 /// outer boundary reaches out of the rock: counting that part as pore space would make the porosity, and hence
-/// K, spuriously high there). Sampled on a polar grid of 32 rings × 64 rays, equal-area rings.
+/// K, spuriously high there). A circle farther than its radius from every boundary face lies in the domain; the
+/// others are sampled on a polar grid of 32 rings × 64 rays, equal-area rings.
 pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f64> {
     let (nr, nt) = (32usize, 64usize);
     let full = PI * radius * radius;
+    let boundary: Vec<(Vec2, Vec2)> = mesh.faces[mesh.n_internal_faces..]
+        .iter()
+        .map(|f| (mesh.points[f.vertices[0]], mesh.points[f.vertices[1]]))
+        .collect();
+    let segment_distance = |p: Vec2, (a, b): (Vec2, Vec2)| {
+        let ab = b - a;
+        let t = ((p - a).dot(&ab) / ab.norm_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+        (p - (a + ab * t)).norm()
+    };
     (0..mesh.n_cells())
+        .into_par_iter()
         .map(|c| {
             let centre = mesh.cell_centres[c];
+            if boundary.iter().all(|&s| segment_distance(centre, s) >= radius) {
+                return full;
+            }
             let mut inside = 0usize;
             for i in 0..nr {
                 let r = radius * ((i as f64 + 0.5) / nr as f64).sqrt();
@@ -248,20 +305,32 @@ pub fn map_particles(
         VoidFraction::Circle { radius } => {
             let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
             let bins = Bins::new(p.pos, (2.0 * rmax).max(*radius));
-            for c in 0..nc {
-                let centre = mesh.cell_centres[c];
-                bins.near(centre, radius + rmax, |k| {
-                    let d = (p.pos[k] - centre).norm();
-                    let a = circle_intersection(*radius, p.radius[k], d);
-                    if a > 0.0 {
-                        solid[c] += a;
-                        us[c] += p.vel[k] * a;
-                    }
-                    if d <= *radius {
-                        b0[c] += p.bonds0[k] as f64;
-                        b1[c] += p.bonds[k] as f64;
-                    }
-                });
+            // one task per cell, each summing its particles in bin order: the same sums for any thread count
+            let per_cell: Vec<(f64, Vec2, f64, f64)> = (0..nc)
+                .into_par_iter()
+                .map(|c| {
+                    let centre = mesh.cell_centres[c];
+                    let (mut s, mut u, mut n0, mut n1) = (0.0, Vec2::zeros(), 0.0, 0.0);
+                    bins.near(centre, radius + rmax, |k| {
+                        let d = (p.pos[k] - centre).norm();
+                        let a = circle_intersection(*radius, p.radius[k], d);
+                        if a > 0.0 {
+                            s += a;
+                            u += p.vel[k] * a;
+                        }
+                        if d <= *radius {
+                            n0 += p.bonds0[k] as f64;
+                            n1 += p.bonds[k] as f64;
+                        }
+                    });
+                    (s, u, n0, n1)
+                })
+                .collect();
+            for (c, (s, u, n0, n1)) in per_cell.into_iter().enumerate() {
+                solid[c] = s;
+                us[c] = u;
+                b0[c] = n0;
+                b1[c] = n1;
             }
             denom = match circle_areas {
                 Some(a) => a.to_vec(),
@@ -423,6 +492,7 @@ pub fn particle_forces(
     fin: ForceInputs<'_>,
 ) -> Vec<Vec2> {
     (0..p.pos.len())
+        .into_par_iter()
         .map(|k| {
             let Some(c) = locator.locate(p.pos[k]) else {
                 return Vec2::zeros();
