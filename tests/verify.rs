@@ -59,3 +59,15 @@ fn mapping() {
 fn subcycling() {
     check("subcycling");
 }
+#[test]
+fn openfoam_thiem() {
+    check("openfoam-thiem");
+}
+#[test]
+fn openfoam_transient() {
+    check("openfoam-transient");
+}
+#[test]
+fn openfoam_damage() {
+    check("openfoam-damage");
+}

@@ -23,6 +23,7 @@ pub mod openfoam;
 pub mod permeability;
 pub mod special;
 pub mod verify;
+pub mod verify_openfoam;
 
 pub use darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme, SolveReport};
 pub use mesh::{Face, Mesh, Patch, RingPlacement, Vec2};

@@ -132,6 +132,9 @@ pub const NAMES: &[&str] = &[
     "diffusion",
     "mapping",
     "subcycling",
+    "openfoam-thiem",
+    "openfoam-transient",
+    "openfoam-damage",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -149,6 +152,9 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "diffusion" => seepage::diffusion()?,
         "mapping" => seepage::mapping()?,
         "subcycling" => seepage::subcycling()?,
+        "openfoam-thiem" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Thiem)?,
+        "openfoam-transient" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Transient)?,
+        "openfoam-damage" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Damage)?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -236,3 +236,38 @@ pub fn subcycling() -> anyhow::Result<Report> {
         ],
     ))
 }
+
+/// `openfoam-thiem`, `-transient`, `-damage`: the embedded solver (laplacianFoam's schemes) against Debian's
+/// OpenFOAM (stock laplacianFoam per solve, the `restart` backend) on the same 9,600-cell mesh and problem.
+pub fn openfoam(problem: coupling::verify_openfoam::FoamProblem) -> anyhow::Result<Report> {
+    let c = coupling::verify_openfoam::compare_restart(problem).map_err(|e| {
+        anyhow::anyhow!("OpenFOAM comparison: {e} (OpenFOAM v1912 is needed: apt-get install openfoam)")
+    })?;
+    let mut checks = vec![
+        Check::bound(
+            format!(
+                "max |h_embedded − h_OpenFOAM|/(He − H0) over {} cells × {} step(s), K range {:.1e}",
+                c.cells, c.steps, c.k_range
+            ),
+            c.max_head_difference,
+            1e-6,
+        ),
+        Check::relative(
+            format!(
+                "tunnel inflow, OpenFOAM {:.6e} vs embedded {:.6e} m³/s per m",
+                c.inflow_openfoam, c.inflow_embedded
+            ),
+            c.inflow_openfoam,
+            c.inflow_embedded,
+            1e-6,
+        ),
+    ];
+    if let (Some(e), Some(f)) = (c.thiem_error_embedded, c.thiem_error_openfoam) {
+        checks.push(Check::bound(
+            format!("embedded max |H − Ha|/(He − H0) (OpenFOAM: {f:.3e})"),
+            e,
+            1e-3,
+        ));
+    }
+    Ok(Report::new(&c.problem, checks))
+}
