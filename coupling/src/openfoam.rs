@@ -131,6 +131,14 @@ pub enum FoamError {
          which provides stock laplacianFoam v1912 in /usr/bin)"
     )]
     NotInstalled { program: String },
+    #[error(
+        "the persistent solver `seepdemFoam` is not built (looked for {looked}): build it with \
+         `openfoam-case/build.sh` (it needs Debian's OpenFOAM v1912: `apt-get install openfoam`), or give its path \
+         (fluid.foam_solver, or the directory in SEEPDEM_FOAM_BIN)"
+    )]
+    NotBuilt { looked: String },
+    #[error("{file}: {message}")]
+    Reply { file: String, message: String },
     #[error("cannot start `{program}`: {source}")]
     Launch {
         program: String,
@@ -179,7 +187,7 @@ impl From<FoamError> for CouplingError {
     }
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FoamError + '_ {
+pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FoamError + '_ {
     move |source| FoamError::Io {
         path: path.display().to_string(),
         source,
@@ -228,8 +236,7 @@ static CASE_COUNTER: AtomicUsize = AtomicUsize::new(0);
 /// The `restart` backend: stock laplacianFoam started for every solve (module docs).
 pub struct FoamRestart {
     opts: FoamOptions,
-    case: PathBuf,
-    owns_case: bool,
+    case: CaseDir,
     /// Same mesh and boundary conditions; computes gradients and fluxes from the head read back.
     shadow: DarcySolver,
     k: Vec<f64>,
@@ -254,25 +261,10 @@ impl FoamRestart {
         }
         let n = mesh.n_cells();
         let shadow = DarcySolver::new(mesh, bcs, opts.darcy_options())?;
-        let (case, owns_case) = match &opts.case_dir {
-            Some(d) => (d.clone(), false),
-            None => {
-                let nanos = std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map(|d| d.subsec_nanos())
-                    .unwrap_or(0);
-                let name = format!(
-                    "seepdem-foam-{}-{}-{nanos}",
-                    std::process::id(),
-                    CASE_COUNTER.fetch_add(1, Ordering::Relaxed)
-                );
-                (std::env::temp_dir().join(name), true)
-            }
-        };
+        let case = CaseDir::new(opts.case_dir.as_deref(), opts.keep_case, "seepdem-foam");
         let mut me = FoamRestart {
             opts,
             case,
-            owns_case,
             shadow,
             k: vec![1.0; n],
             ss: vec![1.0; n],
@@ -287,52 +279,17 @@ impl FoamRestart {
     }
 
     fn write_case(&mut self) -> Result<(), FoamError> {
-        let c = &self.case;
-        std::fs::create_dir_all(c.join("system")).map_err(io_err(c))?;
-        // a reused directory: drop old time directories so that `latestTime` is ours
-        for (name, _) in time_dirs(c)? {
-            let p = c.join(&name);
-            std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
-        }
-        let poly = c.join("constant").join("polyMesh");
-        PolyMesh::extrude(self.shadow.mesh(), 0.0, EMPTY_PATCH)
-            .write(&poly, self.opts.format)
-            .map_err(io_err(&poly))?;
-        let zero = c.join("0");
-        std::fs::create_dir_all(&zero).map_err(io_err(&zero))?;
-        self.write_dict("fvSolution", &self.fv_solution())?;
+        write_mesh_case(&self.case.path, self.shadow.mesh(), self.opts.format)?;
+        write_system_dict(&self.case.path, "fvSolution", &fv_solution("T", &self.opts))?;
         Ok(())
     }
 
     fn write_dict(&self, name: &str, body: &str) -> Result<(), FoamError> {
-        let p = self.case.join("system").join(name);
-        let text = format!(
-            "FoamFile\n{{\n    version     2.0;\n    format      ascii;\n    class       dictionary;\n    \
-             location    \"system\";\n    object      {name};\n}}\n// written by seepdem (coupling::openfoam)\n\n{body}"
-        );
-        std::fs::write(&p, text).map_err(io_err(&p))
-    }
-
-    fn fv_solution(&self) -> String {
-        format!(
-            "solvers\n{{\n    T\n    {{\n        solver          PCG;\n        preconditioner  DIC;\n        \
-             tolerance       {:e};\n        relTol          0;\n        maxIter         {};\n    }}\n}}\n\n\
-             SIMPLE\n{{\n    nNonOrthogonalCorrectors {};\n}}\n",
-            self.opts.tolerance, self.opts.max_iter, self.opts.n_non_orth_correctors
-        )
+        write_system_dict(&self.case.path, name, body)
     }
 
     fn fv_schemes(&self, steady: bool) -> String {
-        let lap = match self.opts.face_conductivity {
-            FaceConductivity::Linear => "linear",
-            FaceConductivity::Harmonic => "harmonic",
-        };
-        format!(
-            "ddtSchemes\n{{\n    default         {};\n}}\n\ngradSchemes\n{{\n    default         Gauss linear;\n}}\n\n\
-             divSchemes\n{{\n    default         none;\n}}\n\nlaplacianSchemes\n{{\n    default         Gauss {lap} corrected;\n}}\n\n\
-             interpolationSchemes\n{{\n    default         linear;\n}}\n\nsnGradSchemes\n{{\n    default         corrected;\n}}\n",
-            if steady { "steadyState" } else { "Euler" }
-        )
+        fv_schemes(self.opts.face_conductivity, steady)
     }
 
     fn control_dict(&self, end: f64, dt: f64) -> String {
@@ -350,7 +307,7 @@ impl FoamRestart {
 
     /// The case directory.
     pub fn case_dir(&self) -> &Path {
-        &self.case
+        &self.case.path
     }
 
     /// The case's clock (s): the sum of the transient steps plus one per steady solve.
@@ -408,12 +365,8 @@ impl FoamRestart {
 
     fn diffusivity_field(&self) -> VolScalarField {
         let dt: Vec<f64> = self.k.iter().zip(&self.ss).map(|(k, s)| k / s).collect();
-        let mut f = VolScalarField::new("DT", [0.0, 2.0, -1.0, 0.0, 0.0, 0.0, 0.0], Values::NonUniform(dt));
+        let mut f = cell_field(self.shadow.mesh(), "DT", [0.0, 2.0, -1.0, 0.0, 0.0, 0.0, 0.0], dt);
         f.location = Some(self.time_name.clone());
-        for p in &self.shadow.mesh().patches {
-            f.boundary.push((p.name.clone(), PatchField::ZeroGradient));
-        }
-        f.boundary.push((EMPTY_PATCH.into(), PatchField::Empty));
         f
     }
 
@@ -440,7 +393,7 @@ impl FoamRestart {
         let end = self.time + step;
         self.write_dict("controlDict", &self.control_dict(end, step))?;
         self.write_dict("fvSchemes", &self.fv_schemes(dt.is_none()))?;
-        let start_dir = self.case.join(&self.time_name);
+        let start_dir = self.case.path.join(&self.time_name);
         std::fs::create_dir_all(&start_dir).map_err(io_err(&start_dir))?;
         let tp = start_dir.join("T");
         self.head_field().write(&tp, self.opts.format).map_err(io_err(&tp))?;
@@ -449,22 +402,22 @@ impl FoamRestart {
             .write(&dp, self.opts.format)
             .map_err(io_err(&dp))?;
 
-        let log = self.case.join("log.laplacianFoam");
+        let log = self.case.path.join("log.laplacianFoam");
         self.run(&program, &log)?;
 
         // the new latest time directory
-        let newest = time_dirs(&self.case)?
+        let newest = time_dirs(&self.case.path)?
             .into_iter()
             .filter(|(_, t)| *t > self.time)
             .max_by(|a, b| a.1.total_cmp(&b.1));
         let prog = program.display().to_string();
         let (name, t) = newest.ok_or_else(|| FoamError::NoOutput {
             program: prog.clone(),
-            case: self.case.display().to_string(),
+            case: self.case.path.display().to_string(),
             log: log.display().to_string(),
             tail: log_tail(&log, LOG_TAIL_LINES),
         })?;
-        let tpath = self.case.join(&name).join("T");
+        let tpath = self.case.path.join(&name).join("T");
         let n = self.shadow.mesh().n_cells();
         let sizes: Vec<(&str, usize)> = self
             .shadow
@@ -505,20 +458,8 @@ impl FoamRestart {
         let prog = program.display().to_string();
         let out = std::fs::File::create(log).map_err(io_err(log))?;
         let err = out.try_clone().map_err(io_err(log))?;
-        let mut cmd = Command::new(program);
-        cmd.arg("-case")
-            .arg(&self.case)
-            .current_dir(&self.case)
-            .stdin(Stdio::null())
-            .stdout(out)
-            .stderr(err);
-        // reference §1 and pitfall 7: the binaries need WM_PROJECT_DIR, and USER for user dirs
-        if std::env::var_os("WM_PROJECT_DIR").is_none() {
-            cmd.env("WM_PROJECT_DIR", "/usr/share/openfoam");
-        }
-        if std::env::var_os("USER").is_none() {
-            cmd.env("USER", "seepdem");
-        }
+        let mut cmd = foam_command(program, &self.case.path);
+        cmd.stdout(out).stderr(err);
         let t0 = Instant::now();
         let mut child = cmd.spawn().map_err(|source| {
             if source.kind() == std::io::ErrorKind::NotFound {
@@ -564,6 +505,129 @@ impl FoamRestart {
     }
 }
 
+// ------------------------------------------------------------------------------------------------
+// pieces shared with the persistent backend (`foam_persistent`)
+// ------------------------------------------------------------------------------------------------
+
+/// A case directory: a given path (kept), or a fresh one under the temporary directory that is
+/// removed on drop unless `keep`.
+pub(crate) struct CaseDir {
+    pub(crate) path: PathBuf,
+    remove: bool,
+}
+
+impl CaseDir {
+    pub(crate) fn new(given: Option<&Path>, keep: bool, prefix: &str) -> CaseDir {
+        match given {
+            Some(d) => CaseDir {
+                path: d.to_path_buf(),
+                remove: false,
+            },
+            None => {
+                let nanos = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map(|d| d.subsec_nanos())
+                    .unwrap_or(0);
+                let name = format!(
+                    "{prefix}-{}-{}-{nanos}",
+                    std::process::id(),
+                    CASE_COUNTER.fetch_add(1, Ordering::Relaxed)
+                );
+                CaseDir {
+                    path: std::env::temp_dir().join(name),
+                    remove: !keep,
+                }
+            }
+        }
+    }
+}
+
+impl Drop for CaseDir {
+    fn drop(&mut self) {
+        if self.remove {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// Creates `case/system`, removes old time directories (so that `latestTime` is ours), writes
+/// `constant/polyMesh` (the mesh extruded to one layer, [`EMPTY_PATCH`] front and back) and `0/`.
+pub(crate) fn write_mesh_case(c: &Path, mesh: &Mesh, format: Format) -> Result<(), FoamError> {
+    std::fs::create_dir_all(c.join("system")).map_err(io_err(c))?;
+    for (name, _) in time_dirs(c)? {
+        let p = c.join(&name);
+        std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
+    }
+    let poly = c.join("constant").join("polyMesh");
+    PolyMesh::extrude(mesh, 0.0, EMPTY_PATCH)
+        .write(&poly, format)
+        .map_err(io_err(&poly))?;
+    let zero = c.join("0");
+    std::fs::create_dir_all(&zero).map_err(io_err(&zero))?;
+    Ok(())
+}
+
+/// Writes `case/system/<name>` with a FoamFile header.
+pub(crate) fn write_system_dict(case: &Path, name: &str, body: &str) -> Result<(), FoamError> {
+    let p = case.join("system").join(name);
+    let text = format!(
+        "FoamFile\n{{\n    version     2.0;\n    format      ascii;\n    class       dictionary;\n    \
+         location    \"system\";\n    object      {name};\n}}\n// written by seepdem (coupling::openfoam)\n\n{body}"
+    );
+    std::fs::write(&p, text).map_err(io_err(&p))
+}
+
+/// `system/fvSolution`: PCG/DIC for `field` to the absolute tolerance (`relTol 0`), and the
+/// non-orthogonal correctors.
+pub(crate) fn fv_solution(field: &str, opts: &FoamOptions) -> String {
+    format!(
+        "solvers\n{{\n    {field}\n    {{\n        solver          PCG;\n        preconditioner  DIC;\n        \
+         tolerance       {:e};\n        relTol          0;\n        maxIter         {};\n    }}\n}}\n\n\
+         SIMPLE\n{{\n    nNonOrthogonalCorrectors {};\n}}\n",
+        opts.tolerance, opts.max_iter, opts.n_non_orth_correctors
+    )
+}
+
+/// `system/fvSchemes`: `Gauss linear|harmonic corrected`, `Gauss linear` gradients, `Euler` or
+/// `steadyState` in time.
+pub(crate) fn fv_schemes(face_conductivity: FaceConductivity, steady: bool) -> String {
+    let lap = match face_conductivity {
+        FaceConductivity::Linear => "linear",
+        FaceConductivity::Harmonic => "harmonic",
+    };
+    format!(
+        "ddtSchemes\n{{\n    default         {};\n}}\n\ngradSchemes\n{{\n    default         Gauss linear;\n}}\n\n\
+         divSchemes\n{{\n    default         none;\n}}\n\nlaplacianSchemes\n{{\n    default         Gauss {lap} corrected;\n}}\n\n\
+         interpolationSchemes\n{{\n    default         linear;\n}}\n\nsnGradSchemes\n{{\n    default         corrected;\n}}\n",
+        if steady { "steadyState" } else { "Euler" }
+    )
+}
+
+/// An OpenFOAM application run on `case`: `-case <case>`, in that directory, stdin closed,
+/// with `WM_PROJECT_DIR` and `USER` set when missing (reference §1 and pitfall 7).
+pub(crate) fn foam_command(program: &Path, case: &Path) -> Command {
+    let mut cmd = Command::new(program);
+    cmd.arg("-case").arg(case).current_dir(case).stdin(Stdio::null());
+    if std::env::var_os("WM_PROJECT_DIR").is_none() {
+        cmd.env("WM_PROJECT_DIR", "/usr/share/openfoam");
+    }
+    if std::env::var_os("USER").is_none() {
+        cmd.env("USER", "seepdem");
+    }
+    cmd
+}
+
+/// A cell field with `zeroGradient` on the mesh's patches (the boundary value is the owner
+/// cell's, as the embedded solver uses) and `empty` on [`EMPTY_PATCH`].
+pub(crate) fn cell_field(mesh: &Mesh, name: &str, dimensions: [f64; 7], values: Vec<f64>) -> VolScalarField {
+    let mut f = VolScalarField::new(name, dimensions, Values::NonUniform(values));
+    for p in &mesh.patches {
+        f.boundary.push((p.name.clone(), PatchField::ZeroGradient));
+    }
+    f.boundary.push((EMPTY_PATCH.into(), PatchField::Empty));
+    f
+}
+
 /// The numeric (time) subdirectories of a case, with their values.
 fn time_dirs(case: &Path) -> Result<Vec<(String, f64)>, FoamError> {
     let mut out = Vec::new();
@@ -581,14 +645,6 @@ fn time_dirs(case: &Path) -> Result<Vec<(String, f64)>, FoamError> {
         }
     }
     Ok(out)
-}
-
-impl Drop for FoamRestart {
-    fn drop(&mut self) {
-        if self.owns_case && !self.opts.keep_case {
-            let _ = std::fs::remove_dir_all(&self.case);
-        }
-    }
 }
 
 impl SeepageBackend for FoamRestart {
