@@ -17,6 +17,8 @@ pub mod coupler;
 pub mod darcy;
 pub mod exchange;
 pub mod foam;
+#[cfg(unix)]
+pub mod foam_persistent;
 pub mod gmsh;
 pub mod mesh;
 pub mod openfoam;

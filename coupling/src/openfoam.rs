@@ -82,7 +82,9 @@ pub struct FoamOptions {
     pub face_conductivity: FaceConductivity,
     /// `nNonOrthogonalCorrectors`.
     pub n_non_orth_correctors: usize,
-    /// Absolute tolerance of PCG (`relTol 0`).
+    /// The linear solver of `system/fvSolution`.
+    pub linear_solver: LinearSolver,
+    /// Absolute tolerance of the linear solver (`relTol 0`).
     pub tolerance: f64,
     /// `maxIter` of PCG.
     pub max_iter: usize,
@@ -101,6 +103,7 @@ impl Default for FoamOptions {
             format: Format::Binary,
             face_conductivity: FaceConductivity::Linear,
             n_non_orth_correctors: 3,
+            linear_solver: LinearSolver::Pcg,
             tolerance: 1e-13,
             max_iter: 10_000,
             keep_history: false,
@@ -121,6 +124,16 @@ impl FoamOptions {
             correct_boundary: false,
         }
     }
+}
+
+/// OpenFOAM's linear solver for the head.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// `PCG` with `DIC` (laplacianFoam tutorials' choice).
+    Pcg,
+    /// `GAMG` with the `DIC` smoother and cached agglomeration: a kept-running solver builds the
+    /// coarse levels once, a restarted one at every launch.
+    Gamg,
 }
 
 /// What can go wrong with an OpenFOAM run.
@@ -577,11 +590,18 @@ pub(crate) fn write_system_dict(case: &Path, name: &str, body: &str) -> Result<(
     std::fs::write(&p, text).map_err(io_err(&p))
 }
 
-/// `system/fvSolution`: PCG/DIC for `field` to the absolute tolerance (`relTol 0`), and the
-/// non-orthogonal correctors.
+/// `system/fvSolution`: PCG/DIC or GAMG for `field` to the absolute tolerance (`relTol 0`), and
+/// the non-orthogonal correctors.
 pub(crate) fn fv_solution(field: &str, opts: &FoamOptions) -> String {
+    let solver = match opts.linear_solver {
+        LinearSolver::Pcg => "solver          PCG;\n        preconditioner  DIC;".to_string(),
+        LinearSolver::Gamg => "solver          GAMG;\n        smoother        DIC;\n        \
+                               cacheAgglomeration true;\n        nCellsInCoarsestLevel 10;\n        \
+                               agglomerator    faceAreaPair;\n        mergeLevels     1;"
+            .to_string(),
+    };
     format!(
-        "solvers\n{{\n    {field}\n    {{\n        solver          PCG;\n        preconditioner  DIC;\n        \
+        "solvers\n{{\n    {field}\n    {{\n        {solver}\n        \
          tolerance       {:e};\n        relTol          0;\n        maxIter         {};\n    }}\n}}\n\n\
          SIMPLE\n{{\n    nNonOrthogonalCorrectors {};\n}}\n",
         opts.tolerance, opts.max_iter, opts.n_non_orth_correctors

@@ -46,6 +46,7 @@ Description
 #include "protocol.H"
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <poll.h>
 #include <sys/inotify.h>
@@ -270,6 +271,7 @@ int main(int argc, char *argv[])
 
     while (true)
     {
+        const auto tWait = std::chrono::steady_clock::now();
         Request req;
         req.bcKind.setSize(nPatches);
         req.bcValue.setSize(nPatches);
@@ -387,6 +389,8 @@ int main(int argc, char *argv[])
             break;
         }
 
+        const auto tRead = std::chrono::steady_clock::now();
+
         // ---- 2. fields and boundary conditions -----------------------------------
         K.correctBoundaryConditions();
         Ss.correctBoundaryConditions();
@@ -442,6 +446,8 @@ int main(int argc, char *argv[])
             nSolves++;
         }
 
+        const auto tSolved = std::chrono::steady_clock::now();
+
         // ---- 4. outputs ----------------------------------------------------------
         volVectorField gradh(IOobject("gradh", "reply", mesh), fvc::grad(h));
         volVectorField U(IOobject("U", "reply", mesh), -K*gradh);
@@ -456,9 +462,16 @@ int main(int argc, char *argv[])
             );
         }
         lastStep = req.step;
+        const auto tOut = std::chrono::steady_clock::now();
+        auto ms = [](std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b)
+        {
+            return 1e-3*std::chrono::duration_cast<std::chrono::microseconds>(b - a).count();
+        };
         Info<< "Step " << label(req.step) << (transient ? " transient dt = " : " steady") << (transient ? req.dt : 0)
             << ", time " << runTime.timeName() << ", " << nSolves << " linear solves, h min/max "
-            << gMin(h.primitiveField()) << " / " << gMax(h.primitiveField()) << endl;
+            << gMin(h.primitiveField()) << " / " << gMax(h.primitiveField()) << "; wall ms: wait+read "
+            << ms(tWait, tRead) << ", solve " << ms(tRead, tSolved) << ", grad/U/outflow " << ms(tSolved, tOut);
+        if (mode == "socket") Info<< endl;
 
         if (mode == "socket")
         {
@@ -491,6 +504,7 @@ int main(int argc, char *argv[])
             {
                 os << "outflow " << mesh.boundary()[patchIds[i]].name() << " " << outflow[i] << ";\n";
             }
+            Info<< ", write " << ms(tOut, std::chrono::steady_clock::now()) << endl;
             writeAtomic(replyDir/"done", os.str());
         }
     }
