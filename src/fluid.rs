@@ -119,12 +119,36 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
         porosity_source: spec.porosity_source,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
+    let timeout = std::time::Duration::from_secs_f64(spec.foam_timeout);
     let mut coupler = match spec.backend.as_str() {
+        mode @ ("files" | "socket") => {
+            // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
+            use coupling::coupler::SeepageBackend;
+            use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
+            let n = mesh.n_cells();
+            let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+            let mut opts = PersistentOptions::new(if mode == "files" {
+                ExchangeMode::Files
+            } else {
+                ExchangeMode::Socket
+            });
+            opts.program.clone_from(&spec.foam_solver);
+            opts.foam.timeout = timeout;
+            let mut foam = FoamPersistent::new(mesh, &b, opts)
+                .map_err(|e| anyhow::anyhow!("OpenFOAM {mode} backend (seepdemFoam): {e}"))?;
+            foam.set_storage(&vec![spec.storage; n])?;
+            foam.set_head(&vec![spec.initial_head; n])?;
+            Coupler::new(Box::new(foam), settings, monitors)
+        }
         "restart" => {
             // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
             let n = mesh.n_cells();
             let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, Default::default())
+            let opts = coupling::openfoam::FoamOptions {
+                timeout,
+                ..Default::default()
+            };
+            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, opts)
                 .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
             foam.set_storage(&vec![spec.storage; n])?;
             use coupling::coupler::SeepageBackend;

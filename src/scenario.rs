@@ -102,7 +102,9 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.radius_expansion", "true or false"),
     ("stage.excavate.center", "m, [x, y]"),
     ("stage.excavate.radius", "m"),
-    ("fluid.backend", "\"embedded\" or \"restart\""),
+    ("fluid.backend", "\"embedded\", \"restart\", \"files\" or \"socket\""),
+    ("fluid.foam_solver", "a path to the seepdemFoam binary"),
+    ("fluid.foam_timeout", "s of wall clock per coupling interval"),
     ("fluid.schemes", "\"accurate\" or \"openfoam\""),
     ("fluid.start_stage", "a stage name"),
     ("fluid.mesh.kind", "\"square-tunnel\""),
@@ -197,9 +199,18 @@ pub struct Scenario {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FluidSpec {
-    /// The seepage backend: "embedded" (the project's own finite-volume solver).
+    /// The seepage backend: "embedded" (the project's own finite-volume solver), "restart" (stock
+    /// laplacianFoam per interval), "files" or "socket" (the persistent seepdemFoam, driven by files or a
+    /// Unix domain socket).
     #[serde(default = "default_backend")]
     pub backend: String,
+    /// The seepdemFoam binary of the persistent backends (default: `$SEEPDEM_FOAM_BIN/seepdemFoam`, then
+    /// `openfoam-case/bin/seepdemFoam` of the source tree, then `seepdemFoam` on PATH).
+    #[serde(default)]
+    pub foam_solver: Option<std::path::PathBuf>,
+    /// Wall-clock limit of one OpenFOAM solve (one coupling interval), s.
+    #[serde(default = "default_foam_timeout")]
+    pub foam_timeout: f64,
     /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
     /// correction; second order on the study's skewed square mesh) or "openfoam" (laplacianFoam's
     /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends).
@@ -249,6 +260,9 @@ pub struct FluidSpec {
 }
 fn default_backend() -> String {
     "embedded".into()
+}
+fn default_foam_timeout() -> f64 {
+    600.0
 }
 fn default_schemes() -> String {
     "accurate".into()
@@ -795,15 +809,17 @@ impl Scenario {
             if n != 2 {
                 return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
             }
-            if f.backend != "embedded" && f.backend != "restart" {
+            if !["embedded", "restart", "files", "socket"].contains(&f.backend.as_str()) {
                 return e(
                     "fluid.backend",
                     format!(
-                        "got \"{}\" (\"embedded\", or \"restart\": OpenFOAM's laplacianFoam per interval)",
+                        "got \"{}\" (\"embedded\"; \"restart\": OpenFOAM's laplacianFoam per interval; \"files\" or \
+                         \"socket\": the persistent seepdemFoam)",
                         f.backend
                     ),
                 );
             }
+            positive("fluid.foam_timeout", f.foam_timeout)?;
             if f.schemes != "accurate" && f.schemes != "openfoam" {
                 return e("fluid.schemes", format!("got \"{}\"", f.schemes));
             }
