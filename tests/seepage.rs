@@ -134,23 +134,36 @@ fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
     assert!(!dir.path().join("o").exists(), "nothing is written");
 }
 
-/// The same coupled interval sequence on the embedded solver and on OpenFOAM's stock laplacianFoam (restart
-/// mode): the monitor head and the tunnel inflow agree to 1e-8 relative (the two solve the same discrete
-/// equations; the difference is the linear-solver tolerance), and the cracks are the same. Skipped with the reason
-/// printed when OpenFOAM is not installed, unless SEEPDEM_REQUIRE_OPENFOAM=1 (CI sets it).
+/// The same coupled interval sequence on the embedded solver, on OpenFOAM's stock laplacianFoam (restart mode)
+/// and on the persistent seepdemFoam (files and socket modes). All four solve the same discrete equations
+/// (DarcyOptions::openfoam() is laplacianFoam's scheme set); what differs is the linear solver (Cholesky against
+/// PCG to 1e-13) and summation order. Observed (2026-12): the monitor head agrees to 1e-9 relative (the resolution
+/// of the 9-digit summary) and the tunnel inflow, a flux through the drained wall where the heads are small, to
+/// 8e-9 (restart) and 9e-9 (files, socket). Bounds: 1e-8 for the head, 3e-8 for the inflow, about 3× the observed;
+/// a scheme or boundary difference (linear against harmonic K, a boundary correction) moves both by 1e-3 or more.
+/// The crack counts are equal. Fails with the reason when OpenFOAM or the built solver (openfoam-case/build.sh) is
+/// missing, unless SEEPDEM_SKIP_OPENFOAM=1.
 #[test]
-fn restart_backend_matches_the_embedded_solver_in_a_coupled_run() {
+fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
     let have = Command::new("sh")
         .args(["-c", "command -v laplacianFoam"])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
+    let skip = std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1");
     if !have {
-        if std::env::var("SEEPDEM_REQUIRE_OPENFOAM").is_ok_and(|v| v == "1") {
-            panic!("OpenFOAM is required (SEEPDEM_REQUIRE_OPENFOAM=1) but laplacianFoam is not on PATH: apt-get install openfoam");
+        if skip {
+            println!("SKIPPED: laplacianFoam is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
+            return;
         }
-        println!("SKIPPED: laplacianFoam is not on PATH (apt-get install openfoam)");
-        return;
+        panic!("laplacianFoam is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
+    }
+    if let Err(e) = coupling::foam_persistent::default_solver() {
+        if skip {
+            println!("SKIPPED: {e} (SEEPDEM_SKIP_OPENFOAM=1)");
+            return;
+        }
+        panic!("{e} (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
     }
     let dir = tempfile::tempdir().unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
@@ -169,7 +182,8 @@ fn restart_backend_matches_the_embedded_solver_in_a_coupled_run() {
     let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
     let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
     let mut last = vec![];
-    for backend in ["embedded", "restart"] {
+    let backends = ["embedded", "restart", "files", "socket"];
+    for backend in backends {
         let text = format!(
             "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
             spec.join("checkpoint.bin").display(),
@@ -192,13 +206,19 @@ fn restart_backend_matches_the_embedded_solver_in_a_coupled_run() {
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
         last.push(s);
     }
-    let (a, b) = (&last[0], &last[1]);
+    let a = &last[0];
     assert_eq!(a["fluid"]["exchanges"], 6);
-    assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"]);
     let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_str().unwrap().parse::<f64>().unwrap();
-    for (k, what) in [(2, "monitor head"), (3, "tunnel inflow")] {
-        let (x, y) = (cell(a, k), cell(b, k));
-        assert!(((x - y) / x).abs() < 1e-8, "{what}: embedded {x}, restart {y}");
+    for (b, name) in last[1..].iter().zip(&backends[1..]) {
+        assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"], "{name}");
+        for (k, what, tol) in [(2, "monitor head", 1e-8), (3, "tunnel inflow", 3e-8)] {
+            let (x, y) = (cell(a, k), cell(b, k));
+            println!(
+                "{what}: embedded {x:.12e}, {name} {y:.12e} (relative {:.2e})",
+                ((x - y) / x).abs()
+            );
+            assert!(((x - y) / x).abs() < tol, "{what}: embedded {x}, {name} {y}");
+        }
+        assert_eq!(a["cracks_total"], b["cracks_total"], "{name}");
     }
-    assert_eq!(a["cracks_total"], b["cracks_total"]);
 }

@@ -1,6 +1,6 @@
 //! The `restart` backend (stock laplacianFoam per solve) against the embedded solver with
-//! `DarcyOptions::openfoam()` on the same mesh. The OpenFOAM tests skip with a printed reason when
-//! `laplacianFoam` is not on PATH, unless `SEEPDEM_REQUIRE_OPENFOAM=1`; the fault tests use small
+//! `DarcyOptions::openfoam()` on the same mesh. The OpenFOAM tests fail with the reason when
+//! `laplacianFoam` is not on PATH, unless `SEEPDEM_SKIP_OPENFOAM=1` says to skip; the fault tests use small
 //! shell scripts in place of the solver and always run (on Unix).
 
 use coupling::coupler::SeepageBackend;
@@ -18,13 +18,11 @@ fn openfoam_available() -> bool {
     if find_program(Path::new("laplacianFoam")).is_some() {
         return true;
     }
-    if std::env::var("SEEPDEM_REQUIRE_OPENFOAM").as_deref() == Ok("1") {
-        panic!("laplacianFoam is not on PATH and SEEPDEM_REQUIRE_OPENFOAM=1 (install it: apt-get install openfoam)");
+    if std::env::var("SEEPDEM_SKIP_OPENFOAM").as_deref() == Ok("1") {
+        eprintln!("SKIPPED: laplacianFoam is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
+        return false;
     }
-    eprintln!(
-        "SKIPPED: laplacianFoam is not on PATH (apt-get install openfoam; SEEPDEM_REQUIRE_OPENFOAM=1 makes this fail)"
-    );
-    false
+    panic!("laplacianFoam is not on PATH: install OpenFOAM (apt-get install openfoam), or set SEEPDEM_SKIP_OPENFOAM=1 to skip")
 }
 
 fn mesh() -> Mesh {

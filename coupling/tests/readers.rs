@@ -1084,16 +1084,15 @@ fn real_v1912_output_ascii_and_binary() {
 
 /// A skewed, graded one-block 2D mesh from blockMesh: our centres and volumes against
 /// `writeCellCentres` / `writeCellVolumes`, with the mesh and the fields in ASCII and in binary.
-/// Skipped, with the reason printed, when OpenFOAM is not installed (set
-/// `SEEPDEM_REQUIRE_OPENFOAM=1` to make that a failure).
+/// Fails with the reason when OpenFOAM is not installed, unless `SEEPDEM_SKIP_OPENFOAM=1` says to skip.
 #[test]
 fn against_openfoam_write_cell_centres_and_volumes() {
     if let Err(why) = openfoam_available() {
-        if std::env::var("SEEPDEM_REQUIRE_OPENFOAM").is_ok_and(|v| v == "1") {
-            panic!("OpenFOAM is required: {why}");
+        if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
+            println!("SKIPPED against_openfoam_write_cell_centres_and_volumes (SEEPDEM_SKIP_OPENFOAM=1): {why}");
+            return;
         }
-        println!("SKIPPED against_openfoam_write_cell_centres_and_volumes: {why}");
-        return;
+        panic!("OpenFOAM is required: {why} (apt-get install openfoam; SEEPDEM_SKIP_OPENFOAM=1 skips this test)");
     }
     for format in ["ascii", "binary"] {
         let dir = tempfile::tempdir().unwrap();
