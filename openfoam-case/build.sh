@@ -71,7 +71,8 @@ if [ ! -f "$ofsrc/.seepdem-prepared" ]; then
         "$uri" "${suite:-bookworm}" | $sudo tee /etc/apt/sources.list.d/seepdem-debian-src.sources >/dev/null
       $sudo apt-get update -q >/dev/null
     fi
-    (cd "$cache" && apt-get source -q "openfoam=$version" >/dev/null)
+    sandbox=(); [ "$(id -u)" = 0 ] && sandbox=(-o APT::Sandbox::User=root)   # no _apt warning as root
+    (cd "$cache" && apt-get source -q "${sandbox[@]}" "openfoam=$version" >/dev/null)
   fi
   [ -d "$ofsrc/src/OpenFOAM" ] || { echo "build.sh: apt-get source did not unpack $ofsrc" >&2; exit 1; }
   # ---- 2. etc/ as installed (Debian's foamConfigurePaths edits); libraries from /usr/lib -----------
@@ -96,7 +97,7 @@ if [ ! -f "$ofsrc/.seepdem-prepared" ]; then
   "$ofsrc/wmake/src/Allmake" >/dev/null
   stage "linking the lnInclude header dirs"
   for d in OpenFOAM OSspecific/POSIX finiteVolume meshTools; do
-    wmakeLnInclude -u "$ofsrc/src/$d" >/dev/null
+    wmakeLnInclude -u "$ofsrc/src/$d" >/dev/null 2>&1
   done
   touch "$ofsrc/.seepdem-prepared"
 fi
