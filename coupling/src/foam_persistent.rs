@@ -41,7 +41,7 @@ use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::foam::{write_atomic, Format, Location, ReadError, VolScalarField, VolVectorField};
 use crate::mesh::{Mesh, Vec2};
 use crate::openfoam::{
-    cell_field, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
+    cell_field, check_solve, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
     write_system_dict, CaseDir, FoamError, FoamOptions, EMPTY_PATCH, LOG_TAIL_LINES,
 };
 use crate::CouplingError;
@@ -406,6 +406,22 @@ impl FoamPersistent {
         }
     }
 
+    /// Waits up to `limit` for the solver's exit (recorded in `exited`); true if it has exited.
+    fn wait_exit(&mut self, limit: Duration) -> bool {
+        let t0 = Instant::now();
+        while self.exited.is_none() {
+            let Some(left) = limit.checked_sub(t0.elapsed()) else {
+                break;
+            };
+            match self.events.recv_timeout(left) {
+                Ok(Msg::Exited(s)) => self.exited = Some(s),
+                Ok(_) => continue,
+                Err(_) => break,
+            }
+        }
+        self.exited.is_some()
+    }
+
     fn kill(&mut self) {
         if self.exited.is_some() {
             return;
@@ -415,17 +431,7 @@ impl FoamPersistent {
         unsafe {
             libc::kill(self.pid as libc::pid_t, libc::SIGKILL);
         }
-        let t0 = Instant::now();
-        while let Some(left) = Duration::from_secs(5).checked_sub(t0.elapsed()) {
-            match self.events.recv_timeout(left) {
-                Ok(Msg::Exited(s)) => {
-                    self.exited = Some(s);
-                    return;
-                }
-                Ok(_) => continue,
-                Err(_) => return,
-            }
-        }
+        self.wait_exit(Duration::from_secs(5));
     }
 
     fn timed_out(&mut self, t0: Instant) -> FoamError {
@@ -585,19 +591,11 @@ impl FoamPersistent {
 
     /// The socket closed: wait briefly for the exit status, then the error with the log tail.
     fn wait_gone(&mut self) -> FoamError {
-        if let Some(s) = self.exited.clone() {
-            return self.gone(s);
+        if !self.wait_exit(Duration::from_secs(10)) {
+            self.kill();
         }
-        let t0 = Instant::now();
-        while let Some(left) = Duration::from_secs(10).checked_sub(t0.elapsed()) {
-            match self.events.recv_timeout(left) {
-                Ok(Msg::Exited(s)) => return self.gone(s),
-                Ok(_) => continue,
-                Err(_) => break,
-            }
-        }
-        self.kill();
-        self.gone("closed the socket".into())
+        let status = self.exited.clone().unwrap_or_else(|| "closed the socket".into());
+        self.gone(status)
     }
 
     fn read_header(&mut self, t0: Instant, limit: Duration) -> Result<Header, FoamError> {
@@ -709,19 +707,7 @@ impl FoamPersistent {
         if let Some(s) = self.exited.clone() {
             return Err(self.gone(s));
         }
-        if let Some(dt) = dt {
-            if !(dt.is_finite() && dt > 0.0) {
-                return Err(CouplingError::NonPositive { what: "dt", cell: 0 }.into());
-            }
-        } else if !self
-            .shadow
-            .mesh()
-            .patches
-            .iter()
-            .any(|p| matches!(self.shadow.boundary(&p.name), Some(BoundaryCondition::FixedHead(_))))
-        {
-            return Err(CouplingError::NoFixedHead.into());
-        }
+        check_solve(&self.shadow, dt)?;
         let t0 = Instant::now();
         self.step += 1;
         let dt = dt.unwrap_or(0.0);
@@ -761,18 +747,9 @@ impl FoamPersistent {
                 }
             }
         }
-        let t0 = Instant::now();
-        while let Some(left) = SHUTDOWN_GRACE.checked_sub(t0.elapsed()) {
-            match self.events.recv_timeout(left) {
-                Ok(Msg::Exited(s)) => {
-                    self.exited = Some(s);
-                    return;
-                }
-                Ok(_) => continue,
-                Err(_) => break,
-            }
+        if !self.wait_exit(SHUTDOWN_GRACE) {
+            self.kill();
         }
-        self.kill();
     }
 }
 

@@ -385,20 +385,7 @@ impl FoamRestart {
 
     /// One laplacianFoam run: a transient step of `dt`, or the steady solution (`None`).
     pub fn try_solve(&mut self, dt: Option<f64>) -> Result<(), FoamError> {
-        if let Some(dt) = dt {
-            if !(dt.is_finite() && dt > 0.0) {
-                return Err(CouplingError::NonPositive { what: "dt", cell: 0 }.into());
-            }
-        } else {
-            let mesh = self.shadow.mesh();
-            if !mesh
-                .patches
-                .iter()
-                .any(|p| matches!(self.shadow.boundary(&p.name), Some(BoundaryCondition::FixedHead(_))))
-            {
-                return Err(CouplingError::NoFixedHead.into());
-            }
-        }
+        check_solve(&self.shadow, dt)?;
         let program = find_program(&self.opts.program).ok_or_else(|| FoamError::NotInstalled {
             program: self.opts.program.display().to_string(),
         })?;
@@ -635,6 +622,24 @@ pub(crate) fn foam_command(program: &Path, case: &Path) -> Command {
         cmd.env("USER", "seepdem");
     }
     cmd
+}
+
+/// A solve request is sound: a transient `dt` is positive and finite; a steady one (`None`) has a
+/// fixed-head patch in `bcs` (otherwise the head is defined only up to a constant).
+pub(crate) fn check_solve(bcs: &DarcySolver, dt: Option<f64>) -> Result<(), CouplingError> {
+    match dt {
+        Some(dt) if !(dt.is_finite() && dt > 0.0) => Err(CouplingError::NonPositive { what: "dt", cell: 0 }),
+        Some(_) => Ok(()),
+        None if bcs
+            .mesh()
+            .patches
+            .iter()
+            .any(|p| matches!(bcs.boundary(&p.name), Some(BoundaryCondition::FixedHead(_)))) =>
+        {
+            Ok(())
+        }
+        None => Err(CouplingError::NoFixedHead),
+    }
 }
 
 /// A cell field with `zeroGradient` on the mesh's patches (the boundary value is the owner
