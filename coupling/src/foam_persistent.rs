@@ -117,13 +117,10 @@ pub fn solver_candidates() -> Vec<PathBuf> {
     if let Some(d) = std::env::var_os("SEEPDEM_FOAM_BIN") {
         v.push(PathBuf::from(d).join(SOLVER_NAME));
     }
-    v.push(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("openfoam-case")
-            .join("bin")
-            .join(SOLVER_NAME),
-    );
+    // the coupling crate sits at the top of the source tree, beside openfoam-case/
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let top = crate_dir.parent().unwrap_or(crate_dir);
+    v.push(top.join("openfoam-case").join("bin").join(SOLVER_NAME));
     v
 }
 
