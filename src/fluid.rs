@@ -50,6 +50,35 @@ fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
 /// one boundary condition.
 pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::ScenarioError> {
     let Some(spec) = &sc.fluid else { return Ok(()) };
+    // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
+    match spec.backend.as_str() {
+        "restart" if coupling::openfoam::find_program(std::path::Path::new("laplacianFoam")).is_none() => {
+            return Err(sc.err(
+                file,
+                "fluid.backend",
+                "\"restart\" runs laplacianFoam, which is not on PATH: install OpenFOAM (apt-get install openfoam)",
+            ));
+        }
+        "files" | "socket" => {
+            let found = match &spec.foam_solver {
+                Some(p) => coupling::openfoam::find_program(p).map(|_| ()).ok_or_else(|| {
+                    sc.err(
+                        file,
+                        "fluid.foam_solver",
+                        format!(
+                            "{} is not an executable file (build it: openfoam-case/build.sh)",
+                            p.display()
+                        ),
+                    )
+                }),
+                None => coupling::foam_persistent::default_solver()
+                    .map(|_| ())
+                    .map_err(|e| sc.err(file, "fluid.backend", e.to_string())),
+            };
+            found?;
+        }
+        _ => {}
+    }
     let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
     let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
     for p in &names {

@@ -134,6 +134,28 @@ fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
     assert!(!dir.path().join("o").exists(), "nothing is written");
 }
 
+/// A persistent OpenFOAM backend whose solver cannot be found stops `seepdem check` at once, naming the key.
+#[test]
+fn a_missing_foam_solver_is_a_scenario_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+        .unwrap()
+        .replace(
+            "mode = \"transient\"",
+            "mode = \"transient\"\nbackend = \"socket\"\nfoam_solver = \"/nonexistent/seepdemFoam\"",
+        );
+    let file = dir.path().join("t.toml");
+    std::fs::write(&file, &text).unwrap();
+    let o = seepdem().arg("check").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("fluid.foam_solver") && err.contains("openfoam-case/build.sh"),
+        "{err}"
+    );
+}
+
 /// The same coupled interval sequence on the embedded solver, on OpenFOAM's stock laplacianFoam (restart mode)
 /// and on the persistent seepdemFoam (files and socket modes). All four solve the same discrete equations
 /// (DarcyOptions::openfoam() is laplacianFoam's scheme set); what differs is the linear solver (Cholesky against
