@@ -323,7 +323,10 @@ impl FoamPersistent {
                         Ok(Msg::Accepted(Ok(s))) => break s,
                         Ok(Msg::Accepted(Err(e))) => return Err(io_err(sock_path)(e)),
                         Ok(Msg::Fs) => continue,
-                        Ok(Msg::Exited(s)) => return Err(self.gone(s)),
+                        Ok(Msg::Exited(s)) => {
+                            let _ = UnixStream::connect(sock_path); // unblock the accepting thread
+                            return Err(self.gone(s));
+                        }
                         Err(_) => {
                             // unblock the accepting thread, then stop the solver
                             let _ = UnixStream::connect(sock_path);
