@@ -240,12 +240,16 @@ fn script(dir: &Path, name: &str, body: &str) -> PathBuf {
 }
 
 fn small(program: PathBuf, timeout: Duration) -> Result<FoamPersistent, FoamError> {
+    small_in(ExchangeMode::Files, program, timeout)
+}
+
+fn small_in(mode: ExchangeMode, program: PathBuf, timeout: Duration) -> Result<FoamPersistent, FoamError> {
     let m = annulus(R0, RE, 2, 4, RingPlacement::FaceCentresOnCircle).unwrap();
     let bcs = [
         ("tunnel", BoundaryCondition::FixedHead(0.0)),
         ("outer", BoundaryCondition::FixedHead(HE)),
     ];
-    let mut opts = PersistentOptions::new(ExchangeMode::Files);
+    let mut opts = PersistentOptions::new(mode);
     opts.program = Some(program);
     opts.foam.timeout = timeout;
     opts.startup_timeout = Duration::from_secs(20);
@@ -277,15 +281,20 @@ fn solver_that_dies_at_start_quotes_its_log() {
         "dies",
         "i=1; while [ $i -le 30 ]; do echo \"log line $i\"; i=$((i+1)); done; echo 'FOAM FATAL ERROR: boom' >&2; exit 3",
     );
-    let e = small(p, Duration::from_secs(5)).err().unwrap();
-    let msg = e.to_string();
-    println!("{msg}");
-    assert!(matches!(e, FoamError::Failed { .. }), "{msg}");
-    assert!(
-        msg.contains("exit status: 3") && msg.contains("FOAM FATAL ERROR: boom"),
-        "{msg}"
-    );
-    assert!(msg.contains("log line 30") && !msg.contains("log line 11\n"), "{msg}");
+    for mode in MODES {
+        let t = Instant::now();
+        let e = small_in(mode, p.clone(), Duration::from_secs(5)).err().unwrap();
+        let msg = e.to_string();
+        println!("[{}] {msg}", mode.name());
+        assert!(matches!(e, FoamError::Failed { .. }), "{msg}");
+        assert!(
+            msg.contains("exit status: 3") && msg.contains("FOAM FATAL ERROR: boom"),
+            "{msg}"
+        );
+        assert!(msg.contains("log line 30") && !msg.contains("log line 11\n"), "{msg}");
+        // the exit ends the wait at once (no startup timeout)
+        assert!(t.elapsed() < Duration::from_secs(10));
+    }
 }
 
 #[test]
