@@ -148,7 +148,7 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
         porosity_source: spec.porosity_source,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
-    let timeout = std::time::Duration::from_secs_f64(spec.foam_timeout);
+    let timeout = std::time::Duration::try_from_secs_f64(spec.foam_timeout).unwrap_or(std::time::Duration::MAX);
     let mut coupler = match spec.backend.as_str() {
         mode @ ("files" | "socket") => {
             // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
