@@ -53,6 +53,35 @@ fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
 /// one boundary condition.
 pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::ScenarioError> {
     let Some(spec) = &sc.fluid else { return Ok(()) };
+    // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
+    match spec.backend.as_str() {
+        "restart" if coupling::openfoam::find_program(std::path::Path::new("laplacianFoam")).is_none() => {
+            return Err(sc.err(
+                file,
+                "fluid.backend",
+                "\"restart\" runs laplacianFoam, which is not on PATH: install OpenFOAM (apt-get install openfoam)",
+            ));
+        }
+        "files" | "socket" => {
+            let found = match &spec.foam_solver {
+                Some(p) => coupling::openfoam::find_program(p).map(|_| ()).ok_or_else(|| {
+                    sc.err(
+                        file,
+                        "fluid.foam_solver",
+                        format!(
+                            "{} is not an executable file (build it: openfoam-case/build.sh)",
+                            p.display()
+                        ),
+                    )
+                }),
+                None => coupling::foam_persistent::default_solver()
+                    .map(|_| ())
+                    .map_err(|e| sc.err(file, "fluid.backend", e.to_string())),
+            };
+            found?;
+        }
+        _ => {}
+    }
     let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
     let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
     for p in &names {
@@ -122,12 +151,36 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
         porosity_source: spec.porosity_source,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
+    let timeout = std::time::Duration::try_from_secs_f64(spec.foam_timeout).unwrap_or(std::time::Duration::MAX);
     let mut coupler = match spec.backend.as_str() {
+        mode @ ("files" | "socket") => {
+            // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
+            use coupling::coupler::SeepageBackend;
+            use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
+            let n = mesh.n_cells();
+            let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+            let mut opts = PersistentOptions::new(if mode == "files" {
+                ExchangeMode::Files
+            } else {
+                ExchangeMode::Socket
+            });
+            opts.program.clone_from(&spec.foam_solver);
+            opts.foam.timeout = timeout;
+            let mut foam = FoamPersistent::new(mesh, &b, opts)
+                .map_err(|e| anyhow::anyhow!("OpenFOAM {mode} backend (seepdemFoam): {e}"))?;
+            foam.set_storage(&vec![spec.storage; n])?;
+            foam.set_head(&vec![spec.initial_head; n])?;
+            Coupler::new(Box::new(foam), settings, monitors)
+        }
         "restart" => {
             // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
             let n = mesh.n_cells();
             let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, Default::default())
+            let opts = coupling::openfoam::FoamOptions {
+                timeout,
+                ..Default::default()
+            };
+            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, opts)
                 .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
             foam.set_storage(&vec![spec.storage; n])?;
             use coupling::coupler::SeepageBackend;
