@@ -178,6 +178,7 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
             let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
             let opts = coupling::openfoam::FoamOptions {
                 timeout,
+                processes: spec.foam_processes,
                 ..Default::default()
             };
             let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, opts)

@@ -110,6 +110,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("fluid.backend", "\"embedded\", \"restart\", \"files\" or \"socket\""),
     ("fluid.foam_solver", "a path to the seepdemFoam binary"),
     ("fluid.foam_timeout", "s of wall clock per coupling interval"),
+    (
+        "fluid.foam_processes",
+        "an integer ≥ 1 (MPI processes, backend = \"restart\")",
+    ),
     ("fluid.schemes", "\"accurate\" or \"openfoam\""),
     ("fluid.start_stage", "a stage name"),
     ("fluid.mesh.kind", "\"square-tunnel\""),
@@ -219,6 +223,9 @@ pub struct FluidSpec {
     /// Wall-clock limit of one OpenFOAM solve (one coupling interval), s.
     #[serde(default = "default_foam_timeout")]
     pub foam_timeout: f64,
+    /// MPI processes of each OpenFOAM solve (`restart` backend): decomposePar, mpirun -np N, reconstructPar.
+    #[serde(default = "default_foam_processes")]
+    pub foam_processes: usize,
     /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
     /// correction; second order on the study's skewed square mesh) or "openfoam" (laplacianFoam's
     /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends).
@@ -269,6 +276,10 @@ pub struct FluidSpec {
 fn default_backend() -> String {
     "embedded".into()
 }
+fn default_foam_processes() -> usize {
+    1
+}
+
 fn default_foam_timeout() -> f64 {
     600.0
 }
@@ -851,6 +862,18 @@ impl Scenario {
                 );
             }
             positive("fluid.foam_timeout", f.foam_timeout)?;
+            if f.foam_processes == 0 {
+                return e("fluid.foam_processes", "must be at least 1".into());
+            }
+            if f.foam_processes > 1 && f.backend != "restart" {
+                return e(
+                    "fluid.foam_processes",
+                    format!(
+                        "{} processes need backend = \"restart\" (the persistent seepdemFoam runs serially; got \"{}\")",
+                        f.foam_processes, f.backend
+                    ),
+                );
+            }
             if f.schemes != "accurate" && f.schemes != "openfoam" {
                 return e("fluid.schemes", format!("got \"{}\"", f.schemes));
             }

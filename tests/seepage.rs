@@ -156,6 +156,25 @@ fn a_missing_foam_solver_is_a_scenario_error() {
     );
 }
 
+#[test]
+fn mpi_processes_need_the_restart_backend() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let base = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for (extra, want) in [
+        ("backend = \"socket\"\nfoam_processes = 2", "need backend = \"restart\""),
+        ("backend = \"restart\"\nfoam_processes = 0", "at least 1"),
+    ] {
+        let text = base.replace("mode = \"transient\"", &format!("mode = \"transient\"\n{extra}"));
+        let file = dir.path().join("t.toml");
+        std::fs::write(&file, &text).unwrap();
+        let o = seepdem().arg("check").arg(&file).output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("fluid.foam_processes") && err.contains(want), "{err}");
+    }
+}
+
 /// The same coupled interval sequence on the embedded solver, on OpenFOAM's stock laplacianFoam (restart mode)
 /// and on the persistent seepdemFoam (files and socket modes). All four solve the same discrete equations
 /// (DarcyOptions::openfoam() is laplacianFoam's scheme set); what differs is the linear solver (Cholesky against

@@ -92,6 +92,11 @@ pub struct FoamOptions {
     pub keep_history: bool,
     /// Keep a temporary case directory when the backend is dropped (for debugging).
     pub keep_case: bool,
+    /// MPI processes per solve: 1 runs the solver alone; N > 1 decomposes the case into N
+    /// subdomains (`decomposePar`, method `hierarchical`, N × 1 × 1 — scotch and metis are stubs
+    /// in Debian's package), runs `mpirun -np N <solver> -parallel` and `reconstructPar
+    /// -latestTime`. The same case runs on a cluster's MPI.
+    pub processes: usize,
 }
 
 impl Default for FoamOptions {
@@ -108,6 +113,7 @@ impl Default for FoamOptions {
             max_iter: 10_000,
             keep_history: false,
             keep_case: false,
+            processes: 1,
         }
     }
 }
@@ -404,7 +410,12 @@ impl FoamRestart {
             .map_err(io_err(&dp))?;
 
         let log = self.case.path.join("log.laplacianFoam");
-        self.run(&program, &log)?;
+        if self.opts.processes > 1 {
+            self.run_parallel(&program, &log)?;
+        } else {
+            let cmd = foam_command(&program, &self.case.path);
+            self.run(cmd, &program, &log)?;
+        }
 
         // the new latest time directory
         let newest = time_dirs(&self.case.path)?
@@ -455,11 +466,57 @@ impl FoamRestart {
         Ok(())
     }
 
-    fn run(&mut self, program: &Path, log: &Path) -> Result<(), FoamError> {
+    /// decomposePar, the solver under `mpirun -np N … -parallel`, reconstructPar: each a run with
+    /// its own log, each fault reported with its log's tail.
+    fn run_parallel(&mut self, program: &Path, log: &Path) -> Result<(), FoamError> {
+        let n = self.opts.processes;
+        write_system_dict(
+            &self.case.path,
+            "decomposeParDict",
+            &format!(
+                "numberOfSubdomains {n};\nmethod hierarchical;\ncoeffs\n{{\n    n ({n} 1 1);\n    order xyz;\n}}\n"
+            ),
+        )?;
+        let tool = |name: &str| -> Result<PathBuf, FoamError> {
+            find_program(Path::new(name)).ok_or_else(|| FoamError::NotInstalled {
+                program: name.to_string(),
+            })
+        };
+        let decompose = tool("decomposePar")?;
+        let mut cmd = foam_command(&decompose, &self.case.path);
+        cmd.arg("-force");
+        self.run(cmd, &decompose, &self.case.path.join("log.decomposePar"))?;
+        let mpirun = tool("mpirun")?;
+        let mut cmd = Command::new(&mpirun);
+        cmd.arg("-np")
+            .arg(n.to_string())
+            .arg(program)
+            .arg("-parallel")
+            .arg("-case")
+            .arg(&self.case.path)
+            .current_dir(&self.case.path)
+            .stdin(Stdio::null())
+            // pitfall 3: Open MPI refuses root without these (CI runs as root)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+        if std::env::var_os("WM_PROJECT_DIR").is_none() {
+            cmd.env("WM_PROJECT_DIR", "/usr/share/openfoam");
+        }
+        if std::env::var_os("USER").is_none() {
+            cmd.env("USER", "seepdem");
+        }
+        self.run(cmd, program, log)?;
+        let reconstruct = tool("reconstructPar")?;
+        let mut cmd = foam_command(&reconstruct, &self.case.path);
+        cmd.arg("-latestTime");
+        self.run(cmd, &reconstruct, &self.case.path.join("log.reconstructPar"))?;
+        Ok(())
+    }
+
+    fn run(&mut self, mut cmd: Command, program: &Path, log: &Path) -> Result<(), FoamError> {
         let prog = program.display().to_string();
         let out = std::fs::File::create(log).map_err(io_err(log))?;
         let err = out.try_clone().map_err(io_err(log))?;
-        let mut cmd = foam_command(program, &self.case.path);
         cmd.stdout(out).stderr(err);
         let t0 = Instant::now();
         let mut child = cmd.spawn().map_err(|source| {

@@ -129,6 +129,44 @@ fn transient_radial_matches_the_embedded_solver() {
 }
 
 #[test]
+fn two_mpi_processes_match_the_serial_solver() {
+    // processes = 2: decomposePar (hierarchical 2 × 1 × 1), mpirun -np 2 laplacianFoam -parallel, reconstructPar
+    if !openfoam_available() {
+        return;
+    }
+    let bcs = [
+        ("tunnel", BoundaryCondition::FixedHead(0.0)),
+        ("outer", BoundaryCondition::FixedHead(HE)),
+    ];
+    let (mut emb, _) = pair(&bcs, 1e-4, HE);
+    let m = mesh();
+    let n = m.n_cells();
+    let mut par = FoamRestart::new(
+        m.clone(),
+        &bcs,
+        FoamOptions {
+            processes: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    par.set_conductivity(&conductivity(&m)).unwrap();
+    par.set_storage(&vec![1e-4; n]).unwrap();
+    par.set_head(&vec![HE; n]).unwrap();
+    for i in 0..2 {
+        emb.step(300.0).unwrap();
+        par.solve(Some(300.0)).unwrap();
+        // the subdomains' PCG sums in another order: agreement to the solver tolerance, not bit for bit
+        let d = compare(&emb, &par, &format!("2 processes, transient step {}", i + 1));
+        assert!(d < 1e-10, "{d}");
+    }
+    for log in ["log.decomposePar", "log.laplacianFoam", "log.reconstructPar"] {
+        assert!(par.case_dir().join(log).exists(), "{log}");
+    }
+    assert!(par.case_dir().join("processor1").is_dir());
+}
+
+#[test]
 fn steady_with_fixed_flux_then_no_flux_transient() {
     if !openfoam_available() {
         return;
