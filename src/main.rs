@@ -37,6 +37,7 @@ impl Exec {
             out: out.to_path_buf(),
             quiet: self.quiet,
             stop_at: self.stop_at,
+            stop_before_stage: None,
             threads: threads(self.threads),
         }
     }

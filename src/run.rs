@@ -24,6 +24,8 @@ pub struct RunOptions {
     pub stop_at: Option<u64>,
     /// Worker threads the run uses (reported in the summary).
     pub threads: usize,
+    /// Stop (with a checkpoint) just before the stage of this name starts (the shared prefix of a study).
+    pub stop_before_stage: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, Default)]
@@ -41,6 +43,11 @@ pub struct RunState {
     pub ts_walls: Vec<String>,
     /// A calibration test's measurement (with a `[calibration]` table).
     pub calib: crate::calibration::CalibState,
+    /// The tunnel support (with a `[support]` table). Kept last, with `monitors`: checkpoints written before
+    /// they existed are read with their defaults (see `decode_checkpoint`).
+    pub support: crate::support::SupportState,
+    /// The monitor-head drop, per monitor point.
+    pub monitors: Vec<crate::support::DropTracker>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -82,6 +89,10 @@ pub struct Summary {
     pub fluid: Option<FluidSummary>,
     /// A calibration test's results (with a `[calibration]` table).
     pub calibration: Option<crate::calibration::CalibrationSummary>,
+    /// The tunnel support (with a `[support]` table).
+    pub support: Option<SupportSummary>,
+    /// Per monitor point: its maximum head and the cycle at which it dropped (with a `[fluid]` table).
+    pub monitors: Vec<MonitorSummary>,
     pub neighbor_builds: u64,
     pub threads: usize,
     pub wall_clock_s: f64,
@@ -129,6 +140,40 @@ pub struct TunnelSummary {
     /// Mean inward radial displacement of the surface particles (m).
     pub convergence_m: Option<f64>,
     pub damage_zone: Option<crate::measure::DamageZone>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SupportSummary {
+    /// The trigger: cracks since excavation, or "never".
+    pub trigger_cracks: crate::support::Trigger,
+    pub pressure_pa: Option<f64>,
+    pub force_n_per_m: Option<f64>,
+    /// The cycle the support switched on (it acts from the next cycle on); None if it never did.
+    pub switched_on_at_cycle: Option<u64>,
+    /// Cracks since excavation, and in all, at that cycle.
+    pub cracks_at_switch: Option<u64>,
+    pub cracks_total_at_switch: Option<u64>,
+    pub supported_particles_at_switch: Option<usize>,
+    /// At the end: supported particles and Σ|F| of the support (N per metre).
+    pub supported_particles: usize,
+    pub support_force_total_n_per_m: f64,
+    /// Surface-set changes since excavation: particles that left (detached, or moved inward more than their
+    /// radius) and particles that joined (exposed behind them).
+    pub surface_left: usize,
+    pub surface_joined: u64,
+    pub surface_members: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct MonitorSummary {
+    pub point_m: Vec<f64>,
+    pub max_head_m: Option<f64>,
+    pub max_head_cycle: Option<u64>,
+    /// The first exchange after the maximum where the head is below `drop_fraction` × the maximum.
+    pub head_drop_cycle: Option<u64>,
+    pub drop_fraction: f64,
+    /// The head at the last exchange (m).
+    pub last_head_m: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -225,9 +270,28 @@ pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
         );
     }
     let mut cp: Checkpoint<D> =
-        bincode::deserialize(&bytes[9..]).with_context(|| format!("decoding {}", path.display()))?;
+        decode_checkpoint(&bytes[9..]).with_context(|| format!("decoding {}", path.display()))?;
     cp.world.after_load();
     Ok(cp)
+}
+
+/// Decode a checkpoint's body. Checkpoints written before the support existed end where `RunState.support`
+/// begins (it and `monitors` are the last fields of the last struct): they are read with those defaults.
+fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
+    match bincode::deserialize(body) {
+        Ok(cp) => Ok(cp),
+        Err(e) => {
+            let mut old = body.to_vec();
+            bincode::serialize_into(
+                &mut old,
+                &(
+                    crate::support::SupportState::default(),
+                    Vec::<crate::support::DropTracker>::new(),
+                ),
+            )?;
+            bincode::deserialize(&old).map_err(|_| e.into())
+        }
+    }
 }
 
 fn checkpoint_bytes(path: &Path) -> Result<Vec<u8>> {
@@ -254,7 +318,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
 }
 
 fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
-    let mut cp: Checkpoint<D> = bincode::deserialize(bytes).context("decoding the checkpoint")?;
+    let mut cp: Checkpoint<D> = decode_checkpoint(bytes).context("decoding the checkpoint")?;
     cp.world.after_load();
     let sc = Scenario::parse(&cp.scenario_text, &cp.scenario_file)?;
     // Keep the time series up to the checkpoint's cycle.
@@ -276,7 +340,7 @@ fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
     drive(&sc, &mut cp, opts)
 }
 
-fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
+pub fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
     let mut bytes = MAGIC.to_vec();
     bytes.push(D::N as u8);
     bincode::serialize_into(&mut bytes, cp)?;
@@ -376,6 +440,13 @@ fn extra_header(sc: &Scenario) -> Vec<String> {
     if sc.calibration.is_some() {
         h.extend(crate::calibration::header());
     }
+    if sc.support.is_some() {
+        h.extend([
+            "support_on".into(),
+            "supported_particles".into(),
+            "support_force_N".into(),
+        ]);
+    }
     h
 }
 
@@ -387,6 +458,14 @@ fn extra_row<D: Dim>(sc: &Scenario, st: &RunState, w: &World<D>) -> Vec<String> 
         .unwrap_or_default();
     if let Some(c) = &sc.calibration {
         r.extend(crate::calibration::row(c, &st.calib, w));
+    }
+    if sc.support.is_some() {
+        let s = &st.support;
+        r.extend([
+            (s.on as u8).to_string(),
+            s.supported().to_string(),
+            format!("{:.9e}", s.total_force),
+        ]);
     }
     r
 }
@@ -441,6 +520,13 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     let every = sc.output.every;
     while cp.state.stage < sc.stages.len() {
         let stage = &sc.stages[cp.state.stage];
+        if !cp.state.started && opts.stop_before_stage.as_deref() == Some(stage.name.as_str()) {
+            ts.flush()?;
+            cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
+            write_checkpoint(cp, out)?;
+            bar.finish_and_clear();
+            return Ok(Outcome::Interrupted { cycle: cp.world.cycle });
+        }
         if !cp.state.started {
             start_stage(sc, &mut cp.world, stage, &log);
             cp.state.started = true;
@@ -487,16 +573,46 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 expand(&mut cp.world, &mut cp.state, stage.cycles);
             }
             let coupled_t0 = fluid.as_ref().map(|_| std::time::Instant::now());
+            if let Some(sp) = &sc.support {
+                let was_on = cp.state.support.on;
+                crate::support::step(sp, &mut cp.state.support, &mut cp.world);
+                if cp.state.support.on && !was_on {
+                    log(format!(
+                        "support on at cycle {} ({} cracks since excavation, trigger {}): {} particles, Σ|F| = {:.4e} N/m",
+                        cp.world.cycle,
+                        cp.state.support.cracks_at_on.unwrap_or(0),
+                        sp.trigger_cracks,
+                        cp.state.support.supported(),
+                        cp.state.support.total_force
+                    ));
+                }
+            }
             if let (Some(spec), Some(run)) = (&sc.fluid, fluid.as_mut()) {
                 // fluid first (the study's order), then the particles run N_cycle cycles with its forces
-                if let Err(e) = crate::fluid::maybe_exchange(spec, run, &mut cp.state.fluid, &mut cp.world) {
-                    ts.flush()?;
-                    write_checkpoint(cp, out)?;
-                    return Err(e.context(format!(
-                        "the run stopped at cycle {}; its checkpoint is intact ({}): `seepdem resume` retries",
-                        cp.world.cycle,
-                        out.join(CHECKPOINT).display()
-                    )));
+                match crate::fluid::maybe_exchange(spec, run, &mut cp.state.fluid, &mut cp.world) {
+                    Err(e) => {
+                        ts.flush()?;
+                        write_checkpoint(cp, out)?;
+                        return Err(e.context(format!(
+                            "the run stopped at cycle {}; its checkpoint is intact ({}): `seepdem resume` retries",
+                            cp.world.cycle,
+                            out.join(CHECKPOINT).display()
+                        )));
+                    }
+                    Ok(true) => {
+                        // the exchange set ext_force to the fluid's forces: the support adds on top
+                        crate::support::after_exchange(&cp.state.support, &mut cp.world);
+                        if let Some(ex) = &run.last {
+                            let m = &mut cp.state.monitors;
+                            m.resize(ex.monitor_heads.len(), Default::default());
+                            for (t, h) in m.iter_mut().zip(&ex.monitor_heads) {
+                                if let Some(h) = h {
+                                    t.push(cp.world.cycle, *h, sc.monitor.drop_fraction);
+                                }
+                            }
+                        }
+                    }
+                    Ok(false) => {}
                 }
             }
             cp.world.cycle();
@@ -701,6 +817,44 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             .as_ref()
             .filter(|_| cp.state.calib.started)
             .map(|c| crate::calibration::summary(c, &cp.state.calib, closing_speed(sc, c))),
+        support: sc.support.as_ref().map(|sp| {
+            let s = &cp.state.support;
+            SupportSummary {
+                trigger_cracks: sp.trigger_cracks,
+                pressure_pa: sp.pressure,
+                force_n_per_m: sp.force,
+                switched_on_at_cycle: s.on_cycle,
+                cracks_at_switch: s.cracks_at_on,
+                cracks_total_at_switch: s.cracks_total_at_on,
+                supported_particles_at_switch: s.supported_at_on,
+                supported_particles: s.supported(),
+                support_force_total_n_per_m: s.total_force,
+                surface_left: s.departed.len(),
+                surface_joined: s.joined,
+                surface_members: s.members.len(),
+            }
+        }),
+        monitors: sc
+            .fluid
+            .as_ref()
+            .map(|f| {
+                f.monitor
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| {
+                        let t = cp.state.monitors.get(k).cloned().unwrap_or_default();
+                        MonitorSummary {
+                            point_m: p.clone(),
+                            max_head_m: t.max_head,
+                            max_head_cycle: t.max_cycle,
+                            head_drop_cycle: t.drop_cycle,
+                            drop_fraction: sc.monitor.drop_fraction,
+                            last_head_m: cp.state.fluid.last_row.get(2 + k).and_then(|v| v.parse().ok()),
+                        }
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
         neighbor_builds: w.nlist.builds,
         threads,
         wall_clock_s: cp.state.elapsed_s,

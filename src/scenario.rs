@@ -142,6 +142,14 @@ pub const UNITS: &[(&str, &str)] = &[
     ),
     ("fluid.monitor", "points [[x, y], ...] in m"),
     ("fluid.porosity_source", "true or false"),
+    (
+        "support.trigger_cracks",
+        "a crack count since excavation ≥ 0, or \"never\"",
+    ),
+    ("support.pressure", "Pa (lining pressure p: 2πR0·p per metre of wall)"),
+    ("support.force", "N per metre of thickness, per supported particle"),
+    ("support.update_every", "cycles (an integer ≥ 1)"),
+    ("monitor.drop_fraction", "a fraction in (0, 1)"),
     ("output.every", "cycles"),
     ("output.vtk_every", "cycles (0: at stage ends only)"),
     ("output.checkpoint_every", "cycles (0: at stage ends only)"),
@@ -200,6 +208,12 @@ pub struct Scenario {
     /// A laboratory calibration test (2D): uniaxial compression or Brazilian, measured in one loading stage.
     #[serde(default)]
     pub calibration: Option<crate::calibration::CalibrationSpec>,
+    /// Support of the tunnel wall (2D): a radial force on the surface particles from a crack-count trigger on.
+    #[serde(default)]
+    pub support: Option<crate::support::SupportSpec>,
+    /// How the monitor-head drop is read.
+    #[serde(default)]
+    pub monitor: crate::support::MonitorSpec,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -821,6 +835,34 @@ impl Scenario {
             if !(c.post_peak > 0.0 && c.post_peak < 1.0) {
                 return e("calibration.post_peak", format!("got {}", c.post_peak));
             }
+        }
+        if let Some(sp) = &self.support {
+            if n != 2 {
+                return e("support", "support is 2D: set dimension = 2".into());
+            }
+            if !self.stages.iter().any(|s| s.excavate.is_some()) {
+                return e(
+                    "support",
+                    "needs a stage with `excavate` (the tunnel it supports)".into(),
+                );
+            }
+            match (sp.pressure, sp.force) {
+                (Some(_), Some(_)) | (None, None) => {
+                    return e(
+                        "support",
+                        "give exactly one of `pressure` (Pa) or `force` (N per metre per particle)".into(),
+                    )
+                }
+                (Some(p), None) => self.check_positive(file, "support.pressure", p)?,
+                (None, Some(f)) => self.check_positive(file, "support.force", f)?,
+            }
+            if sp.update_every == 0 {
+                return e("support.update_every", "must be at least 1".into());
+            }
+        }
+        let df = self.monitor.drop_fraction;
+        if !(df > 0.0 && df < 1.0) {
+            return e("monitor.drop_fraction", format!("got {df}"));
         }
         if let Some(f) = &self.fluid {
             if n != 2 {

@@ -30,6 +30,7 @@ pub fn report() -> anyhow::Result<Report> {
             out: dir.path().join(out),
             quiet: true,
             stop_at,
+            stop_before_stage: None,
             threads,
         };
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
@@ -43,6 +44,7 @@ pub fn report() -> anyhow::Result<Report> {
         out: dir.path().join("cp"),
         quiet: true,
         stop_at: None,
+        stop_before_stage: None,
         threads: 1,
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;

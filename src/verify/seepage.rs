@@ -187,6 +187,7 @@ pub fn subcycling() -> anyhow::Result<Report> {
         out: dir.path().join(out),
         quiet: true,
         stop_at: None,
+        stop_before_stage: None,
         threads: rayon::current_num_threads(),
     };
     run_file(&spec_file, &opts("specimen"))?;
