@@ -18,6 +18,11 @@ fn font() {
     });
 }
 
+/// Register the bundled font (for figures drawn elsewhere, e.g. `seepdem study`).
+pub fn register_font() {
+    font();
+}
+
 fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("drawing a figure: {e:?}")
 }

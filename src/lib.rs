@@ -15,6 +15,7 @@ pub mod run;
 pub mod scenario;
 pub mod seepage;
 pub mod setup;
+pub mod study;
 pub mod support;
 pub mod verify;
 pub mod walls;

@@ -69,6 +69,11 @@ enum Cmd {
         #[command(flatten)]
         exec: Exec,
     },
+    /// Run a study: several schemes of one scenario from one shared specimen, side by side.
+    Study {
+        #[command(subcommand)]
+        study: StudyCmd,
+    },
     /// Run a verification problem (`all` for every one).
     Verify {
         name: String,
@@ -86,6 +91,28 @@ enum Cmd {
         /// Write the start state as a LAMMPS/LIGGGHTS data file and exit (for the peers' side of the benchmark).
         #[arg(long)]
         write_data: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum StudyCmd {
+    /// The study's §3.4: support switched on at 0, 50, 100, 150 cracks since excavation, or never.
+    SupportTiming {
+        file: PathBuf,
+        /// Output folder (default: runs/<scenario name>-support-timing).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The triggers, comma separated: crack counts or `never` (default 0,50,100,150,never).
+        #[arg(long, value_delimiter = ',')]
+        triggers: Option<Vec<seepdem::support::Trigger>>,
+        /// Cores to use in all (default: all); each scheme gets threads / jobs.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Schemes run at once (default: min(schemes, threads)).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
     },
 }
 
@@ -291,6 +318,49 @@ fn main() -> ExitCode {
             }
             Cmd::Resume { dir, exec } => {
                 report(run::resume(&dir, &exec.options(&dir))?, &dir, exec.quiet);
+            }
+            Cmd::Study {
+                study:
+                    StudyCmd::SupportTiming {
+                        file,
+                        out,
+                        triggers,
+                        threads: t,
+                        jobs,
+                        quiet,
+                    },
+            } => {
+                let stem = file
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default();
+                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-timing")));
+                let opts = seepdem::study::StudyOptions {
+                    out: out.clone(),
+                    triggers: triggers.unwrap_or_else(|| seepdem::study::DEFAULT_TRIGGERS.to_vec()),
+                    threads: threads(t),
+                    jobs,
+                    quiet,
+                    exe: std::env::current_exe()?,
+                };
+                let r = seepdem::study::support_timing(&file, &opts)?;
+                println!(
+                    "study support-timing: {} schemes, {} at a time × {} threads; time: specimen {:.1} s, schemes {:.1} s ({}), figures and table {:.1} s, total {:.1} s",
+                    r.schemes.len(),
+                    r.jobs,
+                    r.threads_per_scheme,
+                    r.specimen_s,
+                    r.schemes_s,
+                    r.schemes
+                        .iter()
+                        .map(|s| format!("{} {:.1} s", s.scheme, s.wall_clock_s))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    r.figures_s,
+                    r.total_s
+                );
+                print!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
+                println!("outputs in {}", out.display());
             }
             Cmd::Verify { name, json } => {
                 let names: Vec<&str> = if name == "all" {

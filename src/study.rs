@@ -1,0 +1,559 @@
+//! `seepdem study support-timing FILE`: the study's §3.4 — one scenario with a `[support]` table run with the
+//! support switched on at several crack counts (0, 50, 100, 150, never), all from one shared specimen.
+//!
+//! How: the stages before the first `excavate` stage run once into `OUT/specimen` (with `start_from`, that is just
+//! the loaded specimen) and stop there with a checkpoint. Each scheme's folder gets a copy of that checkpoint with
+//! the scheme's scenario text (the trigger changed), its time series and VTK frames so far, and runs as a child
+//! `seepdem resume` process. The support does nothing before the excavation, so the shared prefix is the same for
+//! every scheme, and a resumed run is bit-identical to an uninterrupted one for any thread count
+//! (`seepdem verify determinism`): each scheme's final state (`state_hash`) equals a single
+//! `seepdem run OUT/<scheme>/scenario.toml`. The schemes run side by side, `--jobs` at a time (default: as many as
+//! the cores allow), each with its share of the threads.
+
+use crate::math::D2;
+use crate::run::{self, Outcome, RunOptions};
+use crate::scenario::Scenario;
+use crate::support::Trigger;
+use anyhow::{bail, Context, Result};
+use plotters::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub struct StudyOptions {
+    pub out: PathBuf,
+    pub triggers: Vec<Trigger>,
+    /// Cores to use in all.
+    pub threads: usize,
+    /// Schemes run at once (default: min(schemes, threads)).
+    pub jobs: Option<usize>,
+    pub quiet: bool,
+    /// The seepdem program the schemes run with.
+    pub exe: PathBuf,
+}
+
+pub const DEFAULT_TRIGGERS: [Trigger; 5] = [
+    Trigger::At(0),
+    Trigger::At(50),
+    Trigger::At(100),
+    Trigger::At(150),
+    Trigger::Never,
+];
+
+/// The folder name of a scheme.
+pub fn scheme_name(t: Trigger) -> String {
+    match t {
+        Trigger::At(n) => format!("support-{n}"),
+        Trigger::Never => "never".into(),
+    }
+}
+
+/// One row of the results table.
+#[derive(Clone, Debug, Serialize)]
+pub struct SchemeRow {
+    pub scheme: String,
+    pub trigger_cracks: Trigger,
+    pub switched_on_at_cycle: Option<u64>,
+    /// Cycles from the excavation to the switch.
+    pub switched_on_after_cycles: Option<u64>,
+    pub cycles_after_excavation: u64,
+    /// Cracks since excavation at the end.
+    pub cracks_tensile: u64,
+    pub cracks_shear: u64,
+    pub cracks_total: u64,
+    /// R_d/R0: the radius holding 95 % of the cracks since excavation over R0.
+    pub damage_radius_ratio: Option<f64>,
+    pub convergence_m: Option<f64>,
+    /// Tunnel inflow at the last exchange (m³/s per metre).
+    pub tunnel_inflow_m3_per_s: Option<f64>,
+    pub monitor_max_head_m: Option<f64>,
+    pub monitor_final_head_m: Option<f64>,
+    pub monitor_head_drop_cycle: Option<u64>,
+    pub supported_particles: Option<usize>,
+    pub state_hash: String,
+    pub wall_clock_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyReport {
+    pub scenario: String,
+    pub schemes: Vec<SchemeRow>,
+    pub specimen_s: f64,
+    pub schemes_s: f64,
+    pub figures_s: f64,
+    pub total_s: f64,
+    pub jobs: usize,
+    pub threads_per_scheme: usize,
+    pub excavation_cycle: u64,
+}
+
+/// Set `support.trigger_cracks` in a scenario's text (comments are not kept; keys and values are).
+pub fn with_trigger(text: &str, t: Trigger) -> Result<String> {
+    let mut v: toml::Table = text.parse().context("reading the scenario as TOML")?;
+    let sup = v
+        .entry("support")
+        .or_insert_with(|| toml::Value::Table(Default::default()));
+    let Some(tab) = sup.as_table_mut() else {
+        bail!("`support` is not a table")
+    };
+    tab.insert(
+        "trigger_cracks".into(),
+        match t {
+            Trigger::At(n) => toml::Value::Integer(n as i64),
+            Trigger::Never => toml::Value::String("never".into()),
+        },
+    );
+    Ok(format!(
+        "# a scheme of `seepdem study support-timing`: the study's scenario with support.trigger_cracks = {t}\n{}",
+        toml::to_string(&v)?
+    ))
+}
+
+pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
+    let t_all = Instant::now();
+    let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let name = file.display().to_string();
+    let sc = Scenario::parse(&text, &name)?;
+    if sc.support.is_none() {
+        return Err(sc
+            .err(
+                &name,
+                "support",
+                "the study varies [support] trigger_cracks: the scenario needs a [support] table",
+            )
+            .into());
+    }
+    if opts.triggers.is_empty() {
+        bail!("no schemes: give at least one trigger");
+    }
+    let exc = sc
+        .stages
+        .iter()
+        .find(|s| s.excavate.is_some())
+        .map(|s| s.name.clone())
+        .expect("validated: [support] needs an excavate stage");
+    std::fs::create_dir_all(&opts.out)?;
+    // 1. the shared specimen: the stages before the excavation, once
+    let t0 = Instant::now();
+    let spec_dir = opts.out.join("specimen");
+    let so = RunOptions {
+        out: spec_dir.clone(),
+        quiet: opts.quiet,
+        stop_at: None,
+        threads: opts.threads,
+        stop_before_stage: Some(exc.clone()),
+    };
+    match run::run_file(file, &so)? {
+        Outcome::Interrupted { .. } => {}
+        Outcome::Finished(_) => bail!("the scenario ended before its excavation stage `{exc}`"),
+    }
+    let specimen_s = t0.elapsed().as_secs_f64();
+    let base: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
+    let exc_cycle = base.world.cycle;
+    let broken0 = base.world.broken;
+    let say = |m: String| {
+        if !opts.quiet {
+            println!("{m}");
+        }
+    };
+    say(format!(
+        "study support-timing: specimen to cycle {exc_cycle} in {specimen_s:.1} s ({}); schemes: {}",
+        spec_dir.display(),
+        opts.triggers
+            .iter()
+            .map(|t| scheme_name(*t))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+    // 2. one folder per scheme, started from a copy of the specimen's checkpoint
+    let mut dirs = vec![];
+    for &t in &opts.triggers {
+        let dir = opts.out.join(scheme_name(t));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir)?;
+        }
+        std::fs::create_dir_all(&dir)?;
+        let stext = with_trigger(&text, t)?;
+        let sfile = dir.join("scenario.toml");
+        std::fs::write(&sfile, &stext)?;
+        Scenario::parse(&stext, &sfile.display().to_string())?;
+        let mut cp: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
+        cp.scenario_file = sfile.display().to_string();
+        cp.scenario_text = stext;
+        run::write_checkpoint(&cp, &dir)?;
+        std::fs::copy(spec_dir.join("timeseries.csv"), dir.join("timeseries.csv"))?;
+        copy_dir(&spec_dir.join("vtk"), &dir.join("vtk"))?;
+        dirs.push(dir);
+    }
+    // 3. the schemes side by side, child `seepdem resume` processes
+    let n = dirs.len();
+    let jobs = opts.jobs.unwrap_or(opts.threads.min(n)).clamp(1, n);
+    let per = (opts.threads / jobs).max(1);
+    let t1 = Instant::now();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if k >= n {
+                    break;
+                }
+                let t = Instant::now();
+                let r = run_child(&opts.exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
+                if !opts.quiet {
+                    match &r {
+                        Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(opts.triggers[k])),
+                        Err(e) => println!("  {} failed: {e:#}", scheme_name(opts.triggers[k])),
+                    }
+                }
+                *results[k].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    let schemes_s = t1.elapsed().as_secs_f64();
+    let mut times = vec![];
+    for (k, r) in results.into_iter().enumerate() {
+        match r.into_inner().unwrap() {
+            Some(Ok(s)) => times.push(s),
+            Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(opts.triggers[k])))),
+            None => bail!("scheme {} did not run", scheme_name(opts.triggers[k])),
+        }
+    }
+    // 4. the table and the figures
+    let t2 = Instant::now();
+    let mut rows = vec![];
+    let mut series = vec![];
+    for (k, dir) in dirs.iter().enumerate() {
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+        let ts = read_series(&dir.join("timeseries.csv"), exc_cycle)?;
+        rows.push(row_of(&s, opts.triggers[k], exc_cycle, broken0, times[k]));
+        series.push(ts);
+    }
+    let fig = opts.out.join("figures");
+    std::fs::create_dir_all(&fig)?;
+    let names: Vec<String> = rows.iter().map(|r| label(r.trigger_cracks)).collect();
+    line_figure(
+        &series.iter().map(|s| s.head.clone()).collect::<Vec<_>>(),
+        &names,
+        &rows,
+        "Monitor head against cycles since excavation",
+        "head (m)",
+        &fig.join("head_vs_cycles.png"),
+    )?;
+    line_figure(
+        &series.iter().map(|s| s.cracks.clone()).collect::<Vec<_>>(),
+        &names,
+        &rows,
+        "Cracks against cycles since excavation",
+        "cracks since excavation",
+        &fig.join("cracks_vs_cycles.png"),
+    )?;
+    side_by_side(&dirs, &names, "crack_map.png", &fig.join("crack_maps.png"))?;
+    side_by_side(&dirs, &names, "head_map.png", &fig.join("head_maps.png"))?;
+    write_table(&rows, &opts.out)?;
+    let figures_s = t2.elapsed().as_secs_f64();
+    let report = StudyReport {
+        scenario: name,
+        schemes: rows,
+        specimen_s,
+        schemes_s,
+        figures_s,
+        total_s: t_all.elapsed().as_secs_f64(),
+        jobs,
+        threads_per_scheme: per,
+        excavation_cycle: exc_cycle,
+    };
+    crate::output::write_atomic(
+        &opts.out.join("study.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    Ok(report)
+}
+
+fn run_child(exe: &Path, dir: &Path, threads: usize) -> Result<()> {
+    let log = std::fs::File::create(dir.join("log.txt"))?;
+    let st = std::process::Command::new(exe)
+        .arg("resume")
+        .arg(dir)
+        .arg("--threads")
+        .arg(threads.to_string())
+        .arg("--quiet")
+        .stdout(log.try_clone()?)
+        .stderr(log)
+        .status()
+        .with_context(|| format!("starting {}", exe.display()))?;
+    if !st.success() {
+        bail!("`seepdem resume {}` failed ({st}); see its log.txt", dir.display());
+    }
+    Ok(())
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+    if !from.is_dir() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(to)?;
+    for e in std::fs::read_dir(from)? {
+        let e = e?;
+        if e.file_type()?.is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name()))?;
+        }
+    }
+    Ok(())
+}
+
+fn label(t: Trigger) -> String {
+    match t {
+        Trigger::At(n) => format!("support at {n} cracks"),
+        Trigger::Never => "no support".into(),
+    }
+}
+
+/// A scheme's curves from its time series, from the excavation on: (cycles since excavation, value).
+struct Series {
+    head: Vec<(f64, f64)>,
+    cracks: Vec<(f64, f64)>,
+}
+
+fn read_series(path: &Path, exc: u64) -> Result<Series> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n);
+    let (ct, cs) = (col("cracks_tensile"), col("cracks_shear"));
+    let ch = col("monitor1_head_m");
+    let mut out = Series {
+        head: vec![],
+        cracks: vec![],
+    };
+    let mut base = None;
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        let Some(c) = v.first().and_then(|c| c.parse::<u64>().ok()) else {
+            continue;
+        };
+        if c < exc {
+            continue;
+        }
+        let num = |k: Option<usize>| k.and_then(|k| v.get(k)).and_then(|x| x.parse::<f64>().ok());
+        let x = (c - exc) as f64;
+        if let (Some(t), Some(s)) = (num(ct), num(cs)) {
+            let b = *base.get_or_insert(t + s);
+            out.cracks.push((x, t + s - b));
+        }
+        if let Some(h) = num(ch) {
+            out.head.push((x, h));
+        }
+    }
+    Ok(out)
+}
+
+fn row_of(s: &serde_json::Value, t: Trigger, exc: u64, broken0: [u64; 2], secs: f64) -> SchemeRow {
+    let u = |v: &serde_json::Value| v.as_u64();
+    let f = |v: &serde_json::Value| v.as_f64();
+    let tun = &s["tunnel"];
+    let fluid = &s["fluid"];
+    let inflow = fluid["columns"].as_array().and_then(|cols| {
+        let k = cols.iter().position(|c| c == "tunnel_inflow_m3_per_s")?;
+        fluid["last"][k].as_str()?.parse::<f64>().ok()
+    });
+    let mon = &s["monitors"][0];
+    let (nt, ns) = (
+        u(&s["cracks_tensile"]).unwrap_or(0).saturating_sub(broken0[0]),
+        u(&s["cracks_shear"]).unwrap_or(0).saturating_sub(broken0[1]),
+    );
+    let on = u(&s["support"]["switched_on_at_cycle"]);
+    SchemeRow {
+        scheme: scheme_name(t),
+        trigger_cracks: t,
+        switched_on_at_cycle: on,
+        switched_on_after_cycles: on.map(|c| c - exc),
+        cycles_after_excavation: u(&s["cycles"]).unwrap_or(exc) - exc,
+        cracks_tensile: nt,
+        cracks_shear: ns,
+        cracks_total: nt + ns,
+        damage_radius_ratio: f(&tun["damage_zone"]["damage_radius_ratio"]),
+        convergence_m: f(&tun["convergence_m"]),
+        tunnel_inflow_m3_per_s: inflow,
+        monitor_max_head_m: f(&mon["max_head_m"]),
+        monitor_final_head_m: f(&mon["last_head_m"]),
+        monitor_head_drop_cycle: u(&mon["head_drop_cycle"]),
+        supported_particles: s["support"]["supported_particles"].as_u64().map(|n| n as usize),
+        state_hash: s["state_hash"].as_str().unwrap_or_default().to_string(),
+        wall_clock_s: secs,
+    }
+}
+
+fn opt<T: std::fmt::Display>(v: &Option<T>) -> String {
+    v.as_ref().map(|x| x.to_string()).unwrap_or_default()
+}
+
+fn optf(v: &Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$e}")).unwrap_or_default()
+}
+
+const TABLE_HEAD: [&str; 13] = [
+    "scheme",
+    "trigger_cracks",
+    "switched_on_at_cycle",
+    "cracks_tensile",
+    "cracks_shear",
+    "cracks_total",
+    "damage_radius_ratio",
+    "tunnel_inflow_m3_per_s",
+    "monitor_max_head_m",
+    "monitor_final_head_m",
+    "monitor_head_drop_cycle",
+    "state_hash",
+    "wall_clock_s",
+];
+
+fn cells(r: &SchemeRow) -> Vec<String> {
+    vec![
+        r.scheme.clone(),
+        r.trigger_cracks.to_string(),
+        opt(&r.switched_on_at_cycle),
+        r.cracks_tensile.to_string(),
+        r.cracks_shear.to_string(),
+        r.cracks_total.to_string(),
+        r.damage_radius_ratio.map(|x| format!("{x:.3}")).unwrap_or_default(),
+        optf(&r.tunnel_inflow_m3_per_s, 4),
+        r.monitor_max_head_m.map(|x| format!("{x:.3}")).unwrap_or_default(),
+        r.monitor_final_head_m.map(|x| format!("{x:.3}")).unwrap_or_default(),
+        opt(&r.monitor_head_drop_cycle),
+        r.state_hash.clone(),
+        format!("{:.1}", r.wall_clock_s),
+    ]
+}
+
+/// `support_timing.csv`, `.json` and `.md`: one row per scheme (cracks since excavation).
+fn write_table(rows: &[SchemeRow], out: &Path) -> Result<()> {
+    let mut csv = TABLE_HEAD.join(",") + "\n";
+    let mut md = format!(
+        "| {} |\n|{}\n",
+        TABLE_HEAD.join(" | "),
+        " --- |".repeat(TABLE_HEAD.len())
+    );
+    for r in rows {
+        let c = cells(r);
+        csv += &(c.join(",") + "\n");
+        md += &format!("| {} |\n", c.join(" | "));
+    }
+    md += "\nCracks are those since excavation; R_d/R0 holds 95 % of them; the inflow and the final head are the \
+           last exchange's; the head drop is the first exchange after the monitor head's maximum where it is below \
+           `monitor.drop_fraction` of it.\n";
+    crate::output::write_atomic(&out.join("support_timing.csv"), csv.as_bytes())?;
+    crate::output::write_atomic(&out.join("support_timing.md"), md.as_bytes())?;
+    crate::output::write_atomic(
+        &out.join("support_timing.json"),
+        serde_json::to_string_pretty(rows)?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(0, 0, 0),
+    RGBColor(148, 103, 189),
+];
+
+fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow::anyhow!("drawing a figure: {e:?}")
+}
+
+/// One curve per scheme (Figs. 13 and 14 style); a dot where each scheme's support switched on.
+fn line_figure(
+    curves: &[Vec<(f64, f64)>],
+    names: &[String],
+    rows: &[SchemeRow],
+    title: &str,
+    ylabel: &str,
+    path: &Path,
+) -> Result<()> {
+    crate::figures::register_font();
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let xmax = curves.iter().flatten().map(|p| p.0).fold(1.0, f64::max);
+    let ymax = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::max);
+    let ymin = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::min);
+    let pad = 0.05 * (ymax - ymin).max(1e-12);
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..xmax, ymin..ymax + pad)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc("cycles since excavation")
+        .y_desc(ylabel)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    for (k, (pts, name)) in curves.iter().zip(names).enumerate() {
+        let col = COLORS[k % COLORS.len()];
+        c.draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
+            .map_err(pe)?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+        if let Some(on) = rows[k].switched_on_after_cycles {
+            let x = on as f64;
+            if let Some(p) = pts.iter().min_by(|a, b| (a.0 - x).abs().total_cmp(&(b.0 - x).abs())) {
+                c.draw_series(std::iter::once(Circle::new((x, p.1), 6, col.filled())))
+                    .map_err(pe)?;
+            }
+        }
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// The schemes' PNG maps of one kind side by side (Fig. 12 style), each under its scheme's name.
+fn side_by_side(dirs: &[PathBuf], names: &[String], file: &str, path: &Path) -> Result<()> {
+    let imgs: Vec<image::RgbImage> = dirs
+        .iter()
+        .filter_map(|d| image::open(d.join("figures").join(file)).ok())
+        .map(|i| i.to_rgb8())
+        .collect();
+    if imgs.len() != dirs.len() {
+        return Ok(()); // a scheme without this map (no fluid: no head map)
+    }
+    let (w, h) = (
+        imgs.iter().map(|i| i.width()).max().unwrap_or(1),
+        imgs.iter().map(|i| i.height()).max().unwrap_or(1),
+    );
+    let strip = 40u32;
+    let (tw, th) = (w * imgs.len() as u32, h + strip);
+    let mut buf = vec![255u8; (tw * th * 3) as usize];
+    for (k, img) in imgs.iter().enumerate() {
+        for (x, y, p) in img.enumerate_pixels() {
+            let (gx, gy) = (k as u32 * w + x, strip + y);
+            let o = ((gy * tw + gx) * 3) as usize;
+            buf[o..o + 3].copy_from_slice(&p.0);
+        }
+    }
+    {
+        crate::figures::register_font();
+        let root = BitMapBackend::with_buffer(&mut buf, (tw, th)).into_drawing_area();
+        for (k, n) in names.iter().enumerate() {
+            root.draw_text(
+                n,
+                &("sans-serif", 26).into_font().color(&BLACK),
+                (k as i32 * w as i32 + 20, 8),
+            )
+            .map_err(pe)?;
+        }
+        root.present().map_err(pe)?;
+    }
+    image::save_buffer(path, &buf, tw, th, image::ColorType::Rgb8)?;
+    Ok(())
+}
