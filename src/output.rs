@@ -117,6 +117,36 @@ pub fn cracks_csv<D: Dim>(w: &World<D>) -> String {
     s
 }
 
+/// Energy magnitude of a released energy E (J): M_e = (2/3)·log10(E) − 2.9 (Choy & Boatwright 1995, the radiated
+/// energy magnitude), None for E ≤ 0. A crack's energy is the bond's released strain energy; in 2D it is per metre
+/// of thickness and is taken over 1 m. This is an upper bound on the radiated energy (all of the bond's stored
+/// energy), so the magnitudes rank the events rather than predict field magnitudes.
+pub fn energy_magnitude(e: f64) -> Option<f64> {
+    (e > 0.0).then(|| 2.0 / 3.0 * e.log10() - 2.9)
+}
+
+/// The crack catalogue as a microseismic-style event list: one event per broken bond.
+pub fn events_csv<D: Dim>(w: &World<D>) -> String {
+    let mut s = String::from("time_s,cycle,x_m,y_m,z_m,energy_J,magnitude_Me,type\n");
+    for c in &w.cracks {
+        let p = c.pos.to_vec();
+        s += &format!(
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.6e},{},{}\n",
+            c.time,
+            c.cycle,
+            p[0],
+            p[1],
+            p.get(2).cloned().unwrap_or(0.0),
+            c.energy,
+            energy_magnitude(c.energy)
+                .map(|m| format!("{m:.4}"))
+                .unwrap_or_default(),
+            if c.tensile { "tensile" } else { "shear" },
+        );
+    }
+    s
+}
+
 fn point3<V: VecN>(v: &V, out: &mut Vec<f64>) {
     for k in 0..3 {
         out.push(if k < V::LEN { v.get(k) } else { 0.0 });

@@ -718,6 +718,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     if let Some(run) = &fluid {
         crate::figures::fluid_maps(&cp.world, run, &out.join("figures"))?;
     }
+    output::write_atomic(&out.join("events.csv"), output::events_csv(&cp.world).as_bytes())?;
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
     output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;

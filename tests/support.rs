@@ -346,6 +346,13 @@ fn a_real_run_switches_on_at_the_trigger_crack() {
             assert!((f - want).abs() < 1e-6 * want);
         }
     }
+    // the event list: one event per crack, M_e = (2/3)·log10(E) − 2.9
+    let ev = std::fs::read_to_string(out.join("events.csv")).unwrap();
+    assert_eq!(ev.lines().count(), csv.lines().count());
+    let first: Vec<&str> = ev.lines().nth(1).unwrap().split(',').collect();
+    let e: f64 = first[5].parse().unwrap();
+    let m: f64 = first[6].parse().unwrap();
+    assert!((m - (2.0 / 3.0 * e.log10() - 2.9)).abs() < 1e-4);
     // the monitor block
     let m = &s["monitors"][0];
     assert!(m["max_head_m"].as_f64().unwrap() > 0.0);
