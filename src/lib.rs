@@ -15,6 +15,8 @@ pub mod run;
 pub mod scenario;
 pub mod seepage;
 pub mod setup;
+pub mod study;
+pub mod support;
 pub mod verify;
 pub mod walls;
 pub mod world;
