@@ -263,3 +263,101 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
         assert_eq!(a["cracks_total"], b["cracks_total"], "{name}");
     }
 }
+
+/// A solver crash mid-run (issue 5, faults): the third laplacianFoam run of a `restart` coupled run fails. The run
+/// stops with the solver's log quoted and its checkpoint intact; `seepdem resume` with a working OpenFOAM re-runs
+/// the failed interval and ends exactly where an uninterrupted run ends (same state hash). Fails with the reason
+/// when OpenFOAM is missing, unless SEEPDEM_SKIP_OPENFOAM=1.
+#[cfg(unix)]
+#[test]
+fn a_crashed_openfoam_interval_is_rerun_by_resume() {
+    use std::os::unix::fs::PermissionsExt;
+    let real = Command::new("sh")
+        .args(["-c", "command -v laplacianFoam"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let Some(real) = real else {
+        if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
+            println!("SKIPPED: laplacianFoam is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
+            return;
+        }
+        panic!("laplacianFoam is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let spec = dir.path().join("specimen");
+    let o = seepdem()
+        .args([
+            "run",
+            &format!("{root}/examples/specimen-quick.toml"),
+            "--quiet",
+            "--out",
+        ])
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
+    let text = format!(
+        "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
+        spec.join("checkpoint.bin").display(),
+        tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 500")
+            .replace("mode = \"transient\"", "mode = \"transient\"\nbackend = \"restart\"\nschemes = \"openfoam\"")
+    );
+    let file = dir.path().join("restart.toml");
+    std::fs::write(&file, text).unwrap();
+    // a laplacianFoam that works twice, then fails with a FOAM FATAL ERROR
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let counter = dir.path().join("runs");
+    let fake = bin.join("laplacianFoam");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\nn=$(cat '{c}' 2>/dev/null || echo 0); n=$((n+1)); echo $n > '{c}'\n\
+             if [ $n -ge 3 ]; then echo 'FOAM FATAL ERROR: injected failure (test)'; exit 1; fi\nexec '{real}' \"$@\"\n",
+            c = counter.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let crashed = dir.path().join("crashed");
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .args(["--quiet", "--out"])
+        .arg(&crashed)
+        .env("PATH", &path)
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "the injected failure must stop the run");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("injected failure (test)"), "the log tail is quoted: {err}");
+    assert!(err.contains("seepdem resume"), "the message says how to go on: {err}");
+    assert!(crashed.join("checkpoint.bin").exists());
+    // resume with the real laplacianFoam: the failed interval is re-run
+    let o = seepdem().arg("resume").arg(&crashed).arg("--quiet").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let whole = dir.path().join("whole");
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .args(["--quiet", "--out"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&crashed), read(&whole));
+    assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"]);
+    assert_eq!(
+        a["state_hash"], b["state_hash"],
+        "resumed after the crash vs uninterrupted"
+    );
+}
