@@ -10,6 +10,7 @@ pub mod math;
 pub mod measure;
 pub mod neighbor;
 pub mod output;
+pub mod paper;
 pub mod particles;
 pub mod run;
 pub mod scenario;

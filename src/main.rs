@@ -114,6 +114,23 @@ enum StudyCmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// The whole study (Figs. 5–14, quick variants) from examples/, and study.md: each claim beside the number.
+    Paper {
+        /// Output folder of the runs (default: runs/study-paper).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Where study.md and its small figures go (default: the output folder; `--docs docs` for the repository's).
+        #[arg(long)]
+        docs: Option<PathBuf>,
+        /// Cores to use in all (default: all).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Runs at once (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 fn threads(n: Option<usize>) -> usize {
@@ -361,6 +378,27 @@ fn main() -> ExitCode {
                 );
                 print!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
                 println!("outputs in {}", out.display());
+            }
+            Cmd::Study {
+                study:
+                    StudyCmd::Paper {
+                        out,
+                        docs,
+                        threads: t,
+                        jobs,
+                        quiet,
+                    },
+            } => {
+                let out = out.unwrap_or_else(|| PathBuf::from("runs/study-paper"));
+                let threads = threads(t);
+                seepdem::paper::paper(&seepdem::paper::PaperOptions {
+                    docs: docs.unwrap_or_else(|| out.clone()),
+                    out,
+                    jobs: jobs.unwrap_or(threads).max(1),
+                    threads,
+                    quiet,
+                    exe: std::env::current_exe()?,
+                })?;
             }
             Cmd::Verify { name, json } => {
                 let names: Vec<&str> = if name == "all" {

@@ -175,6 +175,38 @@ fn mpi_processes_need_the_restart_backend() {
     }
 }
 
+/// The quick specimen, made once in `dir/specimen`; returns its checkpoint.
+fn quick_specimen(dir: &std::path::Path) -> std::path::PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let spec = dir.join("specimen");
+    let o = seepdem()
+        .args([
+            "run",
+            &format!("{root}/examples/specimen-quick.toml"),
+            "--quiet",
+            "--out",
+        ])
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    spec.join("checkpoint.bin")
+}
+
+/// The quick tunnel's coupled excavation stage from `checkpoint`, `cycles` long, with `fluid` keys added after
+/// `mode = "transient"` (e.g. the backend).
+fn short_coupled_scenario(checkpoint: &std::path::Path, cycles: u64, fluid: &str) -> String {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
+    format!(
+        "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
+        checkpoint.display(),
+        tail.replace("cycles = 60000\nmin_cycles = 20000", &format!("cycles = {cycles}"))
+            .replace("mode = \"transient\"", &format!("mode = \"transient\"\n{fluid}"))
+    )
+}
+
 /// The same coupled interval sequence on the embedded solver, on OpenFOAM's stock laplacianFoam (restart mode)
 /// and on the persistent seepdemFoam (files and socket modes). All four solve the same discrete equations
 /// (DarcyOptions::openfoam() is laplacianFoam's scheme set); what differs is the linear solver (Cholesky against
@@ -207,29 +239,14 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
         panic!("{e} (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
     }
     let dir = tempfile::tempdir().unwrap();
-    let root = env!("CARGO_MANIFEST_DIR");
-    let spec = dir.path().join("specimen");
-    let o = seepdem()
-        .args([
-            "run",
-            &format!("{root}/examples/specimen-quick.toml"),
-            "--quiet",
-            "--out",
-        ])
-        .arg(&spec)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
-    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
-    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
+    let checkpoint = quick_specimen(dir.path());
     let mut last = vec![];
     let backends = ["embedded", "restart", "files", "socket"];
     for backend in backends {
-        let text = format!(
-            "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
-            spec.join("checkpoint.bin").display(),
-            tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 600")
-                .replace("mode = \"transient\"", &format!("mode = \"transient\"\nbackend = \"{backend}\"\nschemes = \"openfoam\""))
+        let text = short_coupled_scenario(
+            &checkpoint,
+            600,
+            &format!("backend = \"{backend}\"\nschemes = \"openfoam\""),
         );
         let file = dir.path().join(format!("{backend}.toml"));
         std::fs::write(&file, text).unwrap();
@@ -286,27 +303,8 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
         panic!("laplacianFoam is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
     };
     let dir = tempfile::tempdir().unwrap();
-    let root = env!("CARGO_MANIFEST_DIR");
-    let spec = dir.path().join("specimen");
-    let o = seepdem()
-        .args([
-            "run",
-            &format!("{root}/examples/specimen-quick.toml"),
-            "--quiet",
-            "--out",
-        ])
-        .arg(&spec)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
-    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
-    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
-    let text = format!(
-        "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
-        spec.join("checkpoint.bin").display(),
-        tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 500")
-            .replace("mode = \"transient\"", "mode = \"transient\"\nbackend = \"restart\"\nschemes = \"openfoam\"")
-    );
+    let checkpoint = quick_specimen(dir.path());
+    let text = short_coupled_scenario(&checkpoint, 500, "backend = \"restart\"\nschemes = \"openfoam\"");
     let file = dir.path().join("restart.toml");
     std::fs::write(&file, text).unwrap();
     // a laplacianFoam that works twice, then fails with a FOAM FATAL ERROR
