@@ -44,6 +44,10 @@ pub struct FluidRun {
 
 fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
     let m = &spec.mesh;
+    if let (Some(p), "polymesh" | "gmsh") = (&m.path, m.kind.as_str()) {
+        // the user's own mesh, in the particles' coordinates as it is
+        return coupling::foam::read_mesh_file(p).with_context(|| format!("reading the fluid mesh {}", p.display()));
+    }
     let mesh = square_with_tunnel(m.half_width, m.r0, m.n_r, m.n_theta, RingPlacement::FaceCentresOnCircle)
         .context("building the fluid mesh ([fluid.mesh])")?;
     Ok(translated(mesh, Vec2::new(m.center[0], m.center[1])))

@@ -116,7 +116,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ),
     ("fluid.schemes", "\"accurate\" or \"openfoam\""),
     ("fluid.start_stage", "a stage name"),
-    ("fluid.mesh.kind", "\"square-tunnel\""),
+    ("fluid.mesh.kind", "\"square-tunnel\", \"polymesh\" or \"gmsh\""),
+    ("fluid.mesh.path", "a path: an OpenFOAM case directory or a .msh file"),
     ("fluid.mesh.center", "m, [x, y]"),
     ("fluid.mesh.half_width", "m"),
     ("fluid.mesh.r0", "m"),
@@ -328,12 +329,20 @@ fn default_force() -> coupling::exchange::ForceModel {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSpec {
-    /// "square-tunnel": the study's square with a central tunnel, an O-grid blended into the square.
+    /// "square-tunnel": the study's square with a central tunnel, an O-grid blended into the square;
+    /// "polymesh": an OpenFOAM case directory's one-layer polyMesh (`path`); "gmsh": a `.msh` file (`path`).
     pub kind: String,
+    #[serde(default)]
+    pub path: Option<std::path::PathBuf>,
+    #[serde(default)]
     pub center: Vec<f64>,
+    #[serde(default)]
     pub half_width: f64,
+    #[serde(default)]
     pub r0: f64,
+    #[serde(default)]
     pub n_r: usize,
+    #[serde(default)]
     pub n_theta: usize,
 }
 
@@ -922,14 +931,29 @@ impl Scenario {
             if !self.stages.iter().any(|s| s.name == f.start_stage) {
                 return e("fluid.start_stage", format!("no stage is named \"{}\"", f.start_stage));
             }
-            if f.mesh.kind != "square-tunnel" {
-                return e("fluid.mesh.kind", format!("got \"{}\"", f.mesh.kind));
+            match f.mesh.kind.as_str() {
+                "square-tunnel" => {
+                    if f.mesh.center.len() != 2 {
+                        return e("fluid.mesh.center", "needs [x, y]".into());
+                    }
+                    positive("fluid.mesh.half_width", f.mesh.half_width)?;
+                    positive("fluid.mesh.r0", f.mesh.r0)?;
+                }
+                "polymesh" | "gmsh" => {
+                    if f.mesh.path.is_none() {
+                        return e(
+                            "fluid.mesh.path",
+                            format!("is required with kind = \"{}\"", f.mesh.kind),
+                        );
+                    }
+                }
+                k => {
+                    return e(
+                        "fluid.mesh.kind",
+                        format!("got \"{k}\" (\"square-tunnel\", \"polymesh\" or \"gmsh\")"),
+                    )
+                }
             }
-            if f.mesh.center.len() != 2 {
-                return e("fluid.mesh.center", "needs [x, y]".into());
-            }
-            positive("fluid.mesh.half_width", f.mesh.half_width)?;
-            positive("fluid.mesh.r0", f.mesh.r0)?;
             if f.n_cycle == 0 {
                 return e("fluid.n_cycle", "must be ≥ 1".into());
             }

@@ -41,9 +41,12 @@ fn default_storage() -> f64 {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeepageMesh {
-    /// "square-tunnel" (center, half_width, r0, n_r, n_theta), "annulus" (center, r0, re, n_r, n_theta) or
-    /// "rectangle" (lx, ly, nx, ny).
+    /// "square-tunnel" (center, half_width, r0, n_r, n_theta), "annulus" (center, r0, re, n_r, n_theta),
+    /// "rectangle" (lx, ly, nx, ny), or a file: "polymesh" (path: an OpenFOAM case directory) or "gmsh" (path: a
+    /// .msh file); a relative path is taken from the scenario file's folder.
     pub kind: String,
+    #[serde(default)]
+    pub path: Option<std::path::PathBuf>,
     #[serde(default)]
     pub center: Option<Vec<f64>>,
     #[serde(default)]
@@ -113,8 +116,24 @@ impl SeepageScenario {
         })
     }
 
-    pub fn build_mesh(&self, file: &str) -> Result<(Mesh, Vec2), ScenarioError> {
+    /// The mesh; `base` is the scenario file's folder (relative mesh paths start there).
+    pub fn build_mesh(&self, file: &str, base: &Path) -> Result<(Mesh, Vec2), ScenarioError> {
         let m = &self.mesh;
+        if let "polymesh" | "gmsh" = m.kind.as_str() {
+            let p = m
+                .path
+                .as_ref()
+                .ok_or_else(|| err(file, "mesh.path", format!("is required with kind = \"{}\"", m.kind)))?;
+            let p = base.join(p);
+            let mesh = coupling::foam::read_mesh_file(&p).map_err(|e| err(file, "mesh.path", e.to_string()))?;
+            // the centre (r in K expressions) is the one given, else the origin
+            let centre = match &m.center {
+                Some(c) if c.len() == 2 => Vec2::new(c[0], c[1]),
+                Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
+                None => Vec2::zeros(),
+            };
+            return Ok((mesh, centre));
+        }
         let need = |v: Option<f64>, k: &str| {
             v.filter(|x| *x > 0.0)
                 .ok_or_else(|| err(file, &format!("mesh.{k}"), "is required and must be positive"))
@@ -153,7 +172,7 @@ impl SeepageScenario {
                 return Err(err(
                     file,
                     "mesh.kind",
-                    format!("got \"{k}\" (square-tunnel, annulus, rectangle)"),
+                    format!("got \"{k}\" (square-tunnel, annulus, rectangle, polymesh, gmsh)"),
                 ))
             }
         }
@@ -288,8 +307,8 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     let name = file.display().to_string();
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
     let sc = SeepageScenario::parse(&text, &name)?;
-    let (mesh, centre) = sc.build_mesh(&name)?;
     let base = file.parent().unwrap_or(Path::new("."));
+    let (mesh, centre) = sc.build_mesh(&name, base)?;
     let k = conductivity(&sc, &name, &mesh, centre, base)?;
     let mut bcs = vec![];
     for p in &mesh.patches {

@@ -235,7 +235,7 @@ fn every_example_is_a_valid_scenario() {
             // `seepdem seepage` scenarios: the solver alone
             let sc = seepdem::seepage::SeepageScenario::parse(&text, name);
             assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
-            sc.unwrap().build_mesh(name).unwrap();
+            sc.unwrap().build_mesh(name, path.parent().unwrap()).unwrap();
         } else {
             let sc = seepdem::scenario::Scenario::parse(&text, path.to_str().unwrap());
             assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());

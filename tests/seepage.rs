@@ -359,3 +359,40 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
         "resumed after the crash vs uninterrupted"
     );
 }
+
+/// `fluid.mesh.kind = "gmsh"` in a coupled scenario: the user's mesh is read and its patches must each have a
+/// boundary condition (the gmsh file's patches are the quick tunnel's names: tunnel, left, right, top, bottom).
+#[test]
+fn a_coupled_scenario_takes_its_own_mesh_file() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let base = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let line = base
+        .lines()
+        .find(|l| l.starts_with("mesh = { kind = \"square-tunnel\""))
+        .unwrap();
+    let msh = format!("{root}/coupling/tests/data/gmsh_4.8.4_extruded/tunnel_prism_22.msh");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("own.toml");
+    std::fs::write(
+        &file,
+        base.replace(line, &format!("mesh = {{ kind = \"gmsh\", path = \"{msh}\" }}")),
+    )
+    .unwrap();
+    let o = seepdem().arg("check").arg(&file).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // a patch without a condition is named
+    std::fs::write(
+        &file,
+        base.replace(line, &format!("mesh = {{ kind = \"gmsh\", path = \"{msh}\" }}"))
+            .replace("left = { head = 25.0 }\n", ""),
+    )
+    .unwrap();
+    let o = seepdem().arg("check").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("left"));
+    // kind = "gmsh" without a path
+    std::fs::write(&file, base.replace(line, "mesh = { kind = \"gmsh\" }")).unwrap();
+    let o = seepdem().arg("check").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fluid.mesh.path"));
+}

@@ -107,3 +107,76 @@ fn transient_expression_run_and_errors() {
         );
     }
 }
+
+/// `mesh.kind = "gmsh"` and `"polymesh"`: the user's own mesh files (a one-layer Gmsh extrusion of a tunnel in a
+/// square, and blockMesh's v1912 output), solved steady: the patch flows balance to round-off and the cells are the
+/// file's.
+#[test]
+fn own_mesh_files_gmsh_and_polymesh() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "gmsh",
+            format!("{root}/coupling/tests/data/gmsh_4.8.4_extruded/tunnel_prism_22.msh"),
+            136,
+            "tunnel = { head = 0.0 }\nleft = { head = 10.0 }\nright = { head = 10.0 }\ntop = { head = 10.0 }\nbottom = { no_flux = true }",
+        ),
+        (
+            "polymesh",
+            format!("{root}/coupling/tests/data/blockmesh_v1912_ascii"),
+            0,
+            "left = { head = 10.0 }\nright = { head = 0.0 }\ntop = { no_flux = true }\nbottom = { no_flux = true }",
+        ),
+    ];
+    for (kind, path, cells, bcs) in cases {
+        let f = dir.path().join(format!("{kind}.toml"));
+        std::fs::write(
+            &f,
+            format!(
+                "title = \"own mesh\"\nmode = \"steady\"\n[mesh]\nkind = \"{kind}\"\npath = \"{path}\"\n[conductivity]\nuniform = 1e-5\n[boundary]\n{bcs}\n"
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(kind);
+        let o = seepdem()
+            .arg("seepage")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        if cells > 0 {
+            assert_eq!(s["cells"], cells, "{kind}");
+        }
+        let flows: Vec<f64> = s["outflow_m3_per_s"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let scale = flows.iter().map(|q| q.abs()).fold(0.0, f64::max);
+        assert!(scale > 0.0, "{kind}: water flows");
+        assert!(flows.iter().sum::<f64>().abs() < 1e-9 * scale, "{kind}: {flows:?}");
+    }
+    // a missing file is named with its key
+    let f = dir.path().join("bad.toml");
+    std::fs::write(
+        &f,
+        "title = \"x\"\nmode = \"steady\"\n[mesh]\nkind = \"gmsh\"\npath = \"nowhere.msh\"\n[conductivity]\nuniform = 1e-5\n[boundary]\n",
+    )
+    .unwrap();
+    let o = seepdem()
+        .arg("seepage")
+        .arg(&f)
+        .arg("--out")
+        .arg(dir.path().join("bad"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("mesh.path") && err.contains("nowhere.msh"), "{err}");
+}

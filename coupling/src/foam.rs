@@ -1589,6 +1589,22 @@ pub fn read_polymesh_2d(case: &Path) -> Result<Mesh, ReadError> {
     PolyMesh::read_case(case)?.to_mesh_2d()
 }
 
+/// A mesh from a file a user names: an OpenFOAM case directory (its one-layer `constant/polyMesh`) or a Gmsh
+/// `.msh` file (plane 2D, unit thickness, or a one-layer extrusion, whose depth is the thickness).
+pub fn read_mesh_file(path: &Path) -> Result<Mesh, ReadError> {
+    if path.is_dir() {
+        read_polymesh_2d(path)
+    } else if path.extension().is_some_and(|e| e == "msh") {
+        crate::gmsh::read_msh(path, 1.0)
+    } else {
+        Err(ReadError::new(
+            path.display().to_string(),
+            crate::foam::Location::Whole,
+            "not an OpenFOAM case directory (with constant/polyMesh) or a Gmsh .msh file",
+        ))
+    }
+}
+
 // ------------------------------------------------------------------------------------------------
 // fields
 // ------------------------------------------------------------------------------------------------
