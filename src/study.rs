@@ -104,13 +104,26 @@ pub fn with_trigger(text: &str, t: Trigger) -> Result<String> {
         },
     );
     Ok(format!(
-        "# a scheme of `seepdem study support-timing`: the study's scenario with support.trigger_cracks = {t}\n{}",
+        "# a scheme of a `seepdem study`: the study's scenario with support.trigger_cracks = {t}\n{}",
         toml::to_string(&v)?
     ))
 }
 
-pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
-    let t_all = Instant::now();
+/// The shared specimen of a study: the stages before the first `excavate` stage, run once into `OUT/specimen`.
+pub struct Specimen {
+    /// The scenario's text and its name (the file as given).
+    pub text: String,
+    pub name: String,
+    pub dir: PathBuf,
+    /// The cycle at which the excavation stage starts, and the cracks (tensile, shear) made before it.
+    pub excavation_cycle: u64,
+    pub broken0: [u64; 2],
+    pub seconds: f64,
+}
+
+/// Run the stages before the first `excavate` stage of `file` once into `out/specimen` (the scenario must have a
+/// `[support]` table; `study` names the study in messages).
+pub fn make_specimen(file: &Path, out: &Path, threads: usize, quiet: bool, study: &str) -> Result<Specimen> {
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
     let name = file.display().to_string();
     let sc = Scenario::parse(&text, &name)?;
@@ -119,12 +132,9 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
             .err(
                 &name,
                 "support",
-                "the study varies [support] trigger_cracks: the scenario needs a [support] table",
+                format!("`study {study}` varies [support] trigger_cracks: the scenario needs a [support] table"),
             )
             .into());
-    }
-    if opts.triggers.is_empty() {
-        bail!("no schemes: give at least one trigger");
     }
     let exc = sc
         .stages
@@ -132,103 +142,141 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
         .find(|s| s.excavate.is_some())
         .map(|s| s.name.clone())
         .expect("validated: [support] needs an excavate stage");
-    std::fs::create_dir_all(&opts.out)?;
-    // 1. the shared specimen: the stages before the excavation, once
+    std::fs::create_dir_all(out)?;
     let t0 = Instant::now();
-    let spec_dir = opts.out.join("specimen");
+    let dir = out.join("specimen");
     let so = RunOptions {
-        out: spec_dir.clone(),
-        quiet: opts.quiet,
+        out: dir.clone(),
+        quiet,
         stop_at: None,
-        threads: opts.threads,
+        threads,
         stop_before_stage: Some(exc.clone()),
     };
     match run::run_file(file, &so)? {
         Outcome::Interrupted { .. } => {}
         Outcome::Finished(_) => bail!("the scenario ended before its excavation stage `{exc}`"),
     }
-    let specimen_s = t0.elapsed().as_secs_f64();
-    let base: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
-    let exc_cycle = base.world.cycle;
-    let broken0 = base.world.broken;
-    let say = |m: String| {
-        if !opts.quiet {
-            println!("{m}");
+    let seconds = t0.elapsed().as_secs_f64();
+    let base: run::Checkpoint<D2> = run::read_checkpoint(&dir.join(run::CHECKPOINT))?;
+    Ok(Specimen {
+        text,
+        name,
+        dir,
+        excavation_cycle: base.world.cycle,
+        broken0: base.world.broken,
+        seconds,
+    })
+}
+
+/// How `threads` cores are shared among `n` schemes run side by side: (schemes at once, threads each).
+pub fn share(threads: usize, jobs: Option<usize>, n: usize) -> (usize, usize) {
+    let n = n.max(1);
+    let jobs = jobs.unwrap_or(threads.min(n)).clamp(1, n);
+    (jobs, (threads / jobs).max(1))
+}
+
+impl Specimen {
+    /// Run one scheme per trigger from the specimen, each in its folder `out/<scheme_name>` (replaced if there)
+    /// as a child `seepdem resume` process, `jobs` at a time with `per` threads each; the rows in the order of
+    /// `triggers`, with each scheme's wall-clock seconds.
+    pub fn run_schemes(
+        &self,
+        out: &Path,
+        triggers: &[Trigger],
+        jobs: usize,
+        per: usize,
+        exe: &Path,
+        quiet: bool,
+    ) -> Result<Vec<SchemeRow>> {
+        // one folder per scheme, started from a copy of the specimen's checkpoint
+        let mut dirs = vec![];
+        for &t in triggers {
+            let dir = out.join(scheme_name(t));
+            if dir.exists() {
+                std::fs::remove_dir_all(&dir)?;
+            }
+            std::fs::create_dir_all(&dir)?;
+            let stext = with_trigger(&self.text, t)?;
+            let sfile = dir.join("scenario.toml");
+            std::fs::write(&sfile, &stext)?;
+            Scenario::parse(&stext, &sfile.display().to_string())?;
+            let mut cp: run::Checkpoint<D2> = run::read_checkpoint(&self.dir.join(run::CHECKPOINT))?;
+            cp.scenario_file = sfile.display().to_string();
+            cp.scenario_text = stext;
+            run::write_checkpoint(&cp, &dir)?;
+            std::fs::copy(self.dir.join("timeseries.csv"), dir.join("timeseries.csv"))?;
+            copy_dir(&self.dir.join("vtk"), &dir.join("vtk"))?;
+            dirs.push(dir);
         }
-    };
-    say(format!(
-        "study support-timing: specimen to cycle {exc_cycle} in {specimen_s:.1} s ({}); schemes: {}",
-        spec_dir.display(),
-        opts.triggers
-            .iter()
-            .map(|t| scheme_name(*t))
-            .collect::<Vec<_>>()
-            .join(", ")
-    ));
-    // 2. one folder per scheme, started from a copy of the specimen's checkpoint
-    let mut dirs = vec![];
-    for &t in &opts.triggers {
-        let dir = opts.out.join(scheme_name(t));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir)?;
-        }
-        std::fs::create_dir_all(&dir)?;
-        let stext = with_trigger(&text, t)?;
-        let sfile = dir.join("scenario.toml");
-        std::fs::write(&sfile, &stext)?;
-        Scenario::parse(&stext, &sfile.display().to_string())?;
-        let mut cp: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
-        cp.scenario_file = sfile.display().to_string();
-        cp.scenario_text = stext;
-        run::write_checkpoint(&cp, &dir)?;
-        std::fs::copy(spec_dir.join("timeseries.csv"), dir.join("timeseries.csv"))?;
-        copy_dir(&spec_dir.join("vtk"), &dir.join("vtk"))?;
-        dirs.push(dir);
-    }
-    // 3. the schemes side by side, child `seepdem resume` processes
-    let n = dirs.len();
-    let jobs = opts.jobs.unwrap_or(opts.threads.min(n)).clamp(1, n);
-    let per = (opts.threads / jobs).max(1);
-    let t1 = Instant::now();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                if k >= n {
-                    break;
-                }
-                let t = Instant::now();
-                let r = run_child(&opts.exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
-                if !opts.quiet {
-                    match &r {
-                        Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(opts.triggers[k])),
-                        Err(e) => println!("  {} failed: {e:#}", scheme_name(opts.triggers[k])),
+        // the schemes side by side, child `seepdem resume` processes
+        let n = dirs.len();
+        let jobs = jobs.clamp(1, n.max(1));
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
+        std::thread::scope(|s| {
+            for _ in 0..jobs {
+                s.spawn(|| loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    if k >= n {
+                        break;
                     }
-                }
-                *results[k].lock().unwrap() = Some(r);
-            });
+                    let t = Instant::now();
+                    let r = run_child(exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
+                    if !quiet {
+                        match &r {
+                            Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(triggers[k])),
+                            Err(e) => println!("  {} failed: {e:#}", scheme_name(triggers[k])),
+                        }
+                    }
+                    *results[k].lock().unwrap() = Some(r);
+                });
+            }
+        });
+        let mut rows = vec![];
+        for (k, r) in results.into_iter().enumerate() {
+            let secs = match r.into_inner().unwrap() {
+                Some(Ok(s)) => s,
+                Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(triggers[k])))),
+                None => bail!("scheme {} did not run", scheme_name(triggers[k])),
+            };
+            let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dirs[k].join("summary.json"))?)?;
+            rows.push(row_of(&s, triggers[k], self.excavation_cycle, self.broken0, secs));
         }
-    });
-    let schemes_s = t1.elapsed().as_secs_f64();
-    let mut times = vec![];
-    for (k, r) in results.into_iter().enumerate() {
-        match r.into_inner().unwrap() {
-            Some(Ok(s)) => times.push(s),
-            Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(opts.triggers[k])))),
-            None => bail!("scheme {} did not run", scheme_name(opts.triggers[k])),
-        }
+        Ok(rows)
     }
-    // 4. the table and the figures
+}
+
+pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
+    let t_all = Instant::now();
+    if opts.triggers.is_empty() {
+        bail!("no schemes: give at least one trigger");
+    }
+    // 1. the shared specimen: the stages before the excavation, once
+    let sp = make_specimen(file, &opts.out, opts.threads, opts.quiet, "support-timing")?;
+    let exc_cycle = sp.excavation_cycle;
+    if !opts.quiet {
+        println!(
+            "study support-timing: specimen to cycle {exc_cycle} in {:.1} s ({}); schemes: {}",
+            sp.seconds,
+            sp.dir.display(),
+            opts.triggers
+                .iter()
+                .map(|t| scheme_name(*t))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    // 2. the schemes side by side
+    let (jobs, per) = share(opts.threads, opts.jobs, opts.triggers.len());
+    let t1 = Instant::now();
+    let rows = sp.run_schemes(&opts.out, &opts.triggers, jobs, per, &opts.exe, opts.quiet)?;
+    let schemes_s = t1.elapsed().as_secs_f64();
+    let dirs: Vec<PathBuf> = opts.triggers.iter().map(|t| opts.out.join(scheme_name(*t))).collect();
+    // 3. the table and the figures
     let t2 = Instant::now();
-    let mut rows = vec![];
     let mut series = vec![];
-    for (k, dir) in dirs.iter().enumerate() {
-        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-        let ts = read_series(&dir.join("timeseries.csv"), exc_cycle)?;
-        rows.push(row_of(&s, opts.triggers[k], exc_cycle, broken0, times[k]));
-        series.push(ts);
+    for dir in &dirs {
+        series.push(read_series(&dir.join("timeseries.csv"), exc_cycle)?);
     }
     let fig = opts.out.join("figures");
     std::fs::create_dir_all(&fig)?;
@@ -254,9 +302,9 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     write_table(&rows, &opts.out)?;
     let figures_s = t2.elapsed().as_secs_f64();
     let report = StudyReport {
-        scenario: name,
+        scenario: sp.name,
         schemes: rows,
-        specimen_s,
+        specimen_s: sp.seconds,
         schemes_s,
         figures_s,
         total_s: t_all.elapsed().as_secs_f64(),
