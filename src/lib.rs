@@ -13,6 +13,7 @@ pub mod output;
 pub mod particles;
 pub mod run;
 pub mod scenario;
+pub mod search;
 pub mod seepage;
 pub mod setup;
 pub mod study;
