@@ -114,6 +114,35 @@ enum StudyCmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// The support trigger that minimises the final damage: a bracketing search over integer triggers, every
+    /// scheme from one shared specimen.
+    SupportSearch {
+        file: PathBuf,
+        /// What to minimise: cracks (since excavation), damage_radius (R_d/R0), inflow (m³/s per metre),
+        /// convergence (m).
+        #[arg(long, default_value = "cracks")]
+        objective: seepdem::study::Objective,
+        /// The triggers searched, LO,HI (default: 0 to the unsupported run's final cracks since excavation).
+        #[arg(long, value_delimiter = ',', num_args = 1)]
+        range: Option<Vec<u64>>,
+        /// Stop when the best trigger's evaluated neighbours are at most this many cracks away.
+        #[arg(long, default_value_t = 1)]
+        tolerance: u64,
+        /// Runs in all, "never" and the range's ends included.
+        #[arg(long, default_value_t = 16)]
+        max_runs: usize,
+        /// Output folder (default: runs/<scenario name>-support-search).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cores to use in all (default: all); each scheme gets threads / jobs.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// New triggers per search round, run side by side (default: min(threads, 4)).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 fn threads(n: Option<usize>) -> usize {
@@ -361,6 +390,93 @@ fn main() -> ExitCode {
                 );
                 print!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
                 println!("outputs in {}", out.display());
+            }
+            Cmd::Study {
+                study:
+                    StudyCmd::SupportSearch {
+                        file,
+                        objective,
+                        range,
+                        tolerance,
+                        max_runs,
+                        out,
+                        threads: t,
+                        jobs,
+                        quiet,
+                    },
+            } => {
+                let range = match range.as_deref() {
+                    None => None,
+                    Some(&[lo, hi]) if lo <= hi => Some((lo, hi)),
+                    Some(r) => anyhow::bail!("--range takes LO,HI with LO ≤ HI, got {r:?}"),
+                };
+                let stem = file
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default();
+                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-search")));
+                let opts = seepdem::study::SearchStudyOptions {
+                    out: out.clone(),
+                    objective,
+                    range,
+                    tolerance,
+                    max_runs,
+                    threads: threads(t),
+                    jobs,
+                    quiet,
+                    exe: std::env::current_exe()?,
+                };
+                let r = seepdem::study::support_search(&file, &opts)?;
+                let run_s: f64 = r.evaluations.iter().map(|e| e.run_s).sum();
+                println!(
+                    "study support-search: objective {} ({}) over triggers {}..={}, tolerance {}",
+                    r.objective.name(),
+                    r.unit,
+                    r.range.0,
+                    r.range.1,
+                    r.tolerance
+                );
+                for e in &r.evaluations {
+                    println!(
+                        "  {:>3}. round {:>2}  trigger {:>6}  {} = {}  ({:.1} s)",
+                        e.order,
+                        e.round,
+                        e.trigger.to_string(),
+                        r.objective.name(),
+                        seepdem::study::fmt_value(e.value),
+                        e.run_s
+                    );
+                }
+                println!(
+                    "best: support at {} cracks since excavation, {} = {} ({}); bracket {}..={}; no support: {}{}",
+                    r.best_trigger,
+                    r.objective.name(),
+                    seepdem::study::fmt_value(r.best_value),
+                    r.unit,
+                    r.bracket.0,
+                    r.bracket.1,
+                    seepdem::study::fmt_value(r.never_value),
+                    if r.never_value < r.best_value {
+                        "; no support is lower still"
+                    } else {
+                        ""
+                    }
+                );
+                println!(
+                    "{} runs in {} round(s) ({}), {} at a time; time: specimen {:.1} s, search {:.1} s (runs {:.1} s summed), total {:.1} s; outputs in {}",
+                    r.runs,
+                    r.rounds,
+                    match r.stop {
+                        seepdem::search::Stop::Converged => "converged",
+                        seepdem::search::Stop::MaxRuns => "stopped at --max-runs",
+                    },
+                    r.jobs,
+                    r.specimen_s,
+                    r.search_s,
+                    run_s,
+                    r.total_s,
+                    out.display()
+                );
             }
             Cmd::Verify { name, json } => {
                 let names: Vec<&str> = if name == "all" {

@@ -605,3 +605,336 @@ fn side_by_side(dirs: &[PathBuf], names: &[String], file: &str, path: &Path) -> 
     image::save_buffer(path, &buf, tw, th, image::ColorType::Rgb8)?;
     Ok(())
 }
+
+/// What `study support-search` minimises, read from a scheme's final state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Final cracks since excavation (count).
+    Cracks,
+    /// R_d/R0 (dimensionless).
+    DamageRadius,
+    /// Tunnel inflow at the last exchange (m³/s per metre).
+    Inflow,
+    /// Wall convergence: mean inward radial displacement of the surface particles since excavation (m).
+    Convergence,
+}
+
+impl std::str::FromStr for Objective {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "cracks" => Objective::Cracks,
+            "damage_radius" | "damage-radius" => Objective::DamageRadius,
+            "inflow" => Objective::Inflow,
+            "convergence" => Objective::Convergence,
+            _ => {
+                return Err(format!(
+                    "unknown objective `{s}`: cracks, damage_radius, inflow or convergence"
+                ))
+            }
+        })
+    }
+}
+
+impl Objective {
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Cracks => "cracks",
+            Objective::DamageRadius => "damage_radius",
+            Objective::Inflow => "inflow",
+            Objective::Convergence => "convergence",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Objective::Cracks => "cracks since excavation",
+            Objective::DamageRadius => "R_d/R0",
+            Objective::Inflow => "m³/s per metre",
+            Objective::Convergence => "m",
+        }
+    }
+    /// The value of a scheme (None: the run does not report it, e.g. inflow without `[fluid]`).
+    pub fn of(self, r: &SchemeRow) -> Option<f64> {
+        match self {
+            Objective::Cracks => Some(r.cracks_total as f64),
+            Objective::DamageRadius => r.damage_radius_ratio,
+            Objective::Inflow => r.tunnel_inflow_m3_per_s,
+            Objective::Convergence => r.convergence_m,
+        }
+    }
+}
+
+pub struct SearchStudyOptions {
+    pub out: PathBuf,
+    pub objective: Objective,
+    /// The triggers searched (default: 0 to the unsupported run's final cracks since excavation).
+    pub range: Option<(u64, u64)>,
+    pub tolerance: u64,
+    /// Runs in all, "never" and the ends included.
+    pub max_runs: usize,
+    pub threads: usize,
+    /// Schemes at once, and the new triggers per search round (default min(threads, 4)).
+    pub jobs: Option<usize>,
+    pub quiet: bool,
+    pub exe: PathBuf,
+}
+
+/// One evaluated scheme, in evaluation order.
+#[derive(Clone, Debug, Serialize)]
+pub struct SearchRow {
+    pub order: usize,
+    /// The search round (0: "never" and the range's start, run first when the range is the default one; with
+    /// `--range`, "never" runs in round 1).
+    pub round: usize,
+    pub trigger: Trigger,
+    pub scheme: String,
+    pub value: f64,
+    pub cracks_total: u64,
+    pub run_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SearchReport {
+    pub scenario: String,
+    pub objective: Objective,
+    pub unit: String,
+    pub range: (u64, u64),
+    pub tolerance: u64,
+    pub max_runs: usize,
+    /// The best sampled trigger and its value (the smallest value among the integer triggers evaluated).
+    pub best_trigger: u64,
+    pub best_value: f64,
+    /// The final bracket around it.
+    pub bracket: (u64, u64),
+    pub never_value: f64,
+    pub stop: crate::search::Stop,
+    pub runs: usize,
+    pub rounds: usize,
+    pub jobs: usize,
+    pub specimen_s: f64,
+    pub search_s: f64,
+    pub total_s: f64,
+    pub excavation_cycle: u64,
+    pub evaluations: Vec<SearchRow>,
+}
+
+/// `seepdem study support-search`: the trigger minimising the objective, by a bracketing search
+/// (`crate::search`) over the integer triggers, every scheme run from one shared specimen as in `support_timing`.
+pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchReport> {
+    let t_all = Instant::now();
+    if o.max_runs < 2 {
+        bail!(
+            "--max-runs {} is too few: \"never\" and the range's ends need at least 2",
+            o.max_runs
+        );
+    }
+    let sp = make_specimen(file, &o.out, o.threads, o.quiet, "support-search")?;
+    let jobs = o.jobs.unwrap_or(o.threads.min(4)).max(1);
+    if !o.quiet {
+        println!(
+            "study support-search: specimen to cycle {} in {:.1} s ({}); objective {} ({}), {} new trigger(s) a round",
+            sp.excavation_cycle,
+            sp.seconds,
+            sp.dir.display(),
+            o.objective.name(),
+            o.objective.unit(),
+            jobs
+        );
+    }
+    let t1 = Instant::now();
+    let rows = std::cell::RefCell::new(Vec::<SearchRow>::new());
+    let round = std::cell::Cell::new(0usize);
+    // evaluate a batch of triggers side by side; their values, in order
+    let evaluate = |ts: &[Trigger]| -> Result<Vec<f64>> {
+        let (j, per) = share(o.threads, Some(jobs), ts.len());
+        if !o.quiet {
+            println!(
+                "  round {}: {}",
+                round.get(),
+                ts.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")
+            );
+        }
+        let got = sp.run_schemes(&o.out, ts, j, per, &o.exe, o.quiet)?;
+        let mut vals = vec![];
+        for r in got {
+            let v = o.objective.of(&r).with_context(|| {
+                format!(
+                    "scheme {}: its run reports no {} (inflow needs a [fluid] table, convergence and damage_radius an excavation)",
+                    r.scheme,
+                    o.objective.name()
+                )
+            })?;
+            let mut rs = rows.borrow_mut();
+            let order = rs.len() + 1;
+            rs.push(SearchRow {
+                order,
+                round: round.get(),
+                trigger: r.trigger_cracks,
+                scheme: r.scheme.clone(),
+                value: v,
+                cracks_total: r.cracks_total,
+                run_s: r.wall_clock_s,
+            });
+            vals.push(v);
+        }
+        Ok(vals)
+    };
+    // "never" is the reference, and the default range's end: without --range it runs first (round 0) with the
+    // range's start; with one, in the search's first round
+    let lo = o.range.map(|r| r.0).unwrap_or(0);
+    let (hi, known) = match o.range {
+        Some(r) => (r.1, vec![]),
+        None => {
+            let v = evaluate(&[Trigger::Never, Trigger::At(lo)])?;
+            (rows.borrow()[0].cracks_total, vec![(lo, v[1])])
+        }
+    };
+    let so = crate::search::SearchOptions {
+        lo,
+        hi: hi.max(lo),
+        tolerance: o.tolerance,
+        max_runs: o.max_runs - 1,
+        probes: jobs,
+    };
+    let res = crate::search::search(&so, &known, |xs| {
+        round.set(round.get() + 1);
+        let mut ts: Vec<Trigger> = xs.iter().map(|&x| Trigger::At(x)).collect();
+        let with_never = rows.borrow().is_empty();
+        if with_never {
+            ts.insert(0, Trigger::Never);
+        }
+        let mut v = evaluate(&ts)?;
+        if with_never {
+            v.remove(0);
+        }
+        Ok(v)
+    })?;
+    let never_value = rows.borrow()[0].value;
+    let search_s = t1.elapsed().as_secs_f64();
+    let rows = rows.into_inner();
+    write_search(&rows, o, res.best, &o.out)?;
+    let report = SearchReport {
+        scenario: sp.name.clone(),
+        objective: o.objective,
+        unit: o.objective.unit().into(),
+        range: (so.lo, so.hi),
+        tolerance: o.tolerance,
+        max_runs: o.max_runs,
+        best_trigger: res.best,
+        best_value: res.best_value,
+        bracket: res.bracket,
+        never_value,
+        stop: res.stop,
+        runs: rows.len(),
+        rounds: res.rounds,
+        jobs,
+        specimen_s: sp.seconds,
+        search_s,
+        total_s: t_all.elapsed().as_secs_f64(),
+        excavation_cycle: sp.excavation_cycle,
+        evaluations: rows,
+    };
+    crate::output::write_atomic(
+        &o.out.join("search.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    Ok(report)
+}
+
+/// An objective value as written: a count as an integer, anything else in full precision, e.g. `3.2e-7`.
+pub fn fmt_value(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `search.csv` (evaluation order) and `search.png` (the objective against the trigger, the best marked).
+fn write_search(rows: &[SearchRow], o: &SearchStudyOptions, best: u64, out: &Path) -> Result<()> {
+    let mut csv = "order,round,trigger,scheme,objective,value,cracks_total,run_s\n".to_string();
+    for r in rows {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{:.2}\n",
+            r.order,
+            r.round,
+            r.trigger,
+            r.scheme,
+            o.objective.name(),
+            fmt_value(r.value),
+            r.cracks_total,
+            r.run_s
+        );
+    }
+    crate::output::write_atomic(&out.join("search.csv"), csv.as_bytes())?;
+    search_figure(rows, o.objective, best, &out.join("search.png"))
+}
+
+fn search_figure(rows: &[SearchRow], obj: Objective, best: u64, path: &Path) -> Result<()> {
+    crate::figures::register_font();
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| match r.trigger {
+            Trigger::At(n) => Some((n as f64, r.value)),
+            Trigger::Never => None,
+        })
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let never = rows.iter().find(|r| r.trigger == Trigger::Never).map(|r| r.value);
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let xmax = pts.iter().map(|p| p.0).fold(1.0, f64::max);
+    let ys = pts.iter().map(|p| p.1).chain(never);
+    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    let pad = 0.08 * (ymax - ymin).max(1e-12 * ymax.abs().max(1.0));
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            format!("Support search: {} against the trigger", obj.name()),
+            ("sans-serif", 22),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.02 * xmax..1.02 * xmax, ymin - pad..ymax + pad)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc("support trigger (cracks since excavation)")
+        .y_desc(format!("{} ({})", obj.name(), obj.unit()))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    let blue = COLORS[0];
+    c.draw_series(LineSeries::new(pts.clone(), blue.stroke_width(2)))
+        .map_err(pe)?
+        .label("evaluated triggers")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+    c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, blue.filled())))
+        .map_err(pe)?;
+    if let Some(v) = never {
+        let grey = RGBColor(120, 120, 120);
+        c.draw_series(DashedLineSeries::new(
+            vec![(-0.02 * xmax, v), (1.02 * xmax, v)],
+            8,
+            6,
+            grey.stroke_width(2),
+        ))
+        .map_err(pe)?
+        .label("no support")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
+    }
+    if let Some(p) = pts.iter().find(|p| p.0 == best as f64) {
+        let red = COLORS[3];
+        c.draw_series(std::iter::once(Circle::new(*p, 9, red.stroke_width(3))))
+            .map_err(pe)?
+            .label(format!("best: trigger {best}, {}", fmt_value(p.1)))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 6, red.stroke_width(3)));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
+    Ok(())
+}

@@ -1,5 +1,6 @@
 //! Support timing (the study's §3.4): the trigger, the tunnel-surface set, the radial force distribution, the
-//! monitor interpolation and head drop, a short real run and a `study support-timing` smoke run.
+//! monitor interpolation and head drop, a short real run, and `study support-timing` and `study support-search`
+//! smoke runs (the search logic itself is in tests/search.rs).
 
 use seepdem::math::D2;
 use seepdem::scenario::Scenario;
@@ -450,4 +451,67 @@ fn study_support_timing_smoke() {
         let b = std::fs::read_to_string(dir.path().join(format!("single-{scheme}/timeseries.csv"))).unwrap();
         assert_eq!(a, b, "{scheme}");
     }
+}
+
+/// `study support-search` on the tiny scenario: "never" and the ends are run, the files are there, every
+/// evaluated scheme has its folder, the runs stay within --max-runs, and the reported best is the smallest
+/// objective among the evaluated triggers in search.csv.
+#[test]
+fn study_support_search_smoke() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("search");
+    let o = seepdem()
+        .args([
+            "study",
+            "support-search",
+            TINY,
+            "--max-runs",
+            "4",
+            "--jobs",
+            "2",
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["search.csv", "search.json", "search.png", "specimen/checkpoint.bin"] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(out.join("search.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    assert!(rows.len() >= 3 && rows.len() <= 4, "{} runs", rows.len());
+    let (kt, kv, ks) = (col("trigger"), col("value"), col("scheme"));
+    for r in &rows {
+        assert!(out.join(&r[ks]).join("summary.json").is_file(), "{}", r[ks]);
+    }
+    // "never" first; the range is 0 to its final cracks since excavation, both ends evaluated
+    assert_eq!(rows[0][kt], "never");
+    let hi: u64 = rows[0][col("cracks_total")].parse().unwrap();
+    let triggers: Vec<u64> = rows[1..].iter().map(|r| r[kt].parse().unwrap()).collect();
+    assert!(triggers.contains(&0) && triggers.contains(&hi), "{triggers:?}, hi {hi}");
+    let min = rows[1..]
+        .iter()
+        .map(|r| r[kv].parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let s = json(&out.join("search.json"));
+    assert_eq!(s["best_value"].as_f64().unwrap(), min);
+    assert_eq!(s["objective"], "cracks");
+    assert_eq!(s["runs"].as_u64().unwrap() as usize, rows.len());
+    let best = s["best_trigger"].as_u64().unwrap();
+    let best_row = rows.iter().find(|r| r[kt] == best.to_string()).unwrap();
+    assert_eq!(best_row[kv].parse::<f64>().unwrap(), min);
+    // the objective is the scheme's own final count since excavation
+    let sum = json(&out.join(&best_row[ks]).join("summary.json"));
+    let exc0 = json(&out.join("never").join("summary.json"));
+    assert_eq!(sum["finished"], true);
+    assert!(sum["cracks_total"].as_u64().unwrap() >= min as u64);
+    assert_eq!(exc0["support"]["switched_on_at_cycle"], serde_json::Value::Null);
+    assert!(stdout.contains(&format!("best: support at {best} cracks")), "{stdout}");
 }
