@@ -9,6 +9,10 @@
 //! (`seepdem verify determinism`): each scheme's final state (`state_hash`) equals a single
 //! `seepdem run OUT/<scheme>/scenario.toml`. The schemes run side by side, `--jobs` at a time (default: as many as
 //! the cores allow), each with its share of the threads.
+//!
+//! `seepdem study support-search FILE` (`support_search`) runs the same machinery round by round: the triggers
+//! a bracketing search (`crate::search`) asks for, side by side, until the trigger minimising an objective of the
+//! final state (cracks, R_d/R0, inflow, convergence) is bracketed or the run cap is spent.
 
 use crate::math::D2;
 use crate::run::{self, Outcome, RunOptions};
