@@ -14,6 +14,7 @@ pub mod paper;
 pub mod particles;
 pub mod run;
 pub mod scenario;
+pub mod search;
 pub mod seepage;
 pub mod setup;
 pub mod study;

@@ -9,6 +9,10 @@
 //! (`seepdem verify determinism`): each scheme's final state (`state_hash`) equals a single
 //! `seepdem run OUT/<scheme>/scenario.toml`. The schemes run side by side, `--jobs` at a time (default: as many as
 //! the cores allow), each with its share of the threads.
+//!
+//! `seepdem study support-search FILE` (`support_search`) runs the same machinery round by round: the triggers
+//! a bracketing search (`crate::search`) asks for, side by side, until the trigger minimising an objective of the
+//! final state (cracks, R_d/R0, inflow, convergence) is bracketed or the run cap is spent.
 
 use crate::math::D2;
 use crate::run::{self, Outcome, RunOptions};
@@ -104,13 +108,26 @@ pub fn with_trigger(text: &str, t: Trigger) -> Result<String> {
         },
     );
     Ok(format!(
-        "# a scheme of `seepdem study support-timing`: the study's scenario with support.trigger_cracks = {t}\n{}",
+        "# a scheme of a `seepdem study`: the study's scenario with support.trigger_cracks = {t}\n{}",
         toml::to_string(&v)?
     ))
 }
 
-pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
-    let t_all = Instant::now();
+/// The shared specimen of a study: the stages before the first `excavate` stage, run once into `OUT/specimen`.
+pub struct Specimen {
+    /// The scenario's text and its name (the file as given).
+    pub text: String,
+    pub name: String,
+    pub dir: PathBuf,
+    /// The cycle at which the excavation stage starts, and the cracks (tensile, shear) made before it.
+    pub excavation_cycle: u64,
+    pub broken0: [u64; 2],
+    pub seconds: f64,
+}
+
+/// Run the stages before the first `excavate` stage of `file` once into `out/specimen` (the scenario must have a
+/// `[support]` table; `study` names the study in messages).
+pub fn make_specimen(file: &Path, out: &Path, threads: usize, quiet: bool, study: &str) -> Result<Specimen> {
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
     let name = file.display().to_string();
     let sc = Scenario::parse(&text, &name)?;
@@ -119,12 +136,9 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
             .err(
                 &name,
                 "support",
-                "the study varies [support] trigger_cracks: the scenario needs a [support] table",
+                format!("`study {study}` varies [support] trigger_cracks: the scenario needs a [support] table"),
             )
             .into());
-    }
-    if opts.triggers.is_empty() {
-        bail!("no schemes: give at least one trigger");
     }
     let exc = sc
         .stages
@@ -132,103 +146,141 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
         .find(|s| s.excavate.is_some())
         .map(|s| s.name.clone())
         .expect("validated: [support] needs an excavate stage");
-    std::fs::create_dir_all(&opts.out)?;
-    // 1. the shared specimen: the stages before the excavation, once
+    std::fs::create_dir_all(out)?;
     let t0 = Instant::now();
-    let spec_dir = opts.out.join("specimen");
+    let dir = out.join("specimen");
     let so = RunOptions {
-        out: spec_dir.clone(),
-        quiet: opts.quiet,
+        out: dir.clone(),
+        quiet,
         stop_at: None,
-        threads: opts.threads,
+        threads,
         stop_before_stage: Some(exc.clone()),
     };
     match run::run_file(file, &so)? {
         Outcome::Interrupted { .. } => {}
         Outcome::Finished(_) => bail!("the scenario ended before its excavation stage `{exc}`"),
     }
-    let specimen_s = t0.elapsed().as_secs_f64();
-    let base: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
-    let exc_cycle = base.world.cycle;
-    let broken0 = base.world.broken;
-    let say = |m: String| {
-        if !opts.quiet {
-            println!("{m}");
+    let seconds = t0.elapsed().as_secs_f64();
+    let base: run::Checkpoint<D2> = run::read_checkpoint(&dir.join(run::CHECKPOINT))?;
+    Ok(Specimen {
+        text,
+        name,
+        dir,
+        excavation_cycle: base.world.cycle,
+        broken0: base.world.broken,
+        seconds,
+    })
+}
+
+/// How `threads` cores are shared among `n` schemes run side by side: (schemes at once, threads each).
+pub fn share(threads: usize, jobs: Option<usize>, n: usize) -> (usize, usize) {
+    let n = n.max(1);
+    let jobs = jobs.unwrap_or(threads.min(n)).clamp(1, n);
+    (jobs, (threads / jobs).max(1))
+}
+
+impl Specimen {
+    /// Run one scheme per trigger from the specimen, each in its folder `out/<scheme_name>` (replaced if there)
+    /// as a child `seepdem resume` process, `jobs` at a time with `per` threads each; the rows in the order of
+    /// `triggers`, with each scheme's wall-clock seconds.
+    pub fn run_schemes(
+        &self,
+        out: &Path,
+        triggers: &[Trigger],
+        jobs: usize,
+        per: usize,
+        exe: &Path,
+        quiet: bool,
+    ) -> Result<Vec<SchemeRow>> {
+        // one folder per scheme, started from a copy of the specimen's checkpoint
+        let mut dirs = vec![];
+        for &t in triggers {
+            let dir = out.join(scheme_name(t));
+            if dir.exists() {
+                std::fs::remove_dir_all(&dir)?;
+            }
+            std::fs::create_dir_all(&dir)?;
+            let stext = with_trigger(&self.text, t)?;
+            let sfile = dir.join("scenario.toml");
+            std::fs::write(&sfile, &stext)?;
+            Scenario::parse(&stext, &sfile.display().to_string())?;
+            let mut cp: run::Checkpoint<D2> = run::read_checkpoint(&self.dir.join(run::CHECKPOINT))?;
+            cp.scenario_file = sfile.display().to_string();
+            cp.scenario_text = stext;
+            run::write_checkpoint(&cp, &dir)?;
+            std::fs::copy(self.dir.join("timeseries.csv"), dir.join("timeseries.csv"))?;
+            copy_dir(&self.dir.join("vtk"), &dir.join("vtk"))?;
+            dirs.push(dir);
         }
-    };
-    say(format!(
-        "study support-timing: specimen to cycle {exc_cycle} in {specimen_s:.1} s ({}); schemes: {}",
-        spec_dir.display(),
-        opts.triggers
-            .iter()
-            .map(|t| scheme_name(*t))
-            .collect::<Vec<_>>()
-            .join(", ")
-    ));
-    // 2. one folder per scheme, started from a copy of the specimen's checkpoint
-    let mut dirs = vec![];
-    for &t in &opts.triggers {
-        let dir = opts.out.join(scheme_name(t));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir)?;
-        }
-        std::fs::create_dir_all(&dir)?;
-        let stext = with_trigger(&text, t)?;
-        let sfile = dir.join("scenario.toml");
-        std::fs::write(&sfile, &stext)?;
-        Scenario::parse(&stext, &sfile.display().to_string())?;
-        let mut cp: run::Checkpoint<D2> = run::read_checkpoint(&spec_dir.join(run::CHECKPOINT))?;
-        cp.scenario_file = sfile.display().to_string();
-        cp.scenario_text = stext;
-        run::write_checkpoint(&cp, &dir)?;
-        std::fs::copy(spec_dir.join("timeseries.csv"), dir.join("timeseries.csv"))?;
-        copy_dir(&spec_dir.join("vtk"), &dir.join("vtk"))?;
-        dirs.push(dir);
-    }
-    // 3. the schemes side by side, child `seepdem resume` processes
-    let n = dirs.len();
-    let jobs = opts.jobs.unwrap_or(opts.threads.min(n)).clamp(1, n);
-    let per = (opts.threads / jobs).max(1);
-    let t1 = Instant::now();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                if k >= n {
-                    break;
-                }
-                let t = Instant::now();
-                let r = run_child(&opts.exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
-                if !opts.quiet {
-                    match &r {
-                        Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(opts.triggers[k])),
-                        Err(e) => println!("  {} failed: {e:#}", scheme_name(opts.triggers[k])),
+        // the schemes side by side, child `seepdem resume` processes
+        let n = dirs.len();
+        let jobs = jobs.clamp(1, n.max(1));
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
+        std::thread::scope(|s| {
+            for _ in 0..jobs {
+                s.spawn(|| loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    if k >= n {
+                        break;
                     }
-                }
-                *results[k].lock().unwrap() = Some(r);
-            });
+                    let t = Instant::now();
+                    let r = run_child(exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
+                    if !quiet {
+                        match &r {
+                            Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(triggers[k])),
+                            Err(e) => println!("  {} failed: {e:#}", scheme_name(triggers[k])),
+                        }
+                    }
+                    *results[k].lock().unwrap() = Some(r);
+                });
+            }
+        });
+        let mut rows = vec![];
+        for (k, r) in results.into_iter().enumerate() {
+            let secs = match r.into_inner().unwrap() {
+                Some(Ok(s)) => s,
+                Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(triggers[k])))),
+                None => bail!("scheme {} did not run", scheme_name(triggers[k])),
+            };
+            let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dirs[k].join("summary.json"))?)?;
+            rows.push(row_of(&s, triggers[k], self.excavation_cycle, self.broken0, secs));
         }
-    });
-    let schemes_s = t1.elapsed().as_secs_f64();
-    let mut times = vec![];
-    for (k, r) in results.into_iter().enumerate() {
-        match r.into_inner().unwrap() {
-            Some(Ok(s)) => times.push(s),
-            Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(opts.triggers[k])))),
-            None => bail!("scheme {} did not run", scheme_name(opts.triggers[k])),
-        }
+        Ok(rows)
     }
-    // 4. the table and the figures
+}
+
+pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
+    let t_all = Instant::now();
+    if opts.triggers.is_empty() {
+        bail!("no schemes: give at least one trigger");
+    }
+    // 1. the shared specimen: the stages before the excavation, once
+    let sp = make_specimen(file, &opts.out, opts.threads, opts.quiet, "support-timing")?;
+    let exc_cycle = sp.excavation_cycle;
+    if !opts.quiet {
+        println!(
+            "study support-timing: specimen to cycle {exc_cycle} in {:.1} s ({}); schemes: {}",
+            sp.seconds,
+            sp.dir.display(),
+            opts.triggers
+                .iter()
+                .map(|t| scheme_name(*t))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    // 2. the schemes side by side
+    let (jobs, per) = share(opts.threads, opts.jobs, opts.triggers.len());
+    let t1 = Instant::now();
+    let rows = sp.run_schemes(&opts.out, &opts.triggers, jobs, per, &opts.exe, opts.quiet)?;
+    let schemes_s = t1.elapsed().as_secs_f64();
+    let dirs: Vec<PathBuf> = opts.triggers.iter().map(|t| opts.out.join(scheme_name(*t))).collect();
+    // 3. the table and the figures
     let t2 = Instant::now();
-    let mut rows = vec![];
     let mut series = vec![];
-    for (k, dir) in dirs.iter().enumerate() {
-        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-        let ts = read_series(&dir.join("timeseries.csv"), exc_cycle)?;
-        rows.push(row_of(&s, opts.triggers[k], exc_cycle, broken0, times[k]));
-        series.push(ts);
+    for dir in &dirs {
+        series.push(read_series(&dir.join("timeseries.csv"), exc_cycle)?);
     }
     let fig = opts.out.join("figures");
     std::fs::create_dir_all(&fig)?;
@@ -254,9 +306,9 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     write_table(&rows, &opts.out)?;
     let figures_s = t2.elapsed().as_secs_f64();
     let report = StudyReport {
-        scenario: name,
+        scenario: sp.name,
         schemes: rows,
-        specimen_s,
+        specimen_s: sp.seconds,
         schemes_s,
         figures_s,
         total_s: t_all.elapsed().as_secs_f64(),
@@ -555,5 +607,338 @@ fn side_by_side(dirs: &[PathBuf], names: &[String], file: &str, path: &Path) -> 
         root.present().map_err(pe)?;
     }
     image::save_buffer(path, &buf, tw, th, image::ColorType::Rgb8)?;
+    Ok(())
+}
+
+/// What `study support-search` minimises, read from a scheme's final state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Final cracks since excavation (count).
+    Cracks,
+    /// R_d/R0 (dimensionless).
+    DamageRadius,
+    /// Tunnel inflow at the last exchange (m³/s per metre).
+    Inflow,
+    /// Wall convergence: mean inward radial displacement of the surface particles since excavation (m).
+    Convergence,
+}
+
+impl std::str::FromStr for Objective {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "cracks" => Objective::Cracks,
+            "damage_radius" | "damage-radius" => Objective::DamageRadius,
+            "inflow" => Objective::Inflow,
+            "convergence" => Objective::Convergence,
+            _ => {
+                return Err(format!(
+                    "unknown objective `{s}`: cracks, damage_radius, inflow or convergence"
+                ))
+            }
+        })
+    }
+}
+
+impl Objective {
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Cracks => "cracks",
+            Objective::DamageRadius => "damage_radius",
+            Objective::Inflow => "inflow",
+            Objective::Convergence => "convergence",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Objective::Cracks => "cracks since excavation",
+            Objective::DamageRadius => "R_d/R0",
+            Objective::Inflow => "m³/s per metre",
+            Objective::Convergence => "m",
+        }
+    }
+    /// The value of a scheme (None: the run does not report it, e.g. inflow without `[fluid]`).
+    pub fn of(self, r: &SchemeRow) -> Option<f64> {
+        match self {
+            Objective::Cracks => Some(r.cracks_total as f64),
+            Objective::DamageRadius => r.damage_radius_ratio,
+            Objective::Inflow => r.tunnel_inflow_m3_per_s,
+            Objective::Convergence => r.convergence_m,
+        }
+    }
+}
+
+pub struct SearchStudyOptions {
+    pub out: PathBuf,
+    pub objective: Objective,
+    /// The triggers searched (default: 0 to the unsupported run's final cracks since excavation).
+    pub range: Option<(u64, u64)>,
+    pub tolerance: u64,
+    /// Runs in all, "never" and the ends included.
+    pub max_runs: usize,
+    pub threads: usize,
+    /// Schemes at once, and the new triggers per search round (default min(threads, 4)).
+    pub jobs: Option<usize>,
+    pub quiet: bool,
+    pub exe: PathBuf,
+}
+
+/// One evaluated scheme, in evaluation order.
+#[derive(Clone, Debug, Serialize)]
+pub struct SearchRow {
+    pub order: usize,
+    /// The search round (0: "never" and the range's start, run first when the range is the default one; with
+    /// `--range`, "never" runs in round 1).
+    pub round: usize,
+    pub trigger: Trigger,
+    pub scheme: String,
+    pub value: f64,
+    pub cracks_total: u64,
+    pub run_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SearchReport {
+    pub scenario: String,
+    pub objective: Objective,
+    pub unit: String,
+    pub range: (u64, u64),
+    pub tolerance: u64,
+    pub max_runs: usize,
+    /// The best sampled trigger and its value (the smallest value among the integer triggers evaluated).
+    pub best_trigger: u64,
+    pub best_value: f64,
+    /// The final bracket around it.
+    pub bracket: (u64, u64),
+    pub never_value: f64,
+    pub stop: crate::search::Stop,
+    pub runs: usize,
+    pub rounds: usize,
+    pub jobs: usize,
+    pub specimen_s: f64,
+    pub search_s: f64,
+    pub total_s: f64,
+    pub excavation_cycle: u64,
+    pub evaluations: Vec<SearchRow>,
+}
+
+/// `seepdem study support-search`: the trigger minimising the objective, by a bracketing search
+/// (`crate::search`) over the integer triggers, every scheme run from one shared specimen as in `support_timing`.
+pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchReport> {
+    let t_all = Instant::now();
+    if o.max_runs < 2 {
+        bail!(
+            "--max-runs {} is too few: \"never\" and the range's ends need at least 2",
+            o.max_runs
+        );
+    }
+    let sp = make_specimen(file, &o.out, o.threads, o.quiet, "support-search")?;
+    let jobs = o.jobs.unwrap_or(o.threads.min(4)).max(1);
+    if !o.quiet {
+        println!(
+            "study support-search: specimen to cycle {} in {:.1} s ({}); objective {} ({}), {} new trigger(s) a round",
+            sp.excavation_cycle,
+            sp.seconds,
+            sp.dir.display(),
+            o.objective.name(),
+            o.objective.unit(),
+            jobs
+        );
+    }
+    let t1 = Instant::now();
+    let rows = std::cell::RefCell::new(Vec::<SearchRow>::new());
+    let round = std::cell::Cell::new(0usize);
+    // evaluate a batch of triggers side by side; their values, in order
+    let evaluate = |ts: &[Trigger]| -> Result<Vec<f64>> {
+        let (j, per) = share(o.threads, Some(jobs), ts.len());
+        if !o.quiet {
+            println!(
+                "  round {}: {}",
+                round.get(),
+                ts.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")
+            );
+        }
+        let got = sp.run_schemes(&o.out, ts, j, per, &o.exe, o.quiet)?;
+        let mut vals = vec![];
+        for r in got {
+            let v = o.objective.of(&r).with_context(|| {
+                format!(
+                    "scheme {}: its run reports no {} (inflow needs a [fluid] table, convergence and damage_radius an excavation)",
+                    r.scheme,
+                    o.objective.name()
+                )
+            })?;
+            let mut rs = rows.borrow_mut();
+            let order = rs.len() + 1;
+            rs.push(SearchRow {
+                order,
+                round: round.get(),
+                trigger: r.trigger_cracks,
+                scheme: r.scheme.clone(),
+                value: v,
+                cracks_total: r.cracks_total,
+                run_s: r.wall_clock_s,
+            });
+            vals.push(v);
+        }
+        Ok(vals)
+    };
+    // "never" is the reference, and the default range's end: without --range it runs first (round 0) with the
+    // range's start; with one, in the search's first round
+    let lo = o.range.map(|r| r.0).unwrap_or(0);
+    let (hi, known) = match o.range {
+        Some(r) => (r.1, vec![]),
+        None => {
+            let v = evaluate(&[Trigger::Never, Trigger::At(lo)])?;
+            (rows.borrow()[0].cracks_total, vec![(lo, v[1])])
+        }
+    };
+    let so = crate::search::SearchOptions {
+        lo,
+        hi: hi.max(lo),
+        tolerance: o.tolerance,
+        max_runs: o.max_runs - 1,
+        probes: jobs,
+    };
+    let res = crate::search::search(&so, &known, |xs| {
+        round.set(round.get() + 1);
+        let mut ts: Vec<Trigger> = xs.iter().map(|&x| Trigger::At(x)).collect();
+        let with_never = rows.borrow().is_empty();
+        if with_never {
+            ts.insert(0, Trigger::Never);
+        }
+        let mut v = evaluate(&ts)?;
+        if with_never {
+            v.remove(0);
+        }
+        Ok(v)
+    })?;
+    let never_value = rows.borrow()[0].value;
+    let search_s = t1.elapsed().as_secs_f64();
+    let rows = rows.into_inner();
+    write_search(&rows, o, res.best, &o.out)?;
+    let report = SearchReport {
+        scenario: sp.name.clone(),
+        objective: o.objective,
+        unit: o.objective.unit().into(),
+        range: (so.lo, so.hi),
+        tolerance: o.tolerance,
+        max_runs: o.max_runs,
+        best_trigger: res.best,
+        best_value: res.best_value,
+        bracket: res.bracket,
+        never_value,
+        stop: res.stop,
+        runs: rows.len(),
+        rounds: res.rounds,
+        jobs,
+        specimen_s: sp.seconds,
+        search_s,
+        total_s: t_all.elapsed().as_secs_f64(),
+        excavation_cycle: sp.excavation_cycle,
+        evaluations: rows,
+    };
+    crate::output::write_atomic(
+        &o.out.join("search.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    Ok(report)
+}
+
+/// An objective value as written: a count as an integer, anything else in full precision, e.g. `3.2e-7`.
+pub fn fmt_value(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `search.csv` (evaluation order) and `search.png` (the objective against the trigger, the best marked).
+fn write_search(rows: &[SearchRow], o: &SearchStudyOptions, best: u64, out: &Path) -> Result<()> {
+    let mut csv = "order,round,trigger,scheme,objective,value,cracks_total,run_s\n".to_string();
+    for r in rows {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{:.2}\n",
+            r.order,
+            r.round,
+            r.trigger,
+            r.scheme,
+            o.objective.name(),
+            fmt_value(r.value),
+            r.cracks_total,
+            r.run_s
+        );
+    }
+    crate::output::write_atomic(&out.join("search.csv"), csv.as_bytes())?;
+    search_figure(rows, o.objective, best, &out.join("search.png"))
+}
+
+fn search_figure(rows: &[SearchRow], obj: Objective, best: u64, path: &Path) -> Result<()> {
+    crate::figures::register_font();
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| match r.trigger {
+            Trigger::At(n) => Some((n as f64, r.value)),
+            Trigger::Never => None,
+        })
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let never = rows.iter().find(|r| r.trigger == Trigger::Never).map(|r| r.value);
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let xmax = pts.iter().map(|p| p.0).fold(1.0, f64::max);
+    let ys = pts.iter().map(|p| p.1).chain(never);
+    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    let pad = 0.08 * (ymax - ymin).max(1e-12 * ymax.abs().max(1.0));
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            format!("Support search: {} against the trigger", obj.name()),
+            ("sans-serif", 22),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.02 * xmax..1.02 * xmax, ymin - pad..ymax + pad)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc("support trigger (cracks since excavation)")
+        .y_desc(format!("{} ({})", obj.name(), obj.unit()))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(pe)?;
+    let blue = COLORS[0];
+    c.draw_series(LineSeries::new(pts.clone(), blue.stroke_width(2)))
+        .map_err(pe)?
+        .label("evaluated triggers")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+    c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, blue.filled())))
+        .map_err(pe)?;
+    if let Some(v) = never {
+        let grey = RGBColor(120, 120, 120);
+        c.draw_series(DashedLineSeries::new(
+            vec![(-0.02 * xmax, v), (1.02 * xmax, v)],
+            8,
+            6,
+            grey.stroke_width(2),
+        ))
+        .map_err(pe)?
+        .label("no support")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
+    }
+    if let Some(p) = pts.iter().find(|p| p.0 == best as f64) {
+        let red = COLORS[3];
+        c.draw_series(std::iter::once(Circle::new(*p, 9, red.stroke_width(3))))
+            .map_err(pe)?
+            .label(format!("best: trigger {best}, {}", fmt_value(p.1)))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 6, red.stroke_width(3)));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)?;
+    root.present().map_err(pe)?;
     Ok(())
 }
