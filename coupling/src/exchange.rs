@@ -304,15 +304,23 @@ pub fn map_particles(
     match model {
         VoidFraction::Circle { radius } => {
             let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
-            let bins = Bins::new(p.pos, (2.0 * rmax).max(*radius));
+            // bins of half the reach: the searched square is ~2× the circle's area (bins of the whole reach
+            // made it ~4×), and a squared-distance test rejects the corners before any square root
+            let reach = radius + rmax;
+            let reach2 = reach * reach;
+            let bins = Bins::new(p.pos, 0.5 * reach);
             // one task per cell, each summing its particles in bin order: the same sums for any thread count
             let per_cell: Vec<(f64, Vec2, f64, f64)> = (0..nc)
                 .into_par_iter()
                 .map(|c| {
                     let centre = mesh.cell_centres[c];
                     let (mut s, mut u, mut n0, mut n1) = (0.0, Vec2::zeros(), 0.0, 0.0);
-                    bins.near(centre, radius + rmax, |k| {
-                        let d = (p.pos[k] - centre).norm();
+                    bins.near(centre, reach, |k| {
+                        let d2 = (p.pos[k] - centre).norm_squared();
+                        if d2 > reach2 {
+                            return;
+                        }
+                        let d = d2.sqrt();
                         let a = circle_intersection(*radius, p.radius[k], d);
                         if a > 0.0 {
                             s += a;
