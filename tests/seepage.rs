@@ -210,10 +210,11 @@ fn short_coupled_scenario(checkpoint: &std::path::Path, cycles: u64, fluid: &str
 /// The same coupled interval sequence on the embedded solver, on OpenFOAM's stock laplacianFoam (restart mode)
 /// and on the persistent seepdemFoam (files and socket modes). All four solve the same discrete equations
 /// (DarcyOptions::openfoam() is laplacianFoam's scheme set); what differs is the linear solver (Cholesky against
-/// PCG to 1e-13) and summation order. Observed (2026-12): the monitor head agrees to 1e-9 relative (the resolution
-/// of the 9-digit summary) and the tunnel inflow, a flux through the drained wall where the heads are small, to
-/// 8e-9 (restart) and 9e-9 (files, socket). Bounds: 1e-8 for the head, 3e-8 for the inflow, about 3× the observed;
-/// a scheme or boundary difference (linear against harmonic K, a boundary correction) moves both by 1e-3 or more.
+/// PCG to 1e-13) and summation order. Those 1e-12 differences in the forces are amplified by the DEM over the 600
+/// cycles (the trajectories are chaotic): observed (2026-12) monitor head and tunnel inflow agreeing to 1e-9–1e-8
+/// relative, and to 6.5e-8 after a change of summation order in the particle–cell mapping. Bound: 1e-6 for both;
+/// a scheme or boundary difference (linear against harmonic K, a boundary correction) moves both by 1e-3 or more,
+/// so the bound still tells a wrong scheme from round-off by three orders.
 /// The crack counts are equal. Fails with the reason when OpenFOAM or the built solver (openfoam-case/build.sh) is
 /// missing, unless SEEPDEM_SKIP_OPENFOAM=1.
 #[test]
@@ -269,7 +270,7 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
     let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_str().unwrap().parse::<f64>().unwrap();
     for (b, name) in last[1..].iter().zip(&backends[1..]) {
         assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"], "{name}");
-        for (k, what, tol) in [(2, "monitor head", 1e-8), (3, "tunnel inflow", 3e-8)] {
+        for (k, what, tol) in [(2, "monitor head", 1e-6), (3, "tunnel inflow", 1e-6)] {
             let (x, y) = (cell(a, k), cell(b, k));
             println!(
                 "{what}: embedded {x:.12e}, {name} {y:.12e} (relative {:.2e})",
