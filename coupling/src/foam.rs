@@ -326,24 +326,22 @@ impl<'a> Lexer<'a> {
         }
     }
 
-    fn label(&mut self) -> R<i64> {
-        let (t, at) = self.tok("an integer")?;
+    /// A word parsed as `T` (`what` names it in the error).
+    fn parsed<T: std::str::FromStr>(&mut self, what: &str) -> R<T> {
+        let (t, at) = self.tok(what)?;
         match t {
-            Tok::W(w) => w
-                .parse::<i64>()
-                .map_err(|_| self.err(at, format!("expected an integer, found {}", show(t)))),
-            _ => Err(self.err(at, format!("expected an integer, found {}", show(t)))),
+            Tok::W(w) => w.parse::<T>().ok(),
+            _ => None,
         }
+        .ok_or_else(|| self.err(at, format!("expected {what}, found {}", show(t))))
+    }
+
+    fn label(&mut self) -> R<i64> {
+        self.parsed("an integer")
     }
 
     fn scalar(&mut self) -> R<f64> {
-        let (t, at) = self.tok("a number")?;
-        match t {
-            Tok::W(w) => w
-                .parse::<f64>()
-                .map_err(|_| self.err(at, format!("expected a number, found {}", show(t)))),
-            _ => Err(self.err(at, format!("expected a number, found {}", show(t)))),
-        }
+        self.parsed("a number")
     }
 
     fn expect_end(&mut self) -> R<()> {
