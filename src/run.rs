@@ -450,6 +450,16 @@ fn extra_header(sc: &Scenario) -> Vec<String> {
     h
 }
 
+/// One `timeseries.csv` row: the world's columns, then the coupling's, calibration's and support's.
+fn series_row<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, stage: &str) -> String {
+    output::timeseries_row(
+        &cp.world,
+        &cp.state.ts_walls,
+        stage,
+        &extra_row(sc, &cp.state, &cp.world),
+    )
+}
+
 fn extra_row<D: Dim>(sc: &Scenario, st: &RunState, w: &World<D>) -> Vec<String> {
     let mut r = sc
         .fluid
@@ -554,16 +564,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 }
             }
             if cp.world.cycle == 0 {
-                writeln!(
-                    ts,
-                    "{}",
-                    output::timeseries_row(
-                        &cp.world,
-                        &cp.state.ts_walls,
-                        &stage.name,
-                        &extra_row(sc, &cp.state, &cp.world)
-                    )
-                )?;
+                writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
             }
         }
         bar.set_message(stage.name.clone());
@@ -622,16 +623,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
             if c.is_multiple_of(every) {
-                writeln!(
-                    ts,
-                    "{}",
-                    output::timeseries_row(
-                        &cp.world,
-                        &cp.state.ts_walls,
-                        &stage.name,
-                        &extra_row(sc, &cp.state, &cp.world)
-                    )
-                )?;
+                writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
             }
             if c.is_multiple_of(1000) {
                 bar.set_position(done_before_stage(sc, &cp.state));
@@ -666,16 +658,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         }
         let c = cp.world.cycle;
         if !c.is_multiple_of(every) {
-            writeln!(
-                ts,
-                "{}",
-                output::timeseries_row(
-                    &cp.world,
-                    &cp.state.ts_walls,
-                    &stage.name,
-                    &extra_row(sc, &cp.state, &cp.world)
-                )
-            )?;
+            writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
         }
         log(format!(
             "stage {}: {} cycles, ended by {ended_by}; cracks {} tensile / {} shear, ratio {:.2e}{}",
