@@ -772,4 +772,7 @@ impl SeepageBackend for FoamRestart {
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {
         self.shadow.patch_outflow(patch)
     }
+    fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
+        Ok(self.shadow.patch_outflows())
+    }
 }
