@@ -403,7 +403,9 @@ pub struct DarcySolver {
     kf_area: Vec<f64>,
     /// the previous step's old level and Δt, to extrapolate the first correction of a step
     /// (forgotten, with the Anderson history, when the matrix changes)
-    last_step: Option<(Vec<f64>, f64)>,
+    /// (`h_prev` is reused from step to step; `dt_prev` is None when there is no previous step)
+    h_prev: Vec<f64>,
+    dt_prev: Option<f64>,
     /// corrector acceleration; its history depends only on the matrix and the correction
     /// operator, so it is kept from solve to solve until K, Δt or a boundary kind change
     anderson: Anderson,
@@ -495,7 +497,8 @@ impl DarcySolver {
             h_old: vec![0.0; n],
             kf_area: Vec::new(),
             grad_flux: vec![Vec2::zeros(); n],
-            last_step: None,
+            h_prev: vec![0.0; n],
+            dt_prev: None,
             anderson: Anderson::new(opts.anderson_depth, n),
             mesh,
         };
@@ -564,7 +567,7 @@ impl DarcySolver {
     pub fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.check_len("h", h.len())?;
         self.head.copy_from_slice(h);
-        self.last_step = None;
+        self.dt_prev = None;
         self.update_gradient();
         self.grad_flux.copy_from_slice(&self.grad);
         Ok(())
@@ -708,7 +711,7 @@ impl DarcySolver {
         // a coupled run (K new every interval) a function of the head alone, so a resumed run
         // from a checkpoint of the head is bit-identical
         self.anderson.clear_history();
-        self.last_step = None;
+        self.dt_prev = None;
         Ok(())
     }
 
@@ -867,19 +870,20 @@ impl DarcySolver {
     fn solve_with(&mut self, dt: Option<f64>) -> Result<SolveReport, CouplingError> {
         self.ensure_factor(dt)?;
         let correct = self.needs_correction();
-        let last_step = self.last_step.take();
+        let dt_prev = self.dt_prev.take();
         if let Some(dt) = dt {
             self.h_old.copy_from_slice(&self.head);
             // first solve: the deferred correction from the head extrapolated to the new level
             // (the converged result does not depend on it; it saves correctors)
-            if let (true, Some((h_prev, dt_prev))) = (correct && self.opts.anderson_depth > 0, &last_step) {
+            if let (true, Some(dt_prev)) = (correct && self.opts.anderson_depth > 0, dt_prev) {
                 let r = dt / dt_prev;
-                for (h, p) in self.head.iter_mut().zip(h_prev) {
+                for (h, p) in self.head.iter_mut().zip(&self.h_prev) {
                     *h += r * (*h - p);
                 }
                 self.update_gradient();
             }
-            self.last_step = Some((self.h_old.clone(), dt));
+            self.h_prev.copy_from_slice(&self.h_old);
+            self.dt_prev = Some(dt);
         }
         self.build_rhs(dt, correct);
         let mut report = SolveReport {
