@@ -491,6 +491,14 @@ pub fn servo_error<D: Dim>(w: &World<D>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Append one row to timeseries.csv and flush it, so that a running job's progress can be followed
+/// (`tail -f`) row by row.
+fn write_row(ts: &mut impl Write, mut row: String) -> std::io::Result<()> {
+    row.push('\n');
+    ts.write_all(row.as_bytes())?;
+    ts.flush()
+}
+
 fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Result<Outcome> {
     let t0 = std::time::Instant::now();
     let elapsed0 = cp.state.elapsed_s;
@@ -564,7 +572,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 }
             }
             if cp.world.cycle == 0 {
-                writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
+                write_row(&mut ts, series_row(sc, cp, &stage.name))?;
             }
         }
         bar.set_message(stage.name.clone());
@@ -623,7 +631,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
             if c.is_multiple_of(every) {
-                writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
+                write_row(&mut ts, series_row(sc, cp, &stage.name))?;
             }
             if c.is_multiple_of(1000) {
                 bar.set_position(done_before_stage(sc, &cp.state));
@@ -658,7 +666,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         }
         let c = cp.world.cycle;
         if !c.is_multiple_of(every) {
-            writeln!(ts, "{}", series_row(sc, cp, &stage.name))?;
+            write_row(&mut ts, series_row(sc, cp, &stage.name))?;
         }
         log(format!(
             "stage {}: {} cycles, ended by {ended_by}; cracks {} tensile / {} shear, ratio {:.2e}{}",

@@ -244,3 +244,40 @@ fn every_example_is_a_valid_scenario() {
     }
     assert!(n >= 18, "{n} examples");
 }
+
+/// Regression: timeseries.csv was written through an unflushed buffer, so a running job showed no progress for
+/// ~30 rows (minutes on a large model) and looked stalled. Each row must reach the file as it is written: the
+/// first time the file holds rows past cycle 0, it holds only a few of them.
+#[test]
+fn timeseries_rows_reach_the_file_while_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    // ~2,500 discs and a long stage: a row every 200 cycles is far slower than the polling below
+    let text = SMALL
+        .replace("box_max = [0.005, 0.005]", "box_max = [0.02, 0.02]")
+        .replace("cycles = 1500\nservo", "cycles = 100000000\nservo")
+        .replace("every = 100\nvtk_every = 1000", "every = 200\nvtk_every = 0");
+    let f = write(dir.path(), "long.toml", &text);
+    let out = dir.path().join("out");
+    let mut child = seepdem()
+        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .spawn()
+        .unwrap();
+    let ts = out.join("timeseries.csv");
+    let t0 = std::time::Instant::now();
+    let rows_seen = loop {
+        let text = std::fs::read_to_string(&ts).unwrap_or_default();
+        let rows: Vec<&str> = text.lines().skip(1).filter(|l| !l.starts_with("0,")).collect();
+        if !rows.is_empty() {
+            break rows.len();
+        }
+        assert!(t0.elapsed().as_secs() < 300, "no row past cycle 0 within 300 s");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        rows_seen <= 5,
+        "{rows_seen} rows appeared at once: the rows are buffered"
+    );
+}

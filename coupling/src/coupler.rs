@@ -4,7 +4,8 @@
 
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::exchange::{
-    map_particles, particle_forces, CellFields, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction,
+    map_particles_with, particle_forces_with, CellFields, CircleLists, ForceInputs, ForceModel, Locator, ParticleView,
+    VoidFraction,
 };
 use crate::mesh::{Mesh, Vec2};
 use crate::permeability::{Fluid, KozenyCarman};
@@ -140,6 +141,10 @@ pub struct Coupler {
     circle_areas: Option<Vec<f64>>,
     /// Porosity of the previous exchange (for ∂ε/∂t).
     pub prev_porosity: Vec<f64>,
+    /// The measurement circles' particle lists, kept between exchanges.
+    pub circle_lists: CircleLists,
+    /// Each particle's cell at the last exchange (where its force was interpolated).
+    pub particle_cells: Vec<u32>,
 }
 
 impl Coupler {
@@ -153,6 +158,8 @@ impl Coupler {
         };
         Coupler {
             prev_porosity: vec![],
+            circle_lists: CircleLists::default(),
+            particle_cells: vec![],
             circle_areas,
             backend,
             settings,
@@ -192,12 +199,13 @@ impl Coupler {
     pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
         let t0 = std::time::Instant::now();
         let mesh = self.backend.mesh();
-        self.fields = map_particles(
+        self.fields = map_particles_with(
             mesh,
             &self.locator,
             &self.settings.void_fraction,
             view,
             self.circle_areas.as_deref(),
+            &mut self.circle_lists,
         );
         let (k, clamped) = self.settings.permeability.conductivity_field(
             &self.fields.porosity,
@@ -244,7 +252,14 @@ impl Coupler {
             eps_min: kc.eps_min,
             eps_max: kc.eps_max,
         };
-        let forces = particle_forces(self.backend.mesh(), &self.locator, &self.settings.force, view, inputs);
+        let forces = particle_forces_with(
+            self.backend.mesh(),
+            &self.locator,
+            &self.settings.force,
+            view,
+            inputs,
+            &mut self.particle_cells,
+        );
         let total: Vec2 = forces.iter().sum();
         let mut report = Exchange {
             clamped,

@@ -130,6 +130,9 @@ impl Bins {
     }
 }
 
+/// No cell (a point outside the mesh) in [`Locator::locate_from`]'s answers.
+pub const NO_CELL: u32 = u32::MAX;
+
 /// Locates points in the cells of a mesh (bins of cell centres, then point-in-polygon). It keeps its own copy
 /// of the cell polygons, so a coupler can own it beside its solver.
 pub struct Locator {
@@ -176,6 +179,15 @@ impl Locator {
             }
         }
         inside
+    }
+
+    /// The cell containing `p` as a `u32` (`NO_CELL` outside the mesh), tried first in the cell `hint` (a
+    /// particle's cell at the last exchange).
+    pub fn locate_from(&self, p: Vec2, hint: u32) -> u32 {
+        if (hint as usize) < self.cells.len() && self.inside(hint as usize, p) {
+            return hint;
+        }
+        self.locate(p).map(|c| c as u32).unwrap_or(NO_CELL)
     }
 
     /// The cell containing `p`, or None outside the mesh. The bins are searched in rings of growing
@@ -285,6 +297,128 @@ pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f
         .collect()
 }
 
+/// The particles that may overlap each cell's measurement circle, kept between exchanges as a Verlet list is
+/// kept between DEM cycles: built with a margin, it stays valid until some particle has moved more than the
+/// margin since the build (or the particle set or radii change). Each entry is a particle index, flagged when the
+/// disc lies wholly inside the circle for any move within the margin (its area is then πr² with no distance
+/// computed). Entries are in particle order, so the sums are the same whenever the lists were built.
+#[derive(Clone, Debug, Default)]
+pub struct CircleLists {
+    ref_pos: Vec<Vec2>,
+    radius: Vec<f64>,
+    circle: f64,
+    margin: f64,
+    start: Vec<usize>,
+    items: Vec<u32>,
+    /// How many times the lists were (re)built.
+    pub builds: u64,
+}
+
+const WHOLLY_INSIDE: u32 = 1 << 31;
+
+impl CircleLists {
+    fn valid(&self, p: &ParticleView<'_>, circle: f64) -> bool {
+        self.circle == circle
+            && self.ref_pos.len() == p.pos.len()
+            && self.radius.as_slice() == p.radius
+            && self.start.len() > 1
+            && p.pos
+                .par_iter()
+                .zip(self.ref_pos.par_iter())
+                .with_min_len(4096)
+                .all(|(a, b)| (a - b).norm_squared() <= self.margin * self.margin)
+    }
+
+    fn build(&mut self, mesh: &Mesh, p: &ParticleView<'_>, circle: f64) {
+        assert!(
+            p.pos.len() < WHOLLY_INSIDE as usize,
+            "more particles than the circle lists can index"
+        );
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        // a third of the largest radius: the lists outlive many exchanges of a quasi-static rock model, and a
+        // wider margin would only add candidates
+        let margin = rmax / 3.0;
+        let reach = circle + rmax + margin;
+        let bins = Bins::new(p.pos, 0.5 * reach);
+        let per_cell: Vec<Vec<u32>> = (0..mesh.n_cells())
+            .into_par_iter()
+            .map(|c| {
+                let centre = mesh.cell_centres[c];
+                let mut v = vec![];
+                bins.near(centre, reach, |k| {
+                    let d = (p.pos[k] - centre).norm();
+                    let r = p.radius[k];
+                    if d + margin <= circle - r {
+                        v.push(k as u32 | WHOLLY_INSIDE);
+                    } else if d - margin < circle + r {
+                        v.push(k as u32);
+                    }
+                });
+                v.sort_unstable_by_key(|e| e & !WHOLLY_INSIDE);
+                v
+            })
+            .collect();
+        self.start.clear();
+        self.start.push(0);
+        self.items.clear();
+        for v in per_cell {
+            self.items.extend_from_slice(&v);
+            self.start.push(self.items.len());
+        }
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(p.pos);
+        self.radius.clear();
+        self.radius.extend_from_slice(p.radius);
+        self.circle = circle;
+        self.margin = margin;
+        self.builds += 1;
+    }
+
+    /// Solid area, area-weighted velocity and installed/intact bonds of the particles centred in the circle,
+    /// per cell.
+    fn sums(&mut self, mesh: &Mesh, p: &ParticleView<'_>, circle: f64) -> Vec<(f64, Vec2, f64, f64)> {
+        if !self.valid(p, circle) {
+            self.build(mesh, p, circle);
+        }
+        (0..mesh.n_cells())
+            .into_par_iter()
+            .map(|c| {
+                let centre = mesh.cell_centres[c];
+                let (mut s, mut u, mut n0, mut n1) = (0.0, Vec2::zeros(), 0.0, 0.0);
+                for &e in &self.items[self.start[c]..self.start[c + 1]] {
+                    let k = (e & !WHOLLY_INSIDE) as usize;
+                    let r = p.radius[k];
+                    let centred = if e & WHOLLY_INSIDE != 0 {
+                        // the value circle_intersection returns for a disc inside the circle
+                        let a = PI * r * r;
+                        s += a;
+                        u += p.vel[k] * a;
+                        true
+                    } else {
+                        let d2 = (p.pos[k] - centre).norm_squared();
+                        let reach = circle + r;
+                        if d2 >= reach * reach {
+                            continue;
+                        }
+                        let d = d2.sqrt();
+                        let a = circle_intersection(circle, r, d);
+                        if a > 0.0 {
+                            s += a;
+                            u += p.vel[k] * a;
+                        }
+                        d <= circle
+                    };
+                    if centred {
+                        n0 += p.bonds0[k] as f64;
+                        n1 += p.bonds[k] as f64;
+                    }
+                }
+                (s, u, n0, n1)
+            })
+            .collect()
+    }
+}
+
 /// Map the particles to cell fields. `circle_areas`: for the circle model, the part of each circle inside the
 /// domain ([`circle_domain_areas`]); None counts the whole circle.
 pub fn map_particles(
@@ -293,6 +427,18 @@ pub fn map_particles(
     model: &VoidFraction,
     p: ParticleView<'_>,
     circle_areas: Option<&[f64]>,
+) -> CellFields {
+    map_particles_with(mesh, locator, model, p, circle_areas, &mut CircleLists::default())
+}
+
+/// [`map_particles`] with circle lists kept by the caller between calls (a coupler keeps them between exchanges).
+pub fn map_particles_with(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &VoidFraction,
+    p: ParticleView<'_>,
+    circle_areas: Option<&[f64]>,
+    lists: &mut CircleLists,
 ) -> CellFields {
     let nc = mesh.n_cells();
     let mut solid = vec![0.0f64; nc];
@@ -303,38 +449,7 @@ pub fn map_particles(
     let denom: Vec<f64>;
     match model {
         VoidFraction::Circle { radius } => {
-            let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
-            // bins of half the reach: the searched square is ~2× the circle's area (bins of the whole reach
-            // made it ~4×), and a squared-distance test rejects the corners before any square root
-            let reach = radius + rmax;
-            let reach2 = reach * reach;
-            let bins = Bins::new(p.pos, 0.5 * reach);
-            // one task per cell, each summing its particles in bin order: the same sums for any thread count
-            let per_cell: Vec<(f64, Vec2, f64, f64)> = (0..nc)
-                .into_par_iter()
-                .map(|c| {
-                    let centre = mesh.cell_centres[c];
-                    let (mut s, mut u, mut n0, mut n1) = (0.0, Vec2::zeros(), 0.0, 0.0);
-                    bins.near(centre, reach, |k| {
-                        let d2 = (p.pos[k] - centre).norm_squared();
-                        if d2 > reach2 {
-                            return;
-                        }
-                        let d = d2.sqrt();
-                        let a = circle_intersection(*radius, p.radius[k], d);
-                        if a > 0.0 {
-                            s += a;
-                            u += p.vel[k] * a;
-                        }
-                        if d <= *radius {
-                            n0 += p.bonds0[k] as f64;
-                            n1 += p.bonds[k] as f64;
-                        }
-                    });
-                    (s, u, n0, n1)
-                })
-                .collect();
-            for (c, (s, u, n0, n1)) in per_cell.into_iter().enumerate() {
+            for (c, (s, u, n0, n1)) in lists.sums(mesh, &p, *radius).into_iter().enumerate() {
                 solid[c] = s;
                 us[c] = u;
                 b0[c] = n0;
@@ -499,12 +614,33 @@ pub fn particle_forces(
     p: ParticleView<'_>,
     fin: ForceInputs<'_>,
 ) -> Vec<Vec2> {
+    particle_forces_with(mesh, locator, model, p, fin, &mut vec![])
+}
+
+/// [`particle_forces`] with each particle's cell kept by the caller between calls (`NO_CELL` where none): a
+/// particle is looked for in its last cell first.
+pub fn particle_forces_with(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &ForceModel,
+    p: ParticleView<'_>,
+    fin: ForceInputs<'_>,
+    cells: &mut Vec<u32>,
+) -> Vec<Vec2> {
+    cells.resize(p.pos.len(), NO_CELL);
+    cells
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(1024)
+        .for_each(|(k, c)| *c = locator.locate_from(p.pos[k], *c));
+    let cells = &*cells;
     (0..p.pos.len())
         .into_par_iter()
         .map(|k| {
-            let Some(c) = locator.locate(p.pos[k]) else {
+            if cells[k] == NO_CELL {
                 return Vec2::zeros();
-            };
+            }
+            let c = cells[k] as usize;
             let eps = fin.porosity[c].clamp(fin.eps_min, fin.eps_max);
             let vp = PI * p.radius[k] * p.radius[k];
             match model {
@@ -591,6 +727,55 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Kept circle lists give bit for bit what a fresh mapping gives, through small moves (no rebuild), a move
+    /// past the margin (rebuild) and a deletion (rebuild).
+    #[test]
+    fn kept_circle_lists_map_as_a_fresh_mapping() {
+        let (mut pos, mut rad) = square_packing(60, 0.8e-3);
+        for (k, r) in rad.iter_mut().enumerate() {
+            *r *= 0.8 + 0.2 * ((k * 7919) % 101) as f64 / 100.0;
+        }
+        let vel: Vec<Vec2> = (0..pos.len()).map(|k| Vec2::new(k as f64, 1.0)).collect();
+        let b0 = vec![4u32; pos.len()];
+        let b1: Vec<u32> = (0..pos.len()).map(|k| (k % 5) as u32).collect();
+        let mesh = rectangle(0.096, 0.096, 12, 12).unwrap();
+        let loc = Locator::new(&mesh);
+        let model = VoidFraction::Circle { radius: 0.006 };
+        let mut lists = CircleLists::default();
+        let check = |pos: &[Vec2], rad: &[f64], vel: &[Vec2], b0: &[u32], b1: &[u32], lists: &mut CircleLists| {
+            let view = ParticleView {
+                pos,
+                radius: rad,
+                vel,
+                bonds0: b0,
+                bonds: b1,
+            };
+            let kept = map_particles_with(&mesh, &loc, &model, view, None, lists);
+            let fresh = map_particles(&mesh, &loc, &model, view, None);
+            assert_eq!(kept.porosity, fresh.porosity);
+            assert_eq!(kept.damage, fresh.damage);
+            assert_eq!(kept.us, fresh.us);
+        };
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 1);
+        // every particle moves a tenth of the smallest radius: the lists stay
+        for (k, p) in pos.iter_mut().enumerate() {
+            let a = k as f64;
+            *p += Vec2::new(a.cos(), a.sin()) * 0.064e-3;
+        }
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 1);
+        // one particle jumps two diameters: rebuilt
+        pos[1830] += Vec2::new(3.2e-3, -1.0e-3);
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 2);
+        // a deletion (excavation) renumbers the particles: rebuilt
+        pos.remove(5);
+        rad.remove(5);
+        check(&pos, &rad, &vel[1..], &b0[1..], &b1[1..], &mut lists);
+        assert_eq!(lists.builds, 3);
     }
 
     /// A packed bed under Ergun's pressure drop ΔP/L = 150 μ(1−ε)²U/(ε³d²) + 1.75 ρ(1−ε)U²/(ε³d) (U superficial):
