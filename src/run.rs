@@ -525,7 +525,11 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     bar.set_position(done_before);
     let quiet = opts.quiet;
     let log = |m: String| {
-        if !quiet {
+        if quiet {
+        } else if bar.is_hidden() {
+            // a hidden bar drops its println: with the output redirected the log goes to stdout as plain lines
+            println!("{m}");
+        } else {
             bar.println(m);
         }
     };

@@ -281,3 +281,25 @@ fn timeseries_rows_reach_the_file_while_the_run_goes_on() {
         "{rows_seen} rows appeared at once: the rows are buffered"
     );
 }
+
+/// Regression: with stdout redirected (a batch job, `nohup`, a pipe) the progress bar is hidden and its `println`
+/// dropped every log line, so a redirected run's log held nothing — not even the stage ends.
+#[test]
+fn a_redirected_run_still_logs_its_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "ok.toml", SMALL);
+    let out = dir.path().join("out");
+    let o = seepdem()
+        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = String::from_utf8_lossy(&o.stdout);
+    for stage in ["expand", "bond", "confine"] {
+        assert!(
+            log.contains(&format!("stage {stage}: ")),
+            "no line for stage {stage} in:\n{log}"
+        );
+    }
+    assert!(log.contains("installed"), "no bond installation line in:\n{log}");
+}
