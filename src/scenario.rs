@@ -1103,6 +1103,7 @@ impl Scenario {
                         pb_fa: need("pb_fa", Some(c.pb_fa.unwrap_or(0.0)))?,
                         pb_rmul: pos("pb_rmul", Some(c.pb_rmul.unwrap_or(1.0)))?,
                         pb_mcf: mcf,
+                        tan_fa: Default::default(),
                     },
                 )
             }

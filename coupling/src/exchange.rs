@@ -26,7 +26,7 @@ pub struct ParticleView<'a> {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum VoidFraction {
     /// The study's measurement circles: a circle of the given radius centred on each cell; ε = 1 − (solid area
-    /// inside the circle, exact disc–circle intersections)/(circle area). Damage and Us over the same circle.
+    /// inside the circle, disc–circle lens areas to 2.5e-8·(R² + r²))/(circle area). Damage and Us over the same circle.
     Circle { radius: f64 },
     /// CFDEM's `divided`: each disc split into 19 equal-area parts (centre, rings of 6 and 12) located in the
     /// cells that contain their centroids; ε = 1 − solid/cell area.
@@ -43,7 +43,32 @@ pub struct CellFields {
     pub us: Vec<Vec2>,
 }
 
-/// Area of the intersection of two circles (radii a, b, centre distance d).
+/// arccos x from Abramowitz & Stegun 4.4.46 (√(1−x) times a degree-7 polynomial on [0, 1], reflected for x < 0):
+/// absolute error ≤ 2.2e-8 rad (measured; A&S state 2e-8), four times cheaper than the library's correctly rounded acos, which was half of the
+/// mapping's time (two per disc straddling a measurement circle, every exchange).
+pub fn fast_acos(x: f64) -> f64 {
+    const A: [f64; 8] = [
+        1.5707963050,
+        -0.2145988016,
+        0.0889789874,
+        -0.0501743046,
+        0.0308918810,
+        -0.0170881256,
+        0.0066700901,
+        -0.0012624911,
+    ];
+    let y = x.abs().min(1.0);
+    let p = A.iter().rev().fold(0.0, |s, &c| s * y + c);
+    let r = (1.0 - y).sqrt() * p;
+    if x < 0.0 {
+        PI - r
+    } else {
+        r
+    }
+}
+
+/// Area of the intersection of two circles (radii a, b, centre distance d); the angles from [`fast_acos`], so
+/// the area is within 2.5e-8·(a² + b²) of the exact lens.
 pub fn circle_intersection(a: f64, b: f64, d: f64) -> f64 {
     if d >= a + b {
         return 0.0;
@@ -54,8 +79,8 @@ pub fn circle_intersection(a: f64, b: f64, d: f64) -> f64 {
     }
     let a2 = a * a;
     let b2 = b * b;
-    let alpha = ((d * d + a2 - b2) / (2.0 * d * a)).clamp(-1.0, 1.0).acos();
-    let beta = ((d * d + b2 - a2) / (2.0 * d * b)).clamp(-1.0, 1.0).acos();
+    let alpha = fast_acos((d * d + a2 - b2) / (2.0 * d * a));
+    let beta = fast_acos((d * d + b2 - a2) / (2.0 * d * b));
     a2 * alpha + b2 * beta - 0.5 * ((-d + a + b) * (d + a - b) * (d - a + b) * (d + a + b)).max(0.0).sqrt()
 }
 
@@ -684,9 +709,32 @@ mod tests {
     fn circle_intersection_limits() {
         assert_eq!(circle_intersection(1.0, 1.0, 2.5), 0.0);
         assert!((circle_intersection(2.0, 0.5, 0.3) - PI * 0.25).abs() < 1e-15);
-        // two unit circles at distance 1: 2π/3 − √3/2
+        // two unit circles at distance 1: 2π/3 − √3/2, within the stated 2.5e-8·(a² + b²)
         let want = 2.0 * PI / 3.0 - 3f64.sqrt() / 2.0;
-        assert!((circle_intersection(1.0, 1.0, 1.0) - want).abs() < 1e-12);
+        assert!((circle_intersection(1.0, 1.0, 1.0) - want).abs() < 4e-8);
+        // a 1 mm disc straddling an 8 mm circle at every depth: within 2.5e-8·(a² + b²) of the exact lens
+        let exact = |a: f64, b: f64, d: f64| {
+            let al = ((d * d + a * a - b * b) / (2.0 * d * a)).acos();
+            let be = ((d * d + b * b - a * a) / (2.0 * d * b)).acos();
+            a * a * al + b * b * be - 0.5 * ((-d + a + b) * (d + a - b) * (d - a + b) * (d + a + b)).sqrt()
+        };
+        for k in 1..200 {
+            let d = 7e-3 + 2e-3 * k as f64 / 200.0;
+            let err = (circle_intersection(8e-3, 1e-3, d) - exact(8e-3, 1e-3, d)).abs();
+            assert!(err <= 2.5e-8 * (64e-6 + 1e-6), "d {d}: {err:e}");
+        }
+    }
+
+    #[test]
+    fn fast_acos_within_its_stated_error() {
+        let mut worst: f64 = 0.0;
+        for k in 0..=200_000 {
+            let x = -1.0 + 2.0 * k as f64 / 200_000.0;
+            worst = worst.max((fast_acos(x) - x.acos()).abs());
+        }
+        assert!(worst <= 2.2e-8, "{worst:e}");
+        assert_eq!(fast_acos(1.0), 0.0);
+        assert!((fast_acos(-1.0) - PI).abs() < 1e-9);
     }
 
     #[test]

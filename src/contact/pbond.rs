@@ -22,6 +22,19 @@ pub struct PbondParams {
     pub pb_rmul: f64,
     /// Moment-contribution factor β̄ ∈ [0, 1].
     pub pb_mcf: f64,
+    /// tan φ̄, computed on first use (every intact bond checks its strength every cycle).
+    #[serde(skip)]
+    pub tan_fa: TanCache,
+}
+
+/// A lazily computed tangent; never part of a comparison or a checkpoint.
+#[derive(Clone, Debug, Default)]
+pub struct TanCache(std::sync::OnceLock<f64>);
+
+impl PartialEq for TanCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// An intact bond's force and moment (a pair holds one while bonded; PFC `pb_state` 3). A broken bond is removed
@@ -91,7 +104,7 @@ impl PbondParams {
             } else {
                 0.0
             };
-        let tan = self.pb_fa.to_radians().tan();
+        let tan = *self.tan_fa.0.get_or_init(|| self.pb_fa.to_radians().tan());
         let tau_c = if sigma_avg <= self.pb_ten {
             self.pb_coh - sigma_avg * tan
         } else {

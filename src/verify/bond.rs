@@ -34,6 +34,7 @@ pub fn table1(mcf: f64) -> ContactModel {
             pb_fa: 40.0,
             pb_rmul: 1.0,
             pb_mcf: mcf,
+            tan_fa: Default::default(),
         },
     )
 }
