@@ -3,6 +3,8 @@
 //! built afresh every call (`fresh`) or kept between calls while the particles jiggle (`kept`), and the forces
 //! with and without each particle's last cell. Run single-threaded under `perf stat` or `time` for CPU seconds:
 //!     RAYON_NUM_THREADS=1 cargo run --release -p coupling --example map_bench -- kept 400
+//! `exchange` runs whole coupler exchanges (map, K, one transient step of 100 DEM cycles' time, forces) on the
+//! embedded solver and prints the seconds by part.
 use coupling::exchange::{
     map_particles, map_particles_with, particle_forces, particle_forces_with, CircleLists, ForceInputs, ForceModel,
     Locator, ParticleView, VoidFraction,
@@ -40,6 +42,55 @@ fn main() {
     let mut cells = vec![];
     let grad = vec![Vec2::new(100.0, 0.0); mesh.n_cells()];
     let por = vec![0.2; mesh.n_cells()];
+    if mode == "exchange" {
+        use coupling::coupler::{Coupler, Mode, Settings};
+        use coupling::darcy::{BoundaryCondition, DarcyOptions};
+        let bcs: Vec<(String, BoundaryCondition)> = ["left", "right", "top", "bottom", "tunnel"]
+            .iter()
+            .map(|p| {
+                (
+                    p.to_string(),
+                    BoundaryCondition::FixedHead(if *p == "tunnel" { 0.0 } else { 25.0 }),
+                )
+            })
+            .collect();
+        let mut kc = coupling::permeability::KozenyCarman::new(1.95e-3);
+        kc.beta = 5.0;
+        let settings = Settings {
+            void_fraction: model.clone(),
+            force: ForceModel::Seepage,
+            permeability: kc,
+            fluid: Default::default(),
+            mode: Mode::Transient,
+            porosity_source: false,
+        };
+        let mut c = Coupler::embedded(mesh, &bcs, 1e-4, 0.0, settings, vec![], DarcyOptions::default()).unwrap();
+        let t0 = std::time::Instant::now();
+        let mut parts = coupling::coupler::ExchangeSeconds::default();
+        for it in 0..n {
+            for (m, p) in pos.iter_mut().enumerate() {
+                *p += Vec2::new(((m + it) % 7) as f64 - 3.0, ((m * 3 + it) % 5) as f64 - 2.0) * 1e-8;
+            }
+            let view = ParticleView {
+                pos: &pos,
+                radius: &rad,
+                vel: &vel,
+                bonds0: &b0,
+                bonds: &b1,
+            };
+            let (_, ex) = c.exchange(view, 3.8e-5).unwrap();
+            parts += ex.seconds;
+        }
+        let per = |s: f64| 1e3 * s / n as f64;
+        println!(
+            "exchange: {:.3} ms per exchange (wall): map {:.3}, solve {:.3}, forces {:.3}",
+            per(t0.elapsed().as_secs_f64()),
+            per(parts.map),
+            per(parts.solve),
+            per(parts.forces)
+        );
+        return;
+    }
     let t0 = std::time::Instant::now();
     let mut check = 0.0;
     for it in 0..n {
