@@ -11,6 +11,13 @@ use coupling::exchange::{
 };
 use coupling::mesh::{square_with_tunnel, RingPlacement, Vec2};
 
+/// Every particle moves by up to 30 nm, as a quasi-static DEM assembly between exchanges.
+fn jiggle(pos: &mut [Vec2], it: usize) {
+    for (m, p) in pos.iter_mut().enumerate() {
+        *p += Vec2::new(((m + it) % 7) as f64 - 3.0, ((m * 3 + it) % 5) as f64 - 2.0) * 1e-8;
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map(String::as_str).unwrap_or("kept");
@@ -68,9 +75,7 @@ fn main() {
         let t0 = std::time::Instant::now();
         let mut parts = coupling::coupler::ExchangeSeconds::default();
         for it in 0..n {
-            for (m, p) in pos.iter_mut().enumerate() {
-                *p += Vec2::new(((m + it) % 7) as f64 - 3.0, ((m * 3 + it) % 5) as f64 - 2.0) * 1e-8;
-            }
+            jiggle(&mut pos, it);
             let view = ParticleView {
                 pos: &pos,
                 radius: &rad,
@@ -94,9 +99,7 @@ fn main() {
     let t0 = std::time::Instant::now();
     let mut check = 0.0;
     for it in 0..n {
-        for (m, p) in pos.iter_mut().enumerate() {
-            *p += Vec2::new(((m + it) % 7) as f64 - 3.0, ((m * 3 + it) % 5) as f64 - 2.0) * 1e-8;
-        }
+        jiggle(&mut pos, it);
         let view = ParticleView {
             pos: &pos,
             radius: &rad,
