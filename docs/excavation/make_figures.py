@@ -40,6 +40,20 @@ for d in runs:
     base = os.path.basename(d)
     name = base.replace("quick-excavation-", "").replace("sweep-", "sweep ").replace("excavation-", "full ")
     _, exc_s = stage_seconds(os.path.join(root, "runs", base + ".log"))
+    # the damage zone without the far field: cracks since excavation within 3 R0 of the centre (the servo walls'
+    # corners crack in every scheme and dominate the 95 % radius when the zone itself holds few cracks)
+    cx, cy = t["center_m"]
+    r0 = t["r0_m"]
+    radii = []
+    with open(os.path.join(d, "cracks.csv")) as f:
+        for c in csv.DictReader(f):
+            if int(c["cycle"]) >= t["excavated_at_cycle"]:
+                rr = ((float(c["x_m"]) - cx) ** 2 + (float(c["y_m"]) - cy) ** 2) ** 0.5 / r0
+                if rr <= 3.0:
+                    radii.append(rr)
+    radii.sort()
+    near_n = len(radii)
+    near_rd = radii[max(0, int(-(-0.95 * near_n // 1)) - 1)] if radii else None
     rows.append({
         "scheme": name,
         "sigma_x_MPa": round((walls["xmin"] + walls["xmax"]) / 2e6, 3),
@@ -55,6 +69,8 @@ for d in runs:
         "tensile_mean_r_over_R0": "" if z["tensile_mean_radius_ratio"] is None else round(z["tensile_mean_radius_ratio"], 2),
         "shear_mean_r_over_R0": "" if z["shear_mean_radius_ratio"] is None else round(z["shear_mean_radius_ratio"], 2),
         "convergence_um": round(t["convergence_m"] * 1e6, 2),
+        "cracks_within_3R0": near_n,
+        "Rd_within_3R0_over_R0": "" if not near_n else round(near_rd, 2),
         "wall_clock_s": round(s["wall_clock_s"], 1),
         "excavation_stage_s": "" if exc_s is None else round(exc_s),
         "excavation_cycles": next((st["cycles"] for st in s["stages"] if st["name"] == "excavate"), ""),
