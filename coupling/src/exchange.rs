@@ -308,12 +308,16 @@ pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f
                 return full;
             }
             let mut inside = 0usize;
+            // consecutive samples mostly fall in the same cell: try the last one's first
+            let mut hint = NO_CELL;
             for i in 0..nr {
                 let r = radius * ((i as f64 + 0.5) / nr as f64).sqrt();
                 for j in 0..nt {
                     let a = 2.0 * PI * (j as f64 + 0.5 * (i % 2) as f64) / nt as f64;
-                    if locator.locate(centre + Vec2::new(a.cos(), a.sin()) * r).is_some() {
+                    let c = locator.locate_from(centre + Vec2::new(a.cos(), a.sin()) * r, hint);
+                    if c != NO_CELL {
                         inside += 1;
+                        hint = c;
                     }
                 }
             }

@@ -44,13 +44,14 @@ for d in runs:
     # corners crack in every scheme and dominate the 95 % radius when the zone itself holds few cracks)
     cx, cy = t["center_m"]
     r0 = t["r0_m"]
-    radii = []
+    radii, near_t, near_s = [], [], []
     with open(os.path.join(d, "cracks.csv")) as f:
         for c in csv.DictReader(f):
             if int(c["cycle"]) >= t["excavated_at_cycle"]:
                 rr = ((float(c["x_m"]) - cx) ** 2 + (float(c["y_m"]) - cy) ** 2) ** 0.5 / r0
                 if rr <= 3.0:
                     radii.append(rr)
+                    (near_t if c["type"] == "tensile" else near_s).append(rr)
     radii.sort()
     near_n = len(radii)
     near_rd = radii[max(0, int(-(-0.95 * near_n // 1)) - 1)] if radii else None
@@ -71,6 +72,8 @@ for d in runs:
         "convergence_um": round(t["convergence_m"] * 1e6, 2),
         "cracks_within_3R0": near_n,
         "Rd_within_3R0_over_R0": "" if not near_n else round(near_rd, 2),
+        "within_3R0_tensile_shear": f"{len(near_t)}/{len(near_s)}",
+        "within_3R0_mean_r_tensile_shear": "/".join("–" if not v else f"{sum(v) / len(v):.2f}" for v in (near_t, near_s)),
         "wall_clock_s": round(s["wall_clock_s"], 1),
         "excavation_stage_s": "" if exc_s is None else round(exc_s),
         "excavation_cycles": next((st["cycles"] for st in s["stages"] if st["name"] == "excavate"), ""),
