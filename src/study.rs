@@ -172,6 +172,12 @@ pub fn make_specimen(file: &Path, out: &Path, threads: usize, quiet: bool, study
     })
 }
 
+/// Threads for the next scheme to start: the idle ones (`total` − `in_use`) shared among the schemes that can
+/// still start side by side — the free job slots, or the schemes left if fewer. At least one.
+pub fn thread_share(total: usize, in_use: usize, free_slots: usize, left: usize) -> usize {
+    (total.saturating_sub(in_use) / free_slots.min(left).max(1)).max(1)
+}
+
 /// How `threads` cores are shared among `n` schemes run side by side: (schemes at once, threads each).
 pub fn share(threads: usize, jobs: Option<usize>, n: usize) -> (usize, usize) {
     let n = n.max(1);
@@ -182,7 +188,9 @@ pub fn share(threads: usize, jobs: Option<usize>, n: usize) -> (usize, usize) {
 impl Specimen {
     /// Run one scheme per trigger from the specimen, each in its folder `out/<scheme_name>` (replaced if there)
     /// as a child `seepdem resume` process, `jobs` at a time with `per` threads each; the rows in the order of
-    /// `triggers`, with each scheme's wall-clock seconds.
+    /// `triggers`, with each scheme's wall-clock seconds. When fewer schemes are left than job slots (the last
+    /// of five on two cores), a scheme gets the idle threads too: `jobs × per` threads are shared among the
+    /// schemes running at once. The results do not depend on the thread count.
     pub fn run_schemes(
         &self,
         out: &Path,
@@ -215,17 +223,30 @@ impl Specimen {
         // the schemes side by side, child `seepdem resume` processes
         let n = dirs.len();
         let jobs = jobs.clamp(1, n.max(1));
-        let next = std::sync::atomic::AtomicUsize::new(0);
+        let total = jobs * per;
+        // (next scheme to start, threads in use, schemes running)
+        let pool = std::sync::Mutex::new((0usize, 0usize, 0usize));
         let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
         std::thread::scope(|s| {
             for _ in 0..jobs {
                 s.spawn(|| loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    if k >= n {
-                        break;
-                    }
+                    let (k, threads) = {
+                        let mut p = pool.lock().unwrap();
+                        let k = p.0;
+                        if k >= n {
+                            break;
+                        }
+                        let threads = thread_share(total, p.1, jobs - p.2, n - k);
+                        *p = (k + 1, p.1 + threads, p.2 + 1);
+                        (k, threads)
+                    };
                     let t = Instant::now();
-                    let r = run_child(exe, &dirs[k], per).map(|_| t.elapsed().as_secs_f64());
+                    let r = run_child(exe, &dirs[k], threads).map(|_| t.elapsed().as_secs_f64());
+                    {
+                        let mut p = pool.lock().unwrap();
+                        p.1 -= threads;
+                        p.2 -= 1;
+                    }
                     if !quiet {
                         match &r {
                             Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(triggers[k])),
@@ -941,4 +962,26 @@ fn search_figure(rows: &[SearchRow], obj: Objective, best: u64, path: &Path) -> 
         .map_err(pe)?;
     root.present().map_err(pe)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::thread_share;
+
+    /// Five schemes on two cores, two at a time: one thread each while two run side by side, both threads for the
+    /// fifth when it starts alone; never more threads than are idle (at least one).
+    #[test]
+    fn the_last_scheme_gets_the_idle_threads() {
+        // first round: nothing running, two slots, five left
+        assert_eq!(thread_share(2, 0, 2, 5), 1);
+        assert_eq!(thread_share(2, 1, 1, 4), 1);
+        // the fifth starts while the fourth still runs: one idle thread
+        assert_eq!(thread_share(2, 1, 1, 1), 1);
+        // the fifth starts alone
+        assert_eq!(thread_share(2, 0, 2, 1), 2);
+        // eight threads, three slots, two schemes left: four each
+        assert_eq!(thread_share(8, 0, 3, 2), 4);
+        // all threads busy (cannot happen with the shares above, but never zero)
+        assert_eq!(thread_share(2, 2, 1, 1), 1);
+    }
 }
