@@ -581,7 +581,11 @@ fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts:
          `examples/specimen.toml`) and its schemes take minutes to tens of minutes each on two cores (BENCHMARKS.md); \
          the same scenarios run at full size from `examples/` once `runs/specimen` exists. The quick specimen's \
          discs are five times Table 1's, so R0/d ≈ 5 and the stress concentration at the wall is resolved by few \
-         particles: its damage at a given stress is not the full-size model's.\n",
+         particles: its damage at a given stress is not the full-size model's. The full-size runs were made and \
+         are reported beside the study in [excavation.md](excavation.md) (the nine schemes: wall damage at the \
+         study's stresses and locations, R_d/R0 1.16–1.33) and [support-full.md](support-full.md) (the five \
+         support schemes in 26 min: immediate support 21 cracks, at 50 cracks 55, unsupported 76; no head \
+         drop).\n",
     );
     m
 }
