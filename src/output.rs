@@ -20,7 +20,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Time-series columns for a world.
+/// Write `value` as pretty-printed JSON to `path`, atomically.
+pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
+    write_atomic(path, serde_json::to_string_pretty(value)?.as_bytes())
+}
+
 /// Time-series columns for a world, with `extra` columns (the seepage coupling's) before the stage name.
 pub fn timeseries_header<D: Dim>(w: &World<D>, extra: &[String]) -> String {
     let mut h = vec![

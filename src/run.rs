@@ -524,14 +524,11 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         + cp.state.stage_cycle;
     bar.set_position(done_before);
     let quiet = opts.quiet;
-    let log = |m: String| {
-        if quiet {
-        } else if bar.is_hidden() {
-            // a hidden bar drops its println: with the output redirected the log goes to stdout as plain lines
-            println!("{m}");
-        } else {
-            bar.println(m);
-        }
+    let log = |m: String| match (quiet, bar.is_hidden()) {
+        (true, _) => {}
+        // a hidden bar drops its println: with the output redirected the log goes to stdout as plain lines
+        (false, true) => println!("{m}"),
+        (false, false) => bar.println(m),
     };
     let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
     let mut fluid = if cp.state.fluid.started {
@@ -716,7 +713,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     output::write_atomic(&out.join("events.csv"), output::events_csv(&cp.world).as_bytes())?;
     cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
     let s = summary(sc, cp, opts.threads);
-    output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
+    output::write_json(&out.join("summary.json"), &s)?;
     Ok(Outcome::Finished(Box::new(s)))
 }
 

@@ -456,9 +456,6 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         solve_seconds_per_step: solve_s / steps as f64,
         units: "SI; 2D per metre of thickness (flow rates in m³/s per m)",
     };
-    crate::output::write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    crate::output::write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }

@@ -337,10 +337,7 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
         threads_per_scheme: per,
         excavation_cycle: exc_cycle,
     };
-    crate::output::write_atomic(
-        &opts.out.join("study.json"),
-        serde_json::to_string_pretty(&report)?.as_bytes(),
-    )?;
+    crate::output::write_json(&opts.out.join("study.json"), &report)?;
     Ok(report)
 }
 
@@ -518,10 +515,7 @@ fn write_table(rows: &[SchemeRow], out: &Path) -> Result<()> {
            `monitor.drop_fraction` of it.\n";
     crate::output::write_atomic(&out.join("support_timing.csv"), csv.as_bytes())?;
     crate::output::write_atomic(&out.join("support_timing.md"), md.as_bytes())?;
-    crate::output::write_atomic(
-        &out.join("support_timing.json"),
-        serde_json::to_string_pretty(rows)?.as_bytes(),
-    )?;
+    crate::output::write_json(&out.join("support_timing.json"), rows)?;
     Ok(())
 }
 
@@ -860,10 +854,7 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
         excavation_cycle: sp.excavation_cycle,
         evaluations: rows,
     };
-    crate::output::write_atomic(
-        &o.out.join("search.json"),
-        serde_json::to_string_pretty(&report)?.as_bytes(),
-    )?;
+    crate::output::write_json(&o.out.join("search.json"), &report)?;
     Ok(report)
 }
 

@@ -1,9 +1,25 @@
 //! `seepdem seepage`: the solver alone from a scenario file, checked against Thiem through the command line.
 
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
 
 fn seepdem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+/// `seepdem seepage FILE --out OUT`.
+fn seepage(file: &Path, out: &Path) -> Output {
+    seepdem()
+        .arg("seepage")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 const ANNULUS: &str = r#"
@@ -29,16 +45,9 @@ fn steady_annulus_matches_thiem() {
     let f = dir.path().join("a.toml");
     std::fs::write(&f, ANNULUS).unwrap();
     let out = dir.path().join("out");
-    let o = seepdem()
-        .arg("seepage")
-        .arg(&f)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = seepage(&f, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value = summary(&out);
     // inflow 2πKΔH/ln(Re/R0) per metre (0.1 %); head at r = 3: 25 ln 3 / ln 10 (1e-3 of the range)
     let q = s["outflow_m3_per_s"]["tunnel"].as_f64().unwrap();
     let want = 2.0 * std::f64::consts::PI * 1e-5 * 25.0 / 10f64.ln();
@@ -66,13 +75,7 @@ fn transient_expression_run_and_errors() {
     let f = dir.path().join("t.toml");
     std::fs::write(&f, &t).unwrap();
     let out = dir.path().join("t");
-    let o = seepdem()
-        .arg("seepage")
-        .arg(&f)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = seepage(&f, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let h: Vec<f64> = ts
@@ -92,13 +95,7 @@ fn transient_expression_run_and_errors() {
     ] {
         let f = dir.path().join("bad.toml");
         std::fs::write(&f, bad).unwrap();
-        let o = seepdem()
-            .arg("seepage")
-            .arg(&f)
-            .arg("--out")
-            .arg(dir.path().join("bad"))
-            .output()
-            .unwrap();
+        let o = seepage(&f, &dir.path().join("bad"));
         assert_eq!(o.status.code(), Some(2));
         assert!(
             String::from_utf8_lossy(&o.stderr).contains(key),
@@ -139,16 +136,9 @@ fn own_mesh_files_gmsh_and_polymesh() {
         )
         .unwrap();
         let out = dir.path().join(kind);
-        let o = seepdem()
-            .arg("seepage")
-            .arg(&f)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let o = seepage(&f, &out);
         assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let s: serde_json::Value = summary(&out);
         if cells > 0 {
             assert_eq!(s["cells"], cells, "{kind}");
         }
@@ -169,13 +159,7 @@ fn own_mesh_files_gmsh_and_polymesh() {
         "title = \"x\"\nmode = \"steady\"\n[mesh]\nkind = \"gmsh\"\npath = \"nowhere.msh\"\n[conductivity]\nuniform = 1e-5\n[boundary]\n",
     )
     .unwrap();
-    let o = seepdem()
-        .arg("seepage")
-        .arg(&f)
-        .arg("--out")
-        .arg(dir.path().join("bad"))
-        .output()
-        .unwrap();
+    let o = seepage(&f, &dir.path().join("bad"));
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("mesh.path") && err.contains("nowhere.msh"), "{err}");
