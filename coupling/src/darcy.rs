@@ -42,7 +42,8 @@
 //! The matrix pattern is fixed by the mesh. Cells are renumbered once by approximate minimum
 //! degree (AMD, Amestoy–Davis–Duff) to keep the fill of the Cholesky factor small (on the
 //! 20,480-cell square tunnel: 0.56 M non-zeros against 2.6 M with a banded reverse
-//! Cuthill–McKee order); the symbolic factorisation is computed on the first solve and kept;
+//! Cuthill–McKee order); the symbolic factorisation ([`crate::cholesky`]) is computed on the
+//! first solve and kept;
 //! when K, S_s, Δt or a boundary type change only the numeric factorisation is redone, and
 //! when only the right-hand side changes (boundary values, sources, the previous time level,
 //! the deferred correction) only the two triangular solves run.
@@ -57,11 +58,10 @@
 //! residuals, which for this affine map is equivalent to GMRES) reaches the same fixed point in
 //! far fewer sweeps. [`DarcyOptions::anderson_depth`] = 0 gives the plain sweeps.
 
+use crate::cholesky::SparseCholesky;
 use crate::mesh::{Mesh, Vec2};
 use crate::CouplingError;
 use nalgebra::DMatrix;
-use nalgebra_sparse::factorization::{CholeskyError, CscCholesky};
-use nalgebra_sparse::CscMatrix;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -254,30 +254,6 @@ impl Anderson {
     }
 }
 
-/// Solve `L Lᵀ x = b` in place with the lower-triangular Cholesky factor `L` (CSC, rows sorted,
-/// the diagonal first in each column, as nalgebra-sparse's `CscCholesky` stores it). The same
-/// arithmetic as `CscCholesky::solve_mut`, on the raw slices: half its time on the tunnel mesh.
-fn cholesky_solve(l: &CscMatrix<f64>, x: &mut [f64]) {
-    let (offsets, rows, values) = (l.col_offsets(), l.row_indices(), l.values());
-    let n = x.len();
-    for k in 0..n {
-        let (s, e) = (offsets[k], offsets[k + 1]);
-        let xk = x[k] / values[s];
-        x[k] = xk;
-        for (&i, &v) in rows[s + 1..e].iter().zip(&values[s + 1..e]) {
-            x[i] -= v * xk;
-        }
-    }
-    for k in (0..n).rev() {
-        let (s, e) = (offsets[k], offsets[k + 1]);
-        let mut xk = x[k];
-        for (&i, &v) in rows[s + 1..e].iter().zip(&values[s + 1..e]) {
-            xk -= v * x[i];
-        }
-        x[k] = xk / values[s];
-    }
-}
-
 /// Fill-reducing ordering of a symmetric sparsity graph given as adjacency lists
 /// (approximate minimum degree): returns `perm` with `perm[new] = old`.
 pub fn fill_reducing_order(adj: &[Vec<usize>]) -> Vec<usize> {
@@ -387,7 +363,7 @@ pub struct DarcySolver {
     /// per internal face: positions of (N,P) and (P,N) in the value array
     off_pos: Vec<[usize; 2]>,
     values: Vec<f64>,
-    factor: Option<CscCholesky<f64>>,
+    factor: Option<SparseCholesky>,
     /// (matrix valid, Δt it was built for; None = steady)
     matrix_for: Option<Option<f64>>,
     n_symbolic: usize,
@@ -618,7 +594,7 @@ impl DarcySolver {
 
     /// Number of non-zeros of the Cholesky factor (after the first solve).
     pub fn factor_nnz(&self) -> Option<usize> {
-        self.factor.as_ref().map(|f| f.l().nnz())
+        self.factor.as_ref().map(|f| f.nnz())
     }
 
     /// Face conductivity times face area, per face, from the current K (cached in `kf_area`).
@@ -683,27 +659,14 @@ impl DarcySolver {
             return Ok(());
         }
         self.assemble(dt);
-        let map_err = |e: CholeskyError| match e {
-            CholeskyError::NotPositiveDefinite => CouplingError::NotPositiveDefinite,
-            _ => CouplingError::NotPositiveDefinite,
-        };
-        match self.factor.as_mut() {
-            Some(f) => {
-                f.refactor(&self.values).map_err(map_err)?;
-            }
-            None => {
-                let n = self.mesh.n_cells();
-                let m = CscMatrix::try_from_csc_data(
-                    n,
-                    n,
-                    self.pattern_offsets.clone(),
-                    self.pattern_rows.clone(),
-                    self.values.clone(),
-                )
-                .map_err(|e| CouplingError::Mesh(format!("matrix pattern: {e}")))?;
-                self.factor = Some(CscCholesky::factor(&m).map_err(map_err)?);
-                self.n_symbolic += 1;
-            }
+        if self.factor.is_none() {
+            let n = self.mesh.n_cells();
+            self.factor = Some(SparseCholesky::symbolic(n, &self.pattern_offsets, &self.pattern_rows)?);
+            self.n_symbolic += 1;
+        }
+        if let Err(e) = self.factor.as_mut().unwrap().refactor(&self.values) {
+            self.matrix_for = None;
+            return Err(e);
         }
         self.n_numeric += 1;
         self.matrix_for = Some(dt);
@@ -833,7 +796,7 @@ impl DarcySolver {
         for (c, &r) in self.rhs.iter().enumerate() {
             self.work[self.iperm[c]] = r;
         }
-        cholesky_solve(self.factor.as_ref().unwrap().l(), &mut self.work);
+        self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
         self.n_solves += 1;
         let mut change = 0.0f64;
         for (new, &old) in self.perm.iter().enumerate() {
@@ -1045,7 +1008,10 @@ mod tests {
                     coo.push(iperm[v], iperm[u], -1.0);
                 }
             }
-            CscCholesky::factor(&CscMatrix::from(&coo)).unwrap().l().nnz()
+            let m = nalgebra_sparse::CscMatrix::from(&coo);
+            SparseCholesky::symbolic(n * n, m.col_offsets(), m.row_indices())
+                .unwrap()
+                .nnz()
         };
         let perm = fill_reducing_order(&adj);
         let mut seen = perm.clone();
