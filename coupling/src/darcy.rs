@@ -287,13 +287,18 @@ struct Geometry {
     dn: Vec<f64>,
     non_orthogonal: bool,
     boundary_non_orthogonal: bool,
-    /// per cell: the inverse of the least-squares normal matrix Σ d dᵀ/|d|² over its faces
-    /// (zero where it is singular), constant for the mesh
-    ls_inverse: Vec<nalgebra::Matrix2<f64>>,
+    /// owner and neighbour of each internal face (compact, for the per-sweep face loops)
+    pn: Vec<[u32; 2]>,
+    /// gradient weights: the cell gradient is Σ over faces of `grad_p[f]·s_f` on the owner and
+    /// `grad_n[f]·s_f` on the neighbour, with `s_f` the face's scalar (least squares: the head
+    /// difference N − P, or boundary − P; Gauss: the interpolated face head); `grad_p` per face,
+    /// `grad_n` per internal face
+    grad_p: Vec<Vec2>,
+    grad_n: Vec<Vec2>,
 }
 
 impl Geometry {
-    fn new(mesh: &Mesh) -> Geometry {
+    fn new(mesh: &Mesh, gradient: GradientScheme) -> Geometry {
         let nf = mesh.n_faces();
         let mut g = Geometry {
             delta: vec![0.0; nf],
@@ -303,7 +308,9 @@ impl Geometry {
             dn: vec![0.0; mesh.n_internal_faces],
             non_orthogonal: false,
             boundary_non_orthogonal: false,
-            ls_inverse: Vec::new(),
+            pn: Vec::with_capacity(mesh.n_internal_faces),
+            grad_p: Vec::with_capacity(nf),
+            grad_n: Vec::with_capacity(mesh.n_internal_faces),
         };
         let mut mats = vec![nalgebra::Matrix2::<f64>::zeros(); mesh.n_cells()];
         for (fi, f) in mesh.faces.iter().enumerate() {
@@ -333,12 +340,41 @@ impl Geometry {
                 g.dp[fi] = dp;
                 g.dn[fi] = dn;
                 g.w[fi] = dn / (dp + dn);
+                g.pn.push([f.owner as u32, nb as u32]);
             }
         }
-        g.ls_inverse = mats
+        // per cell: the inverse of the least-squares normal matrix Σ d dᵀ/|d|² over its faces
+        // (zero where it is singular)
+        let ls_inverse: Vec<nalgebra::Matrix2<f64>> = mats
             .iter()
             .map(|m| m.try_inverse().unwrap_or_else(nalgebra::Matrix2::zeros))
             .collect();
+        for f in &mesh.faces {
+            let (gp, gn) = match gradient {
+                GradientScheme::LeastSquares => {
+                    let d = match f.neighbour {
+                        Some(nb) => mesh.cell_centres[nb] - mesh.cell_centres[f.owner],
+                        None => f.centre - mesh.cell_centres[f.owner],
+                    };
+                    let e = d / d.norm_squared();
+                    (
+                        ls_inverse[f.owner] * e,
+                        f.neighbour.map(|nb| ls_inverse[nb] * e).unwrap_or_default(),
+                    )
+                }
+                GradientScheme::Gauss => {
+                    let s = f.normal * f.area;
+                    (
+                        s / mesh.cell_volumes[f.owner],
+                        f.neighbour.map(|nb| -s / mesh.cell_volumes[nb]).unwrap_or_default(),
+                    )
+                }
+            };
+            g.grad_p.push(gp);
+            if f.neighbour.is_some() {
+                g.grad_n.push(gn);
+            }
+        }
         g
     }
 }
@@ -371,12 +407,16 @@ pub struct DarcySolver {
     n_solves: usize,
     work: Vec<f64>,
     rhs: Vec<f64>,
+    rhs_base: Vec<f64>,
     /// the head at the start of the current transient step (the old time level)
     h_old: Vec<f64>,
     /// the gradient whose non-orthogonal correction entered the last solve (for the fluxes)
     grad_flux: Vec<Vec2>,
     /// face conductivity × face area per face \[m³/s per m of head gradient\]
     kf_area: Vec<f64>,
+    /// the deferred correction's coefficients per face (see `refresh_face_conductance`)
+    corr_p: Vec<Vec2>,
+    corr_n: Vec<Vec2>,
     /// the previous step's old level and Δt, to extrapolate the first correction of a step
     /// (forgotten, with the Anderson history, when the matrix changes)
     /// (`h_prev` is reused from step to step; `dt_prev` is None when there is no previous step)
@@ -408,7 +448,7 @@ impl DarcySolver {
             bc_list.push(bc.ok_or_else(|| CouplingError::MissingBoundaryCondition(mesh.patches[p].name.clone()))?);
         }
         let n = mesh.n_cells();
-        let geo = Geometry::new(&mesh);
+        let geo = Geometry::new(&mesh, opts.gradient);
 
         // graph, ordering, pattern
         let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -470,8 +510,11 @@ impl DarcySolver {
             n_solves: 0,
             work: vec![0.0; n],
             rhs: vec![0.0; n],
+            rhs_base: vec![0.0; n],
             h_old: vec![0.0; n],
             kf_area: Vec::new(),
+            corr_p: Vec::new(),
+            corr_n: Vec::new(),
             grad_flux: vec![Vec2::zeros(); n],
             h_prev: vec![0.0; n],
             dt_prev: None,
@@ -597,10 +640,26 @@ impl DarcySolver {
         self.factor.as_ref().map(|f| f.nnz())
     }
 
-    /// Face conductivity times face area, per face, from the current K (cached in `kf_area`).
+    /// Face conductivity times face area, per face, from the current K (cached in `kf_area`),
+    /// and the correction coefficients that depend on it: `corr_p`/`corr_n` =
+    /// `K_f A k` × the owner's / neighbour's interpolation weight (boundary faces: `K_P A k_b`).
     fn refresh_face_conductance(&mut self) {
+        let nif = self.mesh.n_internal_faces;
         let kf: Vec<f64> = (0..self.mesh.n_faces())
             .map(|fi| self.face_k(fi) * self.mesh.faces[fi].area)
+            .collect();
+        self.corr_p = (0..self.mesh.n_faces())
+            .map(|fi| {
+                let c = self.geo.corr[fi] * kf[fi];
+                if fi < nif {
+                    c * self.geo.w[fi]
+                } else {
+                    c
+                }
+            })
+            .collect();
+        self.corr_n = (0..nif)
+            .map(|fi| self.geo.corr[fi] * (kf[fi] * (1.0 - self.geo.w[fi])))
             .collect();
         self.kf_area = kf;
     }
@@ -691,87 +750,55 @@ impl DarcySolver {
 
     fn update_gradient(&mut self) {
         let mesh = &self.mesh;
+        let geo = &self.geo;
         let mut grad = std::mem::take(&mut self.grad);
         grad.iter_mut().for_each(|g| *g = Vec2::zeros());
-        match self.opts.gradient {
-            GradientScheme::Gauss => {
-                for fi in 0..mesh.n_internal_faces {
-                    let f = &mesh.faces[fi];
-                    let nb = f.neighbour.unwrap();
-                    let w = self.geo.w[fi];
-                    let hf = w * self.head[f.owner] + (1.0 - w) * self.head[nb];
-                    let s = f.normal * (f.area * hf);
-                    grad[f.owner] += s;
-                    grad[nb] -= s;
-                }
-                for (pi, patch) in mesh.patches.iter().enumerate() {
-                    for fi in patch.faces() {
-                        let f = &mesh.faces[fi];
-                        let hf = self.boundary_face_head(fi, self.bcs[pi]);
-                        grad[f.owner] += f.normal * (f.area * hf);
-                    }
-                }
-                for (g, v) in grad.iter_mut().zip(&mesh.cell_volumes) {
-                    *g /= *v;
-                }
+        let h = &self.head;
+        let ls = self.opts.gradient == GradientScheme::LeastSquares;
+        for (fi, &[p, n]) in geo.pn.iter().enumerate() {
+            let (p, n) = (p as usize, n as usize);
+            let s = if ls {
+                h[n] - h[p]
+            } else {
+                let w = geo.w[fi];
+                w * h[p] + (1.0 - w) * h[n]
+            };
+            grad[p] += geo.grad_p[fi] * s;
+            grad[n] += geo.grad_n[fi] * s;
+        }
+        for (pi, patch) in mesh.patches.iter().enumerate() {
+            let bc = self.bcs[pi];
+            if ls && bc == BoundaryCondition::NoFlux {
+                continue;
             }
-            GradientScheme::LeastSquares => {
-                let add = |c: usize, d: Vec2, dh: f64, grad: &mut Vec<Vec2>| {
-                    grad[c] += d * (dh / d.norm_squared());
-                };
-                for f in &mesh.faces[..mesh.n_internal_faces] {
-                    let nb = f.neighbour.unwrap();
-                    let d = mesh.cell_centres[nb] - mesh.cell_centres[f.owner];
-                    let dh = self.head[nb] - self.head[f.owner];
-                    add(f.owner, d, dh, &mut grad);
-                    add(nb, -d, -dh, &mut grad);
-                }
-                for (pi, patch) in mesh.patches.iter().enumerate() {
-                    for fi in patch.faces() {
-                        let f = &mesh.faces[fi];
-                        let d = f.centre - mesh.cell_centres[f.owner];
-                        let dh = self.boundary_face_head(fi, self.bcs[pi]) - self.head[f.owner];
-                        add(f.owner, d, dh, &mut grad);
-                    }
-                }
-                for (g, m) in grad.iter_mut().zip(&self.geo.ls_inverse) {
-                    *g = m * *g;
-                }
+            for fi in patch.faces() {
+                let o = mesh.faces[fi].owner;
+                let hb = self.boundary_face_head(fi, bc);
+                let s = if ls { hb - h[o] } else { hb };
+                grad[o] += geo.grad_p[fi] * s;
             }
         }
         self.grad = grad;
     }
 
     /// Explicit (deferred) part of the face flux of K∇h, owner → neighbour (outward on the
-    /// boundary), from the current gradient.
+    /// boundary), from the gradient `grad`: `K_f A k·(∇h)_f` with `(∇h)_f` interpolated linearly.
     fn correction_flux(&self, fi: usize, grad: &[Vec2]) -> f64 {
-        let f = &self.mesh.faces[fi];
-        let k = self.geo.corr[fi];
-        match f.neighbour {
-            Some(nb) => {
-                let w = self.geo.w[fi];
-                let gf = grad[f.owner] * w + grad[nb] * (1.0 - w);
-                self.kf_area[fi] * k.dot(&gf)
-            }
-            None => self.k[f.owner] * f.area * k.dot(&grad[f.owner]),
+        match self.geo.pn.get(fi) {
+            Some(&[p, n]) => self.corr_p[fi].dot(&grad[p as usize]) + self.corr_n[fi].dot(&grad[n as usize]),
+            None => self.corr_p[fi].dot(&grad[self.mesh.faces[fi].owner]),
         }
     }
 
-    fn build_rhs(&mut self, dt: Option<f64>, with_correction: bool) {
+    /// The right-hand side without the deferred correction (sources, the old time level,
+    /// boundary values): constant through the correctors of one solve, so built once per solve.
+    fn build_rhs_base(&mut self, dt: Option<f64>) {
         let mesh = &self.mesh;
-        let mut rhs = std::mem::take(&mut self.rhs);
+        let mut rhs = std::mem::take(&mut self.rhs_base);
         for (c, r) in rhs.iter_mut().enumerate() {
             *r = self.source[c] * mesh.cell_volumes[c];
             if let Some(dt) = dt {
                 *r += self.ss[c] * mesh.cell_volumes[c] / dt * self.h_old[c];
-            }
-        }
-        if with_correction && self.geo.non_orthogonal {
-            for fi in 0..mesh.n_internal_faces {
-                let f = &mesh.faces[fi];
-                let cf = self.correction_flux(fi, &self.grad);
-                rhs[f.owner] += cf;
-                rhs[f.neighbour.unwrap()] -= cf;
             }
         }
         for (pi, patch) in mesh.patches.iter().enumerate() {
@@ -780,12 +807,37 @@ impl DarcySolver {
                 match self.bcs[pi] {
                     BoundaryCondition::FixedHead(h) => {
                         rhs[f.owner] += self.k[f.owner] * f.area * self.geo.delta[fi] * h;
-                        if with_correction && self.opts.correct_boundary {
-                            rhs[f.owner] += self.correction_flux(fi, &self.grad);
-                        }
                     }
                     BoundaryCondition::FixedFlux(q) => rhs[f.owner] += q * f.area,
                     BoundaryCondition::NoFlux => {}
+                }
+            }
+        }
+        self.rhs_base = rhs;
+    }
+
+    /// The right-hand side of the next linear solve: the base plus, `with_correction`, the
+    /// deferred correction from the current gradient.
+    fn build_rhs(&mut self, with_correction: bool) {
+        let mut rhs = std::mem::take(&mut self.rhs);
+        rhs.copy_from_slice(&self.rhs_base);
+        if with_correction && self.geo.non_orthogonal {
+            let grad = &self.grad;
+            for (fi, &[p, n]) in self.geo.pn.iter().enumerate() {
+                let (p, n) = (p as usize, n as usize);
+                let cf = self.corr_p[fi].dot(&grad[p]) + self.corr_n[fi].dot(&grad[n]);
+                rhs[p] += cf;
+                rhs[n] -= cf;
+            }
+        }
+        if with_correction && self.opts.correct_boundary {
+            let mesh = &self.mesh;
+            for (pi, patch) in mesh.patches.iter().enumerate() {
+                if let BoundaryCondition::FixedHead(_) = self.bcs[pi] {
+                    for fi in patch.faces() {
+                        let o = mesh.faces[fi].owner;
+                        rhs[o] += self.corr_p[fi].dot(&self.grad[o]);
+                    }
                 }
             }
         }
@@ -813,9 +865,9 @@ impl DarcySolver {
 
     /// One sweep of the deferred correction, `h ← A⁻¹(b + C h)`: the correction from the
     /// gradient of the current head, then the linear solve. Returns the largest head change.
-    fn sweep(&mut self, dt: Option<f64>) -> f64 {
+    fn sweep(&mut self) -> f64 {
         self.update_gradient();
-        self.build_rhs(dt, true);
+        self.build_rhs(true);
         self.linear_solve()
     }
 
@@ -848,7 +900,8 @@ impl DarcySolver {
             self.h_prev.copy_from_slice(&self.h_old);
             self.dt_prev = Some(dt);
         }
-        self.build_rhs(dt, correct);
+        self.build_rhs_base(dt);
+        self.build_rhs(correct);
         let mut report = SolveReport {
             linear_solves: 0,
             last_correction: 0.0,
@@ -863,7 +916,7 @@ impl DarcySolver {
             let n_corr = self.opts.n_non_orth_correctors;
             for it in 0..n_corr {
                 anderson.remember_input(&self.head);
-                let change = self.sweep(dt);
+                let change = self.sweep();
                 report.linear_solves += 1;
                 report.last_correction = change;
                 if self.corrections_converged(change) {
