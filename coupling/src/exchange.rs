@@ -58,7 +58,10 @@ pub fn fast_acos(x: f64) -> f64 {
         -0.0012624911,
     ];
     let y = x.abs().min(1.0);
-    let p = A.iter().rev().fold(0.0, |s, &c| s * y + c);
+    // Estrin's scheme: the same polynomial in three levels of independent products instead of a chain of seven
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let p = ((A[0] + A[1] * y) + (A[2] + A[3] * y) * y2) + ((A[4] + A[5] * y) + (A[6] + A[7] * y) * y2) * y4;
     let r = (1.0 - y).sqrt() * p;
     if x < 0.0 {
         PI - r
