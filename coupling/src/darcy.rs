@@ -56,7 +56,9 @@
 //! cells (about 0.6 per sweep on the study's square mesh); Anderson acceleration (Walker & Ni
 //! 2011: each new iterate mixes the last `m` sweeps by a small least-squares fit of their
 //! residuals, which for this affine map is equivalent to GMRES) reaches the same fixed point in
-//! far fewer sweeps. [`DarcyOptions::anderson_depth`] = 0 gives the plain sweeps.
+//! far fewer sweeps. [`DarcyOptions::anderson_depth`] = 0 gives the plain sweeps. A transient
+//! step's sweeps also stop when they change the head by less than [`DarcyOptions::step_tolerance`]
+//! of the step's first change (its predictor–corrector difference, the scale of its time error).
 
 use crate::cholesky::SparseCholesky;
 use crate::mesh::{Mesh, Vec2};
@@ -125,6 +127,12 @@ pub struct DarcyOptions {
     /// into each iterate (0: plain sweeps, as OpenFOAM's correctors).
     #[serde(default)]
     pub anderson_depth: usize,
+    /// Transient steps: the correctors also stop when a sweep changes the head by less than this
+    /// fraction of the step's first change (the predictor–corrector difference, about twice
+    /// the step's local time error): the iteration error is then a small part of the time
+    /// error the step makes anyway. 0: only `non_orth_tolerance`.
+    #[serde(default)]
+    pub step_tolerance: f64,
 }
 
 impl Default for DarcyOptions {
@@ -142,6 +150,7 @@ impl Default for DarcyOptions {
             non_orth_tolerance: 1e-6,
             correct_boundary: true,
             anderson_depth: 5,
+            step_tolerance: 0.01,
         }
     }
 }
@@ -158,6 +167,7 @@ impl DarcyOptions {
             non_orth_tolerance: 0.0,
             correct_boundary: false,
             anderson_depth: 0,
+            step_tolerance: 0.0,
         }
     }
 }
@@ -873,13 +883,13 @@ impl DarcySolver {
 
     /// A sweep that changed the head by `change` ends the correctors: at most the tolerance
     /// times the head range (never with a zero tolerance).
-    fn corrections_converged(&self, change: f64) -> bool {
+    fn corrections_converged(&self, change: f64, step_scale: f64) -> bool {
         let (lo, hi) = self
             .head
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), &h| (a.min(h), b.max(h)));
         let range = if hi > lo { hi - lo } else { 1.0 };
-        change <= self.opts.non_orth_tolerance * range
+        change <= self.opts.non_orth_tolerance * range || change < self.opts.step_tolerance * step_scale
     }
 
     fn solve_with(&mut self, dt: Option<f64>) -> Result<SolveReport, CouplingError> {
@@ -910,7 +920,9 @@ impl DarcySolver {
         // when it is within the tolerance the correction is already converged
         let change0 = self.linear_solve();
         report.linear_solves += 1;
-        if correct && self.opts.n_non_orth_correctors > 0 && !self.corrections_converged(change0) {
+        // transient: the first change is the predictor–corrector difference, the scale of the step's time error
+        let step_scale = if dt.is_some() { change0 } else { 0.0 };
+        if correct && self.opts.n_non_orth_correctors > 0 && !self.corrections_converged(change0, 0.0) {
             let mut anderson = std::mem::replace(&mut self.anderson, Anderson::new(0, 0));
             anderson.start_solve();
             let n_corr = self.opts.n_non_orth_correctors;
@@ -919,7 +931,7 @@ impl DarcySolver {
                 let change = self.sweep();
                 report.linear_solves += 1;
                 report.last_correction = change;
-                if self.corrections_converged(change) {
+                if self.corrections_converged(change, step_scale) {
                     break;
                 }
                 if it + 1 < n_corr {
@@ -1317,5 +1329,58 @@ mod tests {
         // (ρ ≈ 0.6 per sweep here), so the two agree to a few times tolerance × 25 m
         let tol = DarcyOptions::default().non_orth_tolerance * 25.0;
         assert!(err < 3.0 * tol, "{err} (tolerance {tol} m)");
+    }
+
+    #[test]
+    fn step_tolerance_keeps_the_iteration_error_a_small_part_of_the_time_error() {
+        // the FiPy benchmark's problem on a coarser mesh of the same square (43° skew at the corners)
+        let m = square_with_tunnel(0.05, 0.01, 20, 64, RingPlacement::FaceCentresOnCircle).unwrap();
+        let n = m.n_cells();
+        let bcs: Vec<(&str, BoundaryCondition)> = ["left", "right", "top", "bottom", "tunnel"]
+            .iter()
+            .map(|p| {
+                (
+                    *p,
+                    BoundaryCondition::FixedHead(if *p == "tunnel" { 0.0 } else { 25.0 }),
+                )
+            })
+            .collect();
+        let run = |step_tolerance: f64, sub: usize| {
+            let opts = DarcyOptions {
+                step_tolerance,
+                ..DarcyOptions::default()
+            };
+            let mut s = DarcySolver::new(m.clone(), &bcs, opts).unwrap();
+            s.set_uniform_conductivity(1e-6).unwrap();
+            s.set_storage(&vec![1e-4; n]).unwrap();
+            s.set_head(&vec![0.0; n]).unwrap();
+            let (mut heads, mut solves) = (vec![], 0);
+            for _ in 0..30 {
+                for _ in 0..sub {
+                    solves += s.step(0.005 / sub as f64).unwrap().linear_solves;
+                }
+                heads.push(s.head().to_vec());
+            }
+            (heads, solves)
+        };
+        let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let (tight, tight_solves) = run(0.0, 1);
+        let (halved, _) = run(0.0, 2);
+        let (relaxed, relaxed_solves) = run(DarcyOptions::default().step_tolerance, 1);
+        for step in 0..30 {
+            let time_error = diff(&tight[step], &halved[step]);
+            let iteration_error = diff(&relaxed[step], &tight[step]);
+            // measured on the 20,480-cell mesh: 2 % of the time error at the first step, 0.5 % at the fifth,
+            // 0.07 % at the twentieth; 5 % here on every step
+            assert!(
+                iteration_error <= 0.05 * time_error,
+                "step {}: iteration error {iteration_error:e} m against the time error {time_error:e} m",
+                step + 1
+            );
+        }
+        assert!(
+            relaxed_solves < tight_solves,
+            "{relaxed_solves} solves against {tight_solves}"
+        );
     }
 }

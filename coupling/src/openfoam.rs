@@ -129,6 +129,7 @@ impl FoamOptions {
             non_orth_tolerance: 0.0,
             correct_boundary: false,
             anderson_depth: 0,
+            step_tolerance: 0.0,
         }
     }
 }
