@@ -51,8 +51,8 @@ fn main() {
         coo.push(p, p, c);
         coo.push(q, q, c);
     }
-    for c in 0..n {
-        coo.push(iperm[c], iperm[c], 1e-2 * mesh.cell_volumes[c] / 1e-4);
+    for (c, v) in mesh.cell_volumes.iter().enumerate() {
+        coo.push(iperm[c], iperm[c], 1e-2 * v / 1e-4);
     }
     let m = CscMatrix::from(&coo);
     let mut ours = SparseCholesky::symbolic(n, m.col_offsets(), m.row_indices()).unwrap();
