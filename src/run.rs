@@ -43,11 +43,14 @@ pub struct RunState {
     pub ts_walls: Vec<String>,
     /// A calibration test's measurement (with a `[calibration]` table).
     pub calib: crate::calibration::CalibState,
-    /// The tunnel support (with a `[support]` table). Kept last, with `monitors`: checkpoints written before
-    /// they existed are read with their defaults (see `decode_checkpoint`).
+    /// The tunnel support (with a `[support]` table). Kept near the end, with `monitors`: checkpoints written
+    /// before they existed are read with their defaults (see `decode_checkpoint`).
     pub support: crate::support::SupportState,
     /// The monitor-head drop, per monitor point.
     pub monitors: Vec<crate::support::DropTracker>,
+    /// What the seepage solver's kept factorisation was built from (K per cell, Δt): a resume rebuilds it, so the
+    /// solves after it are the same to the bit. Last of all: older checkpoints are read without it.
+    pub fluid_factor: Option<(Vec<f64>, Option<f64>)>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -275,23 +278,29 @@ pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
     Ok(cp)
 }
 
-/// Decode a checkpoint's body. Checkpoints written before the support existed end where `RunState.support`
-/// begins (it and `monitors` are the last fields of the last struct): they are read with those defaults.
+/// Decode a checkpoint's body. Fields were added at the end of `RunState` (its last struct): checkpoints written
+/// before `fluid_factor` existed end where it begins, those written before the support existed where
+/// `RunState.support` begins; each is read with the missing fields' defaults.
 fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
-    match bincode::deserialize(body) {
-        Ok(cp) => Ok(cp),
-        Err(e) => {
-            let mut old = body.to_vec();
-            bincode::serialize_into(
-                &mut old,
-                &(
-                    crate::support::SupportState::default(),
-                    Vec::<crate::support::DropTracker>::new(),
-                ),
-            )?;
-            bincode::deserialize(&old).map_err(|_| e.into())
-        }
+    let first = match bincode::deserialize(body) {
+        Ok(cp) => return Ok(cp),
+        Err(e) => e,
+    };
+    let mut before_factor = body.to_vec();
+    bincode::serialize_into(&mut before_factor, &Option::<(Vec<f64>, Option<f64>)>::None)?;
+    if let Ok(cp) = bincode::deserialize(&before_factor) {
+        return Ok(cp);
     }
+    let mut before_support = body.to_vec();
+    bincode::serialize_into(
+        &mut before_support,
+        &(
+            crate::support::SupportState::default(),
+            Vec::<crate::support::DropTracker>::new(),
+            Option::<(Vec<f64>, Option<f64>)>::None,
+        ),
+    )?;
+    bincode::deserialize(&before_support).map_err(|_| first.into())
 }
 
 fn checkpoint_bytes(path: &Path) -> Result<Vec<u8>> {
@@ -532,7 +541,14 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     };
     let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
     let mut fluid = if cp.state.fluid.started {
-        Some(crate::fluid::build(sc, &cp.world, &cp.state.fluid)?)
+        let mut run = crate::fluid::build(sc, &cp.world, &cp.state.fluid)?;
+        if let Some((k, dt)) = &cp.state.fluid_factor {
+            run.coupler
+                .backend
+                .restore_kept_factor(k, *dt)
+                .context("rebuilding the seepage solver's factorisation from the checkpoint")?;
+        }
+        Some(run)
     } else {
         None
     };
@@ -610,6 +626,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                         )));
                     }
                     Ok(true) => {
+                        cp.state.fluid_factor = run.coupler.backend.kept_factor();
                         // the exchange set ext_force to the fluid's forces: the support adds on top
                         crate::support::after_exchange(&cp.state.support, &mut cp.world);
                         if let Some(ex) = &run.last {

@@ -93,12 +93,45 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // the same stop as a checkpoint of the previous version, which ended before the kept factorisation
+    let old = dir.path().join("old");
+    std::fs::create_dir_all(&old).unwrap();
+    for f in ["checkpoint.bin", "timeseries.csv", "scenario.toml"] {
+        std::fs::copy(part.join(f), old.join(f)).unwrap();
+    }
+    let bytes = std::fs::read(old.join("checkpoint.bin")).unwrap();
+    std::fs::write(old.join("checkpoint.bin"), without_kept_factor(&bytes)).unwrap();
     let o = seepdem().arg("resume").arg(&part).arg("--quiet").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["state_hash"], r["state_hash"]);
     assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+    // it resumes (refactoring where the kept factor is missing) to the end, close to the uninterrupted run
+    let o = seepdem().arg("resume").arg(&old).arg("--quiet").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let old_ts = std::fs::read_to_string(old.join("timeseries.csv")).unwrap();
+    assert_eq!(old_ts.lines().count(), ts.lines().count());
+    let (a, b) = (column(&ts, "monitor1_head_m"), column(&old_ts, "monitor1_head_m"));
+    let (a, b) = (a.last().unwrap().unwrap(), b.last().unwrap().unwrap());
+    assert!(
+        (a - b).abs() < 1e-3 * a,
+        "monitor head {a} uninterrupted, {b} resumed from the old checkpoint"
+    );
+}
+
+/// A checkpoint as the version before the kept factorisation wrote it: without its last field, the seepage
+/// solver's factor origin (`Some((K per cell, Some(Δt)))` in a transient coupling), found from the end.
+fn without_kept_factor(bytes: &[u8]) -> Vec<u8> {
+    let end = bytes.len() - 9; // Some(Δt): a tag and an f64
+    assert_eq!(bytes[end], 1, "the factor's Δt is recorded");
+    let n = (1..=(end - 9) / 8)
+        .find(|&n| {
+            let at = end - 8 * n - 9;
+            bytes[at] == 1 && u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) == n as u64
+        })
+        .expect("the factor's K in the checkpoint");
+    bytes[..end - 8 * n - 9].to_vec()
 }
 
 #[test]

@@ -26,6 +26,16 @@ pub trait SeepageBackend {
     fn gradient(&self) -> Vec<Vec2>;
     fn darcy_velocity(&self) -> Vec<Vec2>;
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError>;
+    /// What the backend's kept matrix factorisation was built from (conductivity, Δt; None steady), for a
+    /// checkpoint: a resumed run rebuilds it ([`SeepageBackend::restore_kept_factor`]) and repeats the solves bit
+    /// for bit. None: the backend keeps none (or none yet).
+    fn kept_factor(&self) -> Option<(Vec<f64>, Option<f64>)> {
+        None
+    }
+    /// Rebuild the kept factorisation from what [`SeepageBackend::kept_factor`] returned.
+    fn restore_kept_factor(&mut self, _k: &[f64], _dt: Option<f64>) -> Result<(), CouplingError> {
+        Ok(())
+    }
     /// The outflow of every patch, in mesh order (backends that can do it in one pass override this).
     fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
         self.mesh()
@@ -72,6 +82,13 @@ impl SeepageBackend for Embedded {
     }
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {
         self.0.patch_outflow(patch)
+    }
+    fn kept_factor(&self) -> Option<(Vec<f64>, Option<f64>)> {
+        let (k, dt) = self.0.factor_origin();
+        (!k.is_empty()).then(|| (k.to_vec(), dt))
+    }
+    fn restore_kept_factor(&mut self, k: &[f64], dt: Option<f64>) -> Result<(), CouplingError> {
+        self.0.restore_factor(k, dt)
     }
     fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
         Ok(self.0.patch_outflows())

@@ -133,6 +133,12 @@ pub struct DarcyOptions {
     /// error the step makes anyway. 0: only `non_orth_tolerance`.
     #[serde(default)]
     pub step_tolerance: f64,
+    /// Keep the Cholesky factor through changes of K while every cell's K stays within this
+    /// factor of the K it was factored with (|ln K/K_f| ≤ ln(1 + tolerance)); the solves then
+    /// correct the defect of the current matrix with the kept factor (`h += F⁻¹(b − A h)`,
+    /// converging to the same solution). 0 refactors on every change of K.
+    #[serde(default)]
+    pub refactor_tolerance: f64,
 }
 
 impl Default for DarcyOptions {
@@ -151,6 +157,7 @@ impl Default for DarcyOptions {
             correct_boundary: true,
             anderson_depth: 5,
             step_tolerance: 0.01,
+            refactor_tolerance: 0.1,
         }
     }
 }
@@ -168,6 +175,7 @@ impl DarcyOptions {
             correct_boundary: false,
             anderson_depth: 0,
             step_tolerance: 0.0,
+            refactor_tolerance: 0.0,
         }
     }
 }
@@ -410,8 +418,15 @@ pub struct DarcySolver {
     off_pos: Vec<[usize; 2]>,
     values: Vec<f64>,
     factor: Option<SparseCholesky>,
-    /// (matrix valid, Δt it was built for; None = steady)
+    /// the assembled matrix (`values`) is valid for this Δt (None inside: steady)
     matrix_for: Option<Option<f64>>,
+    /// the factor was built for this Δt with S_s and the boundary kinds as they are, from K = `factor_k`
+    factor_for: Option<Option<f64>>,
+    factor_k: Vec<f64>,
+    /// the factor is of `values` itself (not of an earlier K kept within `refactor_tolerance`)
+    factor_exact: bool,
+    /// the head in the factor's order, for the defect correction with a kept factor
+    work_h: Vec<f64>,
     n_symbolic: usize,
     n_numeric: usize,
     n_solves: usize,
@@ -515,6 +530,10 @@ impl DarcySolver {
             values: vec![0.0; nnz],
             factor: None,
             matrix_for: None,
+            factor_for: None,
+            factor_k: Vec::new(),
+            factor_exact: false,
+            work_h: vec![0.0; n],
             n_symbolic: 0,
             n_numeric: 0,
             n_solves: 0,
@@ -582,6 +601,9 @@ impl DarcySolver {
         if matches!(self.matrix_for, Some(Some(_))) {
             self.matrix_for = None;
         }
+        if matches!(self.factor_for, Some(Some(_))) {
+            self.factor_for = None;
+        }
         Ok(())
     }
 
@@ -612,6 +634,7 @@ impl DarcySolver {
         validate_bc(patch, &bc)?;
         if !self.bcs[p].same_kind(&bc) {
             self.matrix_for = None;
+            self.factor_for = None;
         }
         self.bcs[p] = bc;
         Ok(())
@@ -723,28 +746,102 @@ impl DarcySolver {
         }
     }
 
+    /// Whether the factor's K is within `refactor_tolerance` of the current K in every cell, and
+    /// its Δt of `dt` (S_s/Δt enters the matrix as K does).
+    fn factor_close(&self, dt: Option<f64>) -> bool {
+        let tol = self.opts.refactor_tolerance;
+        let (hi, lo) = (1.0 + tol, 1.0 / (1.0 + tol));
+        let close = |r: f64| (lo..=hi).contains(&r);
+        let dt_close = match (self.factor_for, dt) {
+            (Some(None), None) => true,
+            (Some(Some(a)), Some(b)) => close(a / b),
+            _ => false,
+        };
+        tol > 0.0
+            && dt_close
+            && self.factor_k.len() == self.k.len()
+            && self.k.iter().zip(&self.factor_k).all(|(k, kf)| close(k / kf))
+    }
+
     fn ensure_factor(&mut self, dt: Option<f64>) -> Result<(), CouplingError> {
         if self.matrix_for == Some(dt) && self.factor.is_some() {
             return Ok(());
         }
         self.assemble(dt);
+        self.matrix_for = Some(dt);
+        // what the correctors learnt belongs to the old operator; forgetting it here also keeps
+        // a coupled run (K new every interval) a function of the head and the factor's K alone,
+        // so a resumed run from a checkpoint of both is bit-identical
+        self.anderson.clear_history();
+        self.dt_prev = None;
+        if self.factor.is_some() && self.factor_close(dt) {
+            self.factor_exact = false;
+            return Ok(());
+        }
+        let k = self.k.clone();
+        self.factor_values(&k, dt)
+    }
+
+    /// Factor the matrix of conductivity `k` (the current one or, on a resume, the one the kept
+    /// factor was built from) for `dt`.
+    fn factor_values(&mut self, k: &[f64], dt: Option<f64>) -> Result<(), CouplingError> {
+        let current = k == self.k.as_slice();
+        let values = if current {
+            std::mem::take(&mut self.values)
+        } else {
+            let k_now = std::mem::replace(&mut self.k, k.to_vec());
+            self.refresh_face_conductance();
+            self.assemble(dt);
+            self.k = k_now;
+            self.refresh_face_conductance();
+            let v = self.values.clone();
+            self.assemble(dt);
+            v
+        };
         if self.factor.is_none() {
             let n = self.mesh.n_cells();
             self.factor = Some(SparseCholesky::symbolic(n, &self.pattern_offsets, &self.pattern_rows)?);
             self.n_symbolic += 1;
         }
-        if let Err(e) = self.factor.as_mut().unwrap().refactor(&self.values) {
+        let r = self.factor.as_mut().unwrap().refactor(&values);
+        if current {
+            self.values = values;
+        }
+        if let Err(e) = r {
             self.matrix_for = None;
+            self.factor_for = None;
             return Err(e);
         }
         self.n_numeric += 1;
+        self.factor_for = Some(dt);
+        self.factor_k = k.to_vec();
+        self.factor_exact = current;
+        Ok(())
+    }
+
+    /// What the Cholesky factor was built from: its conductivity (empty before the first solve)
+    /// and Δt (None: steady). With [`DarcyOptions::refactor_tolerance`] it lags the current ones,
+    /// and a resumed run needs it back ([`DarcySolver::restore_factor`]) to repeat the solves bit
+    /// for bit.
+    pub fn factor_origin(&self) -> (&[f64], Option<f64>) {
+        (&self.factor_k, self.factor_for.flatten())
+    }
+
+    /// Rebuild the factor from the conductivity `k` and Δt it was built from (see
+    /// [`DarcySolver::factor_origin`]).
+    pub fn restore_factor(&mut self, k: &[f64], dt: Option<f64>) -> Result<(), CouplingError> {
+        self.check_len("factor K", k.len())?;
+        if let Some(c) = k.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(CouplingError::NonPositive {
+                what: "factor K",
+                cell: c,
+            });
+        }
+        self.assemble(dt);
         self.matrix_for = Some(dt);
-        // what the correctors learnt belongs to the old operator; forgetting it here also keeps
-        // a coupled run (K new every interval) a function of the head alone, so a resumed run
-        // from a checkpoint of the head is bit-identical
         self.anderson.clear_history();
         self.dt_prev = None;
-        Ok(())
+        self.factor_values(k, dt)
     }
 
     /// Boundary-face head used by the gradient (fixed head: its value; flux: extrapolated).
@@ -858,13 +955,33 @@ impl DarcySolver {
         for (c, &r) in self.rhs.iter().enumerate() {
             self.work[self.iperm[c]] = r;
         }
-        self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
         self.n_solves += 1;
         let mut change = 0.0f64;
-        for (new, &old) in self.perm.iter().enumerate() {
-            let v = self.work[new];
-            change = change.max((v - self.head[old]).abs());
-            self.head[old] = v;
+        if self.factor_exact {
+            self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
+            for (new, &old) in self.perm.iter().enumerate() {
+                let v = self.work[new];
+                change = change.max((v - self.head[old]).abs());
+                self.head[old] = v;
+            }
+        } else {
+            // a kept factor F of an earlier K: h += F⁻¹ (b − A h), A the current matrix
+            for (new, &old) in self.perm.iter().enumerate() {
+                self.work_h[new] = self.head[old];
+            }
+            let (offsets, rows) = (&self.pattern_offsets, &self.pattern_rows);
+            for (j, &hj) in self.work_h.iter().enumerate() {
+                let (a, b) = (offsets[j], offsets[j + 1]);
+                for (&i, &v) in rows[a..b].iter().zip(&self.values[a..b]) {
+                    self.work[i] -= v * hj;
+                }
+            }
+            self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
+            for (new, &old) in self.perm.iter().enumerate() {
+                let dv = self.work[new];
+                change = change.max(dv.abs());
+                self.head[old] = self.work_h[new] + dv;
+            }
         }
         change
     }
@@ -1381,6 +1498,86 @@ mod tests {
         assert!(
             relaxed_solves < tight_solves,
             "{relaxed_solves} solves against {tight_solves}"
+        );
+    }
+
+    #[test]
+    fn a_kept_factor_converges_to_the_refactored_solution_and_restores_bit_for_bit() {
+        let m = square_with_tunnel(0.05, 0.01, 12, 48, RingPlacement::FaceCentresOnCircle).unwrap();
+        let n = m.n_cells();
+        let bcs: Vec<(&str, BoundaryCondition)> = ["left", "right", "top", "bottom", "tunnel"]
+            .iter()
+            .map(|p| {
+                (
+                    *p,
+                    BoundaryCondition::FixedHead(if *p == "tunnel" { 0.0 } else { 25.0 }),
+                )
+            })
+            .collect();
+        // K drifts by up to 4 % per interval in a band of cells, as damage grows near a tunnel wall
+        let k_at = |i: usize| -> Vec<f64> {
+            (0..n)
+                .map(|c| 1e-6 * (1.0 + 0.04 * i as f64 * ((c % 7) as f64 / 6.0)))
+                .collect()
+        };
+        let solver = |refactor_tolerance: f64| {
+            // converged to the head-range tolerance (the step tolerance would stop both early, at different heads)
+            let opts = DarcyOptions {
+                refactor_tolerance,
+                step_tolerance: 0.0,
+                ..DarcyOptions::default()
+            };
+            let mut s = DarcySolver::new(m.clone(), &bcs, opts).unwrap();
+            s.set_storage(&vec![1e-4; n]).unwrap();
+            s.set_head(&vec![0.0; n]).unwrap();
+            s
+        };
+        let (mut kept, mut fresh) = (solver(0.1), solver(0.0));
+        let mut heads = vec![];
+        for i in 0..4 {
+            for s in [&mut kept, &mut fresh] {
+                s.set_conductivity(&k_at(i)).unwrap();
+                s.step(0.005).unwrap();
+            }
+            heads.push(kept.head().to_vec());
+            // the same solution to the corrector tolerance (1e-6 of the 25 m range, a few sweeps' worth)
+            let d = kept
+                .head()
+                .iter()
+                .zip(fresh.head())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(d < 5e-5, "interval {i}: kept and refactored differ by {d:e} m");
+        }
+        // K went from 1 to 1.12: within 10 % until the last interval, so one factorisation served three
+        assert_eq!(
+            kept.factorisation_counts().1,
+            2,
+            "numeric factorisations with the factor kept"
+        );
+        assert_eq!(fresh.factorisation_counts().1, 4);
+        // a resumed solver: the head and the factor's origin of interval 2, then interval 3 again, to the bit
+        let (kf, dtf) = {
+            let mut again = solver(0.1);
+            for i in 0..3 {
+                again.set_conductivity(&k_at(i)).unwrap();
+                again.step(0.005).unwrap();
+            }
+            assert_eq!(again.head(), heads[2].as_slice());
+            let (k, dt) = again.factor_origin();
+            (k.to_vec(), dt)
+        };
+        assert_eq!(dtf, Some(0.005));
+        let mut resumed = solver(0.1);
+        resumed.set_head(&heads[2]).unwrap();
+        resumed.set_conductivity(&k_at(2)).unwrap();
+        resumed.restore_factor(&kf, dtf).unwrap();
+        resumed.set_conductivity(&k_at(3)).unwrap();
+        resumed.step(0.005).unwrap();
+        assert_eq!(resumed.head(), heads[3].as_slice(), "resumed interval 3");
+        assert!(
+            resumed.restore_factor(&kf[1..], dtf).is_err(),
+            "a factor K of the wrong length"
         );
     }
 }

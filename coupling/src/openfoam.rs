@@ -130,6 +130,7 @@ impl FoamOptions {
             correct_boundary: false,
             anderson_depth: 0,
             step_tolerance: 0.0,
+            refactor_tolerance: 0.0,
         }
     }
 }
