@@ -89,5 +89,8 @@ fn main() {
             1e3 * secs / 100.0,
             &per_step[..15],
         );
+        if std::env::var_os("ALL_STEPS").is_some() {
+            println!("  solves per step: {per_step:?}");
+        }
     }
 }

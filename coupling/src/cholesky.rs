@@ -13,8 +13,12 @@
 //! above `k` one by one), so a refactorisation costs `Σ_k Σ_{j ∈ row k} |L_j|` instead of the
 //! floating-point work; on the 20,480-cell tunnel mesh that was 48 ms against 26 ms here (perf), and
 //! in a coupled run (K new every exchange) the refactorisation was two thirds of the solve.
-//! The row indices are `u32` (12 bytes per non-zero instead of 16): the triangular solves are
-//! limited by memory traffic.
+//! The row indices are `u32` (12 bytes per non-zero instead of 16). The triangular solves are
+//! limited by their chains of dependent operations, not by memory traffic (values in f32 were no
+//! faster): the forward solve runs by rows of L (a copy of the values by rows) and the backward
+//! one by columns, so both gather sums of products in four partial sums instead of scattering
+//! single updates, and multiply by the inverse diagonal: 0.95 → 0.80 ms per pair on the
+//! 20,480-cell tunnel mesh.
 
 use crate::CouplingError;
 
@@ -38,6 +42,12 @@ pub struct SparseCholesky {
     /// L by rows, strictly below the diagonal: the columns j < k with L[k, j] ≠ 0, ascending
     r_ptr: Vec<usize>,
     r_cols: Vec<u32>,
+    /// the values of L by rows (as `r_cols`), copied from `l_vals` after each factorisation for the forward
+    /// solve, and where each sits in `l_vals`
+    r_vals: Vec<f64>,
+    r_pos: Vec<u32>,
+    /// 1 / L[k, k]: a multiplication, not a division, on the solves' critical path (each row waits for the last)
+    inv_diag: Vec<f64>,
     /// scratch of the numeric factorisation
     x: Vec<f64>,
     next: Vec<usize>,
@@ -127,11 +137,13 @@ impl SparseCholesky {
         }
         let mut fill: Vec<usize> = l_ptr[..n].to_vec();
         let mut l_rows = vec![0u32; l_ptr[n]];
+        let mut r_pos = vec![0u32; r_cols.len()];
         for k in 0..n {
             l_rows[fill[k]] = k as u32;
             fill[k] += 1;
-            for &j in &r_cols[r_ptr[k]..r_ptr[k + 1]] {
+            for (q, &j) in r_cols.iter().enumerate().take(r_ptr[k + 1]).skip(r_ptr[k]) {
                 l_rows[fill[j as usize]] = k as u32;
+                r_pos[q] = fill[j as usize] as u32;
                 fill[j as usize] += 1;
             }
         }
@@ -145,7 +157,10 @@ impl SparseCholesky {
             l_ptr,
             l_rows,
             r_ptr,
+            r_vals: vec![0.0; r_cols.len()],
             r_cols,
+            r_pos,
+            inv_diag: vec![0.0; n],
             x: vec![0.0; n],
             next: vec![0; n],
             factored: false,
@@ -199,6 +214,12 @@ impl SparseCholesky {
             }
             next[k] = s + 1;
         }
+        for (v, &p) in self.r_vals.iter_mut().zip(&self.r_pos) {
+            *v = l_vals[p as usize];
+        }
+        for (d, &p) in self.inv_diag.iter_mut().zip(&l_ptr[..self.n]) {
+            *d = 1.0 / l_vals[p];
+        }
         self.factored = true;
         Ok(())
     }
@@ -208,21 +229,29 @@ impl SparseCholesky {
         assert!(self.factored, "solve before a successful numeric factorisation");
         assert_eq!(x.len(), self.n);
         let (ptr, rows, vals) = (&self.l_ptr, &self.l_rows, &self.l_vals);
-        for k in 0..self.n {
-            let (s, e) = (ptr[k], ptr[k + 1]);
-            let xk = x[k] / vals[s];
-            x[k] = xk;
-            for (&i, &v) in rows[s + 1..e].iter().zip(&vals[s + 1..e]) {
-                x[i as usize] -= v * xk;
+        // forward by rows, backward by columns: both as sums of products gathered from x (no scattered stores),
+        // each in four partial sums (a single running sum would chain every multiply-add)
+        let gather = |idx: &[u32], v: &[f64], x: &[f64]| {
+            let mut acc = [0.0f64; 4];
+            let (ic, vc) = (idx.chunks_exact(4), v.chunks_exact(4));
+            let (ir, vr) = (ic.remainder(), vc.remainder());
+            for (i4, v4) in ic.zip(vc) {
+                for m in 0..4 {
+                    acc[m] += v4[m] * x[i4[m] as usize];
+                }
             }
+            for (&i, &vv) in ir.iter().zip(vr) {
+                acc[0] += vv * x[i as usize];
+            }
+            (acc[0] + acc[1]) + (acc[2] + acc[3])
+        };
+        for k in 0..self.n {
+            let (s, e) = (self.r_ptr[k], self.r_ptr[k + 1]);
+            x[k] = (x[k] - gather(&self.r_cols[s..e], &self.r_vals[s..e], x)) * self.inv_diag[k];
         }
         for k in (0..self.n).rev() {
             let (s, e) = (ptr[k], ptr[k + 1]);
-            let mut xk = x[k];
-            for (&i, &v) in rows[s + 1..e].iter().zip(&vals[s + 1..e]) {
-                xk -= v * x[i as usize];
-            }
-            x[k] = xk / vals[s];
+            x[k] = (x[k] - gather(&rows[s + 1..e], &vals[s + 1..e], x)) * self.inv_diag[k];
         }
     }
 }
