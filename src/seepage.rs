@@ -398,8 +398,9 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
                 .iter()
                 .map(|&p| head_at(&solver, p).map(|h| format!("{h:.9e}")).unwrap_or_default()),
         );
-        for p in &mesh.patches {
-            row.push(format!("{:.9e}", solver.patch_outflow(&p.name)?));
+        // every patch's outflow from one pass over the faces
+        for (_, q) in solver.patch_outflows() {
+            row.push(format!("{q:.9e}"));
         }
         writeln!(series, "{}", row.join(","))?;
     }
