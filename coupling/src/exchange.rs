@@ -72,6 +72,7 @@ pub fn fast_acos(x: f64) -> f64 {
 
 /// Area of the intersection of two circles (radii a, b, centre distance d); the angles from [`fast_acos`], so
 /// the area is within 2.5e-8·(a² + b²) of the exact lens.
+#[inline]
 pub fn circle_intersection(a: f64, b: f64, d: f64) -> f64 {
     if d >= a + b {
         return 0.0;
@@ -82,8 +83,10 @@ pub fn circle_intersection(a: f64, b: f64, d: f64) -> f64 {
     }
     let a2 = a * a;
     let b2 = b * b;
-    let alpha = fast_acos((d * d + a2 - b2) / (2.0 * d * a));
-    let beta = fast_acos((d * d + b2 - a2) / (2.0 * d * b));
+    // one division for both cosines: 1/(2da) = b·t and 1/(2db) = a·t with t = 1/(2dab)
+    let t = 0.5 / (d * a * b);
+    let alpha = fast_acos((d * d + a2 - b2) * (b * t));
+    let beta = fast_acos((d * d + b2 - a2) * (a * t));
     a2 * alpha + b2 * beta - 0.5 * ((-d + a + b) * (d + a - b) * (d - a + b) * (d + a + b)).max(0.0).sqrt()
 }
 
