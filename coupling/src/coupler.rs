@@ -168,9 +168,7 @@ impl Coupler {
     pub fn new(backend: Box<dyn SeepageBackend + Send>, settings: Settings, monitors: Vec<Vec2>) -> Self {
         let locator = Locator::new(backend.mesh());
         let circle_areas = match settings.void_fraction {
-            VoidFraction::Circle { radius } => {
-                Some(crate::exchange::circle_domain_areas(backend.mesh(), &locator, radius))
-            }
+            VoidFraction::Circle { radius } => Some(crate::exchange::circle_domain_areas(backend.mesh(), radius)),
             VoidFraction::Divided => None,
         };
         Coupler {

@@ -292,10 +292,12 @@ fn divided_parts() -> Vec<(f64, f64)> {
 
 /// The area of each cell's measurement circle that lies inside the seepage domain (a circle near the tunnel or the
 /// outer boundary reaches out of the rock: counting that part as pore space would make the porosity, and hence
-/// K, spuriously high there). A circle farther than its radius from every boundary face lies in the domain; the
-/// others are sampled on a polar grid of 32 rings × 64 rays, equal-area rings.
-pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f64> {
-    let (nr, nt) = (32usize, 64usize);
+/// K, spuriously high there). Exact for the mesh's polygonal boundary: the area of a circle within a polygon is
+/// the sum, over the polygon's edges, of the signed area the circle shares with the triangle (centre, edge) —
+/// the boundary faces run with the domain on their left (the owner cell's counter-clockwise order), the tunnel's
+/// the other way round, so holes subtract themselves. A circle farther than its radius from every boundary face
+/// lies wholly in the domain.
+pub fn circle_domain_areas(mesh: &Mesh, radius: f64) -> Vec<f64> {
     let full = PI * radius * radius;
     let boundary: Vec<(Vec2, Vec2)> = mesh.faces[mesh.n_internal_faces..]
         .iter()
@@ -313,23 +315,44 @@ pub fn circle_domain_areas(mesh: &Mesh, locator: &Locator, radius: f64) -> Vec<f
             if boundary.iter().all(|&s| segment_distance(centre, s) >= radius) {
                 return full;
             }
-            let mut inside = 0usize;
-            // consecutive samples mostly fall in the same cell: try the last one's first
-            let mut hint = NO_CELL;
-            for i in 0..nr {
-                let r = radius * ((i as f64 + 0.5) / nr as f64).sqrt();
-                for j in 0..nt {
-                    let a = 2.0 * PI * (j as f64 + 0.5 * (i % 2) as f64) / nt as f64;
-                    let c = locator.locate_from(centre + Vec2::new(a.cos(), a.sin()) * r, hint);
-                    if c != NO_CELL {
-                        inside += 1;
-                        hint = c;
-                    }
-                }
-            }
-            full * inside as f64 / (nr * nt) as f64
+            boundary
+                .iter()
+                .map(|&(a, b)| circle_triangle_area(a - centre, b - centre, radius))
+                .sum()
         })
         .collect()
+}
+
+/// Signed area shared by the circle of radius `r` about the origin and the triangle (origin, a, b): positive when
+/// the triangle runs counter-clockwise. The edge a → b is cut where it crosses the circle; a piece inside adds
+/// its triangle with the origin, a piece outside the circular sector it spans.
+fn circle_triangle_area(a: Vec2, b: Vec2, r: f64) -> f64 {
+    let d = b - a;
+    let (qa, qb, qc) = (d.norm_squared(), a.dot(&d), a.norm_squared() - r * r);
+    let mut cuts = [0.0, 1.0, 1.0, 1.0];
+    let mut n = 1;
+    let disc = qb * qb - qa * qc;
+    if qa > 0.0 && disc > 0.0 {
+        let s = disc.sqrt();
+        for t in [(-qb - s) / qa, (-qb + s) / qa] {
+            if t > 0.0 && t < 1.0 {
+                cuts[n] = t;
+                n += 1;
+            }
+        }
+    }
+    let cross = |p: Vec2, q: Vec2| p.x * q.y - p.y * q.x;
+    let mut area = 0.0;
+    for w in cuts[..=n].windows(2) {
+        let (p, q) = (a + d * w[0], a + d * w[1]);
+        let m = (p + q) * 0.5;
+        area += if m.norm_squared() <= r * r {
+            0.5 * cross(p, q)
+        } else {
+            0.5 * r * r * cross(p, q).atan2(p.dot(&q))
+        };
+    }
+    area
 }
 
 /// The particles that may overlap each cell's measurement circle, kept between exchanges as a Verlet list is
@@ -860,24 +883,100 @@ mod tests {
 
     #[test]
     fn circle_areas_inside_the_domain() {
-        // a cell whose circle lies wholly in the rock keeps πR²; at a straight outer side about half is kept
+        // a cell whose circle lies wholly in the rock keeps πR²; at a straight outer side a segment is cut off
         let mesh = rectangle(0.1, 0.1, 20, 20).unwrap();
-        let loc = Locator::new(&mesh);
-        let a = circle_domain_areas(&mesh, &loc, 0.01);
+        let a = circle_domain_areas(&mesh, 0.01);
         let full = PI * 1e-4;
         for (x, ac) in mesh.cell_centres.iter().zip(&a) {
             if x.x > 0.011 && x.x < 0.089 && x.y > 0.011 && x.y < 0.089 {
-                assert!((ac - full).abs() < 1e-12);
+                assert!((ac - full).abs() < 1e-12 * full);
             }
         }
-        // the cell at (0.0025, 0.05): the circle's part with x > 0 is a circle minus a segment at distance 0.0025
-        let c = (0..mesh.n_cells())
-            .find(|&c| (mesh.cell_centres[c] - Vec2::new(0.0025, 0.0525)).norm() < 1e-9)
-            .unwrap();
+        // the cell at (0.0025, 0.0525): the circle minus the segment beyond x = 0, to round-off
+        let at = |p: Vec2| {
+            (0..mesh.n_cells())
+                .find(|&c| (mesh.cell_centres[c] - p).norm() < 1e-9)
+                .unwrap()
+        };
         let (r, d) = (0.01f64, 0.0025f64);
         let segment = r * r * (d / r).acos() - d * (r * r - d * d).sqrt();
-        let want = full - segment;
-        assert!(((a[c] - want) / want).abs() < 0.01, "{} vs {want}", a[c]);
+        let c = at(Vec2::new(0.0025, 0.0525));
+        assert!(
+            ((a[c] - (full - segment)) / full).abs() < 1e-12,
+            "{} vs {}",
+            a[c],
+            full - segment
+        );
+        // the corner cell: the circle loses a segment beyond each side and keeps their overlap (a closed form
+        // by inclusion–exclusion is long; a 4,000 × 4,000 midpoint grid of the circle's square is within 1e-6)
+        let c = at(Vec2::new(0.0025, 0.0025));
+        let (cx, cy, m) = (0.0025, 0.0025, 4000);
+        let h = 2.0 * r / m as f64;
+        let mut inside = 0u64;
+        for i in 0..m {
+            for j in 0..m {
+                let (x, y) = (cx - r + (i as f64 + 0.5) * h, cy - r + (j as f64 + 0.5) * h);
+                if x > 0.0 && y > 0.0 && (x - cx).powi(2) + (y - cy).powi(2) < r * r {
+                    inside += 1;
+                }
+            }
+        }
+        let grid = inside as f64 * h * h;
+        assert!(((a[c] - grid) / full).abs() < 1e-5, "{} vs grid {grid}", a[c]);
+    }
+
+    #[test]
+    fn circle_areas_exclude_the_tunnel_hole() {
+        // circles about cells next to the wall of a tunnel (a polygon of 64 sides): the part of the circle inside
+        // the polygonal hole is removed, against a midpoint grid
+        let mesh =
+            crate::mesh::square_with_tunnel(0.05, 0.01, 10, 64, crate::mesh::RingPlacement::VerticesOnCircle).unwrap();
+        let r = 0.008;
+        let a = circle_domain_areas(&mesh, r);
+        let hole: Vec<Vec2> = {
+            let p = mesh.patch_index("tunnel").unwrap();
+            mesh.patches[p]
+                .faces()
+                .map(|f| mesh.points[mesh.faces[f].vertices[0]])
+                .collect()
+        };
+        let in_hole = |q: Vec2| {
+            // crossing number against the hole polygon
+            let mut inside = false;
+            for k in 0..hole.len() {
+                let (u, v) = (hole[k], hole[(k + 1) % hole.len()]);
+                if (u.y > q.y) != (v.y > q.y) && q.x < u.x + (q.y - u.y) / (v.y - u.y) * (v.x - u.x) {
+                    inside = !inside;
+                }
+            }
+            inside
+        };
+        let mut checked = 0;
+        for (c, (&x, &area)) in mesh.cell_centres.iter().zip(&a).enumerate() {
+            if x.norm() > 0.014 || x.x < 0.0 || x.y < 0.0 {
+                continue;
+            }
+            let m = 1500;
+            let h = 2.0 * r / m as f64;
+            let mut inside = 0u64;
+            for i in 0..m {
+                for j in 0..m {
+                    let q = x + Vec2::new(-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h);
+                    if (q - x).norm_squared() < r * r && !in_hole(q) {
+                        inside += 1;
+                    }
+                }
+            }
+            let grid = inside as f64 * h * h;
+            let full = PI * r * r;
+            assert!(area < full, "cell {c} reaches into the hole");
+            assert!(((area - grid) / full).abs() < 2e-4, "cell {c}: {area} vs grid {grid}");
+            checked += 1;
+            if checked == 3 {
+                break;
+            }
+        }
+        assert_eq!(checked, 3);
     }
 
     #[test]
