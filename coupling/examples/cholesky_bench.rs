@@ -3,7 +3,7 @@
 //! nalgebra-sparse's `CscCholesky` on the same matrix (the reason the project carries its own):
 //!     cargo run --release -p coupling --example cholesky_bench [-- N_THETA]
 use coupling::cholesky::SparseCholesky;
-use coupling::darcy::fill_reducing_order;
+use coupling::darcy::cell_order;
 use coupling::mesh::{square_with_tunnel, RingPlacement};
 use nalgebra_sparse::factorization::CscCholesky;
 use nalgebra_sparse::{CooMatrix, CscMatrix};
@@ -30,17 +30,8 @@ fn main() {
     )
     .unwrap();
     let n = mesh.n_cells();
-    let mut adj = vec![Vec::new(); n];
-    for f in &mesh.faces[..mesh.n_internal_faces] {
-        let nb = f.neighbour.unwrap();
-        adj[f.owner].push(nb);
-        adj[nb].push(f.owner);
-    }
-    let perm = fill_reducing_order(&adj);
-    let mut iperm = vec![0; n];
-    for (new, &old) in perm.iter().enumerate() {
-        iperm[old] = new;
-    }
+    // the embedded solver's own order of the cells
+    let (_, _, iperm) = cell_order(&mesh);
     // the two-point Laplacian with a storage term, in the AMD order
     let mut coo = CooMatrix::new(n, n);
     for f in &mesh.faces[..mesh.n_internal_faces] {

@@ -304,6 +304,24 @@ impl Anderson {
     }
 }
 
+/// The cells' face-neighbour graph (adjacency lists) and its fill-reducing order: `perm[new] = old` and the
+/// inverse, `iperm[old] = new`.
+pub fn cell_order(mesh: &Mesh) -> (Vec<Vec<usize>>, Vec<usize>, Vec<usize>) {
+    let n = mesh.n_cells();
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for f in &mesh.faces[..mesh.n_internal_faces] {
+        let nb = f.neighbour.unwrap();
+        adj[f.owner].push(nb);
+        adj[nb].push(f.owner);
+    }
+    let perm = fill_reducing_order(&adj);
+    let mut iperm = vec![0; n];
+    for (new, &old) in perm.iter().enumerate() {
+        iperm[old] = new;
+    }
+    (adj, perm, iperm)
+}
+
 /// Fill-reducing ordering of a symmetric sparsity graph given as adjacency lists
 /// (approximate minimum degree): returns `perm` with `perm[new] = old`.
 pub fn fill_reducing_order(adj: &[Vec<usize>]) -> Vec<usize> {
@@ -508,17 +526,7 @@ impl DarcySolver {
         let geo = Geometry::new(&mesh, opts.gradient);
 
         // graph, ordering, pattern
-        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for f in &mesh.faces[..mesh.n_internal_faces] {
-            let nb = f.neighbour.unwrap();
-            adj[f.owner].push(nb);
-            adj[nb].push(f.owner);
-        }
-        let perm = fill_reducing_order(&adj);
-        let mut iperm = vec![0; n];
-        for (new, &old) in perm.iter().enumerate() {
-            iperm[old] = new;
-        }
+        let (adj, perm, iperm) = cell_order(&mesh);
         let mut pattern_offsets = Vec::with_capacity(n + 1);
         let mut pattern_rows = Vec::new();
         pattern_offsets.push(0);
@@ -1480,12 +1488,9 @@ mod tests {
         assert!(err < 3.0 * tol, "{err} (tolerance {tol} m)");
     }
 
-    #[test]
-    fn step_tolerance_keeps_the_iteration_error_a_small_part_of_the_time_error() {
-        // the FiPy benchmark's problem on a coarser mesh of the same square (43° skew at the corners)
-        let m = square_with_tunnel(0.05, 0.01, 20, 64, RingPlacement::FaceCentresOnCircle).unwrap();
-        let n = m.n_cells();
-        let bcs: Vec<(&str, BoundaryCondition)> = ["left", "right", "top", "bottom", "tunnel"]
+    /// The FiPy benchmark's conditions on the square tunnel mesh: 25 m on the four sides, the wall drained.
+    fn drained_tunnel() -> Vec<(&'static str, BoundaryCondition)> {
+        ["left", "right", "top", "bottom", "tunnel"]
             .iter()
             .map(|p| {
                 (
@@ -1493,7 +1498,15 @@ mod tests {
                     BoundaryCondition::FixedHead(if *p == "tunnel" { 0.0 } else { 25.0 }),
                 )
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn step_tolerance_keeps_the_iteration_error_a_small_part_of_the_time_error() {
+        // the FiPy benchmark's problem on a coarser mesh of the same square (43° skew at the corners)
+        let m = square_with_tunnel(0.05, 0.01, 20, 64, RingPlacement::FaceCentresOnCircle).unwrap();
+        let n = m.n_cells();
+        let bcs = drained_tunnel();
         let run = |step_tolerance: f64, sub: usize| {
             let opts = DarcyOptions {
                 step_tolerance,
@@ -1537,15 +1550,7 @@ mod tests {
     fn a_kept_factor_converges_to_the_refactored_solution_and_restores_bit_for_bit() {
         let m = square_with_tunnel(0.05, 0.01, 12, 48, RingPlacement::FaceCentresOnCircle).unwrap();
         let n = m.n_cells();
-        let bcs: Vec<(&str, BoundaryCondition)> = ["left", "right", "top", "bottom", "tunnel"]
-            .iter()
-            .map(|p| {
-                (
-                    *p,
-                    BoundaryCondition::FixedHead(if *p == "tunnel" { 0.0 } else { 25.0 }),
-                )
-            })
-            .collect();
+        let bcs = drained_tunnel();
         // K drifts by up to 4 % per interval in a band of cells, as damage grows near a tunnel wall
         let k_at = |i: usize| -> Vec<f64> {
             (0..n)
