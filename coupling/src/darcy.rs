@@ -797,7 +797,9 @@ impl DarcySolver {
             (Some(Some(a)), Some(b)) => close(a / b),
             _ => false,
         };
+        // the sweeps that converge a kept factor's solves must be allowed to run
         tol > 0.0
+            && self.opts.n_non_orth_correctors > 0
             && dt_close
             && self.factor_k.len() == self.k.len()
             && self.k.iter().zip(&self.factor_k).all(|(k, kf)| close(k / kf))
@@ -1031,10 +1033,11 @@ impl DarcySolver {
     }
 
     /// One sweep of the deferred correction, `h ← A⁻¹(b + C h)`: the correction from the
-    /// gradient of the current head, then the linear solve. Returns the largest head change.
-    fn sweep(&mut self) -> f64 {
+    /// gradient of the current head (when `correct`), then the linear solve (with a kept factor
+    /// F, `h += F⁻¹(b + C h − A h)`). Returns the largest head change.
+    fn sweep(&mut self, correct: bool) -> f64 {
         self.update_gradient();
-        self.build_rhs(true);
+        self.build_rhs(correct);
         self.linear_solve()
     }
 
@@ -1079,13 +1082,15 @@ impl DarcySolver {
         report.linear_solves += 1;
         // transient: the first change is the predictor–corrector difference, the scale of the step's time error
         let step_scale = if dt.is_some() { change0 } else { 0.0 };
-        if correct && self.opts.n_non_orth_correctors > 0 && !self.corrections_converged(change0, 0.0) {
+        // sweeps: the deferred correction's, and a kept factor's defect correction (on an orthogonal mesh too)
+        let iterate = correct || !self.factor_exact;
+        if iterate && self.opts.n_non_orth_correctors > 0 && !self.corrections_converged(change0, 0.0) {
             let mut anderson = std::mem::replace(&mut self.anderson, Anderson::new(0, 0));
             anderson.start_solve();
             let n_corr = self.opts.n_non_orth_correctors;
             for it in 0..n_corr {
                 anderson.remember_input(&self.head);
-                let change = self.sweep();
+                let change = self.sweep(correct);
                 report.linear_solves += 1;
                 report.last_correction = change;
                 if self.corrections_converged(change, step_scale) {
@@ -1647,5 +1652,39 @@ mod tests {
         }
         a.clear_history();
         assert!(a.gram.is_empty() && a.df.is_empty());
+    }
+
+    #[test]
+    fn a_kept_factor_converges_on_an_orthogonal_mesh_too() {
+        // no non-orthogonal correction to sweep for: the kept factor's defect correction still has to converge
+        let m = rectangle(1.0, 1.0, 12, 12).unwrap();
+        let n = m.n_cells();
+        let bcs = [
+            ("left", BoundaryCondition::FixedHead(10.0)),
+            ("right", BoundaryCondition::FixedHead(0.0)),
+            ("top", BoundaryCondition::NoFlux),
+            ("bottom", BoundaryCondition::NoFlux),
+        ];
+        let k1: Vec<f64> = (0..n).map(|c| 1e-5 * (1.0 + 0.05 * (c % 3) as f64)).collect();
+        let mut kept = DarcySolver::new(m.clone(), &bcs, DarcyOptions::default()).unwrap();
+        kept.set_conductivity(&vec![1e-5; n]).unwrap();
+        kept.solve_steady().unwrap();
+        kept.set_conductivity(&k1).unwrap();
+        let report = kept.solve_steady().unwrap();
+        assert_eq!(kept.factorisation_counts().1, 1, "the factor was kept");
+        assert!(report.linear_solves > 1, "defect-correction sweeps ran");
+        let mut fresh = DarcySolver::new(m, &bcs, DarcyOptions::default()).unwrap();
+        fresh.set_conductivity(&k1).unwrap();
+        fresh.solve_steady().unwrap();
+        let d = kept
+            .head()
+            .iter()
+            .zip(fresh.head())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            d < 1e-4,
+            "kept and fresh factors differ by {d:e} m (tolerance 1e-6 of 10 m, a few sweeps' worth)"
+        );
     }
 }
