@@ -270,11 +270,10 @@ impl Anderson {
                     row.pop_front();
                 }
             }
-            let row: VecDeque<f64> = self.df.iter().map(|d| dot(d, &new_df)).collect();
+            let mut row: VecDeque<f64> = self.df.iter().map(|d| dot(d, &new_df)).collect();
             for (r, &v) in self.gram.iter_mut().zip(&row) {
                 r.push_back(v);
             }
-            let mut row = row;
             row.push_back(dot(&new_df, &new_df));
             self.gram.push_back(row);
             self.df.push_back(new_df);
@@ -805,59 +804,46 @@ impl DarcySolver {
             && self.k.iter().zip(&self.factor_k).all(|(k, kf)| close(k / kf))
     }
 
+    /// Assemble the current matrix for `dt`. What the correctors learnt belongs to the old
+    /// operator; forgetting it here also keeps a coupled run (K new every interval) a function of
+    /// the head and the factor's origin alone, so a resumed run from a checkpoint of both is
+    /// bit-identical.
+    fn assemble_for(&mut self, dt: Option<f64>) {
+        self.assemble(dt);
+        self.matrix_for = Some(dt);
+        self.anderson.clear_history();
+        self.dt_prev = None;
+    }
+
     fn ensure_factor(&mut self, dt: Option<f64>) -> Result<(), CouplingError> {
         if self.matrix_for == Some(dt) && self.factor.is_some() {
             return Ok(());
         }
-        self.assemble(dt);
-        self.matrix_for = Some(dt);
-        // what the correctors learnt belongs to the old operator; forgetting it here also keeps
-        // a coupled run (K new every interval) a function of the head and the factor's K alone,
-        // so a resumed run from a checkpoint of both is bit-identical
-        self.anderson.clear_history();
-        self.dt_prev = None;
+        self.assemble_for(dt);
         if self.factor.is_some() && self.factor_close(dt) {
             self.factor_exact = false;
             return Ok(());
         }
-        let k = self.k.clone();
-        self.factor_values(&k, dt)
+        self.factor_assembled(self.k.clone(), dt)?;
+        self.factor_exact = true;
+        Ok(())
     }
 
-    /// Factor the matrix of conductivity `k` (the current one or, on a resume, the one the kept
-    /// factor was built from) for `dt`.
-    fn factor_values(&mut self, k: &[f64], dt: Option<f64>) -> Result<(), CouplingError> {
-        let current = k == self.k.as_slice();
-        let values = if current {
-            std::mem::take(&mut self.values)
-        } else {
-            let k_now = std::mem::replace(&mut self.k, k.to_vec());
-            self.refresh_face_conductance();
-            self.assemble(dt);
-            self.k = k_now;
-            self.refresh_face_conductance();
-            let v = self.values.clone();
-            self.assemble(dt);
-            v
-        };
+    /// Factor the assembled matrix (`values`), built from conductivity `k` for `dt`.
+    fn factor_assembled(&mut self, k: Vec<f64>, dt: Option<f64>) -> Result<(), CouplingError> {
         if self.factor.is_none() {
             let n = self.mesh.n_cells();
             self.factor = Some(SparseCholesky::symbolic(n, &self.pattern_offsets, &self.pattern_rows)?);
             self.n_symbolic += 1;
         }
-        let r = self.factor.as_mut().unwrap().refactor(&values);
-        if current {
-            self.values = values;
-        }
-        if let Err(e) = r {
+        if let Err(e) = self.factor.as_mut().unwrap().refactor(&self.values) {
             self.matrix_for = None;
             self.factor_for = None;
             return Err(e);
         }
         self.n_numeric += 1;
         self.factor_for = Some(dt);
-        self.factor_k = k.to_vec();
-        self.factor_exact = current;
+        self.factor_k = k;
         Ok(())
     }
 
@@ -879,11 +865,20 @@ impl DarcySolver {
                 cell: c,
             });
         }
+        // the matrix of the factor's K, factored; then the current matrix back in `values`
+        let k_now = std::mem::replace(&mut self.k, k.to_vec());
+        self.refresh_face_conductance();
         self.assemble(dt);
-        self.matrix_for = Some(dt);
-        self.anderson.clear_history();
-        self.dt_prev = None;
-        self.factor_values(k, dt)
+        let factored = self.factor_assembled(k.to_vec(), dt);
+        self.k = k_now;
+        self.refresh_face_conductance();
+        self.assemble_for(dt);
+        if let Err(e) = factored {
+            self.matrix_for = None;
+            return Err(e);
+        }
+        self.factor_exact = self.factor_k == self.k;
+        Ok(())
     }
 
     /// Boundary-face head used by the gradient (fixed head: its value; flux: extrapolated).
@@ -1480,17 +1475,17 @@ mod tests {
                 assert!((stored + out).abs() < 1e-7 * out.abs().max(1.0), "{stored} {out}");
             }
         }
-        let err = s
-            .head()
-            .iter()
-            .zip(steady.head())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let err = max_abs_diff(s.head(), steady.head());
         // after 200 s (many diffusion times, D = 100 m²/s over 10 m) the transient is steady;
         // each solution is within ρ/(1 − ρ) · tolerance · range of the corrected fixed point
         // (ρ ≈ 0.6 per sweep here), so the two agree to a few times tolerance × 25 m
         let tol = DarcyOptions::default().non_orth_tolerance * 25.0;
         assert!(err < 3.0 * tol, "{err} (tolerance {tol} m)");
+    }
+
+    /// max |a − b| over the cells.
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
     }
 
     /// The FiPy benchmark's conditions on the square tunnel mesh: 25 m on the four sides, the wall drained.
@@ -1530,13 +1525,12 @@ mod tests {
             }
             (heads, solves)
         };
-        let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
         let (tight, tight_solves) = run(0.0, 1);
         let (halved, _) = run(0.0, 2);
         let (relaxed, relaxed_solves) = run(DarcyOptions::default().step_tolerance, 1);
         for step in 0..30 {
-            let time_error = diff(&tight[step], &halved[step]);
-            let iteration_error = diff(&relaxed[step], &tight[step]);
+            let time_error = max_abs_diff(&tight[step], &halved[step]);
+            let iteration_error = max_abs_diff(&relaxed[step], &tight[step]);
             // measured on the 20,480-cell mesh: 2 % of the time error at the first step, 0.5 % at the fifth,
             // 0.07 % at the twentieth; 5 % here on every step
             assert!(
@@ -1583,12 +1577,7 @@ mod tests {
             }
             heads.push(kept.head().to_vec());
             // the same solution to the corrector tolerance (1e-6 of the 25 m range, a few sweeps' worth)
-            let d = kept
-                .head()
-                .iter()
-                .zip(fresh.head())
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let d = max_abs_diff(kept.head(), fresh.head());
             assert!(d < 5e-5, "interval {i}: kept and refactored differ by {d:e} m");
         }
         // K went from 1 to 1.12: within 10 % until the last interval, so one factorisation served three
@@ -1676,12 +1665,7 @@ mod tests {
         let mut fresh = DarcySolver::new(m, &bcs, DarcyOptions::default()).unwrap();
         fresh.set_conductivity(&k1).unwrap();
         fresh.solve_steady().unwrap();
-        let d = kept
-            .head()
-            .iter()
-            .zip(fresh.head())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let d = max_abs_diff(kept.head(), fresh.head());
         assert!(
             d < 1e-4,
             "kept and fresh factors differ by {d:e} m (tolerance 1e-6 of 10 m, a few sweeps' worth)"

@@ -881,6 +881,21 @@ mod tests {
         assert!(kh > 0.3 * eps * ergun && kh < 3.0 * eps * ergun, "{kh} vs ε·{ergun}");
     }
 
+    /// The area of the circle (centre, r) where `keep` holds, by an m × m midpoint grid over its square.
+    fn grid_area(centre: Vec2, r: f64, m: usize, keep: impl Fn(Vec2) -> bool) -> f64 {
+        let h = 2.0 * r / m as f64;
+        let mut inside = 0u64;
+        for i in 0..m {
+            for j in 0..m {
+                let q = centre + Vec2::new(-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h);
+                if (q - centre).norm_squared() < r * r && keep(q) {
+                    inside += 1;
+                }
+            }
+        }
+        inside as f64 * h * h
+    }
+
     #[test]
     fn circle_areas_inside_the_domain() {
         // a cell whose circle lies wholly in the rock keeps πR²; at a straight outer side a segment is cut off
@@ -910,18 +925,7 @@ mod tests {
         // the corner cell: the circle loses a segment beyond each side and keeps their overlap (a closed form
         // by inclusion–exclusion is long; a 4,000 × 4,000 midpoint grid of the circle's square is within 1e-6)
         let c = at(Vec2::new(0.0025, 0.0025));
-        let (cx, cy, m) = (0.0025, 0.0025, 4000);
-        let h = 2.0 * r / m as f64;
-        let mut inside = 0u64;
-        for i in 0..m {
-            for j in 0..m {
-                let (x, y) = (cx - r + (i as f64 + 0.5) * h, cy - r + (j as f64 + 0.5) * h);
-                if x > 0.0 && y > 0.0 && (x - cx).powi(2) + (y - cy).powi(2) < r * r {
-                    inside += 1;
-                }
-            }
-        }
-        let grid = inside as f64 * h * h;
+        let grid = grid_area(Vec2::new(0.0025, 0.0025), r, 4000, |q| q.x > 0.0 && q.y > 0.0);
         assert!(((a[c] - grid) / full).abs() < 1e-5, "{} vs grid {grid}", a[c]);
     }
 
@@ -956,18 +960,7 @@ mod tests {
             if x.norm() > 0.014 || x.x < 0.0 || x.y < 0.0 {
                 continue;
             }
-            let m = 1500;
-            let h = 2.0 * r / m as f64;
-            let mut inside = 0u64;
-            for i in 0..m {
-                for j in 0..m {
-                    let q = x + Vec2::new(-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h);
-                    if (q - x).norm_squared() < r * r && !in_hole(q) {
-                        inside += 1;
-                    }
-                }
-            }
-            let grid = inside as f64 * h * h;
+            let grid = grid_area(x, r, 1500, |q| !in_hole(q));
             let full = PI * r * r;
             assert!(area < full, "cell {c} reaches into the hole");
             assert!(((area - grid) / full).abs() < 2e-4, "cell {c}: {area} vs grid {grid}");
