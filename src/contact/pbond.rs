@@ -27,9 +27,22 @@ pub struct PbondParams {
     pub tan_fa: TanCache,
 }
 
-/// A lazily computed tangent; never part of a comparison or a checkpoint.
+/// A lazily computed tangent, kept with the angle it was computed from (a changed `pb_fa` is never served a stale
+/// value); never part of a comparison or a checkpoint.
 #[derive(Clone, Debug, Default)]
-pub struct TanCache(std::sync::OnceLock<f64>);
+pub struct TanCache(std::sync::OnceLock<(f64, f64)>);
+
+impl TanCache {
+    /// tan of `degrees`, from the cache when it holds that angle.
+    fn tan_of(&self, degrees: f64) -> f64 {
+        let &(a, t) = self.0.get_or_init(|| (degrees, degrees.to_radians().tan()));
+        if a == degrees {
+            t
+        } else {
+            degrees.to_radians().tan()
+        }
+    }
+}
 
 impl PartialEq for TanCache {
     fn eq(&self, _: &Self) -> bool {
@@ -104,7 +117,7 @@ impl PbondParams {
             } else {
                 0.0
             };
-        let tan = *self.tan_fa.0.get_or_init(|| self.pb_fa.to_radians().tan());
+        let tan = self.tan_fa.tan_of(self.pb_fa);
         let tau_c = if sigma_avg <= self.pb_ten {
             self.pb_coh - sigma_avg * tan
         } else {
@@ -172,4 +185,18 @@ pub fn force<D: Dim>(p: &PbondParams, g: &Geom<D>, st: &mut PairState<D>, out: &
     out.k_s += ks * a;
     out.k_rot += kn * i + ks * j;
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TanCache;
+
+    #[test]
+    fn a_changed_friction_angle_is_not_served_a_stale_tangent() {
+        let c = TanCache::default();
+        assert_eq!(c.tan_of(40.0), 40f64.to_radians().tan());
+        // pb_fa set to 0 after a first use (as the bond-tension verification does on a fresh model)
+        assert_eq!(c.tan_of(0.0), 0.0);
+        assert_eq!(c.tan_of(40.0), 40f64.to_radians().tan());
+    }
 }
