@@ -51,11 +51,21 @@ enum Cmd {
         /// Output folder (default: runs/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Override a scenario key, KEY=VALUE in TOML syntax (repeatable): `--set damping.local=0.05`,
+        /// `--set stage.excavate.excavate.release_cycles=5000`, `--set stage.in-situ.servo.stress=[3e6,1e6]`
+        /// (stages by name or index). The run folder's scenario.toml records the result.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<seepdem::scenario::Setting>,
         #[command(flatten)]
         exec: Exec,
     },
     /// Validate a scenario and print the derived values.
-    Check { file: PathBuf },
+    Check {
+        file: PathBuf,
+        /// Override a scenario key, as `run --set` does (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<seepdem::scenario::Setting>,
+    },
     /// Run the embedded seepage solver alone on a seepage scenario (mesh, boundary conditions, K, S_s, steps).
     Seepage {
         file: PathBuf,
@@ -181,6 +191,9 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
                     s.cracks_shear,
                     out.display()
                 );
+                if let Some(t) = &s.tunnel {
+                    print_tunnel(t, &s.monitors);
+                }
                 if let Some(c) = &s.calibration {
                     print_calibration(c);
                 }
@@ -189,6 +202,42 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
         Outcome::Interrupted { cycle } => {
             println!("stopped at cycle {cycle}; checkpoint in {}", out.display());
         }
+    }
+}
+
+/// The tunnel's headline: the damage zone around it and the head at the monitor points.
+fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::MonitorSummary]) {
+    if let Some(z) = &t.damage_zone {
+        println!(
+            "tunnel: {} cracks since excavation, {} within {} R0 ({} tensile / {} shear), R_d/R0 {:.2} (95 %), \
+             connected to the wall {} to {:.2} R0, shape {}{}; {} in the box's boundary layer; {} bonds cut",
+            z.cracks,
+            z.cracks_in_zone,
+            z.zone_radius_ratio,
+            z.tensile_in_zone,
+            z.shear_in_zone,
+            z.damage_radius_ratio,
+            z.connected_cracks,
+            z.connected_radius_ratio,
+            z.shape,
+            z.localisation_angle_deg
+                .map(|a| format!(" (lobe at {a:.0}° from +x)"))
+                .unwrap_or_default(),
+            z.boundary_layer_cracks,
+            t.bonds_cut
+        );
+    }
+    for m in monitors {
+        println!(
+            "monitor ({:.4}, {:.4}) m: head {} m at the end, max {} m{}",
+            m.point_m.first().copied().unwrap_or(f64::NAN),
+            m.point_m.get(1).copied().unwrap_or(f64::NAN),
+            m.last_head_m.map(|h| format!("{h:.3}")).unwrap_or_else(|| "—".into()),
+            m.max_head_m.map(|h| format!("{h:.3}")).unwrap_or_else(|| "—".into()),
+            m.head_drop_cycle
+                .map(|c| format!(", dropped below {} × max at cycle {c}", m.drop_fraction))
+                .unwrap_or_default()
+        );
     }
 }
 
@@ -235,9 +284,10 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
     );
 }
 
-fn check(file: &Path) -> Result<()> {
+fn check(file: &Path, sets: &[seepdem::scenario::Setting]) -> Result<()> {
     let text = std::fs::read_to_string(file)?;
     let name = file.display().to_string();
+    let text = seepdem::scenario::with_settings(&text, &name, sets)?;
     let sc = Scenario::parse(&text, &name)?;
     match sc.dimension {
         2 => check_dim::<D2>(&sc, &name),
@@ -341,12 +391,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<()> = (|| {
         match cli.cmd {
-            Cmd::Run { file, out, exec } => {
+            Cmd::Run { file, out, exec, sets } => {
                 let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
                 let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
-                report(run::run_file(&file, &exec.options(&out))?, &out, exec.quiet);
+                report(run::run_file_with(&file, &sets, &exec.options(&out))?, &out, exec.quiet);
             }
-            Cmd::Check { file } => check(&file)?,
+            Cmd::Check { file, sets } => check(&file, &sets)?,
             Cmd::Seepage { file, out } => {
                 let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
                 let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));

@@ -51,6 +51,18 @@ pub struct RunState {
     /// What the seepage solver's kept factorisation was built from (K per cell, Δt): a resume rebuilds it, so the
     /// solves after it are the same to the bit. Last of all: older checkpoints are read without it.
     pub fluid_factor: Option<(Vec<f64>, Option<f64>)>,
+    /// The excavation's record: bonds it cut and the release of the removed particles' forces. After
+    /// `fluid_factor`: older checkpoints are read with its default.
+    pub excavation: ExcavationState,
+}
+
+/// What the excavation did, for the summary and the relaxation (`excavate.release_cycles`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ExcavationState {
+    /// Intact bonds between an excavated and a kept particle, removed with the particles (neither broken nor
+    /// counted in the damage).
+    pub bonds_cut: u64,
+    pub release: crate::release::ReleaseState,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -143,6 +155,10 @@ pub struct TunnelSummary {
     /// Mean inward radial displacement of the surface particles (m).
     pub convergence_m: Option<f64>,
     pub damage_zone: Option<crate::measure::DamageZone>,
+    /// Intact bonds cut by the excavation (removed with the particles; not cracks, not in `bonds_installed`).
+    pub bonds_cut: u64,
+    /// Cycles over which the removed particles' forces were released (0: all at once).
+    pub release_cycles: u64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -193,8 +209,15 @@ pub enum Outcome {
 
 /// Start a run of a scenario file into `opts.out`.
 pub fn run_file(file: &Path, opts: &RunOptions) -> Result<Outcome> {
+    run_file_with(file, &[], opts)
+}
+
+/// Start a run of a scenario file with `--set` overrides applied; the run folder's `scenario.toml` is the
+/// overridden text (it names the settings in its header), so a resume or a rerun of it is the same run.
+pub fn run_file_with(file: &Path, sets: &[crate::scenario::Setting], opts: &RunOptions) -> Result<Outcome> {
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
     let name = file.display().to_string();
+    let text = crate::scenario::with_settings(&text, &name, sets)?;
     let sc = Scenario::parse(&text, &name)?;
     match sc.dimension {
         2 => start::<D2>(&sc, &text, &name, opts),
@@ -279,15 +302,24 @@ pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
 }
 
 /// Decode a checkpoint's body. Fields were added at the end of `RunState` (its last struct): checkpoints written
-/// before `fluid_factor` existed end where it begins, those written before the support existed where
-/// `RunState.support` begins; each is read with the missing fields' defaults.
+/// before `excavation` existed end where it begins, before `fluid_factor` where that begins, those written
+/// before the support existed where `RunState.support` begins; each is read with the missing fields' defaults.
 fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
     let first = match bincode::deserialize(body) {
         Ok(cp) => return Ok(cp),
         Err(e) => e,
     };
+    let excavation = ExcavationState::default();
+    let mut before_excavation = body.to_vec();
+    bincode::serialize_into(&mut before_excavation, &excavation)?;
+    if let Ok(cp) = bincode::deserialize(&before_excavation) {
+        return Ok(cp);
+    }
     let mut before_factor = body.to_vec();
-    bincode::serialize_into(&mut before_factor, &Option::<(Vec<f64>, Option<f64>)>::None)?;
+    bincode::serialize_into(
+        &mut before_factor,
+        &(Option::<(Vec<f64>, Option<f64>)>::None, &excavation),
+    )?;
     if let Ok(cp) = bincode::deserialize(&before_factor) {
         return Ok(cp);
     }
@@ -298,6 +330,7 @@ fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
             crate::support::SupportState::default(),
             Vec::<crate::support::DropTracker>::new(),
             Option::<(Vec<f64>, Option<f64>)>::None,
+            &excavation,
         ),
     )?;
     bincode::deserialize(&before_support).map_err(|_| first.into())
@@ -359,7 +392,7 @@ pub fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
 
 /// Apply a stage's settings without logging (benchmarks, tests).
 pub fn apply_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec) {
-    start_stage(sc, w, stage, &|_| {});
+    start_stage(sc, w, &mut RunState::default(), stage, &|_| {});
 }
 
 /// Run one stage to its end without any output (benchmark preparation, tests).
@@ -391,7 +424,7 @@ fn stop_reason<D: Dim>(w: &World<D>, st: &RunState, stage: &StageSpec) -> Option
     (ratio <= r && servo_error(w) <= tol).then(|| format!("ratio {ratio:.2e} ≤ {r:e}"))
 }
 
-fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: &dyn Fn(String)) {
+fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage: &StageSpec, log: &dyn Fn(String)) {
     if !stage.remove_walls.is_empty() {
         w.walls.retain(|wall| !stage.remove_walls.contains(&wall.name));
         log(format!("stage {}: removed walls {:?}", stage.name, stage.remove_walls));
@@ -404,12 +437,24 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec, log: 
         ));
     }
     if let Some(x) = &stage.excavate {
-        let n = w.excavate([x.center[0], x.center[1]], x.radius);
+        let gone = w.excavate([x.center[0], x.center[1]], x.radius);
         let surface = w.tunnel.as_ref().map(|t| t.surface_ids.len()).unwrap_or(0);
         log(format!(
-            "stage {}: excavated {n} particles inside R0 = {:e} m at {:?}; {surface} surface particles",
-            stage.name, x.radius, x.center
+            "stage {}: excavated {} particles inside R0 = {:e} m at {:?} ({} bonds cut with them, not counted as \
+             damage); {surface} surface particles",
+            stage.name, gone.particles, x.radius, x.center, gone.bonds_cut
         ));
+        st.excavation.bonds_cut = gone.bonds_cut as u64;
+        st.excavation.release = crate::release::ReleaseState::begin(w, &gone.forces_on_kept, w.cycle, x.release_cycles);
+        if x.release_cycles > 0 {
+            log(format!(
+                "stage {}: the removed particles' forces on {} particles (Σ|F| = {:.4e} N/m) released over {} cycles",
+                stage.name,
+                gone.forces_on_kept.len(),
+                st.excavation.release.total_force(),
+                x.release_cycles
+            ));
+        }
     }
     if let Some(b) = &stage.install_bonds {
         let n = w.install_bonds(b.gap);
@@ -563,7 +608,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             return Ok(Outcome::Interrupted { cycle: cp.world.cycle });
         }
         if !cp.state.started {
-            start_stage(sc, &mut cp.world, stage, &log);
+            start_stage(sc, &mut cp.world, &mut cp.state, stage, &log);
             cp.state.started = true;
             if let Some(c) = sc.calibration.as_ref().filter(|c| c.stage == stage.name) {
                 cp.state.calib.begin(&cp.world);
@@ -599,6 +644,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 expand(&mut cp.world, &mut cp.state, stage.cycles);
             }
             let coupled_t0 = fluid.as_ref().map(|_| std::time::Instant::now());
+            cp.state.excavation.release.step(&mut cp.world);
             if let Some(sp) = &sc.support {
                 let was_on = cp.state.support.on;
                 crate::support::step(sp, &mut cp.state.support, &mut cp.world);
@@ -629,6 +675,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                         cp.state.fluid_factor = run.coupler.backend.kept_factor();
                         // the exchange set ext_force to the fluid's forces: the support adds on top
                         crate::support::after_exchange(&cp.state.support, &mut cp.world);
+                        cp.state.excavation.release.after_exchange(&mut cp.world);
                         if let Some(ex) = &run.last {
                             let m = &mut cp.state.monitors;
                             m.resize(ex.monitor_heads.len(), Default::default());
@@ -734,6 +781,15 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     Ok(Outcome::Finished(Box::new(s)))
 }
 
+/// The damage zone's radial bound (R0) of the scenario's excavation.
+pub fn zone_radius(sc: &Scenario) -> f64 {
+    sc.stages
+        .iter()
+        .find_map(|s| s.excavate.as_ref())
+        .map(|x| x.zone_radius)
+        .unwrap_or(3.0)
+}
+
 fn done_before_stage(sc: &Scenario, st: &RunState) -> u64 {
     sc.stages[..st.stage].iter().map(|s| s.cycles).sum::<u64>() + st.stage_cycle
 }
@@ -804,7 +860,9 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             particles_removed: t.removed,
             surface_particles: t.surface_ids.len(),
             convergence_m: w.convergence(),
-            damage_zone: w.damage_zone(),
+            damage_zone: w.damage_zone(zone_radius(sc)),
+            bonds_cut: cp.state.excavation.bonds_cut,
+            release_cycles: cp.state.excavation.release.cycles,
         }),
         fluid: sc.fluid.as_ref().map(|f| FluidSummary {
             backend: f.backend.clone(),

@@ -92,6 +92,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.min_cycles", "cycles"),
     ("stage.remove_walls", "wall names"),
     ("stage.install_bonds.gap", "m"),
+    (
+        "stage.install_bonds.at",
+        "\"start\", \"end\" or \"isotropic-mean\" (the latter two need a servo in the stage)",
+    ),
     ("stage.servo.stress", "Pa, compression positive, one per axis"),
     ("stage.servo.gain", "PFC gain-factor in (0, 1]"),
     ("stage.servo.vmax", "m/s"),
@@ -102,6 +106,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ("stage.radius_expansion", "true or false"),
     ("stage.excavate.center", "m, [x, y]"),
     ("stage.excavate.radius", "m"),
+    ("stage.excavate.release_cycles", "cycles (0: all at once)"),
+    ("stage.excavate.zone_radius", "a multiple of R0 > 1"),
     ("stage.carve.center", "m, [x, y]"),
     ("stage.carve.radius", "m"),
     ("calibration.test", "\"uniaxial\" or \"brazilian\""),
@@ -543,6 +549,17 @@ pub struct StageSpec {
 pub struct ExcavateSpec {
     pub center: Vec<f64>,
     pub radius: f64,
+    /// Excavation by relaxation: the removed particles' forces on the rock released linearly over this many
+    /// cycles (0: all at once). See `crate::release`.
+    #[serde(default)]
+    pub release_cycles: u64,
+    /// The damage zone's radial bound, in R0: cracks farther from the centre are not part of it (the study's
+    /// damage figures span about 3 R0).
+    #[serde(default = "default_zone_radius")]
+    pub zone_radius: f64,
+}
+fn default_zone_radius() -> f64 {
+    3.0
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -550,6 +567,22 @@ pub struct ExcavateSpec {
 pub struct BondInstallSpec {
     #[serde(default)]
     pub gap: f64,
+    /// When in the stage the bonds go in: at its `start` (the default), at its `end` (after its servo loading
+    /// has equilibrated: bonded at the in-situ stress), or at the `isotropic-mean` of its servo stresses (the
+    /// stage is preceded by a servo loading to the mean, the bonds go in there, then the stage's own loading).
+    #[serde(default)]
+    pub at: BondAt,
+}
+
+/// When a stage's bonds are installed (the readings of docs/reproduction.md: bonded before the in-situ loading,
+/// at its isotropic mean, or at the in-situ stress).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BondAt {
+    #[default]
+    Start,
+    IsotropicMean,
+    End,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -614,7 +647,60 @@ impl Scenario {
             }
         })?;
         sc.validate(file)?;
-        Ok(sc)
+        Ok(sc.expand_bonding())
+    }
+
+    /// Stages whose bonds go in at their `end` or at the `isotropic-mean` of their stresses become the stages that
+    /// do it: `NAME` then `NAME:bond` (0 cycles, the bonds) for `end`; `NAME:mean` (the servo to the mean of the
+    /// stage's stresses, with the stage's stopping rules), `NAME:bond`, then `NAME` for `isotropic-mean`.
+    /// Deterministic, so a resumed run (which parses its scenario again) finds the same stage list.
+    fn expand_bonding(mut self) -> Self {
+        let mut out = Vec::with_capacity(self.stages.len());
+        for st in std::mem::take(&mut self.stages) {
+            let Some(b) = st.install_bonds.clone().filter(|b| b.at != BondAt::Start) else {
+                out.push(st);
+                continue;
+            };
+            let bond = StageSpec {
+                name: format!("{}:bond", st.name),
+                cycles: 0,
+                stop_ratio: None,
+                min_cycles: 0,
+                remove_walls: vec![],
+                install_bonds: Some(BondInstallSpec {
+                    gap: b.gap,
+                    at: BondAt::Start,
+                }),
+                servo: st.servo.clone(),
+                wall_velocity: st.wall_velocity.clone(),
+                local_damping: st.local_damping,
+                friction: st.friction,
+                radius_expansion: false,
+                excavate: None,
+                carve: None,
+            };
+            let mut main = st;
+            main.install_bonds = None;
+            if b.at == BondAt::IsotropicMean {
+                let mut mean = main.clone();
+                mean.name = format!("{}:mean", main.name);
+                if let Some(sv) = mean.servo.as_mut() {
+                    let m = sv.stress.iter().sum::<f64>() / sv.stress.len().max(1) as f64;
+                    sv.stress.iter_mut().for_each(|s| *s = m);
+                }
+                mean.excavate = None;
+                mean.carve = None;
+                main.remove_walls.clear();
+                out.push(mean);
+                out.push(bond);
+                out.push(main);
+            } else {
+                out.push(main);
+                out.push(bond);
+            }
+        }
+        self.stages = out;
+        self
     }
 
     /// A vector key must have one finite component per dimension.
@@ -796,6 +882,20 @@ impl Scenario {
             if let Some(r) = s.stop_ratio {
                 positive(&p("stop_ratio"), r)?;
             }
+            if let Some(b) = s.install_bonds.as_ref().filter(|b| b.at != BondAt::Start) {
+                if s.servo.is_none() {
+                    return e(
+                        &p("install_bonds.at"),
+                        format!("{:?} bonds after a servo loading: the stage has no servo", b.at),
+                    );
+                }
+                if s.excavate.is_some() || s.carve.is_some() || s.radius_expansion {
+                    return e(
+                        &p("install_bonds.at"),
+                        "bond in a loading stage of its own, not in one that excavates, carves or expands".into(),
+                    );
+                }
+            }
             if let Some(sv) = &s.servo {
                 if sv.stress.len() != n {
                     return e(
@@ -848,6 +948,9 @@ impl Scenario {
                     );
                 }
                 positive(&p("excavate.radius"), x.radius)?;
+                if x.zone_radius.is_nan() || x.zone_radius <= 1.0 {
+                    return e(&p("excavate.zone_radius"), format!("got {}", x.zone_radius));
+                }
             }
             if let Some(x) = &s.carve {
                 if n != 2 || x.center.len() != 2 {
@@ -857,6 +960,12 @@ impl Scenario {
                     );
                 }
                 positive(&p("carve.radius"), x.radius)?;
+                if x.release_cycles > 0 {
+                    return e(
+                        &p("carve.release_cycles"),
+                        "a carve removes the outside at once: release_cycles belongs to excavate".into(),
+                    );
+                }
             }
         }
         if let Some(c) = &self.calibration {
@@ -1235,5 +1344,216 @@ fric = 0.5
             "Pa, compression positive, one per axis"
         );
         assert_eq!(unit_of("contact.pb_fa"), "degrees");
+    }
+}
+
+/// One `--set KEY=VALUE` override of a scenario key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// Dotted key path; an array of tables (`stage`) is entered by a member's `name` or by its index:
+    /// `stage.excavate.local_damping`, `stage.0.cycles`, `fluid.beta`.
+    pub key: String,
+    pub value: toml::Value,
+}
+
+impl std::str::FromStr for Setting {
+    type Err = String;
+    /// `KEY=VALUE` with VALUE in TOML syntax (`0.05`, `[1e6, 3e6]`, `"end"`); a bare word that is not TOML
+    /// (`end`, `isotropic-mean`, `never`) is taken as a string.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (key, value) = s
+            .split_once('=')
+            .ok_or_else(|| format!("`{s}`: expected KEY=VALUE, e.g. stage.excavate.local_damping=0.05"))?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
+            return Err(format!("`{s}`: the key `{key}` has an empty part"));
+        }
+        Ok(Self {
+            key: key.to_string(),
+            value: parse_value(value.trim()),
+        })
+    }
+}
+
+/// A TOML value from its text; text that is not a TOML value is a string.
+pub fn parse_value(text: &str) -> toml::Value {
+    format!("v = {text}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
+}
+
+impl std::fmt::Display for Setting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.value {
+            toml::Value::String(s) => write!(f, "{}={s}", self.key),
+            v => write!(f, "{}={v}", self.key),
+        }
+    }
+}
+
+/// The scenario text with the settings applied (in order), as TOML with a header comment naming them. A key
+/// whose tables do not exist yet is created (`support.pressure` in a file without `[support]`); entering a
+/// value that is not a table, or an array member that does not exist, is an error naming the key. The result
+/// is parsed and validated by the caller like any scenario.
+pub fn with_settings(text: &str, file: &str, sets: &[Setting]) -> Result<String, ScenarioError> {
+    if sets.is_empty() {
+        return Ok(text.to_string());
+    }
+    let fail = |key: &str, m: String| ScenarioError {
+        file: file.to_string(),
+        path: key.to_string(),
+        unit: unit_of(key).to_string(),
+        message: m,
+    };
+    let mut root: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| fail("(top level)", format!("not TOML: {}", e.message())))?;
+    for s in sets {
+        let parts: Vec<&str> = s.key.split('.').collect();
+        let mut cur: &mut toml::Table = &mut root;
+        let mut k = 0;
+        while k + 1 < parts.len() {
+            let part = parts[k];
+            let entry = cur
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(Default::default()));
+            cur = match entry {
+                toml::Value::Table(t) => t,
+                toml::Value::Array(items) => {
+                    let sel = parts[k + 1];
+                    let pos = items
+                        .iter()
+                        .position(|it| it.get("name").and_then(|n| n.as_str()) == Some(sel))
+                        .or_else(|| sel.parse::<usize>().ok().filter(|&i| i < items.len()))
+                        .ok_or_else(|| {
+                            fail(
+                                &s.key,
+                                format!("`{part}` has no member named or numbered `{sel}` (--set {s})"),
+                            )
+                        })?;
+                    if k + 2 >= parts.len() {
+                        return Err(fail(&s.key, format!("give a key inside `{part}.{sel}` (--set {s})")));
+                    }
+                    k += 1;
+                    match &mut items[pos] {
+                        toml::Value::Table(t) => t,
+                        _ => return Err(fail(&s.key, format!("`{part}.{sel}` is not a table"))),
+                    }
+                }
+                _ => return Err(fail(&s.key, format!("`{part}` is a value, not a table (--set {s})"))),
+            };
+            k += 1;
+        }
+        cur.insert(parts[parts.len() - 1].to_string(), s.value.clone());
+    }
+    let header: Vec<String> = sets.iter().map(|s| format!("# --set {s}")).collect();
+    let body = toml::to_string(&root).map_err(|e| fail("(top level)", e.to_string()))?;
+    Ok(format!("{}\n{body}", header.join("\n")))
+}
+
+#[cfg(test)]
+mod setting_tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+title = "t"
+[damping]
+local = 0.7
+[[stage]]
+name = "in-situ"
+cycles = 100
+[[stage]]
+name = "excavate"
+cycles = 200
+"#;
+
+    fn set(s: &str) -> Setting {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn settings_reach_tables_and_stages_by_name_or_index() {
+        let out = with_settings(
+            TEXT,
+            "t.toml",
+            &[
+                set("damping.local=0.05"),
+                set("stage.excavate.local_damping=0.1"),
+                set("stage.0.install_bonds.at=end"),
+                set("support.trigger_cracks=never"),
+                set("fluid.monitor=[[0.03, 0.05]]"),
+            ],
+        )
+        .unwrap();
+        let t: toml::Table = out.parse().unwrap();
+        assert_eq!(t["damping"]["local"].as_float(), Some(0.05));
+        let st = t["stage"].as_array().unwrap();
+        assert_eq!(st[1]["local_damping"].as_float(), Some(0.1));
+        assert_eq!(st[0]["install_bonds"]["at"].as_str(), Some("end"));
+        assert_eq!(t["support"]["trigger_cracks"].as_str(), Some("never"));
+        assert_eq!(t["fluid"]["monitor"][0][1].as_float(), Some(0.05));
+        assert!(out.starts_with("# --set damping.local=0.05\n"));
+    }
+
+    #[test]
+    fn a_setting_into_nothing_names_the_key() {
+        let e = with_settings(TEXT, "t.toml", &[set("stage.relax.cycles=5")]).unwrap_err();
+        assert_eq!(e.path, "stage.relax.cycles");
+        assert!(e.message.contains("no member named or numbered `relax`"), "{e}");
+        let e = with_settings(TEXT, "t.toml", &[set("title.x=1")]).unwrap_err();
+        assert!(e.message.contains("is a value, not a table"), "{e}");
+        assert!("noequals".parse::<Setting>().is_err());
+        assert!("a..b=1".parse::<Setting>().is_err());
+    }
+
+    #[test]
+    fn bonds_at_the_end_or_at_the_mean_become_stages_of_their_own() {
+        let text = r#"
+title = "t"
+dimension = 2
+[particles]
+density = 2000.0
+[particles.random]
+box_min = [0.0, 0.0]
+box_max = [0.01, 0.01]
+diameter = [1e-3, 1.2e-3]
+porosity = 0.2
+[contact]
+model = "linear-pbond"
+emod = 1e9
+kratio = 1.5
+fric = 0.5
+pb_emod = 1e9
+pb_kratio = 1.5
+pb_ten = 1e6
+pb_coh = 1e6
+pb_fa = 30.0
+[walls]
+friction = 0.0
+[[stage]]
+name = "in-situ"
+cycles = 100
+stop_ratio = 1e-4
+servo = { stress = [1e6, 3e6], vmax = 0.5 }
+install_bonds = { gap = 0.0, at = "isotropic-mean" }
+[[stage]]
+name = "excavate"
+cycles = 200
+"#;
+        let sc = Scenario::parse(text, "t.toml").unwrap();
+        let names: Vec<&str> = sc.stages.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["in-situ:mean", "in-situ:bond", "in-situ", "excavate"]);
+        assert_eq!(sc.stages[0].servo.as_ref().unwrap().stress, vec![2e6, 2e6]);
+        assert!(sc.stages[0].install_bonds.is_none() && sc.stages[2].install_bonds.is_none());
+        assert_eq!(sc.stages[1].cycles, 0);
+        assert_eq!(sc.stages[1].install_bonds.as_ref().unwrap().at, BondAt::Start);
+        let end = Scenario::parse(&text.replace("isotropic-mean", "end"), "t.toml").unwrap();
+        let names: Vec<&str> = end.stages.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["in-situ", "in-situ:bond", "excavate"]);
+        let bad = text.replace("servo = { stress = [1e6, 3e6], vmax = 0.5 }\n", "");
+        let e = Scenario::parse(&bad, "t.toml").unwrap_err();
+        assert_eq!(e.path, "stage[0].install_bonds.at");
     }
 }

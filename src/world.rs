@@ -840,11 +840,12 @@ impl<D: Dim> World<D> {
 
     /// Excavate: delete the particles whose centres lie inside the circle (in the x–y plane) and record the
     /// opening and its surface particles. Returns the number removed.
-    pub fn excavate(&mut self, center: [f64; 2], r0: f64) -> usize {
+    pub fn excavate(&mut self, center: [f64; 2], r0: f64) -> Deleted<D> {
         let remove: Vec<bool> = (0..self.particles.len())
             .map(|a| self.plane_distance(a, center) < r0)
             .collect();
-        let removed = self.delete(&remove);
+        let deleted = self.delete(&remove);
+        let removed = deleted.particles;
         let (mut ids, mut d0) = (vec![], vec![]);
         for a in 0..self.particles.len() {
             let d = self.plane_distance(a, center);
@@ -861,7 +862,7 @@ impl<D: Dim> World<D> {
             surface_ids: ids,
             surface_d0: d0,
         });
-        removed
+        deleted
     }
 
     /// Carve: keep only the particles whose centres lie inside the circle (in the x–y plane), as a Brazilian disc
@@ -870,7 +871,7 @@ impl<D: Dim> World<D> {
         let remove: Vec<bool> = (0..self.particles.len())
             .map(|a| self.plane_distance(a, center) > radius)
             .collect();
-        self.delete(&remove)
+        self.delete(&remove).particles
     }
 
     /// Tunnel-wall convergence: mean inward radial displacement of the surface particles since excavation (m).
@@ -887,16 +888,41 @@ impl<D: Dim> World<D> {
         (n > 0).then(|| sum / n as f64)
     }
 
-    /// The damage zone of the cracks since excavation.
-    pub fn damage_zone(&self) -> Option<crate::measure::DamageZone> {
+    /// The damage zone of the cracks since excavation, bounded at `zone_radius_ratio` R0; cracks are linked into
+    /// the connected zone at twice the largest diameter, and the boundary layer is five largest diameters wide
+    /// along the box walls (where a wall's packing differs from the bulk: ordering near a flat wall decays over
+    /// about five particle diameters).
+    pub fn damage_zone(&self, zone_radius_ratio: f64) -> Option<crate::measure::DamageZone> {
         let t = self.tunnel.as_ref()?;
+        let d_max = 2.0 * self.particles.radius.iter().copied().fold(0.0, f64::max);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for w in &self.walls {
+            if let Some((axis, is_max)) = w.box_side.filter(|b| b.0 < 2) {
+                if is_max {
+                    hi[axis] = w.point.get(axis);
+                } else {
+                    lo[axis] = w.point.get(axis);
+                }
+            }
+        }
+        let bounds = (lo.iter().chain(&hi).all(|v| v.is_finite())).then_some((lo, hi, 5.0 * d_max));
+        let spec = crate::measure::ZoneSpec {
+            radius_ratio: zone_radius_ratio,
+            link: 2.0 * d_max,
+            bounds,
+        };
         let cracks: Vec<(f64, f64, bool)> = self
             .cracks
             .iter()
             .filter(|c| c.cycle >= t.cycle)
             .map(|c| (c.pos.get(0), c.pos.get(1), c.tensile))
             .collect();
-        Some(crate::measure::damage_zone(&cracks, (t.center[0], t.center[1]), t.r0))
+        Some(crate::measure::damage_zone(
+            &cracks,
+            (t.center[0], t.center[1]),
+            t.r0,
+            &spec,
+        ))
     }
 
     /// Touching contacts of the last cycle as (contact point, force on j, branch vector i→j), in the x–y plane.
@@ -918,8 +944,21 @@ impl<D: Dim> World<D> {
             .collect()
     }
 
-    /// Delete particles (excavation); their pairs and wall contacts go with them.
-    pub fn delete(&mut self, remove: &[bool]) -> usize {
+    /// Delete particles (excavation); their pairs and wall contacts go with them. An intact bond between a
+    /// deleted and a kept particle is cut, not broken: it leaves the kept particle's installed count (`bonds0`),
+    /// so the damage D = 1 − b/b0 of the rock that remains counts only cracks (the design's "bonds removed with
+    /// excavated particles are neither broken nor counted").
+    pub fn delete(&mut self, remove: &[bool]) -> Deleted<D> {
+        let forces_on_kept = self.forces_of_removed(remove);
+        let mut bonds_cut = 0;
+        for pair in &self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            if pair.state.bond.is_some() && remove[i] != remove[j] {
+                let kept = if remove[i] { j } else { i };
+                self.bonds0[kept] = self.bonds0[kept].saturating_sub(1);
+                bonds_cut += 1;
+            }
+        }
         let map = self.particles.retain(remove);
         self.nlist.remap(&map);
         for w in &mut self.walls {
@@ -946,8 +985,48 @@ impl<D: Dim> World<D> {
         self.scratch.clear();
         self.resize_scratch();
         self.refresh_bounds();
-        remove.iter().filter(|&&r| r).count()
+        Deleted {
+            particles: remove.iter().filter(|&&r| r).count(),
+            bonds_cut,
+            forces_on_kept,
+        }
     }
+
+    /// The contact and bond forces that the particles marked in `remove` exert on the others, from the current
+    /// state (each pair evaluated with a copy of its state and Δt = 0, so nothing changes): (id of the kept
+    /// particle, summed force), in index order. Moments about the kept particles' centres are left out.
+    pub fn forces_of_removed(&self, remove: &[bool]) -> Vec<(u32, D::V)> {
+        let p = &self.particles;
+        let kin = Kin::of(p);
+        let mut acc: std::collections::BTreeMap<usize, D::V> = Default::default();
+        for pair in &self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            if remove[i] == remove[j] {
+                continue;
+            }
+            let reach = p.radius[i] + p.radius[j];
+            if !pair.state.is_live() && (p.pos[j] - p.pos[i]).norm_sq() >= reach * reach {
+                continue;
+            }
+            let (geo, _, _, _) = Self::pair_geom(&kin, i, j, 0.0);
+            let mut state = pair.state.clone();
+            let (s, _) = self.model.force(&geo, &mut state);
+            let f = geo.n * s.f_n + s.f_s; // the force on j
+            let (kept, on_kept) = if remove[i] { (j, f) } else { (i, -f) };
+            let e = acc.entry(kept).or_insert(D::V::zero());
+            *e += on_kept;
+        }
+        acc.into_iter().map(|(a, f)| (p.id[a], f)).collect()
+    }
+}
+
+/// What a deletion removed: particles, and the intact bonds it cut between a removed and a kept particle; and
+/// the forces the removed particles exerted on the kept ones just before (by kept particle id).
+#[derive(Clone, Debug, Default)]
+pub struct Deleted<D: Dim> {
+    pub particles: usize,
+    pub bonds_cut: usize,
+    pub forces_on_kept: Vec<(u32, D::V)>,
 }
 
 /// The particle arrays the pair kernel reads.

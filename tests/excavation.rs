@@ -114,7 +114,7 @@ fn specimen_then_excavation_from_it() {
     // may move into the opening, as spalling does).
     let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&spec.join("checkpoint.bin")).unwrap();
     let before = cp.world.particles.len();
-    let gone = cp.world.excavate([0.05, 0.05], 0.01);
+    let gone = cp.world.excavate([0.05, 0.05], 0.01).particles;
     assert_eq!(gone as u64, removed);
     assert_eq!(cp.world.particles.len() + gone, before);
     for x in &cp.world.particles.pos {
@@ -154,4 +154,112 @@ fn start_from_a_missing_specimen_is_a_scenario_error() {
         "{err}"
     );
     assert!(!dir.path().join("o").exists());
+}
+
+/// Regression (excavation-cut bonds counted as damage): deleting the discs inside R0 cut the bonds they shared
+/// with the rock, and those bond-ends stayed in the kept discs' installed counts, so D = 1 − b/b0 and
+/// `bonds_installed` read every cut bond as a crack. After an excavation each kept disc's installed minus intact
+/// bonds is exactly its own cracks.
+#[test]
+fn excavation_cut_bonds_are_not_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.toml");
+    std::fs::write(
+        &file,
+        r#"title = "small bonded box"
+dimension = 2
+seed = 7
+[particles]
+density = 2000.0
+[particles.random]
+box_min = [0.0, 0.0]
+box_max = [0.03, 0.03]
+diameter = [1.5e-3, 2.4e-3]
+porosity = 0.16
+initial_scale = 0.5
+[contact]
+model = "linear-pbond"
+emod = 2e9
+kratio = 1.5
+fric = 0.5
+pb_emod = 2e9
+pb_kratio = 1.5
+pb_ten = 6e6
+pb_coh = 3e6
+pb_fa = 40.0
+[damping]
+local = 0.7
+[walls]
+friction = 0.0
+[[stage]]
+name = "expand"
+cycles = 1500
+radius_expansion = true
+friction = 0.0
+[[stage]]
+name = "bond"
+cycles = 0
+install_bonds = { gap = 0.0 }
+[[stage]]
+name = "settle"
+cycles = 300
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("small");
+    let o = seepdem()
+        .arg("run")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&out.join("checkpoint.bin")).unwrap();
+    let intact_before = cp.world.bond_count();
+    let gone = cp.world.excavate([0.015, 0.015], 0.006);
+    assert!(gone.particles > 10 && gone.bonds_cut > 10, "{gone:?}");
+    let w = &cp.world;
+    // the cut bonds left the model: what is intact now is what was intact, less the cut and those inside
+    assert!(w.bond_count() + gone.bonds_cut <= intact_before);
+    let intact = w.bonds_per_particle();
+    for ((&id, &b0), &now) in w.particles.id.iter().zip(&w.bonds0).zip(&intact) {
+        let own = w.cracks.iter().filter(|c| c.id_i == id || c.id_j == id).count() as u32;
+        assert_eq!(b0 - now, own, "disc {id}: installed {b0} intact {now} but {own} cracks");
+    }
+    // so a disc without cracks has no damage, however many of its bonds the excavation cut
+    let damage = w.damage_per_particle();
+    for (a, d) in damage.iter().enumerate() {
+        let id = w.particles.id[a];
+        if !w.cracks.iter().any(|c| c.id_i == id || c.id_j == id) {
+            assert_eq!(*d, 0.0, "disc {id}");
+        }
+    }
+    // relaxation: the removed discs' forces on the rock go on as external forces and fall linearly to zero
+    let w2 = &mut cp.world;
+    let forces = gone.forces_on_kept.clone();
+    assert!(!forces.is_empty());
+    let c0 = w2.cycle;
+    let mut rel = seepdem::release::ReleaseState::begin(w2, &forces, c0, 10);
+    let ext = |w: &seepdem::world::World<seepdem::math::D2>, id: u32| {
+        let a = w.particles.id.binary_search(&id).unwrap();
+        w.particles.ext_force[a]
+    };
+    for (id, f) in &forces {
+        assert!((ext(w2, *id) - f).norm() <= 1e-12 * f.norm(), "disc {id}");
+    }
+    for k in 1..=12u64 {
+        rel.step(w2);
+        w2.cycle();
+        let share = (1.0 - k as f64 / 10.0).max(0.0);
+        for (id, f) in &forces {
+            assert!(
+                (ext(w2, *id) - f * share).norm() <= 1e-9 * f.norm(),
+                "cycle {k}: disc {id} carries {:?}, expected {share} × {f:?}",
+                ext(w2, *id)
+            );
+        }
+    }
+    assert!(!rel.active());
 }
