@@ -20,6 +20,7 @@ pub mod seepage;
 pub mod setup;
 pub mod study;
 pub mod support;
+pub mod sweep;
 pub mod verify;
 pub mod walls;
 pub mod world;

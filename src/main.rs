@@ -124,6 +124,31 @@ enum StudyCmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// A parameter sweep: the scenario once per combination of the `--set` lists, side by side (resumable),
+    /// and sweep.md: each run against the study's claims, with the noise floor of `--noise`.
+    Sweep {
+        file: PathBuf,
+        /// A key and its values, KEY=V1,V2,… in TOML syntax (repeatable; every combination runs):
+        /// `--set stage.in-situ.install_bonds.at=start,isotropic-mean,end`,
+        /// `--set stage.excavate.local_damping=0.7,0.05`.
+        #[arg(long = "set", value_name = "KEY=V1,V2")]
+        sets: Vec<seepdem::sweep::SweepKey>,
+        /// A key whose values should not matter (another packing, the tunnel shifted by a few discs): the
+        /// innermost dimension, whose spread is the noise floor of every comparison.
+        #[arg(long, value_name = "KEY=V1,V2")]
+        noise: Option<seepdem::sweep::SweepKey>,
+        /// Output folder (default: runs/<scenario name>-sweep).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cores to use in all (default: all); each scheme gets threads / jobs.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Schemes run at once (default: min(schemes, threads)).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// The whole study (Figs. 5–14, quick variants) from examples/, and study.md: each claim beside the number.
     Paper {
         /// Output folder of the runs (default: runs/study-paper).
@@ -414,6 +439,43 @@ fn main() -> ExitCode {
             }
             Cmd::Resume { dir, exec } => {
                 report(run::resume(&dir, &exec.options(&dir))?, &dir, exec.quiet);
+            }
+            Cmd::Study {
+                study:
+                    StudyCmd::Sweep {
+                        file,
+                        sets,
+                        noise,
+                        out,
+                        threads: t,
+                        jobs,
+                        quiet,
+                    },
+            } => {
+                let stem = file
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default();
+                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-sweep")));
+                let opts = seepdem::sweep::SweepOptions {
+                    out: out.clone(),
+                    keys: sets,
+                    noise,
+                    threads: threads(t),
+                    jobs,
+                    quiet,
+                    exe: std::env::current_exe()?,
+                };
+                let r = seepdem::sweep::sweep(&file, &opts)?;
+                println!(
+                    "study sweep: {} schemes, {} at a time × {} threads, {:.1} s; table in {}, claims in {}",
+                    r.rows.len(),
+                    r.jobs,
+                    r.threads_per_scheme,
+                    r.total_s,
+                    out.join("sweep.csv").display(),
+                    out.join("sweep.md").display()
+                );
             }
             Cmd::Study {
                 study:

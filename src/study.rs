@@ -221,49 +221,11 @@ impl Specimen {
             dirs.push(dir);
         }
         // the schemes side by side, child `seepdem resume` processes
-        let n = dirs.len();
-        let jobs = jobs.clamp(1, n.max(1));
-        let total = jobs * per;
-        // (next scheme to start, threads in use, schemes running)
-        let pool = std::sync::Mutex::new((0usize, 0usize, 0usize));
-        let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
-        std::thread::scope(|s| {
-            for _ in 0..jobs {
-                s.spawn(|| loop {
-                    let (k, threads) = {
-                        let mut p = pool.lock().unwrap();
-                        let k = p.0;
-                        if k >= n {
-                            break;
-                        }
-                        let threads = thread_share(total, p.1, jobs - p.2, n - k);
-                        *p = (k + 1, p.1 + threads, p.2 + 1);
-                        (k, threads)
-                    };
-                    let t = Instant::now();
-                    let r = run_child(exe, &dirs[k], threads).map(|_| t.elapsed().as_secs_f64());
-                    {
-                        let mut p = pool.lock().unwrap();
-                        p.1 -= threads;
-                        p.2 -= 1;
-                    }
-                    if !quiet {
-                        match &r {
-                            Ok(s) => println!("  {} finished in {s:.1} s", scheme_name(triggers[k])),
-                            Err(e) => println!("  {} failed: {e:#}", scheme_name(triggers[k])),
-                        }
-                    }
-                    *results[k].lock().unwrap() = Some(r);
-                });
-            }
-        });
+        let names: Vec<String> = triggers.iter().map(|t| scheme_name(*t)).collect();
+        let results = run_side_by_side(&names, jobs, per, quiet, |k, threads| run_child(exe, &dirs[k], threads));
         let mut rows = vec![];
         for (k, r) in results.into_iter().enumerate() {
-            let secs = match r.into_inner().unwrap() {
-                Some(Ok(s)) => s,
-                Some(Err(e)) => return Err(e.context(format!("scheme {}", scheme_name(triggers[k])))),
-                None => bail!("scheme {} did not run", scheme_name(triggers[k])),
-            };
+            let secs = r.map_err(|e| e.context(format!("scheme {}", scheme_name(triggers[k]))))?;
             let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dirs[k].join("summary.json"))?)?;
             rows.push(row_of(&s, triggers[k], self.excavation_cycle, self.broken0, secs));
         }
@@ -306,10 +268,11 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     let fig = opts.out.join("figures");
     std::fs::create_dir_all(&fig)?;
     let names: Vec<String> = rows.iter().map(|r| label(r.trigger_cracks)).collect();
+    let marks: Vec<Option<u64>> = rows.iter().map(|r| r.switched_on_after_cycles).collect();
     line_figure(
         &series.iter().map(|s| s.head.clone()).collect::<Vec<_>>(),
         &names,
-        &rows,
+        &marks,
         "Monitor head against cycles since excavation",
         "head (m)",
         &fig.join("head_vs_cycles.png"),
@@ -317,7 +280,7 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     line_figure(
         &series.iter().map(|s| s.cracks.clone()).collect::<Vec<_>>(),
         &names,
-        &rows,
+        &marks,
         "Cracks against cycles since excavation",
         "cracks since excavation",
         &fig.join("cracks_vs_cycles.png"),
@@ -341,7 +304,65 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     Ok(report)
 }
 
-fn run_child(exe: &Path, dir: &Path, threads: usize) -> Result<()> {
+/// Run `n = names.len()` jobs side by side, `jobs` at a time with `per` threads each: `run(k, threads)` for
+/// job k. When fewer jobs are left than slots (the last of five on two cores), a job gets the idle threads too:
+/// `jobs × per` threads are shared among the jobs running at once. Each job's wall-clock seconds, or its error,
+/// in job order.
+pub fn run_side_by_side(
+    names: &[String],
+    jobs: usize,
+    per: usize,
+    quiet: bool,
+    run: impl Fn(usize, usize) -> Result<()> + Sync,
+) -> Vec<Result<f64>> {
+    let n = names.len();
+    let jobs = jobs.clamp(1, n.max(1));
+    let total = jobs * per;
+    // (next job to start, threads in use, jobs running)
+    let pool = std::sync::Mutex::new((0usize, 0usize, 0usize));
+    let results: Vec<std::sync::Mutex<Option<Result<f64>>>> = (0..n).map(|_| Default::default()).collect();
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let (k, threads) = {
+                    let mut p = pool.lock().unwrap();
+                    let k = p.0;
+                    if k >= n {
+                        break;
+                    }
+                    let threads = thread_share(total, p.1, jobs - p.2, n - k);
+                    *p = (k + 1, p.1 + threads, p.2 + 1);
+                    (k, threads)
+                };
+                let t = Instant::now();
+                let r = run(k, threads).map(|_| t.elapsed().as_secs_f64());
+                {
+                    let mut p = pool.lock().unwrap();
+                    p.1 -= threads;
+                    p.2 -= 1;
+                }
+                if !quiet {
+                    match &r {
+                        Ok(s) => println!("  {} finished in {s:.1} s", names[k]),
+                        Err(e) => println!("  {} failed: {e:#}", names[k]),
+                    }
+                }
+                *results[k].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| {
+            r.into_inner()
+                .unwrap()
+                .unwrap_or_else(|| Err(anyhow::anyhow!("{} did not run", names[k])))
+        })
+        .collect()
+}
+
+pub(crate) fn run_child(exe: &Path, dir: &Path, threads: usize) -> Result<()> {
     let log = std::fs::File::create(dir.join("log.txt"))?;
     let st = std::process::Command::new(exe)
         .arg("resume")
@@ -381,12 +402,12 @@ fn label(t: Trigger) -> String {
 }
 
 /// A scheme's curves from its time series, from the excavation on: (cycles since excavation, value).
-struct Series {
-    head: Vec<(f64, f64)>,
-    cracks: Vec<(f64, f64)>,
+pub(crate) struct Series {
+    pub head: Vec<(f64, f64)>,
+    pub cracks: Vec<(f64, f64)>,
 }
 
-fn read_series(path: &Path, exc: u64) -> Result<Series> {
+pub(crate) fn read_series(path: &Path, exc: u64) -> Result<Series> {
     let text = std::fs::read_to_string(path)?;
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
@@ -533,10 +554,10 @@ fn pe<E: std::fmt::Debug>(e: E) -> anyhow::Error {
 }
 
 /// One curve per scheme (Figs. 13 and 14 style); a dot where each scheme's support switched on.
-fn line_figure(
+pub(crate) fn line_figure(
     curves: &[Vec<(f64, f64)>],
     names: &[String],
-    rows: &[SchemeRow],
+    marks: &[Option<u64>],
     title: &str,
     ylabel: &str,
     path: &Path,
@@ -567,7 +588,7 @@ fn line_figure(
             .map_err(pe)?
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        if let Some(on) = rows[k].switched_on_after_cycles {
+        if let Some(on) = marks.get(k).copied().flatten() {
             let x = on as f64;
             if let Some(p) = pts.iter().min_by(|a, b| (a.0 - x).abs().total_cmp(&(b.0 - x).abs())) {
                 c.draw_series(std::iter::once(Circle::new((x, p.1), 6, col.filled())))
@@ -585,7 +606,7 @@ fn line_figure(
 }
 
 /// The schemes' PNG maps of one kind side by side (Fig. 12 style), each under its scheme's name.
-fn side_by_side(dirs: &[PathBuf], names: &[String], file: &str, path: &Path) -> Result<()> {
+pub(crate) fn side_by_side(dirs: &[PathBuf], names: &[String], file: &str, path: &Path) -> Result<()> {
     let imgs: Vec<image::RgbImage> = dirs
         .iter()
         .filter_map(|d| image::open(d.join("figures").join(file)).ok())
