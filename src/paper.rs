@@ -39,11 +39,11 @@ pub const EXCAVATION: [(&str, f64, f64); 9] = [
 /// The six coupled schemes (§3.3): (file stem, σx, σy).
 pub const COUPLED: [(&str, f64, f64); 6] = [
     ("coupled-steady-3-3", 3.0, 3.0),
-    ("coupled-steady-3-1.5", 3.0, 1.5),
-    ("coupled-steady-3-1", 3.0, 1.0),
+    ("coupled-steady-3-1.5", 1.5, 3.0),
+    ("coupled-steady-3-1", 1.0, 3.0),
     ("coupled-transient-3-3", 3.0, 3.0),
-    ("coupled-transient-3-1.5", 3.0, 1.5),
-    ("coupled-transient-3-1", 3.0, 1.0),
+    ("coupled-transient-3-1.5", 1.5, 3.0),
+    ("coupled-transient-3-1", 1.0, 3.0),
 ];
 
 #[derive(Clone, Debug, Default)]
@@ -326,7 +326,8 @@ fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts:
              {:.0} s in all. Every run's folder under the output folder has its full-size figures (crack map, stress \
              cross, force chains, rose, maps of head, K, porosity, damage, velocity, seepage force), VTK frames, \
              `summary.json` and `timeseries.csv`. Stress convention: σx horizontal, σy vertical (the study's §3.3 text \
-             and its Fig. 11 caption disagree on which of the pair is horizontal; the examples follow Fig. 11). The \
+             and its Fig. 11 caption disagree on which of the pair is horizontal; every example follows the text and the \
+             figure titles of Figs. 5–7, the major stress vertical: docs/reproduction.md says why). The \
              study's own figures are not numeric: its claims are read from its text.\n",
             opts.out.display(),
             opts.docs.display(),

@@ -691,6 +691,10 @@ impl Scenario {
                 mean.excavate = None;
                 mean.carve = None;
                 main.remove_walls.clear();
+                let bond = StageSpec {
+                    servo: mean.servo.clone(),
+                    ..bond
+                };
                 out.push(mean);
                 out.push(bond);
                 out.push(main);
