@@ -31,7 +31,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// A swept key and its values (`KEY=V1,V2,…`; commas inside brackets or quotes do not split).
+/// A swept key and its values (`KEY=V1,V2,…`; commas inside brackets or quotes do not split). Keys joined by
+/// `+` take the same value together (`stage.in-situ.servo.stress+stage.excavate.servo.stress=[1e6,3e6],…`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepKey {
     pub key: String,
@@ -45,7 +46,10 @@ impl std::str::FromStr for SweepKey {
             .split_once('=')
             .ok_or_else(|| format!("`{s}`: expected KEY=V1,V2,… e.g. stage.excavate.local_damping=0.7,0.05"))?;
         let key = key.trim();
-        if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
+        if key
+            .split('+')
+            .any(|k| k.is_empty() || k.split('.').any(|p| p.is_empty()))
+        {
             return Err(format!("`{s}`: the key `{key}` has an empty part"));
         }
         let mut values = vec![];
@@ -92,14 +96,21 @@ pub struct SweepOptions {
 #[derive(Clone, Debug)]
 struct Scheme {
     name: String,
+    /// Every key set (a `+`-joined key gives one setting per part).
     settings: Vec<Setting>,
+    /// Per swept key (as given, `+`-joined keys as one) its value's text.
+    shown: Vec<(String, String)>,
     /// Index of the combination of the swept keys (schemes that differ only in the noise key share it).
     group: usize,
 }
 
+/// A value as the tables and folder names show it: strings bare, large and small numbers in exponent form,
+/// arrays as `[a, b]`.
 fn value_text(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => s.clone(),
+        toml::Value::Float(x) if *x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-3) => format!("{x:e}"),
+        toml::Value::Array(a) => format!("[{}]", a.iter().map(value_text).collect::<Vec<_>>().join(", ")),
         v => v.to_string(),
     }
 }
@@ -125,10 +136,11 @@ fn schemes(keys: &[SweepKey], noise: Option<&SweepKey>) -> Vec<Scheme> {
     let short: Vec<String> = all
         .iter()
         .map(|k| {
-            let last = k.key.rsplit('.').next().unwrap_or(&k.key);
-            let clash = all.iter().filter(|o| o.key.rsplit('.').next() == Some(last)).count() > 1;
-            if clash {
-                k.key.clone()
+            let first = k.key.split('+').next().unwrap_or(&k.key);
+            let last = first.rsplit('.').next().unwrap_or(first);
+            let ends = |o: &&&SweepKey| o.key.split('+').next().and_then(|f| f.rsplit('.').next()) == Some(last);
+            if all.iter().filter(ends).count() > 1 {
+                first.to_string()
             } else {
                 last.to_string()
             }
@@ -147,20 +159,28 @@ fn schemes(keys: &[SweepKey], noise: Option<&SweepKey>) -> Vec<Scheme> {
         let settings: Vec<Setting> = all
             .iter()
             .zip(&picks)
-            .map(|(k, &p)| Setting {
-                key: k.key.clone(),
-                value: k.values[p].clone(),
+            .flat_map(|(k, &p)| {
+                k.key.split('+').map(move |part| Setting {
+                    key: part.to_string(),
+                    value: k.values[p].clone(),
+                })
             })
             .collect();
-        let name = settings
+        let shown: Vec<(String, String)> = all
+            .iter()
+            .zip(&picks)
+            .map(|(k, &p)| (k.key.clone(), value_text(&k.values[p])))
+            .collect();
+        let name = shown
             .iter()
             .zip(&short)
-            .map(|(s, n)| sanitize(&format!("{n}={}", value_text(&s.value))))
+            .map(|((_, v), n)| sanitize(&format!("{n}={v}")))
             .collect::<Vec<_>>()
             .join("__");
         out.push(Scheme {
             name: if name.is_empty() { "base".into() } else { name },
             settings,
+            shown,
             group: idx / per_group,
         });
     }
@@ -283,11 +303,7 @@ fn row_of(s: &serde_json::Value, sc: &Scenario, scheme: &Scheme, secs: f64) -> S
     let mon = &s["monitors"][0];
     SweepRow {
         scheme: scheme.name.clone(),
-        settings: scheme
-            .settings
-            .iter()
-            .map(|st| (st.key.clone(), value_text(&st.value)))
-            .collect(),
+        settings: scheme.shown.clone(),
         group: scheme.group,
         stress_ratio: (smin > 0.0 && smax.is_finite()).then(|| smax / smin),
         stresses_pa: stresses,
@@ -626,7 +642,10 @@ fn markdown(rep: &SweepReport) -> String {
          zone connected to the wall, and the cracks in the box's boundary layer.\n",
         keys.join(", ")
     );
-    let short = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
+    let short = |k: &str| {
+        let first = k.split('+').next().unwrap_or(k);
+        first.rsplit('.').next().unwrap_or(first).to_string()
+    };
     let head: Vec<String> = keys.iter().map(|k| short(k)).collect();
     let cols = [
         "cracks before / since excavation",
@@ -843,7 +862,7 @@ mod tests {
 
     #[test]
     fn schemes_are_every_combination_with_the_noise_innermost() {
-        let a: SweepKey = "damping.local=0.7,0.05".parse().unwrap();
+        let a: SweepKey = "stage.in-situ.local_damping=0.7,0.05".parse().unwrap();
         let b: SweepKey = "stage.excavate.local_damping=0.7,0.05".parse().unwrap();
         let n: SweepKey = "seed=1,2,3".parse().unwrap();
         let list = schemes(&[a, b], Some(&n));
@@ -851,13 +870,27 @@ mod tests {
         // the two keys end alike: the whole key names them
         assert_eq!(
             list[0].name,
-            "damping.local=0.7__stage.excavate.local_damping=0.7__seed=1"
+            "stage.in-situ.local_damping=0.7__stage.excavate.local_damping=0.7__seed=1"
         );
         assert_eq!(list[1].settings[2].value.as_integer(), Some(2));
         let groups: Vec<usize> = list.iter().map(|s| s.group).collect();
         assert_eq!(groups, [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]);
         let names: std::collections::BTreeSet<&str> = list.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names.len(), 12, "folder names are unique");
+    }
+
+    #[test]
+    fn keys_joined_by_plus_take_one_value_together() {
+        let k: SweepKey = "stage.in-situ.servo.stress+stage.excavate.servo.stress=[1e6,3e6],[3e6,3e6]"
+            .parse()
+            .unwrap();
+        let list = schemes(&[k], None);
+        assert_eq!(list.len(), 2);
+        assert_eq!(list[0].settings.len(), 2);
+        assert_eq!(list[0].settings[1].key, "stage.excavate.servo.stress");
+        assert_eq!(list[1].settings[0].value, list[1].settings[1].value);
+        assert_eq!(list[1].name, "stress=_3e6__3e6");
+        assert_eq!(list[1].shown.len(), 1);
     }
 
     #[test]

@@ -28,16 +28,20 @@ fn specimen_then_excavation_from_it() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = json(&spec.join("summary.json"));
-    // servo to 3 MPa on every wall within the stage tolerance (0.5 %)
-    for w in s["walls"].as_array().unwrap() {
-        let st = w["stress_pa"].as_f64().unwrap();
-        assert!((st - 3e6).abs() / 3e6 < 0.005, "{w}");
+    // seated at 0.1 MPa on every wall (the seating stage ends by its cycle count, within 15 %), not yet bonded
+    let walls: Vec<f64> = s["walls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["stress_pa"].as_f64().unwrap())
+        .collect();
+    for st in &walls {
+        assert!((st - 1e5).abs() / 1e5 < 0.15, "{walls:?}");
     }
-    // bonds at the contacts: a bonded assembly has a mean bond coordination above 3 (2D)
+    assert_eq!(s["bonds_installed"], 0, "the specimen is bonded by the schemes");
     let n = s["particles"].as_f64().unwrap();
-    assert!(2.0 * s["bonds_installed"].as_f64().unwrap() / n > 3.0);
-    // measurement circles (Love–Weber average of f ⊗ l) recover the servo stress inside the specimen: the mean
-    // over the grid within 5 %, no mean shear
+    // measurement circles (Love–Weber average of f ⊗ l) recover the walls' mean stress inside the specimen: the
+    // mean over the grid within 10 % at this low seating stress, no mean shear
     let csv = std::fs::read_to_string(spec.join("figures/stress_circles.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
         .lines()
@@ -46,9 +50,18 @@ fn specimen_then_excavation_from_it() {
         .collect();
     assert!(rows.len() > 100);
     let mean = |k: usize| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
-    assert!((mean(2) - 3e6).abs() / 3e6 < 0.05, "mean σxx {}", mean(2));
-    assert!((mean(3) - 3e6).abs() / 3e6 < 0.05, "mean σyy {}", mean(3));
-    assert!(mean(4).abs() / 3e6 < 0.05, "mean σxy {}", mean(4));
+    let (wx, wy) = (0.5 * (walls[0] + walls[1]), 0.5 * (walls[2] + walls[3]));
+    assert!(
+        (mean(2) - wx).abs() / wx < 0.1,
+        "mean σxx {} against the walls' {wx}",
+        mean(2)
+    );
+    assert!(
+        (mean(3) - wy).abs() / wy < 0.1,
+        "mean σyy {} against the walls' {wy}",
+        mean(3)
+    );
+    assert!(mean(4).abs() / wx < 0.1, "mean σxy {}", mean(4));
 
     // the excavation scenario, pointed at this specimen
     let text = std::fs::read_to_string(format!("{root}/examples/excavation-quick.toml"))
@@ -78,6 +91,22 @@ fn specimen_then_excavation_from_it() {
         "removed {removed} of {n}"
     );
     assert_eq!(e["particles"].as_u64().unwrap() + removed, n as u64);
+    // bonded at the in-situ stress: a bonded assembly has a mean bond coordination above 3 (2D), and the bonds
+    // the excavation cut are not among the installed ones
+    let kept = e["particles"].as_f64().unwrap();
+    assert!(
+        2.0 * e["bonds_installed"].as_f64().unwrap() / kept > 3.0,
+        "{}",
+        e["bonds_installed"]
+    );
+    assert!(t["bonds_cut"].as_u64().unwrap() > 0);
+    let stages: Vec<&str> = e["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(stages, ["in-situ:mean", "in-situ:bond", "in-situ", "excavate"]);
     assert!(t["surface_particles"].as_u64().unwrap() > 10);
     for w in e["walls"].as_array().unwrap() {
         let st = w["stress_pa"].as_f64().unwrap();

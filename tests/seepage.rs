@@ -25,7 +25,7 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     let dir = tempfile::tempdir().unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
     // a shorter excavation stage keeps the test quick
-    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+    let text = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml"))
         .unwrap()
         .replace("cycles = 60000\nmin_cycles = 20000", "cycles = 6000\nmin_cycles = 6000");
     let file = dir.path().join("t.toml");
@@ -138,7 +138,7 @@ fn without_kept_factor(bytes: &[u8]) -> Vec<u8> {
 fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+    let text = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml"))
         .unwrap()
         .replace(
             "tunnel = { head = 0.0 }",
@@ -172,7 +172,7 @@ fn a_fluid_boundary_for_a_missing_patch_is_an_error() {
 fn a_missing_foam_solver_is_a_scenario_error() {
     let dir = tempfile::tempdir().unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml"))
+    let text = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml"))
         .unwrap()
         .replace(
             "mode = \"transient\"",
@@ -192,7 +192,7 @@ fn a_missing_foam_solver_is_a_scenario_error() {
 #[test]
 fn mpi_processes_need_the_restart_backend() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let base = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let base = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     for (extra, want) in [
         ("backend = \"socket\"\nfoam_processes = 2", "need backend = \"restart\""),
@@ -215,7 +215,7 @@ fn quick_specimen(dir: &std::path::Path) -> std::path::PathBuf {
     let o = seepdem()
         .args([
             "run",
-            &format!("{root}/examples/specimen-quick.toml"),
+            &format!("{root}/tests/data/specimen-small.toml"),
             "--quiet",
             "--out",
         ])
@@ -230,7 +230,7 @@ fn quick_specimen(dir: &std::path::Path) -> std::path::PathBuf {
 /// `mode = "transient"` (e.g. the backend).
 fn short_coupled_scenario(checkpoint: &std::path::Path, cycles: u64, fluid: &str) -> String {
     let root = env!("CARGO_MANIFEST_DIR");
-    let tunnel = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let tunnel = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml")).unwrap();
     let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").unwrap()..];
     format!(
         "dimension = 2\nseed = 1\nstart_from = \"{}\"\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n[damping]\nlocal = 0.7\n{}",
@@ -399,7 +399,7 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
 #[test]
 fn a_coupled_scenario_takes_its_own_mesh_file() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let base = std::fs::read_to_string(format!("{root}/examples/tunnel-quick.toml")).unwrap();
+    let base = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml")).unwrap();
     let line = base
         .lines()
         .find(|l| l.starts_with("mesh = { kind = \"square-tunnel\""))

@@ -180,7 +180,7 @@ pub fn mapping() -> anyhow::Result<Report> {
 pub fn subcycling() -> anyhow::Result<Report> {
     use crate::run::{run_file, Outcome, RunOptions};
     let dir = tempfile::tempdir()?;
-    let spec_text = include_str!("../../examples/specimen-quick.toml");
+    let spec_text = include_str!("../../tests/data/specimen-small.toml");
     let spec_file = dir.path().join("specimen.toml");
     std::fs::write(&spec_file, spec_text)?;
     let opts = |out: &str| RunOptions {
@@ -191,7 +191,7 @@ pub fn subcycling() -> anyhow::Result<Report> {
         threads: rayon::current_num_threads(),
     };
     run_file(&spec_file, &opts("specimen"))?;
-    let tunnel = include_str!("../../examples/tunnel-quick.toml");
+    let tunnel = include_str!("../../tests/data/tunnel-small.toml");
     // the tunnel scenario's excavation and fluid tables, started from the specimen
     let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").expect("excavate stage")..];
     let head = &tunnel[..tunnel.find("[particles]").expect("particles table")];
