@@ -1051,6 +1051,23 @@ impl Scenario {
                     }
                     positive("fluid.mesh.half_width", f.mesh.half_width)?;
                     positive("fluid.mesh.r0", f.mesh.r0)?;
+                    // the mesh's drained hole must be the excavated one: elsewhere the wall would drain inside
+                    // the rock and the opening would hold no water boundary
+                    if let Some((k, x)) = self.stages.iter().enumerate().find_map(|(k, s)| s.excavate.as_ref().map(|x| (k, x))) {
+                        let off = (f.mesh.center[0] - x.center[0]).hypot(f.mesh.center[1] - x.center[1]);
+                        let tol = 1e-6 * x.radius;
+                        if off > tol || (f.mesh.r0 - x.radius).abs() > tol {
+                            return e(
+                                "fluid.mesh.center",
+                                format!(
+                                    "the square-tunnel mesh's hole (centre {:?}, r0 {}) is not the excavation of stage[{k}] \
+                                     (centre {:?}, radius {}): move both together (in a sweep, join the keys with +: \
+                                     stage.NAME.excavate.center+fluid.mesh.center=…)",
+                                    f.mesh.center, f.mesh.r0, x.center, x.radius
+                                ),
+                            );
+                        }
+                    }
                 }
                 "polymesh" | "gmsh" => {
                     if f.mesh.path.is_none() {

@@ -108,3 +108,25 @@ fn a_sweep_setting_that_names_nothing_is_refused_before_any_run() {
     );
     assert!(!out.exists(), "nothing is written");
 }
+
+/// Regression (a noise key that moved the tunnel but not the fluid mesh's drained hole): the shifted schemes
+/// drained inside the rock, silently. A square-tunnel mesh whose hole is not the excavation is refused; moving
+/// both with one `+`-joined key is accepted.
+#[test]
+fn a_fluid_hole_away_from_the_excavation_is_refused() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
+    let o = seepdem()
+        .args(["check", file, "--set", "stage.excavate.excavate.center=[0.0515, 0.0485]"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("fluid.mesh.center") && err.contains("is not the excavation"), "{err}");
+    let o = seepdem()
+        .args(["check", file])
+        .args(["--set", "stage.excavate.excavate.center=[0.0515, 0.0485]"])
+        .args(["--set", "fluid.mesh.center=[0.0515, 0.0485]"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
