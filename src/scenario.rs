@@ -1053,7 +1053,12 @@ impl Scenario {
                     positive("fluid.mesh.r0", f.mesh.r0)?;
                     // the mesh's drained hole must be the excavated one: elsewhere the wall would drain inside
                     // the rock and the opening would hold no water boundary
-                    if let Some((k, x)) = self.stages.iter().enumerate().find_map(|(k, s)| s.excavate.as_ref().map(|x| (k, x))) {
+                    if let Some((k, x)) = self
+                        .stages
+                        .iter()
+                        .enumerate()
+                        .find_map(|(k, s)| s.excavate.as_ref().map(|x| (k, x)))
+                    {
                         let off = (f.mesh.center[0] - x.center[0]).hypot(f.mesh.center[1] - x.center[1]);
                         let tol = 1e-6 * x.radius;
                         if off > tol || (f.mesh.r0 - x.radius).abs() > tol {

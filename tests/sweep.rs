@@ -116,12 +116,20 @@ fn a_sweep_setting_that_names_nothing_is_refused_before_any_run() {
 fn a_fluid_hole_away_from_the_excavation_is_refused() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
     let o = seepdem()
-        .args(["check", file, "--set", "stage.excavate.excavate.center=[0.0515, 0.0485]"])
+        .args([
+            "check",
+            file,
+            "--set",
+            "stage.excavate.excavate.center=[0.0515, 0.0485]",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("fluid.mesh.center") && err.contains("is not the excavation"), "{err}");
+    assert!(
+        err.contains("fluid.mesh.center") && err.contains("is not the excavation"),
+        "{err}"
+    );
     let o = seepdem()
         .args(["check", file])
         .args(["--set", "stage.excavate.excavate.center=[0.0515, 0.0485]"])
