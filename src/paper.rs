@@ -494,8 +494,9 @@ fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts:
     w(
         &mut m,
         &format!(
-            "`seepdem study support-timing examples/support-quick.toml` (8 MPa isotropic so that the quick specimen \
-             cracks at all; lining pressure 0.3 MPa — the study gives neither): specimen {:.0} s, schemes {:.0} s.\n",
+            "`seepdem study support-timing examples/support-quick.toml` (σx = 1, σy = 3 MPa, examples/support.toml's \
+             reading; at this resolution the opening hardly cracks, so the triggers above 0 are not reached; lining \
+             pressure 0.3 MPa, the study gives none): specimen {:.0} s, schemes {:.0} s.\n",
             st.specimen_s, st.schemes_s
         ),
     );
