@@ -769,7 +769,9 @@ fn claims_between_schemes(rep: &SweepReport, s: &mut String) {
                     t.cracks_in_zone,
                     st.cracks_in_zone,
                     d,
-                    if d.unsigned_abs() <= floor {
+                    if rep.noise_key.is_none() {
+                        "no noise floor measured (--noise), so no verdict"
+                    } else if d.unsigned_abs() <= floor {
                         "within the noise"
                     } else if d > 0 {
                         "amplified, as the study says"
@@ -828,7 +830,9 @@ fn claims_between_schemes(rep: &SweepReport, s: &mut String) {
                 s,
                 "- least to most cracks in the zone: {} (noise floor {floor}) — {}",
                 order.join(" < "),
-                if spread <= floor {
+                if rep.noise_key.is_none() {
+                    "no noise floor measured (--noise), so no verdict".to_string()
+                } else if spread <= floor {
                     "all within the noise".to_string()
                 } else if best.contains(&"50") && best.contains(&"100") {
                     "50 and 100 least, as the study says".to_string()

@@ -292,3 +292,41 @@ cycles = 300
     }
     assert!(!rel.active());
 }
+
+/// An excavation by relaxation stopped half-way through its release and resumed ends in the uninterrupted run's
+/// state: the release's factor and forces travel in the checkpoint.
+#[test]
+fn a_relaxed_excavation_resumes_bit_identical() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sweep-small.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let o = seepdem()
+            .args(["run", file, "--quiet", "--threads", "1"])
+            .args(["--set", "stage.excavate.excavate.release_cycles=1000", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let whole = dir.path().join("whole");
+    run(&whole, &[]);
+    let parts = dir.path().join("parts");
+    // the excavation is at cycle 4500: stop 400 cycles into the 1,000-cycle release
+    run(&parts, &["--stop-at", "4900"]);
+    let o = seepdem()
+        .arg("resume")
+        .arg(&parts)
+        .args(["--quiet", "--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let hash = |d: &std::path::Path| {
+        json(&d.join("summary.json"))["state_hash"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(hash(&whole), hash(&parts));
+    assert_eq!(json(&whole.join("summary.json"))["tunnel"]["release_cycles"], 1000);
+}

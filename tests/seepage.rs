@@ -101,6 +101,18 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     }
     let bytes = std::fs::read(old.join("checkpoint.bin")).unwrap();
     std::fs::write(old.join("checkpoint.bin"), without_kept_factor(&bytes)).unwrap();
+    // and as the last stop's version wrote it, before the excavation record: it resumes to the same state
+    let last = dir.path().join("last");
+    std::fs::create_dir_all(&last).unwrap();
+    for f in ["checkpoint.bin", "timeseries.csv", "scenario.toml"] {
+        std::fs::copy(part.join(f), last.join(f)).unwrap();
+    }
+    std::fs::write(last.join("checkpoint.bin"), without_excavation_record(&bytes)).unwrap();
+    let o = seepdem().arg("resume").arg(&last).arg("--quiet").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let l: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(last.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["state_hash"], l["state_hash"]);
     let o = seepdem().arg("resume").arg(&part).arg("--quiet").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value =
@@ -120,9 +132,20 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     );
 }
 
+/// A checkpoint as the last stop's version wrote it: without the excavation record (`RunState.excavation`, its
+/// last field: bonds cut, and an excavation released at once — start cycle, 0 cycles, no forces, factor 0).
+fn without_excavation_record(bytes: &[u8]) -> Vec<u8> {
+    let n = bytes.len();
+    let tail = &bytes[n - 40..];
+    let word = |k: usize| u64::from_le_bytes(tail[8 * k..8 * k + 8].try_into().unwrap());
+    assert_eq!((word(2), word(3), word(4)), (0, 0, 0), "no release in the record");
+    bytes[..n - 40].to_vec()
+}
+
 /// A checkpoint as the version before the kept factorisation wrote it: without its last field, the seepage
 /// solver's factor origin (`Some((K per cell, Some(Δt)))` in a transient coupling), found from the end.
 fn without_kept_factor(bytes: &[u8]) -> Vec<u8> {
+    let bytes = &without_excavation_record(bytes)[..];
     let end = bytes.len() - 9; // Some(Δt): a tag and an f64
     assert_eq!(bytes[end], 1, "the factor's Δt is recorded");
     let n = (1..=(end - 9) / 8)
