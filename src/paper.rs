@@ -587,7 +587,11 @@ fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts:
          are reported beside the study in [excavation.md](excavation.md) (the nine schemes: wall damage at the \
          study's stresses and locations, R_d/R0 1.16–1.33) and [support-full.md](support-full.md) (the five \
          support schemes in 26 min: immediate support 21 cracks, at 50 cracks 55, unsupported 76; no head \
-         drop).\n",
+         drop), both under the earlier readings (bonds at the seating stress). Under the current ones (bonds at \
+         the isotropic mean of the in-situ stresses, the major stress vertical) the quick specimen does not crack \
+         at the study's stresses; the half-resolution model of the main job (`examples/tunnel.toml`, R0/d ≈ 13) \
+         does, and [reproduction.md](reproduction.md) sets every reading the study leaves open against the \
+         scatter between packings, at half and at full resolution.\n",
     );
     m
 }
