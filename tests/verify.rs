@@ -1,5 +1,15 @@
 //! Every verification problem passes (closed forms and tolerances live in src/verify/).
 
+/// The OpenFOAM comparisons run Debian's laplacianFoam: skipped, saying so, with SEEPDEM_SKIP_OPENFOAM=1 (as the
+/// README's test instructions promise); otherwise a missing OpenFOAM fails them with the reason.
+fn check_openfoam(name: &str) {
+    if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
+        eprintln!("{name}: skipped (SEEPDEM_SKIP_OPENFOAM=1)");
+        return;
+    }
+    check(name);
+}
+
 fn check(name: &str) {
     let r = seepdem::verify::run(name).unwrap();
     r.print();
@@ -61,13 +71,13 @@ fn subcycling() {
 }
 #[test]
 fn openfoam_thiem() {
-    check("openfoam-thiem");
+    check_openfoam("openfoam-thiem");
 }
 #[test]
 fn openfoam_transient() {
-    check("openfoam-transient");
+    check_openfoam("openfoam-transient");
 }
 #[test]
 fn openfoam_damage() {
-    check("openfoam-damage");
+    check_openfoam("openfoam-damage");
 }
