@@ -84,17 +84,23 @@ fn r95(radii: &mut [f64], r0: f64) -> f64 {
     radii[k] / r0
 }
 
-/// The angle of (dx, dy) from +x in [0°, 360°) and folded into [0°, 90°] (mirrored about both axes).
+/// An angle in [0°, 360°) folded into [0°, 90°] (mirrored about both axes).
+fn folded(ang: f64) -> f64 {
+    let q = ang % 180.0;
+    if q > 90.0 {
+        180.0 - q
+    } else {
+        q
+    }
+}
+
+/// The angle of (dx, dy) from +x in [0°, 360°) and folded into [0°, 90°].
 fn angles(dx: f64, dy: f64) -> (f64, f64) {
     let mut ang = dy.atan2(dx).to_degrees();
     if ang < 0.0 {
         ang += 360.0;
     }
-    let mut q = ang % 180.0;
-    if q > 90.0 {
-        q = 180.0 - q;
-    }
-    (ang, q)
+    (ang, folded(ang))
 }
 
 /// The pattern of a set of cracks from their angles around the centre (degrees from +x, in [0°, 360°)):
@@ -108,7 +114,7 @@ pub fn shape_of(angles_deg: &[f64]) -> (&'static str, [f64; 3]) {
     let mut shares = [0.0; 3];
     let mut octants = [0usize; 8];
     for &a in angles_deg {
-        let (_, q) = angles(a.to_radians().cos(), a.to_radians().sin());
+        let q = folded(a);
         shares[if q < 30.0 {
             0
         } else if q <= 60.0 {

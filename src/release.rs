@@ -34,10 +34,8 @@ impl ReleaseState {
         let mut st = Self {
             start_cycle: c0,
             cycles,
-            // kept only when they are released (they travel in every checkpoint)
             forces: forces
                 .iter()
-                .filter(|_| cycles > 0)
                 .map(|(id, f)| {
                     let mut a = [0.0; 3];
                     for (k, v) in a.iter_mut().enumerate().take(D::N) {

@@ -437,7 +437,14 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage
         ));
     }
     if let Some(x) = &stage.excavate {
-        let gone = w.excavate([x.center[0], x.center[1]], x.radius);
+        let c = [x.center[0], x.center[1]];
+        // the forces to release are those of the particles about to go, evaluated before they do
+        let forces = if x.release_cycles > 0 {
+            w.forces_of_removed(&w.inside(c, x.radius))
+        } else {
+            vec![]
+        };
+        let gone = w.excavate(c, x.radius);
         let surface = w.tunnel.as_ref().map(|t| t.surface_ids.len()).unwrap_or(0);
         log(format!(
             "stage {}: excavated {} particles inside R0 = {:e} m at {:?} ({} bonds cut with them, not counted as \
@@ -445,12 +452,12 @@ fn start_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunState, stage
             stage.name, gone.particles, x.radius, x.center, gone.bonds_cut
         ));
         st.excavation.bonds_cut = gone.bonds_cut as u64;
-        st.excavation.release = crate::release::ReleaseState::begin(w, &gone.forces_on_kept, w.cycle, x.release_cycles);
+        st.excavation.release = crate::release::ReleaseState::begin(w, &forces, w.cycle, x.release_cycles);
         if x.release_cycles > 0 {
             log(format!(
                 "stage {}: the removed particles' forces on {} particles (Σ|F| = {:.4e} N/m) released over {} cycles",
                 stage.name,
-                gone.forces_on_kept.len(),
+                forces.len(),
                 st.excavation.release.total_force(),
                 x.release_cycles
             ));

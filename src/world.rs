@@ -838,12 +838,17 @@ impl<D: Dim> World<D> {
         ((x.get(0) - c[0]).powi(2) + (x.get(1) - c[1]).powi(2)).sqrt()
     }
 
+    /// Which particles have their centres inside the circle (in the x–y plane).
+    pub fn inside(&self, center: [f64; 2], r0: f64) -> Vec<bool> {
+        (0..self.particles.len())
+            .map(|a| self.plane_distance(a, center) < r0)
+            .collect()
+    }
+
     /// Excavate: delete the particles whose centres lie inside the circle (in the x–y plane) and record the
     /// opening and its surface particles. Returns the number removed.
-    pub fn excavate(&mut self, center: [f64; 2], r0: f64) -> Deleted<D> {
-        let remove: Vec<bool> = (0..self.particles.len())
-            .map(|a| self.plane_distance(a, center) < r0)
-            .collect();
+    pub fn excavate(&mut self, center: [f64; 2], r0: f64) -> Deleted {
+        let remove = self.inside(center, r0);
         let deleted = self.delete(&remove);
         let removed = deleted.particles;
         let (mut ids, mut d0) = (vec![], vec![]);
@@ -948,8 +953,7 @@ impl<D: Dim> World<D> {
     /// deleted and a kept particle is cut, not broken: it leaves the kept particle's installed count (`bonds0`),
     /// so the damage D = 1 − b/b0 of the rock that remains counts only cracks (the design's "bonds removed with
     /// excavated particles are neither broken nor counted").
-    pub fn delete(&mut self, remove: &[bool]) -> Deleted<D> {
-        let forces_on_kept = self.forces_of_removed(remove);
+    pub fn delete(&mut self, remove: &[bool]) -> Deleted {
         let mut bonds_cut = 0;
         for pair in &self.nlist.pairs {
             let (i, j) = (pair.i as usize, pair.j as usize);
@@ -988,7 +992,6 @@ impl<D: Dim> World<D> {
         Deleted {
             particles: remove.iter().filter(|&&r| r).count(),
             bonds_cut,
-            forces_on_kept,
         }
     }
 
@@ -1020,13 +1023,11 @@ impl<D: Dim> World<D> {
     }
 }
 
-/// What a deletion removed: particles, and the intact bonds it cut between a removed and a kept particle; and
-/// the forces the removed particles exerted on the kept ones just before (by kept particle id).
-#[derive(Clone, Debug, Default)]
-pub struct Deleted<D: Dim> {
+/// What a deletion removed: particles, and the intact bonds it cut between a removed and a kept particle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Deleted {
     pub particles: usize,
     pub bonds_cut: usize,
-    pub forces_on_kept: Vec<(u32, D::V)>,
 }
 
 /// The particle arrays the pair kernel reads.

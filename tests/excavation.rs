@@ -247,6 +247,7 @@ cycles = 300
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&out.join("checkpoint.bin")).unwrap();
     let intact_before = cp.world.bond_count();
+    let forces = cp.world.forces_of_removed(&cp.world.inside([0.015, 0.015], 0.006));
     let gone = cp.world.excavate([0.015, 0.015], 0.006);
     assert!(gone.particles > 10 && gone.bonds_cut > 10, "{gone:?}");
     let w = &cp.world;
@@ -267,7 +268,6 @@ cycles = 300
     }
     // relaxation: the removed discs' forces on the rock go on as external forces and fall linearly to zero
     let w2 = &mut cp.world;
-    let forces = gone.forces_on_kept.clone();
     assert!(!forces.is_empty());
     let c0 = w2.cycle;
     let mut rel = seepdem::release::ReleaseState::begin(w2, &forces, c0, 10);
