@@ -97,6 +97,16 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
             ));
         }
     }
+    let locator = coupling::exchange::Locator::new(&mesh);
+    for (k, m) in spec.monitor.iter().enumerate() {
+        if locator.locate(Vec2::new(m[0], m[1])).is_none() {
+            return Err(sc.err(
+                file,
+                &format!("fluid.monitor[{k}]"),
+                format!("the point {m:?} lies outside the fluid mesh (or in its hole): it would never read a head"),
+            ));
+        }
+    }
     for name in spec.boundary.keys() {
         if !names.contains(&name.as_str()) {
             return Err(sc.err(

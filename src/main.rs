@@ -21,13 +21,13 @@ struct Cli {
 #[derive(clap::Args)]
 struct Exec {
     /// Worker threads (results are identical for any count).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
     /// No progress bar or stage messages.
     #[arg(long)]
     quiet: bool,
     /// Stop with a checkpoint when this cycle is reached, as if interrupted (continue with `seepdem resume`).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     stop_at: Option<u64>,
 }
 
@@ -96,7 +96,7 @@ enum Cmd {
         name: String,
         #[arg(long)]
         json: bool,
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Write the start state as a LAMMPS/LIGGGHTS data file and exit (for the peers' side of the benchmark).
         #[arg(long)]
@@ -116,7 +116,7 @@ enum StudyCmd {
         #[arg(long, value_delimiter = ',')]
         triggers: Option<Vec<seepdem::support::Trigger>>,
         /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Schemes run at once (default: min(schemes, threads)).
         #[arg(long)]
@@ -141,7 +141,7 @@ enum StudyCmd {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Schemes run at once (default: min(schemes, threads)).
         #[arg(long)]
@@ -158,7 +158,7 @@ enum StudyCmd {
         #[arg(long)]
         docs: Option<PathBuf>,
         /// Cores to use in all (default: all).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Runs at once (default: the cores).
         #[arg(long)]
@@ -187,7 +187,7 @@ enum StudyCmd {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// New triggers per search round, run side by side (default: min(threads, 4)).
         #[arg(long)]
@@ -195,6 +195,22 @@ enum StudyCmd {
         #[arg(long)]
         quiet: bool,
     },
+}
+
+/// The most worker threads any command accepts: far beyond any machine's cores, far below what would exhaust the
+/// operating system's thread limit before the first cycle.
+const MAX_THREADS: usize = 1024;
+
+/// `--threads N`: a count from 1 to [`MAX_THREADS`], refused before any file is written.
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|_| format!("`{s}` is not a thread count"))?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    if n == 0 || n > MAX_THREADS {
+        return Err(format!(
+            "{n} worker threads: give 1 to {MAX_THREADS} (this machine has {cores} cores)"
+        ));
+    }
+    Ok(n)
 }
 
 fn threads(n: Option<usize>) -> usize {
@@ -207,7 +223,7 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
     match outcome {
         Outcome::Finished(s) => {
             if !quiet {
-                println!(
+                coupling::outln!(
                     "finished: {} cycles, {} particles, cracks {} ({} tensile, {} shear), outputs in {}",
                     s.cycles,
                     s.particles,
@@ -225,7 +241,7 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
             }
         }
         Outcome::Interrupted { cycle } => {
-            println!("stopped at cycle {cycle}; checkpoint in {}", out.display());
+            coupling::outln!("stopped at cycle {cycle}; checkpoint in {}", out.display());
         }
     }
 }
@@ -233,7 +249,7 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
 /// The tunnel's headline: the damage zone around it and the head at the monitor points.
 fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::MonitorSummary]) {
     if let Some(z) = &t.damage_zone {
-        println!(
+        coupling::outln!(
             "tunnel: {} cracks since excavation, {} within {} R0 ({} tensile / {} shear), R_d/R0 {:.2} (95 %), \
              connected to the wall {} to {:.2} R0, shape {}{}; {} in the box's boundary layer; {} bonds cut",
             z.cracks,
@@ -253,7 +269,7 @@ fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::Monit
         );
     }
     for m in monitors {
-        println!(
+        coupling::outln!(
             "monitor ({:.4}, {:.4}) m: head {} m at the end, max {} m{}",
             m.point_m.first().copied().unwrap_or(f64::NAN),
             m.point_m.get(1).copied().unwrap_or(f64::NAN),
@@ -272,7 +288,7 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
         x.map(|v| format!("{:.digits$}", v / scale))
             .unwrap_or_else(|| "—".into())
     };
-    println!(
+    coupling::outln!(
         "calibration ({:?}): specimen {:.2} mm × {:.2} mm × 1 m, closing speed {:e} m/s (strain rate {:.3e} /s)",
         c.test,
         1e3 * c.width_m,
@@ -281,7 +297,7 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
         c.strain_rate_per_s
     );
     if let Some(u) = &c.uniaxial {
-        println!(
+        coupling::outln!(
             "  UCS {:.3} MPa at ε_a {:.4} %; E50 tangent {} GPa, secant {} GPa; ν50 tangent {}, secant {}; \
              cracks at peak {} tensile / {} shear",
             mpa(u.ucs_pa),
@@ -295,7 +311,7 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
         );
     }
     if let Some(b) = &c.brazilian {
-        println!(
+        coupling::outln!(
             "  peak force {:.4e} N/m, σ_t = 2F/(πDt) = {:.4} MPa; cracks at peak {} tensile / {} shear",
             b.peak_force_n_per_m,
             mpa(b.tensile_strength_pa),
@@ -303,9 +319,10 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
             b.cracks_shear_at_peak
         );
     }
-    println!(
+    coupling::outln!(
         "  cracks at the end: {} tensile / {} shear",
-        c.cracks_tensile_end, c.cracks_shear_end
+        c.cracks_tensile_end,
+        c.cracks_shear_end
     );
 }
 
@@ -322,28 +339,29 @@ fn check(file: &Path, sets: &[seepdem::scenario::Setting]) -> Result<()> {
 
 fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     let (mut w, expansion, warnings) = seepdem::setup::build::<D>(sc, file)?;
+    run::preflight(sc, file, &w)?;
     let p = &w.particles;
-    println!("scenario {file}: OK");
-    println!("  title: {}", sc.title);
-    println!(
+    coupling::outln!("scenario {file}: OK");
+    coupling::outln!("  title: {}", sc.title);
+    coupling::outln!(
         "  dimension: {}D ({:?} mass convention)",
         D::N,
         w.params.mass_convention
     );
-    println!("  particles: {}", p.len());
+    coupling::outln!("  particles: {}", p.len());
     let (rmin, rmax) = (p.min_radius(), p.max_radius());
     if let Some(ex) = &expansion {
         let fmin = ex.final_radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let fmax = ex.final_radius.iter().cloned().fold(0.0, f64::max);
-        println!(
+        coupling::outln!(
             "  radius: {fmin:.4e} – {fmax:.4e} m after expansion (starts at × {})",
             ex.initial_scale
         );
     } else {
-        println!("  radius: {rmin:.4e} – {rmax:.4e} m");
+        coupling::outln!("  radius: {rmin:.4e} – {rmax:.4e} m");
     }
     let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
-    println!(
+    coupling::outln!(
         "  mass: smallest {mmin:.4e} kg{}",
         if D::N == 2 {
             " (per metre of thickness for discs)"
@@ -351,34 +369,34 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
             ""
         }
     );
-    println!("  contact model: {}", w.model.name());
+    coupling::outln!("  contact model: {}", w.model.name());
     let r = rmin;
     let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
-    println!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
+    coupling::outln!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
     if let Some(b) = w.model.pbond() {
         let (rb, a, i, _) = seepdem::contact::pbond::section(D::N, b.pb_rmul, r);
-        println!(
+        coupling::outln!(
             "  bond of the smallest pair: R̄ = {rb:.4e} m, Ā = {a:.4e}, Ī = {i:.4e}; break force in tension {:.4e} N",
             b.pb_ten * a
         );
-        println!(
+        coupling::outln!(
             "  bond shear strength at σ = 0: {:.4e} Pa; c̄/tan φ̄ = {:.4e} Pa (shear break in pure tension above it)",
             b.pb_coh,
             b.pb_coh / b.pb_fa.to_radians().tan()
         );
     }
-    println!(
+    coupling::outln!(
         "  critical timestep √(m/k) of one contact: {:.4e} s",
         w.single_contact_dt()
     );
     if let Some(tr) = w.rayleigh_time() {
-        println!("  Rayleigh time: {tr:.4e} s");
+        coupling::outln!("  Rayleigh time: {tr:.4e} s");
     }
     w.prime();
-    println!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
-    println!("  neighbour skin: {:.4e} m", w.nlist.skin);
+    coupling::outln!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
+    coupling::outln!("  neighbour skin: {:.4e} m", w.nlist.skin);
     for wall in &w.walls {
-        println!(
+        coupling::outln!(
             "  wall {}: point {:?}, normal {:?}, area {:.4e} m{}",
             wall.name,
             wall.point.to_vec(),
@@ -388,7 +406,7 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         );
     }
     for (k, s) in sc.stages.iter().enumerate() {
-        println!(
+        coupling::outln!(
             "  stage[{k}] {}: up to {} cycles{}{}{}",
             s.name,
             s.cycles,
@@ -405,9 +423,9 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
                 .unwrap_or_default(),
         );
     }
-    println!("  total cycles (at most): {}", sc.total_cycles());
+    coupling::outln!("  total cycles (at most): {}", sc.total_cycles());
     for wmsg in warnings {
-        println!("  warning: {wmsg}");
+        coupling::outln!("  warning: {wmsg}");
     }
     Ok(())
 }
@@ -426,14 +444,29 @@ fn main() -> ExitCode {
                 let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
                 let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
                 let s = seepdem::seepage::run(&file, &out)?;
-                println!(
-                    "seepage: {} cells, {} step(s), head {:.4} – {:.4} m, outflow {:?}, monitors {:?}; outputs in {}",
+                coupling::outln!(
+                    "seepage: {} cells, {} step(s), head {:.4} – {:.4} m, outflow {}; monitor heads {}; outputs in {}",
                     s.cells,
                     s.steps,
                     s.head_min_m,
                     s.head_max_m,
-                    s.outflow_m3_per_s,
-                    s.monitor_heads_m,
+                    s.outflow_m3_per_s
+                        .iter()
+                        .map(|(p, q)| format!("{p} {q:.4e} m³/s"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    if s.monitor_heads_m.is_empty() {
+                        "none".to_string()
+                    } else {
+                        s.monitor_heads_m
+                            .iter()
+                            .map(|h| {
+                                h.map(|h| format!("{h:.4} m"))
+                                    .unwrap_or_else(|| "outside the mesh".into())
+                            })
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    },
                     out.display()
                 );
             }
@@ -467,7 +500,7 @@ fn main() -> ExitCode {
                     exe: std::env::current_exe()?,
                 };
                 let r = seepdem::sweep::sweep(&file, &opts)?;
-                println!(
+                coupling::outln!(
                     "study sweep: {} schemes, {} at a time × {} threads, {:.1} s; table in {}, claims in {}",
                     r.rows.len(),
                     r.jobs,
@@ -502,7 +535,7 @@ fn main() -> ExitCode {
                     exe: std::env::current_exe()?,
                 };
                 let r = seepdem::study::support_timing(&file, &opts)?;
-                println!(
+                coupling::outln!(
                     "study support-timing: {} schemes, {} at a time × {} threads; time: specimen {:.1} s, schemes {:.1} s ({}), figures and table {:.1} s, total {:.1} s",
                     r.schemes.len(),
                     r.jobs,
@@ -517,8 +550,8 @@ fn main() -> ExitCode {
                     r.figures_s,
                     r.total_s
                 );
-                print!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
-                println!("outputs in {}", out.display());
+                coupling::out!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
+                coupling::outln!("outputs in {}", out.display());
             }
             Cmd::Study {
                 study:
@@ -578,7 +611,7 @@ fn main() -> ExitCode {
                 };
                 let r = seepdem::study::support_search(&file, &opts)?;
                 let run_s: f64 = r.evaluations.iter().map(|e| e.run_s).sum();
-                println!(
+                coupling::outln!(
                     "study support-search: objective {} ({}) over triggers {}..={}, tolerance {}",
                     r.objective.name(),
                     r.unit,
@@ -587,7 +620,7 @@ fn main() -> ExitCode {
                     r.tolerance
                 );
                 for e in &r.evaluations {
-                    println!(
+                    coupling::outln!(
                         "  {:>3}. round {:>2}  trigger {:>6}  {} = {}  ({:.1} s)",
                         e.order,
                         e.round,
@@ -597,7 +630,7 @@ fn main() -> ExitCode {
                         e.run_s
                     );
                 }
-                println!(
+                coupling::outln!(
                     "best: support at {} cracks since excavation, {} = {} ({}); bracket {}..={}; no support: {}{}",
                     r.best_trigger,
                     r.objective.name(),
@@ -612,7 +645,7 @@ fn main() -> ExitCode {
                         ""
                     }
                 );
-                println!(
+                coupling::outln!(
                     "{} runs in {} round(s) ({}), {} at a time; time: specimen {:.1} s, search {:.1} s (runs {:.1} s summed), total {:.1} s; outputs in {}",
                     r.runs,
                     r.rounds,
@@ -639,7 +672,7 @@ fn main() -> ExitCode {
                     let r = seepdem::verify::run(n)?;
                     ok &= r.pass;
                     if json {
-                        println!(
+                        coupling::outln!(
                             "{}",
                             serde_json::json!({"name": r.name, "metric": r.metric, "value": r.value,
                                 "tolerance": r.tolerance, "pass": r.pass, "checks": r.checks})
@@ -660,12 +693,12 @@ fn main() -> ExitCode {
             } => {
                 let n = threads(t);
                 match seepdem::bench::run(&name, n, write_data.as_deref())? {
-                    None => println!("wrote {}", write_data.unwrap().display()),
+                    None => coupling::outln!("wrote {}", write_data.unwrap().display()),
                     Some(r) => {
                         if json {
-                            println!("{}", serde_json::to_string(&r)?);
+                            coupling::outln!("{}", serde_json::to_string(&r)?);
                         } else {
-                            println!("{}", serde_json::to_string_pretty(&r)?);
+                            coupling::outln!("{}", serde_json::to_string_pretty(&r)?);
                         }
                     }
                 }

@@ -8,16 +8,95 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::*;
 
-/// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
+/// The temporary files' name prefix: a kill between a temporary's creation and its rename leaves one behind,
+/// and the next run or resume in that folder removes it (`remove_stale_temporaries`).
+const TMP_PREFIX: &str = ".seepdem-";
+const TMP_SUFFIX: &str = ".tmp";
+
+/// Write `bytes` to `path` atomically (temporary file in the same folder, then rename), readable by all as the
+/// folder's other files are (0644 on Unix, where a bare temporary file would be 0600).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp =
-        tempfile::NamedTempFile::new_in(dir).with_context(|| format!("creating a file in {}", dir.display()))?;
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut b = tempfile::Builder::new();
+    b.prefix(TMP_PREFIX).suffix(TMP_SUFFIX);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = b
+        .tempfile_in(dir)
+        .with_context(|| format!("creating a file in {}", dir.display()))?;
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// Remove the temporary files a killed run left in `dir` (and its `vtk` folder). Call only while holding the
+/// folder's lock ([`lock_folder`]), so that no other run is writing them.
+pub fn remove_stale_temporaries(dir: &Path) {
+    for d in [dir.to_path_buf(), dir.join("vtk")] {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with(TMP_PREFIX) && name.ends_with(TMP_SUFFIX) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// A run's hold on its output folder: an advisory lock on `OUT/.lock`, released when dropped (or when the
+/// process ends, however it ends).
+pub struct FolderLock {
+    _file: std::fs::File,
+}
+
+/// Take the output folder for one run: a second run (or resume) into the same folder while the first is alive is
+/// refused with the holder's process id, instead of interleaving their files.
+pub fn lock_folder(dir: &Path) -> Result<FolderLock> {
+    use std::io::{Read, Seek};
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join(".lock");
+    let mut f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    match f.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = f.read_to_string(&mut holder);
+            anyhow::bail!(
+                "{} is in use by another seepdem run (pid {}): give this run another --out, or wait for that one",
+                dir.display(),
+                holder.trim()
+            );
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            return Err(e).with_context(|| format!("locking {}", path.display()));
+        }
+    }
+    f.set_len(0)?;
+    f.seek(std::io::SeekFrom::Start(0))?;
+    write!(f, "{}", std::process::id())?;
+    f.flush()?;
+    remove_stale_temporaries(dir);
+    Ok(FolderLock { _file: f })
+}
+
+/// A number from a summary's JSON: a number, or a number written as a string (`fluid.last` before 2026-12-17).
+pub fn json_number(v: &serde_json::Value) -> Option<f64> {
+    v.as_f64().or_else(|| v.as_str()?.parse().ok())
 }
 
 /// Write `value` as pretty-printed JSON to `path`, atomically.

@@ -67,7 +67,7 @@ fn measures(dir: &Path) -> Result<Measures> {
             .with_context(|| format!("parsing {}", p.display()))?;
     let z = &s["tunnel"]["damage_zone"];
     let f = |v: &serde_json::Value| v.as_f64();
-    let cell = |k: usize| -> Option<f64> { s["fluid"]["last"].get(k)?.as_str()?.parse().ok() };
+    let cell = |k: usize| -> Option<f64> { crate::output::json_number(s["fluid"]["last"].get(k)?) };
     let cols: Vec<String> = s["fluid"]["columns"]
         .as_array()
         .map(|a| a.iter().filter_map(|c| c.as_str().map(String::from)).collect())
@@ -121,7 +121,7 @@ fn run_all(exe: &Path, list: Vec<(String, Vec<String>)>, logs: &Path, jobs: usiz
                 let Some((name, args)) = next else { break };
                 let t = Instant::now();
                 match child(exe, &args, &logs.join(format!("{name}.log"))) {
-                    Ok(()) if !quiet => println!("  {name}: {:.1} s", t.elapsed().as_secs_f64()),
+                    Ok(()) if !quiet => coupling::outln!("  {name}: {:.1} s", t.elapsed().as_secs_f64()),
                     Ok(()) => {}
                     Err(e) => errors.lock().unwrap().push(format!("{name}: {e:#}")),
                 }
@@ -171,7 +171,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     // 1. the shared quick specimen
     let spec = out.join("specimen-quick");
     if !opts.quiet {
-        println!("study paper: the quick specimen");
+        coupling::outln!("study paper: the quick specimen");
     }
     let t = Instant::now();
     child(
@@ -227,7 +227,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
         ));
     }
     if !opts.quiet {
-        println!("study paper: {} runs, {} at a time", list.len(), opts.jobs);
+        coupling::outln!("study paper: {} runs, {} at a time", list.len(), opts.jobs);
     }
     let t = Instant::now();
     run_all(&opts.exe, list, &logs, opts.jobs, opts.quiet)?;
@@ -235,7 +235,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
 
     // 3. support timing (its own shared specimen and parallel schemes)
     if !opts.quiet {
-        println!("study paper: support timing (examples/support-quick.toml)");
+        coupling::outln!("study paper: support timing (examples/support-quick.toml)");
     }
     let t = Instant::now();
     let st = study::support_timing(
@@ -294,7 +294,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     let md_path = docs.join("study.md");
     std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
     if !opts.quiet {
-        println!(
+        coupling::outln!(
             "study paper: specimen {specimen_s:.1} s, 15 runs {runs_s:.1} s, support timing {support_s:.1} s, total {:.1} s; \
              {} and {}/",
             t0.elapsed().as_secs_f64(),

@@ -13,7 +13,11 @@ use std::fs::OpenOptions;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8; 8] = b"SEEPDEM1";
+/// The checkpoint formats: `SEEPDEM2` (this one) is the magic, the dimension byte, the payload's length (u64,
+/// little-endian) and its CRC-32, then the payload; `SEEPDEM1` (before 2026-12-17) has no length or checksum and
+/// is still read.
+const MAGIC: &[u8; 8] = b"SEEPDEM2";
+const MAGIC_V1: &[u8; 8] = b"SEEPDEM1";
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
 #[derive(Clone, Debug)]
@@ -132,8 +136,8 @@ pub struct FluidSummary {
     pub fluid_time_s: f64,
     pub monitor_points_m: Vec<Vec<f64>>,
     /// The last exchange's cells: fluid time, exchanges, monitor heads (m), tunnel inflow (m³/s per m),
-    /// summed fluid force x, y (N per m), clamped cells — as in timeseries.csv.
-    pub last: Vec<String>,
+    /// summed fluid force x, y (N per m), clamped cells — as in timeseries.csv, as numbers (null where empty).
+    pub last: Vec<Option<f64>>,
     pub columns: Vec<String>,
     pub max_clamped_cells: usize,
     /// Wall-clock seconds in exchanges and in the coupled cycles, and their ratio (the coupling overhead).
@@ -228,42 +232,11 @@ pub fn run_file_with(file: &Path, sets: &[crate::scenario::Setting], opts: &RunO
 fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Result<Outcome> {
     // Build and validate everything before anything is written.
     let (mut world, expansion, warnings) = setup::build::<D>(sc, file)?;
-    for (k, st) in sc.stages.iter().enumerate() {
-        for name in st.wall_velocity.keys() {
-            if !world.walls.iter().any(|w| &w.name == name) {
-                return Err(sc
-                    .err(
-                        file,
-                        &format!("stage[{k}].wall_velocity.{name}"),
-                        "no wall has this name",
-                    )
-                    .into());
-            }
-        }
-        for (m, name) in st.remove_walls.iter().enumerate() {
-            if !world.walls.iter().any(|w| &w.name == name) {
-                let path = format!("stage[{k}].remove_walls[{m}]");
-                return Err(sc.err(file, &path, format!("no wall is named \"{name}\"")).into());
-            }
-        }
-    }
-    if sc.calibration.is_some() {
-        for name in ["ymin", "ymax"] {
-            if !world.walls.iter().any(|w| w.name == name && w.box_side.is_some()) {
-                return Err(sc
-                    .err(
-                        file,
-                        "calibration",
-                        format!("the platens are the box walls ymin and ymax; there is no box wall \"{name}\""),
-                    )
-                    .into());
-            }
-        }
-    }
+    preflight(sc, file, &world)?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+    let _lock = output::lock_folder(&opts.out)?;
     std::fs::write(opts.out.join("scenario.toml"), text)?;
     std::fs::write(
         opts.out.join("timeseries.csv"),
@@ -284,19 +257,97 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     drive(sc, &mut cp, opts)
 }
 
+/// The checks of a scenario against its built model (walls named in stages, the calibration's platens, the
+/// excavations inside the model), run by `seepdem check` and by a run before it writes anything.
+pub fn preflight<D: Dim>(sc: &Scenario, file: &str, world: &World<D>) -> Result<()> {
+    for (k, st) in sc.stages.iter().enumerate() {
+        for name in st.wall_velocity.keys() {
+            if !world.walls.iter().any(|w| &w.name == name) {
+                return Err(sc
+                    .err(
+                        file,
+                        &format!("stage[{k}].wall_velocity.{name}"),
+                        "no wall has this name",
+                    )
+                    .into());
+            }
+        }
+        for (m, name) in st.remove_walls.iter().enumerate() {
+            if !world.walls.iter().any(|w| &w.name == name) {
+                let path = format!("stage[{k}].remove_walls[{m}]");
+                return Err(sc.err(file, &path, format!("no wall is named \"{name}\"")).into());
+            }
+        }
+    }
+    check_excavations(sc, file, world)?;
+    if sc.calibration.is_some() {
+        for name in ["ymin", "ymax"] {
+            if !world.walls.iter().any(|w| w.name == name && w.box_side.is_some()) {
+                return Err(sc
+                    .err(
+                        file,
+                        "calibration",
+                        format!("the platens are the box walls ymin and ymax; there is no box wall \"{name}\""),
+                    )
+                    .into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every excavation must cut the model: its centre inside the particles' bounding box and its radius smaller than
+/// half the box's smallest side; otherwise it removes nothing or everything.
+fn check_excavations<D: Dim>(sc: &Scenario, file: &str, world: &World<D>) -> Result<()> {
+    let p = &world.particles;
+    if p.is_empty() {
+        return Ok(());
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for x in &p.pos {
+        for a in 0..2 {
+            lo[a] = lo[a].min(x.get(a));
+            hi[a] = hi[a].max(x.get(a));
+        }
+    }
+    let half = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
+    for (k, st) in sc.stages.iter().enumerate() {
+        if let Some((what, c, r)) = st.excavate.as_ref().map(|x| ("excavate", &x.center, x.radius)) {
+            let inside = (0..2).all(|a| c[a] >= lo[a] && c[a] <= hi[a]);
+            if !inside || r >= half {
+                return Err(sc
+                    .err(
+                        file,
+                        &format!("stage[{k}].{what}"),
+                        format!(
+                            "centre {c:?}, radius {r} m does not cut the model: its particles span [{:.4e}, {:.4e}] × \
+                             [{:.4e}, {:.4e}] m; the centre must lie inside and the radius be below half the smallest \
+                             side ({half:.4e} m)",
+                            lo[0], hi[0], lo[1], hi[1]
+                        ),
+                    )
+                    .into());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Read a checkpoint of a known dimension (a specimen to start from).
 pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
-    let bytes = checkpoint_bytes(path)?;
-    if bytes[8] as usize != D::N {
-        bail!(
-            "{} holds a {}D state, the scenario is {}D",
-            path.display(),
-            bytes[8],
-            D::N
-        );
+    let (dim, body) = checkpoint_bytes(path)?;
+    if dim as usize != D::N {
+        bail!("{} holds a {dim}D state, the scenario is {}D", path.display(), D::N);
     }
-    let mut cp: Checkpoint<D> =
-        decode_checkpoint(&bytes[9..]).with_context(|| format!("decoding {}", path.display()))?;
+    load_checkpoint(&body, path)
+}
+
+/// Decode a checkpoint's payload and check that its state is whole.
+fn load_checkpoint<D: Dim>(body: &[u8], path: &Path) -> Result<Checkpoint<D>> {
+    let mut cp: Checkpoint<D> = decode_checkpoint(body).with_context(|| format!("decoding {}", path.display()))?;
+    cp.world
+        .check_loaded()
+        .map_err(|e| anyhow::anyhow!("{} is damaged: {e}", path.display()))?;
     cp.world.after_load();
     Ok(cp)
 }
@@ -336,32 +387,72 @@ fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
     bincode::deserialize(&before_support).map_err(|_| first.into())
 }
 
-fn checkpoint_bytes(path: &Path) -> Result<Vec<u8>> {
+/// A checkpoint file's dimension and payload, its length and checksum verified (format 2).
+fn checkpoint_bytes(path: &Path) -> Result<(u8, Vec<u8>)> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    if bytes.len() < 9 || &bytes[..8] != MAGIC {
+    let damaged = |why: String| {
+        anyhow::anyhow!(
+            "{} is damaged: {why}; nothing was resumed from it (run the scenario again, or resume a copy of the \
+             folder that holds an undamaged checkpoint)",
+            path.display()
+        )
+    };
+    if bytes.len() >= 9 && &bytes[..8] == MAGIC_V1 {
+        return Ok((bytes[8], bytes[9..].to_vec()));
+    }
+    if bytes.len() < 8 || &bytes[..8] != MAGIC {
         bail!("{} is not a seepdem checkpoint", path.display());
     }
-    Ok(bytes)
+    if bytes.len() < 21 {
+        return Err(damaged(format!(
+            "{} bytes, shorter than a checkpoint's header",
+            bytes.len()
+        )));
+    }
+    let dim = bytes[8];
+    let len = u64::from_le_bytes(bytes[9..17].try_into().expect("8 bytes"));
+    let crc = u32::from_le_bytes(bytes[17..21].try_into().expect("4 bytes"));
+    let body = &bytes[21..];
+    if body.len() as u64 != len {
+        return Err(damaged(format!(
+            "its payload is {} bytes, its header says {len}",
+            body.len()
+        )));
+    }
+    if crc32fast::hash(body) != crc {
+        return Err(damaged("its checksum does not match its contents".into()));
+    }
+    if dim != 2 && dim != 3 {
+        return Err(damaged(format!("unknown dimension {dim}")));
+    }
+    Ok((dim, body.to_vec()))
 }
 
 /// Continue a run from `dir/checkpoint.bin`.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
     let path = dir.join(CHECKPOINT);
-    let bytes = checkpoint_bytes(&path)?;
+    if !path.is_file() {
+        bail!(
+            "{} holds no checkpoint to resume ({} is missing)",
+            dir.display(),
+            path.display()
+        );
+    }
+    let _lock = output::lock_folder(dir)?;
+    let (dim, body) = checkpoint_bytes(&path)?;
     let opts = RunOptions {
         out: dir.to_path_buf(),
         ..opts.clone()
     };
-    match bytes[8] {
-        2 => resume_dim::<D2>(&bytes[9..], &opts),
-        3 => resume_dim::<D3>(&bytes[9..], &opts),
+    match dim {
+        2 => resume_dim::<D2>(&body, &path, &opts),
+        3 => resume_dim::<D3>(&body, &path, &opts),
         d => bail!("{}: unknown dimension {d}", path.display()),
     }
 }
 
-fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
-    let mut cp: Checkpoint<D> = decode_checkpoint(bytes).context("decoding the checkpoint")?;
-    cp.world.after_load();
+fn resume_dim<D: Dim>(body: &[u8], path: &Path, opts: &RunOptions) -> Result<Outcome> {
+    let mut cp: Checkpoint<D> = load_checkpoint(body, path)?;
     let sc = Scenario::parse(&cp.scenario_text, &cp.scenario_file)?;
     // Keep the time series up to the checkpoint's cycle.
     let ts = opts.out.join("timeseries.csv");
@@ -383,9 +474,13 @@ fn resume_dim<D: Dim>(bytes: &[u8], opts: &RunOptions) -> Result<Outcome> {
 }
 
 pub fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
-    let mut bytes = MAGIC.to_vec();
+    let body = bincode::serialize(cp)?;
+    let mut bytes = Vec::with_capacity(body.len() + 21);
+    bytes.extend_from_slice(MAGIC);
     bytes.push(D::N as u8);
-    bincode::serialize_into(&mut bytes, cp)?;
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+    bytes.extend_from_slice(&body);
     output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
     output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
 }
@@ -560,6 +655,9 @@ fn write_row(ts: &mut impl Write, mut row: String) -> std::io::Result<()> {
     ts.flush()
 }
 
+/// Cycles between the run loop's stability checks ([`World::blow_up`]).
+pub const GUARD_EVERY: u64 = 100;
+
 fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Result<Outcome> {
     let t0 = std::time::Instant::now();
     let elapsed0 = cp.state.elapsed_s;
@@ -588,7 +686,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     let log = |m: String| match (quiet, bar.is_hidden()) {
         (true, _) => {}
         // a hidden bar drops its println: with the output redirected the log goes to stdout as plain lines
-        (false, true) => println!("{m}"),
+        (false, true) => coupling::outln!("{m}"),
         (false, false) => bar.println(m),
     };
     let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
@@ -702,6 +800,22 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             }
             cp.state.stage_cycle += 1;
             let c = cp.world.cycle;
+            if c.is_multiple_of(GUARD_EVERY) {
+                if let Some(why) = cp.world.blow_up() {
+                    ts.flush()?;
+                    bar.finish_and_clear();
+                    let kept = if out.join(CHECKPOINT).is_file() {
+                        format!("{} holds the last good state", out.join(CHECKPOINT).display())
+                    } else {
+                        "no checkpoint had been written yet".into()
+                    };
+                    bail!(
+                        "the model became unstable at cycle {c} (stage {}): {why}. The run stopped there; {kept}, and \
+                         timeseries.csv holds its rows up to then",
+                        stage.name
+                    );
+                }
+            }
             if c.is_multiple_of(every) {
                 write_row(&mut ts, series_row(sc, cp, &stage.name))?;
             }
@@ -879,7 +993,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             exchanges: cp.state.fluid.exchanges,
             fluid_time_s: cp.state.fluid.fluid_time,
             monitor_points_m: f.monitor.clone(),
-            last: cp.state.fluid.last_row.clone(),
+            last: cp.state.fluid.last_row.iter().map(|v| v.parse().ok()).collect(),
             columns: crate::fluid::header(f),
             max_clamped_cells: cp.state.fluid.clamped_max,
             exchange_seconds: cp.state.fluid.exchange_s,

@@ -625,11 +625,101 @@ impl Default for OutputSpec {
     }
 }
 
+/// Keys where an infinite value means "no limit" (TOML's `inf`); every other number must be finite.
+const INFINITE_ALLOWED: [&str; 1] = ["fluid.foam_timeout"];
+
+/// The first number in a parsed scenario that is NaN, or infinite where that means nothing, with its key path in
+/// the form the scenario errors use (`stage[0].servo.stress[1]`).
+fn non_finite(v: &toml::Value, path: &str) -> Option<(String, f64)> {
+    match v {
+        toml::Value::Float(x) if x.is_nan() || (x.is_infinite() && !INFINITE_ALLOWED.contains(&path)) => {
+            Some((path.to_string(), *x))
+        }
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(k, x)| non_finite(x, &format!("{path}[{k}]"))),
+        toml::Value::Table(t) => t.iter().find_map(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            non_finite(x, &p)
+        }),
+        _ => None,
+    }
+}
+
+/// The most particles a scenario may generate: far beyond the study's 70,000, so that a slip of a unit is an error
+/// with the figure rather than an out-of-memory abort (the machine's memory may set a lower bound: `fits`).
+pub const MAX_PARTICLES: f64 = 2.0e7;
+/// The most fluid cells a built-in mesh may have.
+pub const MAX_CELLS: f64 = 2.0e7;
+/// Memory a particle takes in a run (its state, neighbour pairs, contacts and bonds), bytes: 59–92 MB resident
+/// measured on the study's 70,000-disc model (in-situ loading; excavation with the fluid coupling), rounded up.
+/// Used only to say what a refused size would need.
+pub const BYTES_PER_PARTICLE: f64 = 1500.0;
+/// Memory a fluid cell takes (the mesh, the factorised matrix and the exchanged fields), bytes: an estimate of
+/// the same kind, not measured above 10,000 cells.
+pub const BYTES_PER_CELL: f64 = 2000.0;
+
+/// This machine's memory (bytes), where the operating system says (Linux's /proc/meminfo).
+fn memory_total() -> Option<f64> {
+    let m = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kb: f64 = m
+        .lines()
+        .find(|l| l.starts_with("MemTotal:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Whether `n` items of `bytes_each` fit under `max` and in this machine's memory; the refusal says how many and
+/// how much memory they would take.
+pub fn fits(what: &str, n: f64, max: f64, bytes_each: f64) -> Result<(), String> {
+    let need = n * bytes_each;
+    let mem = memory_total();
+    if n.is_finite() && n <= max && mem.map(|m| need <= m).unwrap_or(true) {
+        return Ok(());
+    }
+    let room = mem
+        .map(|m| format!(", this machine has {:.1} GB", m / 1e9))
+        .unwrap_or_default();
+    Err(format!(
+        "would make about {n:.3e} {what}, about {:.3e} GB at {bytes_each} bytes each (at most {max:.0e}{room}): check \
+         the units",
+        need / 1e9
+    ))
+}
+
+/// The largest gravity accepted, m/s² (1,000 g, beyond a geotechnical centrifuge's).
+pub const MAX_GRAVITY: f64 = 1.0e4;
+/// The largest elastic modulus accepted (`emod`, `pb_emod`, `youngsModulus`), Pa: ten times diamond's.
+pub const MAX_MODULUS: f64 = 1.0e13;
+const MODULI: [&str; 3] = ["emod", "pb_emod", "youngsModulus"];
+/// The largest wall speed accepted, m/s (a quasi-static test moves its platens at mm/s to m/s).
+pub const MAX_WALL_SPEED: f64 = 1.0e3;
+/// The largest servo stress accepted, Pa (10 GPa, beyond any rock's strength by an order of magnitude).
+pub const MAX_STRESS: f64 = 1.0e10;
+
 pub const BOX_SIDES: [&str; 6] = ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"];
 
 impl Scenario {
     /// Parse TOML text; errors name the key path and its unit.
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        if let Ok(root) = text.parse::<toml::Table>() {
+            if let Some((path, x)) = non_finite(&toml::Value::Table(root), "") {
+                return Err(ScenarioError {
+                    file: file.to_string(),
+                    unit: unit_of(&path).to_string(),
+                    path,
+                    message: format!("is {x}: every number in a scenario must be finite"),
+                });
+            }
+        }
         let de = toml::Deserializer::new(text);
         let sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
@@ -745,6 +835,13 @@ impl Scenario {
         let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
         if let Some(g) = &self.gravity {
             len("gravity", g)?;
+            let m = g.iter().fold(0.0f64, |a, x| a.hypot(*x));
+            if m > MAX_GRAVITY {
+                return e(
+                    "gravity",
+                    format!("|g| = {m:.3e} m/s² exceeds {MAX_GRAVITY:.0e} m/s² (1,000 g)"),
+                );
+            }
         }
         let ps = match (&self.particles, &self.start_from) {
             (Some(_), Some(_)) => {
@@ -769,6 +866,12 @@ impl Scenario {
         };
         if let Some(ps) = ps {
             self.validate_particles(file, ps)?;
+        }
+        if self.stages.is_empty() {
+            return e(
+                "stage",
+                "at least one [[stage]] is required: a run is its stages".into(),
+            );
         }
         self.validate_rest(file)
     }
@@ -795,6 +898,16 @@ impl Scenario {
                         "particles.lattice.counts",
                         format!("has {} entries, the scenario is {n}D", l.counts.len()),
                     );
+                }
+                if l.counts.contains(&0) {
+                    return e(
+                        "particles.lattice.counts",
+                        format!("{:?} makes no particles: every count must be at least 1", l.counts),
+                    );
+                }
+                let total: f64 = l.counts.iter().map(|c| *c as f64).product();
+                if let Err(m) = fits("particles", total, MAX_PARTICLES, BYTES_PER_PARTICLE) {
+                    return e("particles.lattice.counts", m);
                 }
                 positive("particles.lattice.spacing", l.spacing)?;
                 positive("particles.lattice.radius", l.radius)?;
@@ -831,6 +944,32 @@ impl Scenario {
                 }
                 if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
                     return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
+                }
+                let side = r
+                    .box_min
+                    .iter()
+                    .zip(&r.box_max)
+                    .map(|(a, b)| b - a)
+                    .fold(f64::INFINITY, f64::min);
+                if r.diameter[1] >= side {
+                    return e(
+                        "particles.random.diameter",
+                        format!(
+                            "a particle of diameter {} m does not fit in the box (its smallest side is {side} m)",
+                            r.diameter[1]
+                        ),
+                    );
+                }
+                let volume: f64 = r.box_min.iter().zip(&r.box_max).map(|(a, b)| b - a).product();
+                let d = 0.5 * (r.diameter[0] + r.diameter[1]);
+                let each = if n == 2 {
+                    std::f64::consts::PI * d * d / 4.0
+                } else {
+                    std::f64::consts::PI * d * d * d / 6.0
+                };
+                let count = volume * (1.0 - r.porosity) / each;
+                if let Err(m) = fits("particles", count, MAX_PARTICLES, BYTES_PER_PARTICLE) {
+                    return e("particles.random", m);
                 }
             }
         }
@@ -908,6 +1047,12 @@ impl Scenario {
                     );
                 }
                 for (a, st) in sv.stress.iter().enumerate() {
+                    if *st > MAX_STRESS {
+                        return e(
+                            &format!("stage[{k}].servo.stress[{a}]"),
+                            format!("{st:e} Pa exceeds {MAX_STRESS:.0e} Pa: check the units (Pa, not kPa or MPa)"),
+                        );
+                    }
                     if !(st.is_finite() && *st >= 0.0) {
                         return e(
                             &format!("stage[{k}].servo.stress[{a}]"),
@@ -928,8 +1073,24 @@ impl Scenario {
                     );
                 }
             }
+            if let Some(j) = self.stages[..k].iter().position(|o| o.name == s.name) {
+                return e(
+                    &p("name"),
+                    format!(
+                        "\"{}\" is the name of stage[{j}] too: stages are addressed by name, so names are unique",
+                        s.name
+                    ),
+                );
+            }
             for (name, v) in &s.wall_velocity {
                 len(&format!("stage[{k}].wall_velocity.{name}"), v)?;
+                let speed = v.iter().fold(0.0f64, |a, x| a.hypot(*x));
+                if speed > MAX_WALL_SPEED {
+                    return e(
+                        &format!("stage[{k}].wall_velocity.{name}"),
+                        format!("{speed:e} m/s exceeds {MAX_WALL_SPEED:.0e} m/s: check the units"),
+                    );
+                }
             }
             if let Some(d) = s.local_damping {
                 if !(0.0..1.0).contains(&d) {
@@ -1048,6 +1209,10 @@ impl Scenario {
                 "square-tunnel" => {
                     if f.mesh.center.len() != 2 {
                         return e("fluid.mesh.center", "needs [x, y]".into());
+                    }
+                    let cells = f.mesh.n_r as f64 * f.mesh.n_theta as f64;
+                    if let Err(m) = fits("cells", cells, MAX_CELLS, BYTES_PER_CELL) {
+                        return e("fluid.mesh.n_r", m);
                     }
                     positive("fluid.mesh.half_width", f.mesh.half_width)?;
                     positive("fluid.mesh.r0", f.mesh.r0)?;
@@ -1192,6 +1357,11 @@ impl Scenario {
             match v {
                 None => Err(self.err(file, &path, format!("is required by model \"{}\"", c.model))),
                 Some(x) if !x.is_finite() || x < 0.0 => Err(self.err(file, &path, format!("must be ≥ 0, got {x}"))),
+                Some(x) if MODULI.contains(&name) && x > MAX_MODULUS => Err(self.err(
+                    file,
+                    &path,
+                    format!("{x:e} Pa exceeds {MAX_MODULUS:.0e} Pa, ten times diamond's modulus: check the units"),
+                )),
                 Some(x) => Ok(x),
             }
         };
@@ -1325,6 +1495,9 @@ model = "linear"
 emod = 1e8
 kratio = 1.5
 fric = 0.5
+[[stage]]
+name = "s"
+cycles = 10
 "#;
 
     #[test]

@@ -116,7 +116,7 @@ impl SeepageScenario {
         })
     }
 
-    /// The mesh; `base` is the scenario file's folder (relative mesh paths start there).
+    /// The mesh; relative mesh paths start at `base` (the working folder, as in `seepdem run`).
     pub fn build_mesh(&self, file: &str, base: &Path) -> Result<(Mesh, Vec2), ScenarioError> {
         let m = &self.mesh;
         if let "polymesh" | "gmsh" = m.kind.as_str() {
@@ -147,6 +147,23 @@ impl SeepageScenario {
             Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
             None => Vec2::zeros(),
         };
+        let cells = match m.kind.as_str() {
+            "rectangle" => m.nx.unwrap_or(0) as f64 * m.ny.unwrap_or(0) as f64,
+            _ => m.n_r.unwrap_or(0) as f64 * m.n_theta.unwrap_or(0) as f64,
+        };
+        crate::scenario::fits(
+            "cells",
+            cells,
+            crate::scenario::MAX_CELLS,
+            crate::scenario::BYTES_PER_CELL,
+        )
+        .map_err(|msg| {
+            err(
+                file,
+                &format!("mesh.{}", if m.kind == "rectangle" { "nx" } else { "n_r" }),
+                msg,
+            )
+        })?;
         let built = match m.kind.as_str() {
             "square-tunnel" => square_with_tunnel(
                 need(m.half_width, "half_width")?,
@@ -307,7 +324,9 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     let name = file.display().to_string();
     let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
     let sc = SeepageScenario::parse(&text, &name)?;
-    let base = file.parent().unwrap_or(Path::new("."));
+    // relative paths (mesh.path, conductivity.file) are read from the working folder, the one rule of every
+    // seepdem command (`run`'s start_from and fluid.mesh.path, the sweep's schemes)
+    let base = Path::new("");
     let (mesh, centre) = sc.build_mesh(&name, base)?;
     let k = conductivity(&sc, &name, &mesh, centre, base)?;
     let mut bcs = vec![];

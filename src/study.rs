@@ -242,7 +242,7 @@ pub fn support_timing(file: &Path, opts: &StudyOptions) -> Result<StudyReport> {
     let sp = make_specimen(file, &opts.out, opts.threads, opts.quiet, "support-timing")?;
     let exc_cycle = sp.excavation_cycle;
     if !opts.quiet {
-        println!(
+        coupling::outln!(
             "study support-timing: specimen to cycle {exc_cycle} in {:.1} s ({}); schemes: {}",
             sp.seconds,
             sp.dir.display(),
@@ -343,8 +343,8 @@ pub fn run_side_by_side(
                 }
                 if !quiet {
                     match &r {
-                        Ok(s) => println!("  {} finished in {s:.1} s", names[k]),
-                        Err(e) => println!("  {} failed: {e:#}", names[k]),
+                        Ok(s) => coupling::outln!("  {} finished in {s:.1} s", names[k]),
+                        Err(e) => coupling::outln!("  {} failed: {e:#}", names[k]),
                     }
                 }
                 *results[k].lock().unwrap() = Some(r);
@@ -447,7 +447,7 @@ fn row_of(s: &serde_json::Value, t: Trigger, exc: u64, broken0: [u64; 2], secs: 
     let fluid = &s["fluid"];
     let inflow = fluid["columns"].as_array().and_then(|cols| {
         let k = cols.iter().position(|c| c == "tunnel_inflow_m3_per_s")?;
-        fluid["last"][k].as_str()?.parse::<f64>().ok()
+        crate::output::json_number(&fluid["last"][k])
     });
     let mon = &s["monitors"][0];
     let (nt, ns) = (
@@ -772,7 +772,7 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
     let sp = make_specimen(file, &o.out, o.threads, o.quiet, "support-search")?;
     let jobs = o.jobs.unwrap_or(o.threads.min(4)).max(1);
     if !o.quiet {
-        println!(
+        coupling::outln!(
             "study support-search: specimen to cycle {} in {:.1} s ({}); objective {} ({}), {} new trigger(s) a round",
             sp.excavation_cycle,
             sp.seconds,
@@ -789,7 +789,7 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
     let evaluate = |ts: &[Trigger]| -> Result<Vec<f64>> {
         let (j, per) = share(o.threads, Some(jobs), ts.len());
         if !o.quiet {
-            println!(
+            coupling::outln!(
                 "  round {}: {}",
                 round.get(),
                 ts.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")

@@ -411,7 +411,7 @@ pub fn sweep(file: &Path, o: &SweepOptions) -> Result<SweepReport> {
         todo.push((k, resume));
     }
     if !o.quiet {
-        println!(
+        coupling::outln!(
             "study sweep: {} schemes ({} to run, {} done before){}",
             list.len(),
             todo.len(),

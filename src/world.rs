@@ -249,6 +249,151 @@ impl<D: Dim> World<D> {
     }
 
     /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
+    /// A diagnosis when the model has become numerically unstable: a particle with a non-finite position or
+    /// velocity, or one that moves more than its radius in one step (a stable DEM step moves a particle a small
+    /// fraction of its size; LIGGGHTS' and PFC's timestep rules keep it there; a particle that jumps its own
+    /// radius passes through its neighbours), or a fixed Δt beyond the stability limit of the contact stiffness. Names the particle, the
+    /// cycle and the likely cause. O(N); the run loop calls it every `GUARD_EVERY` cycles.
+    pub fn blow_up(&self) -> Option<String> {
+        let p = &self.particles;
+        // A fixed Δt beyond 2√(m/k) of any particle's summed contact stiffness is unstable for central
+        // differences: the Rayleigh quotient of that particle's own displacement gives ω² ≥ k/m, so the
+        // assembly's highest mode has ω ≥ √(k/m) and Δt > 2/ω grows it without bound.
+        if let Timestep::Fixed(dt) = self.params.timestep {
+            let worst = (0..p.len())
+                .flat_map(|b| {
+                    [
+                        (b, self.k_tran[b], p.mass[b], "translational"),
+                        (b, self.k_rot[b], p.inertia[b], "rotational"),
+                    ]
+                })
+                .filter(|(_, k, _, _)| *k > 0.0)
+                .map(|(b, k, m, what)| (b, (m / k).sqrt(), what))
+                .min_by(|x, y| x.1.total_cmp(&y.1));
+            if let Some((b, crit, what)) = worst.filter(|w| dt > 2.0 * w.1) {
+                return Some(format!(
+                    "the fixed Δt = {dt:.3e} s exceeds the stability limit 2√(m/k) = {:.3e} s of particle {}'s \
+                     {what} contact stiffness ({:.2}× its critical √(m/k) = {crit:.3e} s); the motion grows without \
+                     bound from here. Use timestep.mode = \"auto\", or timestep.dt below {crit:.3e} s",
+                    2.0 * crit,
+                    p.id[b],
+                    dt / crit
+                ));
+            }
+        }
+        let finite = |v: &D::V| (0..D::N).all(|a| v.get(a).is_finite());
+        let mut worst = (0usize, 0.0f64);
+        for a in 0..p.len() {
+            let x = if finite(&p.pos[a]) && finite(&p.vel[a]) {
+                p.vel[a].norm() * self.dt / p.radius[a]
+            } else {
+                f64::INFINITY
+            };
+            if x > worst.1 {
+                worst = (a, x);
+            }
+        }
+        let (a, x) = worst;
+        if x <= 1.0 {
+            return None;
+        }
+        let what = if x.is_finite() {
+            format!(
+                "particle {} at {:?} moves {x:.3} of its radius per step (|v| = {:.3e} m/s, Δt = {:.3e} s)",
+                p.id[a],
+                p.pos[a],
+                p.vel[a].norm(),
+                self.dt
+            )
+        } else {
+            format!("particle {} has a position or velocity that is not finite", p.id[a])
+        };
+        let crit = (0..p.len())
+            .filter(|&b| self.k_tran[b] > 0.0)
+            .map(|b| (p.mass[b] / self.k_tran[b]).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let cause = match self.params.timestep {
+            Timestep::Fixed(dt) if crit.is_finite() && dt > crit => format!(
+                "the fixed Δt = {dt:.3e} s is {:.2}× the critical √(m/k) = {crit:.3e} s of the stiffest-loaded \
+                 particle: use timestep.mode = \"auto\" or a smaller timestep.dt",
+                dt / crit
+            ),
+            _ => "the forces are too large for the particles' stiffness and the timestep: check gravity, the servo \
+                  stresses and wall velocities, the fluid's forces and the contact stiffness"
+                .into(),
+        };
+        Some(format!("{what}; likely cause: {cause}"))
+    }
+
+    /// Whether a loaded state is self-consistent (every per-particle array of one length, every pair and wall
+    /// contact naming a particle that exists, the pair index covering the pairs, finite positive sizes): a
+    /// damaged checkpoint of the older format, which carries no checksum, is refused here instead of indexing
+    /// out of bounds in the first cycle.
+    pub fn check_loaded(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lens = [
+            ("pos", p.pos.len()),
+            ("vel", p.vel.len()),
+            ("omega", p.omega.len()),
+            ("orient", p.orient.len()),
+            ("radius", p.radius.len()),
+            ("density", p.density.len()),
+            ("mass", p.mass.len()),
+            ("inertia", p.inertia.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("ext_force", p.ext_force.len()),
+            ("fixity", p.fixity.len()),
+            ("pos0", p.pos0.len()),
+        ];
+        if let Some((name, len)) = lens.iter().find(|(_, l)| *l != n) {
+            return Err(format!("{n} particles but {len} entries of `{name}`"));
+        }
+        if let Some(k) = (0..n).find(|&k| !(p.radius[k] > 0.0 && p.mass[k] > 0.0 && p.radius[k].is_finite())) {
+            return Err(format!(
+                "particle {k} has radius {} and mass {}",
+                p.radius[k], p.mass[k]
+            ));
+        }
+        if let Some(k) =
+            (0..n).find(|&k| !(0..D::N).all(|a| p.pos[k].get(a).is_finite() && p.vel[k].get(a).is_finite()))
+        {
+            return Err(format!("particle {k} has a position or velocity that is not finite"));
+        }
+        let nl = &self.nlist;
+        if let Some((k, q)) = nl
+            .pairs
+            .iter()
+            .enumerate()
+            .find(|(_, q)| !(q.i < q.j && (q.j as usize) < n))
+        {
+            return Err(format!("pair {k} joins particles {} and {} of {n}", q.i, q.j));
+        }
+        let pairs = nl.pairs.len();
+        let index_ok = |start: &[u32]| {
+            start.first() == Some(&0) && start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(pairs as u32))
+        };
+        if !nl.pairs.is_empty() || nl.i_start.len() > 1 {
+            if nl.i_start.len() != n + 1
+                || !index_ok(&nl.i_start)
+                || nl.j_start.len() != n + 1
+                || !index_ok(&nl.j_start)
+            {
+                return Err("the neighbour list's pair index does not match its pairs".into());
+            }
+            if nl.j_adj.len() != pairs || nl.j_adj.iter().any(|&k| k as usize >= pairs) {
+                return Err("the neighbour list's second-particle index does not match its pairs".into());
+            }
+        }
+        for w in &self.walls {
+            if let Some(c) = w.contacts.iter().find(|c| c.p as usize >= n) {
+                return Err(format!("wall `{}` touches particle {} of {n}", w.name, c.p));
+            }
+        }
+        Ok(())
+    }
+
     pub fn after_load(&mut self) {
         self.model.prepare();
         self.resize_scratch();

@@ -135,11 +135,22 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
 /// A checkpoint as the last stop's version wrote it: without the excavation record (`RunState.excavation`, its
 /// last field: bonds cut, and an excavation released at once — start cycle, 0 cycles, no forces, factor 0).
 fn without_excavation_record(bytes: &[u8]) -> Vec<u8> {
+    let bytes = &as_format_1(bytes)[..];
     let n = bytes.len();
     let tail = &bytes[n - 40..];
     let word = |k: usize| u64::from_le_bytes(tail[8 * k..8 * k + 8].try_into().unwrap());
     assert_eq!((word(2), word(3), word(4)), (0, 0, 0), "no release in the record");
     bytes[..n - 40].to_vec()
+}
+
+/// A checkpoint of format 2 (magic, dimension, payload length and CRC-32, payload) rewritten in format 1 (magic,
+/// dimension, payload), as every version before the checksum wrote it; format 1 is returned as it is.
+fn as_format_1(bytes: &[u8]) -> Vec<u8> {
+    match &bytes[..8] {
+        b"SEEPDEM1" => bytes.to_vec(),
+        b"SEEPDEM2" => [&b"SEEPDEM1"[..], &bytes[8..9], &bytes[21..]].concat(),
+        m => panic!("not a checkpoint: {m:?}"),
+    }
 }
 
 /// A checkpoint as the version before the kept factorisation wrote it: without its last field, the seepage
@@ -323,7 +334,7 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
     }
     let a = &last[0];
     assert_eq!(a["fluid"]["exchanges"], 6);
-    let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_str().unwrap().parse::<f64>().unwrap();
+    let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_f64().unwrap();
     for (b, name) in last[1..].iter().zip(&backends[1..]) {
         assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"], "{name}");
         for (k, what, tol) in [(2, "monitor head", 1e-6), (3, "tunnel inflow", 1e-6)] {
@@ -430,6 +441,17 @@ fn a_coupled_scenario_takes_its_own_mesh_file() {
     let msh = format!("{root}/coupling/tests/data/gmsh_4.8.4_extruded/tunnel_prism_22.msh");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("own.toml");
+    // this mesh is a 1 m tunnel at the origin: the quick tunnel's monitor point lies outside it, which would never
+    // read a head, and is refused; without the monitor the scenario is sound
+    std::fs::write(
+        &file,
+        base.replace(line, &format!("mesh = {{ kind = \"gmsh\", path = \"{msh}\" }}")),
+    )
+    .unwrap();
+    let o = seepdem().arg("check").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fluid.monitor[0]"));
+    let base = base.replace("monitor = [[0.03, 0.05]]\n", "");
     std::fs::write(
         &file,
         base.replace(line, &format!("mesh = {{ kind = \"gmsh\", path = \"{msh}\" }}")),

@@ -398,6 +398,7 @@ impl FoamPersistent {
     /// The solver has exited: the error with the log tail.
     fn gone(&mut self, status: String) -> FoamError {
         self.exited = Some(status.clone());
+        self.case.keep();
         FoamError::Failed {
             program: self.program.display().to_string(),
             status: format!("exited during the run: {status}"),
@@ -426,16 +427,15 @@ impl FoamPersistent {
         if self.exited.is_some() {
             return;
         }
-        // SAFETY: kill(2) on the id of the child we started; the waiter thread reaps it, so
-        // the id is not reused before we have seen `Exited`
-        unsafe {
-            libc::kill(self.pid as libc::pid_t, libc::SIGKILL);
-        }
+        // the child and whatever it started; the waiter thread reaps the child, so its id is not reused before
+        // we have seen `Exited`
+        crate::openfoam::kill_tree(self.pid);
         self.wait_exit(Duration::from_secs(5));
     }
 
     fn timed_out(&mut self, t0: Instant) -> FoamError {
         self.kill();
+        self.case.keep();
         FoamError::Timeout {
             program: self.program.display().to_string(),
             seconds: t0.elapsed().as_secs_f64(),

@@ -58,3 +58,25 @@ pub enum CouplingError {
     #[error("{0}")]
     Parameter(String),
 }
+
+/// Writes to standard output as `print!` does, except that a closed or failing stdout (`seepdem check FILE | head`)
+/// is not a panic: the text is dropped and the program goes on to finish its work quietly, as command-line tools
+/// do. Used through [`outln!`] and [`out!`].
+pub fn write_stdout(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    let _ = o.write_fmt(args).and_then(|_| o.flush());
+}
+
+/// `println!` that survives a closed pipe ([`write_stdout`]).
+#[macro_export]
+macro_rules! outln {
+    () => { $crate::write_stdout(format_args!("\n")) };
+    ($($t:tt)*) => { $crate::write_stdout(format_args!("{}\n", format_args!($($t)*))) };
+}
+
+/// `print!` that survives a closed pipe ([`write_stdout`]).
+#[macro_export]
+macro_rules! out {
+    ($($t:tt)*) => { $crate::write_stdout(format_args!($($t)*)) };
+}

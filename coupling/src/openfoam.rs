@@ -537,8 +537,9 @@ impl FoamRestart {
                 Some(s) => break s,
                 None => {
                     if t0.elapsed() > self.opts.timeout {
-                        let _ = child.kill();
+                        kill_tree(child.id());
                         let _ = child.wait();
+                        self.case.keep();
                         return Err(FoamError::Timeout {
                             program: prog,
                             seconds: t0.elapsed().as_secs_f64(),
@@ -554,6 +555,7 @@ impl FoamRestart {
         self.runs += 1;
         self.run_seconds += t0.elapsed().as_secs_f64();
         if !status.success() {
+            self.case.keep();
             return Err(FoamError::Failed {
                 program: prog,
                 status: status.to_string(),
@@ -598,6 +600,61 @@ impl CaseDir {
                     remove: !keep,
                 }
             }
+        }
+    }
+}
+
+impl CaseDir {
+    /// Keep the case (and its logs) after this run: a failed interval's log must outlive the error that names it.
+    pub(crate) fn keep(&mut self) {
+        self.remove = false;
+    }
+}
+
+/// Kill a solver process and every process it started (a solver script's own children, `mpirun`'s ranks), so
+/// that nothing is left running when a solver times out. On Linux the tree is read from `/proc`; elsewhere only
+/// the process itself is killed.
+pub(crate) fn kill_tree(pid: u32) {
+    let mut tree = vec![pid];
+    #[cfg(target_os = "linux")]
+    {
+        let mut parent_of = Vec::new();
+        if let Ok(entries) = std::fs::read_dir("/proc") {
+            for e in entries.flatten() {
+                let Some(p) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+                    continue;
+                };
+                let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+                    continue;
+                };
+                // "pid (comm) state ppid …": the command may hold spaces and parentheses, so split after the last ')'
+                let ppid = stat
+                    .rfind(')')
+                    .and_then(|k| stat[k + 1..].split_whitespace().nth(1))
+                    .and_then(|s| s.parse::<u32>().ok());
+                if let Some(pp) = ppid {
+                    parent_of.push((p, pp));
+                }
+            }
+        }
+        let mut k = 0;
+        while k < tree.len() {
+            let here = tree[k];
+            tree.extend(parent_of.iter().filter(|(_, pp)| *pp == here).map(|(p, _)| *p));
+            k += 1;
+        }
+    }
+    // stop them all first so that none forks a new child between the reading and the killing
+    for &p in &tree {
+        // SAFETY: kill(2) on processes descended from our own child, which we have not yet reaped
+        unsafe {
+            libc::kill(p as libc::pid_t, libc::SIGSTOP);
+        }
+    }
+    for &p in tree.iter().rev() {
+        // SAFETY: as above
+        unsafe {
+            libc::kill(p as libc::pid_t, libc::SIGKILL);
         }
     }
 }

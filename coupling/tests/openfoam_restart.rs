@@ -344,3 +344,48 @@ fn non_orthogonal_square_matches_the_embedded_solver() {
     println!("square {n} cells: transient max|Δh|/ΔH = {worst:.3e}, steady {ds:.3e}");
     assert!(worst <= 1e-6 && ds <= 1e-6, "{worst:e} {ds:e}");
 }
+
+/// A solver script's own children were left running after a timeout (only the direct child was killed), and the
+/// log the error named was deleted with the temporary case.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_timed_out_solver_leaves_no_child_running_and_keeps_its_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let pidfile = dir.path().join("child.pid");
+    let p = script(
+        dir.path(),
+        "forks",
+        &format!(
+            "sleep 300 & echo $! > {}; echo started a child; sleep 30",
+            pidfile.display()
+        ),
+    );
+    let mut f = small(p, Duration::from_millis(500));
+    let e = f.try_solve(Some(1.0)).unwrap_err();
+    let FoamError::Timeout { log, .. } = &e else {
+        panic!("{e}")
+    };
+    let log = PathBuf::from(log);
+    drop(f);
+    assert!(log.is_file(), "the log {} named by the error is gone", log.display());
+    let _ = std::fs::remove_dir_all(log.parent().unwrap());
+    let child: u32 = std::fs::read_to_string(&pidfile).unwrap().trim().parse().unwrap();
+    // killed (and, once its parent is gone, reaped by init): no longer running or sleeping
+    let t = Instant::now();
+    loop {
+        let state = std::fs::read_to_string(format!("/proc/{child}/stat"))
+            .ok()
+            .and_then(|s| {
+                s.rfind(')')
+                    .and_then(|k| s[k + 1..].split_whitespace().next().map(str::to_string))
+            });
+        match state.as_deref() {
+            None | Some("Z") | Some("X") => break,
+            Some(s) => assert!(
+                t.elapsed() < Duration::from_secs(5),
+                "the solver's child {child} is still {s}"
+            ),
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -211,7 +211,7 @@ pub fn subcycling() -> anyhow::Result<Report> {
         let f = s.fluid.expect("fluid summary");
         let col = |name: &str| -> f64 {
             let k = f.columns.iter().position(|c| c == name).unwrap();
-            f.last[k].parse().unwrap_or(f64::NAN)
+            f.last[k].unwrap_or(f64::NAN)
         };
         results.push((
             col("monitor1_head_m"),
