@@ -25,6 +25,11 @@ pub fn vec_of<D: Dim>(v: &[f64]) -> D::V {
 /// Build the world of a scenario: a generated specimen, or a saved one (`start_from`).
 pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expansion>, Warnings), ScenarioError> {
     let (mut world, expansion) = match (&sc.start_from, &sc.particles) {
+        (Some(path), _) if !std::path::Path::new(path).exists() => {
+            // validate what does not need the specimen, then say how to make it
+            crate::fluid::check_spec(sc, file)?;
+            return Err(sc.err(file, "start_from", missing_specimen(path)));
+        }
         (Some(path), _) => (load_specimen::<D>(sc, file, path)?, None),
         (None, Some(ps)) => generate::<D>(sc, file, ps)?,
         (None, None) => unreachable!("validated: particles or start_from"),
@@ -32,6 +37,34 @@ pub fn build<D: Dim>(sc: &Scenario, file: &str) -> Result<(World<D>, Option<Expa
     let warnings = check_timestep(sc, file, &mut world)?;
     crate::fluid::check_spec(sc, file)?;
     Ok((world, expansion, warnings))
+}
+
+/// What to say when `start_from` names a checkpoint that is not there yet: the run folder it belongs to, and the
+/// scenario that makes it where the folder's name is one of `examples/` (the examples' order: specimen, then the
+/// schemes that start from it).
+fn missing_specimen(path: &str) -> String {
+    let p = std::path::Path::new(path);
+    let run = p.parent().filter(|d| !d.as_os_str().is_empty());
+    let hint = run
+        .and_then(|d| d.file_name())
+        .map(|n| std::path::Path::new("examples").join(n).with_extension("toml"))
+        .filter(|e| e.is_file())
+        .map(|e| {
+            format!(
+                ": make it first with `seepdem run {} --out {}`",
+                e.display(),
+                run.unwrap().display()
+            )
+        })
+        .unwrap_or_else(|| {
+            format!(
+                ": run the scenario that writes {} first",
+                run.map(|d| d.display().to_string()).unwrap_or_else(|| path.to_string())
+            )
+        });
+    format!(
+        "{path} does not exist yet{hint}; everything else in this scenario that can be checked without the specimen is valid"
+    )
 }
 
 /// A specimen saved by an earlier run: its particles, bonds, contacts and walls, with this scenario's contact

@@ -650,3 +650,28 @@ fn mutated_scenarios_never_panic() {
     }
     println!("{refused} of 150 variants refused with a clear error, the rest valid");
 }
+
+/// `seepdem check examples/excavation-1to1-2.5.toml` failed on its missing specimen without saying what to run.
+#[cfg(unix)]
+#[test]
+fn check_of_a_scheme_before_its_specimen_names_the_scenario_to_run_first() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    // from a folder where runs/specimen does not exist, with the examples beside it
+    std::os::unix::fs::symlink(format!("{root}/examples"), dir.path().join("examples")).unwrap();
+    let o = seepdem()
+        .current_dir(dir.path())
+        .args(["check", "examples/excavation-1to1-2.5.toml"])
+        .output()
+        .unwrap();
+    ended_with(
+        &o,
+        2,
+        &[
+            "start_from",
+            "does not exist yet",
+            "seepdem run examples/specimen.toml --out runs/specimen",
+        ],
+        "a scheme before its specimen",
+    );
+}
