@@ -47,6 +47,7 @@ impl Exec {
 enum Cmd {
     /// Run a scenario file.
     Run {
+        /// The scenario file (TOML; README, "Scenario files").
         file: PathBuf,
         /// Output folder (default: runs/<scenario name>).
         #[arg(long)]
@@ -61,6 +62,7 @@ enum Cmd {
     },
     /// Validate a scenario and print the derived values.
     Check {
+        /// The scenario file to validate.
         file: PathBuf,
         /// Override a scenario key, as `run --set` does (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -68,6 +70,7 @@ enum Cmd {
     },
     /// Run the embedded seepage solver alone on a seepage scenario (mesh, boundary conditions, K, S_s, steps).
     Seepage {
+        /// The seepage scenario file (README, "Commands": `seepdem seepage`).
         file: PathBuf,
         /// Output folder (default: runs/<scenario name>).
         #[arg(long)]
@@ -75,6 +78,7 @@ enum Cmd {
     },
     /// Continue a run from its folder's checkpoint.
     Resume {
+        /// A run folder holding `checkpoint.bin` (the `--out` of an interrupted run).
         dir: PathBuf,
         #[command(flatten)]
         exec: Exec,
@@ -86,6 +90,8 @@ enum Cmd {
     },
     /// Run a verification problem (`all` for every one).
     Verify {
+        /// The problem (README, "Verification"), or `all`.
+        #[arg(value_parser = verify_names())]
         name: String,
         /// One JSON line: name, metric, value, tolerance, pass.
         #[arg(long)]
@@ -93,9 +99,13 @@ enum Cmd {
     },
     /// Run a benchmark case.
     Bench {
+        /// The case (README, "Benchmarks"): the peers' settling and bonded benchmarks.
+        #[arg(value_parser = bench_names())]
         name: String,
+        /// One JSON line: the case, particles, steps, seconds, particle-steps per second, peak memory, heights and energies.
         #[arg(long)]
         json: bool,
+        /// Worker threads (default: all cores).
         #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Write the start state as a LAMMPS/LIGGGHTS data file and exit (for the peers' side of the benchmark).
@@ -108,6 +118,7 @@ enum Cmd {
 enum StudyCmd {
     /// The study's §3.4: support switched on at 0, 50, 100, 150 cracks since excavation, or never.
     SupportTiming {
+        /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
         file: PathBuf,
         /// Output folder (default: runs/<scenario name>-support-timing).
         #[arg(long)]
@@ -121,12 +132,14 @@ enum StudyCmd {
         /// Schemes run at once (default: min(schemes, threads)).
         #[arg(long)]
         jobs: Option<usize>,
+        /// No progress output; the summary lines only.
         #[arg(long)]
         quiet: bool,
     },
     /// A parameter sweep: the scenario once per combination of the `--set` lists, side by side (resumable),
     /// and sweep.md: each run against the study's claims, with the noise floor of `--noise`.
     Sweep {
+        /// The scenario whose keys the sweep sets (e.g. examples/tunnel.toml).
         file: PathBuf,
         /// A key and its values, KEY=V1,V2,… in TOML syntax (repeatable; every combination runs):
         /// `--set stage.in-situ.install_bonds.at=start,isotropic-mean,end`,
@@ -146,6 +159,7 @@ enum StudyCmd {
         /// Schemes run at once (default: min(schemes, threads)).
         #[arg(long)]
         jobs: Option<usize>,
+        /// No progress output; the summary lines only.
         #[arg(long)]
         quiet: bool,
     },
@@ -163,12 +177,14 @@ enum StudyCmd {
         /// Runs at once (default: the cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// No progress output; the summary lines only.
         #[arg(long)]
         quiet: bool,
     },
     /// The support trigger that minimises the final damage: a bracketing search over integer triggers, every
     /// scheme from one shared specimen.
     SupportSearch {
+        /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
         file: PathBuf,
         /// What to minimise: cracks (since excavation), damage_radius (R_d/R0), inflow (m³/s per metre),
         /// convergence (m).
@@ -192,9 +208,22 @@ enum StudyCmd {
         /// New triggers per search round, run side by side (default: min(threads, 4)).
         #[arg(long)]
         jobs: Option<usize>,
+        /// No progress output; the summary lines only.
         #[arg(long)]
         quiet: bool,
     },
+}
+
+/// `seepdem verify`'s names, listed in `--help` and checked by clap.
+fn verify_names() -> clap::builder::PossibleValuesParser {
+    let mut v: Vec<&'static str> = seepdem::verify::NAMES.to_vec();
+    v.push("all");
+    clap::builder::PossibleValuesParser::new(v)
+}
+
+/// `seepdem bench`'s cases.
+fn bench_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(seepdem::bench::CASES.iter().map(|(n, _)| *n))
 }
 
 /// The most worker threads any command accepts: far beyond any machine's cores, far below what would exhaust the
@@ -393,7 +422,11 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         coupling::outln!("  Rayleigh time: {tr:.4e} s");
     }
     w.prime();
-    coupling::outln!("  timestep: {:?}, first cycle Δt = {:.4e} s", w.params.timestep, w.dt);
+    let mode = match w.params.timestep {
+        seepdem::world::Timestep::Fixed(dt) => format!("fixed at {dt:.4e} s"),
+        seepdem::world::Timestep::Auto { safety } => format!("automatic, {safety} × min √(m/k) each cycle"),
+    };
+    coupling::outln!("  timestep: {mode}; first cycle Δt = {:.4e} s", w.dt);
     coupling::outln!("  neighbour skin: {:.4e} m", w.nlist.skin);
     for wall in &w.walls {
         coupling::outln!(
