@@ -12,7 +12,7 @@ import os
 import sys
 import tomllib
 
-COLS = ["run", "packing", "bonded_at", "damping", "sigma_x_MPa", "sigma_y_MPa", "support_trigger",
+COLS = ["run", "packing", "bonded_at", "damping", "release_cycles", "sigma_x_MPa", "sigma_y_MPa", "support_trigger",
         "support_on_cycle", "cracks_before_excavation", "cracks_since_excavation", "cracks_in_zone",
         "tensile_in_zone", "shear_in_zone", "damage_radius_ratio", "damage_radius_ratio_all", "connected_cracks",
         "connected_radius_ratio", "boundary_layer_cracks", "shape", "lobe_deg", "shear_minus_tensile_mean_r",
@@ -43,6 +43,7 @@ def row(root, name, insitu_of):
     return {
         "run": name, "packing": "b" if "-b-" in (insitu or name) else "a",
         "bonded_at": "start" if "start" in (insitu or "") else "isotropic-mean", "damping": damping,
+        "release_cycles": exc["excavate"].get("release_cycles", 0),
         "sigma_x_MPa": sx, "sigma_y_MPa": sy, "support_trigger": sup.get("trigger_cracks", ""),
         "support_on_cycle": sup.get("switched_on_at_cycle") or "", "cracks_before_excavation": pre,
         "cracks_since_excavation": s["cracks_total"], "cracks_in_zone": z["cracks_in_zone"],
