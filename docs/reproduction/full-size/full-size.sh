@@ -3,6 +3,9 @@
 # per run (two lanes side by side on a 2-core machine took about 2.5 hours in all; each run's time is in its log).
 # Packing a is examples/specimen.toml (seed 2026), packing b the same with seed 2027. Every run is bit-identical for
 # any thread count. Then: python3 docs/reproduction/full-size/collect.py runs/full > docs/reproduction/full-size.csv
+# Packing a's α = 0.7 excavations here run from the saved in-situ state; docs/reproduction.md's table quotes for them
+# the runs of docs/reproduction/sweep-full-a.csv, where the in-situ loading and the excavation were one scenario
+# (105 cracks for the mean bonding there, 93 from the saved state: the support study's unsupported scheme).
 set -e
 S=target/release/seepdem
 D=docs/reproduction/full-size
