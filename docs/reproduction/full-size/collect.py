@@ -2,7 +2,7 @@
 
   python3 docs/reproduction/full-size/collect.py runs/full > docs/reproduction/full-size.csv
 
-One row per excavation run (exc-* and support-a/*): its packing, bonding, damping, stresses, and the damage-zone,
+One row per excavation run (exc-*, support-a/* and support-b/*): its packing, bonding, damping, stresses, and the damage-zone,
 monitor and convergence measures of `tunnel.damage_zone` (within 3 R0), with the in-situ stage's pre-excavation
 cracks and the run's state hash.
 """
@@ -67,10 +67,11 @@ def main(root):
         return parts[-2] if len(parts) >= 2 and parts[-2].startswith("insitu") else None
 
     names = sorted(n for n in os.listdir(root) if n.startswith("exc-") and os.path.exists(os.path.join(root, n, "summary.json")))
-    sup = os.path.join(root, "support-a")
-    if os.path.isdir(sup):
-        names += [f"support-a/{n}" for n in sorted(os.listdir(sup))
-                  if os.path.exists(os.path.join(sup, n, "summary.json")) and n != "specimen"]
+    for study in ["support-a", "support-b"]:
+        sup = os.path.join(root, study)
+        if os.path.isdir(sup):
+            names += [f"{study}/{n}" for n in sorted(os.listdir(sup))
+                      if os.path.exists(os.path.join(sup, n, "summary.json")) and n != "specimen"]
     w = csv.DictWriter(sys.stdout, COLS)
     w.writeheader()
     for n in names:

@@ -33,3 +33,5 @@ excavate insitu-a-1to1 exc-a-1to1 0.7 "[3e6,3e6]"
 insitu runs/specimen insitu-a-1to2 isotropic-mean "[1.5e6,3e6]"
 excavate insitu-a-1to2 exc-a-1to2 0.7 "[1.5e6,3e6]"
 $S study support-timing $D/support.toml --triggers 0,50,100,never --out runs/full/support-a --threads 2 --quiet
+sed 's#runs/full/insitu-a-mean#runs/full/insitu-b-mean#' $D/support.toml > runs/full/support-b.toml
+$S study support-timing runs/full/support-b.toml --triggers 0,50,100,never --out runs/full/support-b --threads 2 --quiet
