@@ -297,6 +297,29 @@ fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::Monit
             t.bonds_cut
         );
     }
+    if let Some(c) = &t.convergence {
+        coupling::outln!(
+            "convergence: median {:.1} µm (10–90 %: {:.1} – {:.1} µm), mean {:.1} µm over {} wall particles{}",
+            c.median_m * 1e6,
+            c.p10_m * 1e6,
+            c.p90_m * 1e6,
+            c.mean_m * 1e6,
+            c.particles,
+            if c.outliers.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; outliers {} ({:.0} % of the summed displacement)",
+                    c.outliers
+                        .iter()
+                        .map(|(id, d)| format!("{id}: {:.1} µm", d * 1e6))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    100.0 * c.outlier_share
+                )
+            }
+        );
+    }
     for m in monitors {
         coupling::outln!(
             "monitor ({:.4}, {:.4}) m: head {} m at the end, max {} m{}",

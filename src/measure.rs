@@ -313,8 +313,85 @@ pub fn circle_stress(contacts: &[([f64; 2], [f64; 2], [f64; 2])], centre: [f64; 
     Stress2::from_tensor(centre[0], centre[1], sxx / a, syy / a, sxy / a, n)
 }
 
+/// The wall convergence as a distribution: the inward radial displacement of each surface particle since the
+/// excavation. The mean alone is hostage to one detached disc drifting into the opening; the median and the
+/// 10–90 % range describe the wall, and the outliers are named.
+#[derive(Clone, Debug, Serialize)]
+pub struct Convergence {
+    pub particles: usize,
+    pub mean_m: f64,
+    pub median_m: f64,
+    pub p10_m: f64,
+    pub p90_m: f64,
+    /// Particles whose displacement is more than `OUTLIER_MADS` median absolute deviations from the median (and
+    /// more than 1 µm from it), largest first, at most 10: (id, displacement m).
+    pub outliers: Vec<(u32, f64)>,
+    /// Their share of the summed displacement (0–1).
+    pub outlier_share: f64,
+}
+
+/// How many median absolute deviations from the median make a surface particle an outlier.
+pub const OUTLIER_MADS: f64 = 10.0;
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let x = q * (sorted.len() - 1) as f64;
+    let (k, f) = (x.floor() as usize, x - x.floor());
+    if k + 1 < sorted.len() {
+        sorted[k] * (1.0 - f) + sorted[k + 1] * f
+    } else {
+        sorted[k]
+    }
+}
+
+/// [`Convergence`] of (id, displacement) pairs; None without any.
+pub fn convergence(d: &[(u32, f64)]) -> Option<Convergence> {
+    if d.is_empty() {
+        return None;
+    }
+    let mut v: Vec<f64> = d.iter().map(|x| x.1).collect();
+    v.sort_by(f64::total_cmp);
+    let median = quantile(&v, 0.5);
+    let mut dev: Vec<f64> = v.iter().map(|x| (x - median).abs()).collect();
+    dev.sort_by(f64::total_cmp);
+    let mad = quantile(&dev, 0.5);
+    let limit = (OUTLIER_MADS * mad).max(1e-6);
+    let mut out: Vec<(u32, f64)> = d.iter().copied().filter(|x| (x.1 - median).abs() > limit).collect();
+    out.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    let total: f64 = v.iter().map(|x| x.abs()).sum();
+    let share = if total > 0.0 {
+        out.iter().map(|x| x.1.abs()).sum::<f64>() / total
+    } else {
+        0.0
+    };
+    out.truncate(10);
+    Some(Convergence {
+        particles: v.len(),
+        mean_m: v.iter().sum::<f64>() / v.len() as f64,
+        median_m: median,
+        p10_m: quantile(&v, 0.1),
+        p90_m: quantile(&v, 0.9),
+        outliers: out,
+        outlier_share: share,
+    })
+}
+
 #[cfg(test)]
 mod tests {
+
+    /// `convergence_m` was 92 % one detached disc that drifted 3.9 mm into the tunnel while the median surface
+    /// disc moved 17 µm: the median and the range describe the wall, the drifter is named.
+    #[test]
+    fn one_detached_disc_does_not_make_the_convergence() {
+        let mut d: Vec<(u32, f64)> = (0..84).map(|k| (k, 17e-6 + 1e-6 * ((k % 7) as f64 - 3.0))).collect();
+        d.push((999, 3.9e-3));
+        let c = convergence(&d).unwrap();
+        assert!((c.median_m - 17e-6).abs() < 1e-9, "{c:?}");
+        assert!(c.mean_m > 60e-6, "the mean is the drifter's: {c:?}");
+        assert_eq!(c.outliers, vec![(999, 3.9e-3)]);
+        assert!(c.outlier_share > 0.7, "{c:?}");
+        assert!(c.p10_m >= 14e-6 - 1e-12 && c.p90_m <= 20e-6 + 1e-12, "{c:?}");
+        assert!(convergence(&[]).is_none());
+    }
     use super::*;
 
     fn ring(n: usize, r_in: f64, r_out: f64, a0: f64, a1: f64, tensile: bool) -> Vec<(f64, f64, bool)> {

@@ -158,6 +158,9 @@ pub struct TunnelSummary {
     pub surface_particles: usize,
     /// Mean inward radial displacement of the surface particles (m).
     pub convergence_m: Option<f64>,
+    /// The same as a distribution: median, 10–90 % range and the named outliers (a detached disc drifting into
+    /// the opening moves the mean, not the median).
+    pub convergence: Option<crate::measure::Convergence>,
     pub damage_zone: Option<crate::measure::DamageZone>,
     /// Intact bonds cut by the excavation (removed with the particles; not cracks, not in `bonds_installed`).
     pub bonds_cut: u64,
@@ -981,6 +984,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             particles_removed: t.removed,
             surface_particles: t.surface_ids.len(),
             convergence_m: w.convergence(),
+            convergence: w.convergence_stats(),
             damage_zone: w.damage_zone(zone_radius(sc)),
             bonds_cut: cp.state.excavation.bonds_cut,
             release_cycles: cp.state.excavation.release.cycles,

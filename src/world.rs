@@ -1024,6 +1024,21 @@ impl<D: Dim> World<D> {
         self.delete(&remove).particles
     }
 
+    /// Tunnel-wall convergence as a distribution over the surface particles (`measure::convergence`).
+    pub fn convergence_stats(&self) -> Option<crate::measure::Convergence> {
+        let t = self.tunnel.as_ref()?;
+        let d: Vec<(u32, f64)> = t
+            .surface_ids
+            .iter()
+            .zip(&t.surface_d0)
+            .filter_map(|(id, d0)| {
+                let a = self.particles.id.binary_search(id).ok()?;
+                Some((*id, d0 - self.plane_distance(a, t.center)))
+            })
+            .collect();
+        crate::measure::convergence(&d)
+    }
+
     /// Tunnel-wall convergence: mean inward radial displacement of the surface particles since excavation (m).
     pub fn convergence(&self) -> Option<f64> {
         let t = self.tunnel.as_ref()?;
