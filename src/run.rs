@@ -400,8 +400,11 @@ fn checkpoint_bytes(path: &Path) -> Result<(u8, Vec<u8>)> {
             path.display()
         )
     };
+    let mut bytes = bytes;
     if bytes.len() >= 9 && &bytes[..8] == MAGIC_V1 {
-        return Ok((bytes[8], bytes[9..].to_vec()));
+        let dim = bytes[8];
+        bytes.drain(..9);
+        return Ok((dim, bytes));
     }
     if bytes.len() < 8 || &bytes[..8] != MAGIC {
         bail!("{} is not a seepdem checkpoint", path.display());
@@ -428,7 +431,9 @@ fn checkpoint_bytes(path: &Path) -> Result<(u8, Vec<u8>)> {
     if dim != 2 && dim != 3 {
         return Err(damaged(format!("unknown dimension {dim}")));
     }
-    Ok((dim, body.to_vec()))
+    // the payload in place, without a copy of a file that runs to tens of MB
+    bytes.drain(..21);
+    Ok((dim, bytes))
 }
 
 /// Continue a run from `dir/checkpoint.bin`.
@@ -477,13 +482,15 @@ fn resume_dim<D: Dim>(body: &[u8], path: &Path, opts: &RunOptions) -> Result<Out
 }
 
 pub fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
-    let body = bincode::serialize(cp)?;
-    let mut bytes = Vec::with_capacity(body.len() + 21);
-    bytes.extend_from_slice(MAGIC);
+    // the header with room for the length and checksum, the payload serialised after it, then the two filled in
+    let mut bytes = MAGIC.to_vec();
     bytes.push(D::N as u8);
-    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
-    bytes.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
-    bytes.extend_from_slice(&body);
+    bytes.resize(21, 0);
+    bincode::serialize_into(&mut bytes, cp)?;
+    let len = (bytes.len() - 21) as u64;
+    let crc = crc32fast::hash(&bytes[21..]);
+    bytes[9..17].copy_from_slice(&len.to_le_bytes());
+    bytes[17..21].copy_from_slice(&crc.to_le_bytes());
     output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
     output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
 }

@@ -1024,33 +1024,31 @@ impl<D: Dim> World<D> {
         self.delete(&remove).particles
     }
 
+    /// Each surface particle's inward radial displacement since the excavation, (id, m), for those still there.
+    fn surface_displacements(&self) -> Option<Vec<(u32, f64)>> {
+        let t = self.tunnel.as_ref()?;
+        Some(
+            t.surface_ids
+                .iter()
+                .zip(&t.surface_d0)
+                // ids increase with index and deletions keep the order
+                .filter_map(|(id, d0)| {
+                    let a = self.particles.id.binary_search(id).ok()?;
+                    Some((*id, d0 - self.plane_distance(a, t.center)))
+                })
+                .collect(),
+        )
+    }
+
     /// Tunnel-wall convergence as a distribution over the surface particles (`measure::convergence`).
     pub fn convergence_stats(&self) -> Option<crate::measure::Convergence> {
-        let t = self.tunnel.as_ref()?;
-        let d: Vec<(u32, f64)> = t
-            .surface_ids
-            .iter()
-            .zip(&t.surface_d0)
-            .filter_map(|(id, d0)| {
-                let a = self.particles.id.binary_search(id).ok()?;
-                Some((*id, d0 - self.plane_distance(a, t.center)))
-            })
-            .collect();
-        crate::measure::convergence(&d)
+        crate::measure::convergence(&self.surface_displacements()?)
     }
 
     /// Tunnel-wall convergence: mean inward radial displacement of the surface particles since excavation (m).
     pub fn convergence(&self) -> Option<f64> {
-        let t = self.tunnel.as_ref()?;
-        let (mut sum, mut n) = (0.0, 0usize);
-        for (id, d0) in t.surface_ids.iter().zip(&t.surface_d0) {
-            // ids increase with index and deletions keep the order
-            if let Ok(a) = self.particles.id.binary_search(id) {
-                sum += d0 - self.plane_distance(a, t.center);
-                n += 1;
-            }
-        }
-        (n > 0).then(|| sum / n as f64)
+        let d = self.surface_displacements()?;
+        (!d.is_empty()).then(|| d.iter().map(|x| x.1).sum::<f64>() / d.len() as f64)
     }
 
     /// The damage zone of the cracks since excavation, bounded at `zone_radius_ratio` R0; cracks are linked into

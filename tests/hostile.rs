@@ -41,6 +41,27 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// `seepdem run FILE --quiet --threads 1 --out OUT` with `extra` arguments.
+fn run(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    seepdem()
+        .arg("run")
+        .arg(file)
+        .args(["--quiet", "--threads", "1", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// `seepdem resume DIR --quiet --threads 1`.
+fn resume(dir: &Path) -> Output {
+    seepdem()
+        .args(["resume", "--quiet", "--threads", "1"])
+        .arg(dir)
+        .output()
+        .unwrap()
+}
+
 fn sub(from: &str, to: &str) -> String {
     assert!(BASE.contains(from), "{from}");
     BASE.replacen(from, to, 1)
@@ -71,14 +92,7 @@ fn refused(scenario: &str, needles: &[&str], what: &str) {
     let o = seepdem().arg("check").arg(&f).output().unwrap();
     ended_with(&o, 2, needles, &format!("{what} (check)"));
     let out = dir.path().join("out");
-    let o = seepdem()
-        .arg("run")
-        .arg(&f)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
+    let o = run(&f, &out, &[]);
     ended_with(&o, 2, needles, &format!("{what} (run)"));
     assert!(!out.exists(), "{what}: run wrote {} before refusing", out.display());
 }
@@ -300,20 +314,7 @@ fn a_damaged_checkpoint_is_an_error_never_a_wrong_state() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "s.toml", BASE);
     let good = dir.path().join("good");
-    let o = seepdem()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-            "--stop-at",
-            "100",
-            "--out",
-        ])
-        .arg(&good)
-        .output()
-        .unwrap();
+    let o = run(&f, &good, &["--stop-at", "100"]);
     ended_with(&o, 0, &[], "the run to damage");
     let bytes = std::fs::read(good.join("checkpoint.bin")).unwrap();
     let n = bytes.len();
@@ -338,11 +339,7 @@ fn a_damaged_checkpoint_is_an_error_never_a_wrong_state() {
             std::fs::copy(good.join(file), d.join(file)).unwrap();
         }
         std::fs::write(d.join("checkpoint.bin"), &b).unwrap();
-        let o = seepdem()
-            .args(["resume", "--quiet", "--threads", "1"])
-            .arg(&d)
-            .output()
-            .unwrap();
+        let o = resume(&d);
         let t = text(&o);
         assert!(!t.contains("panicked"), "{what}: a panic\n{t}");
         assert_eq!(o.status.code(), Some(1), "{what}: resumed with {:?}\n{t}", o.status);
@@ -363,28 +360,11 @@ fn temporaries_a_killed_run_left_are_removed_by_the_next_resume() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "s.toml", BASE);
     let out = dir.path().join("out");
-    let o = seepdem()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-            "--stop-at",
-            "100",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = run(&f, &out, &["--stop-at", "100"]);
     ended_with(&o, 0, &[], "the first part");
     let stale = out.join(".seepdem-abc123.tmp");
     std::fs::write(&stale, b"half a checkpoint").unwrap();
-    let o = seepdem()
-        .args(["resume", "--quiet", "--threads", "1"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = resume(&out);
     ended_with(&o, 0, &[], "the resume");
     assert!(!stale.exists(), "the stale temporary is still there");
     assert!(out.join("summary.json").is_file());
@@ -398,11 +378,7 @@ fn every_output_file_is_readable_like_the_others() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "s.toml", BASE);
     let out = dir.path().join("out");
-    let o = seepdem()
-        .args(["run", f.to_str().unwrap(), "--quiet", "--threads", "1", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = run(&f, &out, &[]);
     ended_with(&o, 0, &[], "the run");
     for name in [
         "summary.json",
@@ -460,11 +436,7 @@ every = 500
         "bad.toml",
         &scenario("[timestep]\nmode = \"fixed\"\ndt = 2.7e-6"),
     );
-    let o = seepdem()
-        .args(["run", bad.to_str().unwrap(), "--quiet", "--out"])
-        .arg(dir.path().join("bad"))
-        .output()
-        .unwrap();
+    let o = run(&bad, &dir.path().join("bad"), &[]);
     ended_with(
         &o,
         1,
@@ -474,11 +446,7 @@ every = 500
     // the automatic Δt on the same model runs to its end with every bond intact
     let good = write(dir.path(), "good.toml", &scenario(""));
     let out = dir.path().join("good");
-    let o = seepdem()
-        .args(["run", good.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = run(&good, &out, &[]);
     ended_with(&o, 0, &[], "the automatic Δt");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
