@@ -245,7 +245,10 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
         opts.out.join("timeseries.csv"),
         output::timeseries_header(&world, &extra_header(sc)) + "\n",
     )?;
-    world.prime();
+    if sc.start_from.is_none() {
+        // a generated specimen has no forces yet; a saved one keeps its own (`setup::build`)
+        world.prime();
+    }
     let state = RunState {
         expansion,
         ts_walls: world.walls.iter().map(|w| w.name.clone()).collect(),

@@ -69,10 +69,17 @@ fn missing_specimen(path: &str) -> String {
 
 /// A specimen saved by an earlier run: its particles, bonds, contacts and walls, with this scenario's contact
 /// model, damping, gravity and timestep. Its crack catalogue is cleared: cracks count from here.
+///
+/// With the checkpoint's own contact model and timestep the run continues the saved trajectory: the last cycle's
+/// applied forces and Δt are kept, as `seepdem resume` keeps them, so a scenario split at a stage boundary ends
+/// where the one-scenario run ends, to the bit. A different contact model or timestep makes the saved forces
+/// stale: the forces are then evaluated afresh at the saved positions (and a fixed Δt takes effect at once).
 fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<D>, ScenarioError> {
     let fail = |m: String| sc.err(file, "start_from", m);
     let cp = crate::run::read_checkpoint::<D>(std::path::Path::new(path)).map_err(|e| fail(format!("{e:#}")))?;
     let mut w = cp.world;
+    let saved_model = bincode::serialize(&w.model).ok();
+    let saved_timestep = w.params.timestep.clone();
     w.model = sc.contact_model(file)?;
     w.model.prepare();
     w.params.local_damping = sc.damping.local;
@@ -85,6 +92,13 @@ fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<
     w.energy = Default::default();
     w.after_load();
     w.refresh_bounds();
+    let same_model = saved_model.is_some() && bincode::serialize(&w.model).ok() == saved_model;
+    if !same_model || w.params.timestep != saved_timestep {
+        if let Timestep::Fixed(dt) = w.params.timestep {
+            w.dt = dt;
+        }
+        w.prime();
+    }
     Ok(w)
 }
 

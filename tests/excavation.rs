@@ -330,3 +330,92 @@ fn a_relaxed_excavation_resumes_bit_identical() {
     assert_eq!(hash(&whole), hash(&parts));
     assert_eq!(json(&whole.join("summary.json"))["tunnel"]["release_cycles"], 1000);
 }
+
+/// A scenario split at a stage boundary — the first part saved, the second started from its checkpoint with
+/// `start_from` — ends where the one-scenario run ends, to the bit: the saved specimen keeps its last forces and
+/// Δt instead of being primed afresh (found at full size, where 93 cracks from the saved in-situ state stood
+/// against 105 from one scenario).
+#[test]
+fn start_from_continues_the_trajectory_bit_for_bit() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
+    let whole: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+    let stages = whole["stage"].as_array().unwrap().clone();
+    let cut = stages
+        .iter()
+        .position(|s| s["name"].as_str() == Some("excavate"))
+        .unwrap();
+    let mut first = whole.clone();
+    first.remove("fluid");
+    first.insert("stage".into(), toml::Value::Array(stages[..cut].to_vec()));
+    let dir = tempfile::tempdir().unwrap();
+    let saved = dir.path().join("first");
+    let mut second = whole.clone();
+    for key in ["particles", "walls"] {
+        second.remove(key);
+    }
+    let checkpoint = saved.join("checkpoint.bin").display().to_string();
+    second.insert("start_from".into(), toml::Value::String(checkpoint));
+    second.insert("stage".into(), toml::Value::Array(stages[cut..].to_vec()));
+    let run = |text: String, name: &str| {
+        let scenario = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&scenario, text).unwrap();
+        let out = dir.path().join(name);
+        let o = seepdem()
+            .arg("run")
+            .arg(&scenario)
+            .args(["--quiet", "--threads", "2", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        json(&out.join("summary.json"))
+    };
+    let one = run(whole.to_string(), "whole");
+    run(first.to_string(), "first");
+    let split = run(second.to_string(), "second");
+    assert_eq!(one["state_hash"], split["state_hash"]);
+    assert_eq!(one["cycles"], split["cycles"]);
+}
+
+/// A saved specimen run on with a fixed Δt steps at that Δt from its first cycle (it kept the saved automatic Δt
+/// while the forces were primed and the fixed one never took effect).
+#[test]
+fn a_fixed_timestep_applies_to_a_saved_specimen() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("specimen");
+    let text = String::from(
+        "dimension = 2\nseed = 3\n[particles]\ndensity = 2600.0\n[particles.random]\nbox_min = [0.0, 0.0]\n\
+         box_max = [0.02, 0.02]\ndiameter = [1.5e-3, 2.4e-3]\nporosity = 0.2\n[contact]\nmodel = \"linear\"\n\
+         emod = 1e8\nkratio = 1.5\nfric = 0.5\n[[stage]]\nname = \"settle\"\ncycles = 300\n",
+    );
+    let scenario = dir.path().join("specimen.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let o = seepdem()
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--out"])
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let auto = json(&spec.join("summary.json"))["dt_s"].as_f64().unwrap();
+    let fixed = 0.5 * auto;
+    let next = format!(
+        "dimension = 2\nstart_from = \"{}\"\n[contact]\nmodel = \"linear\"\nemod = 1e8\nkratio = 1.5\nfric = 0.5\n\
+         [timestep]\nmode = \"fixed\"\ndt = {fixed:e}\n[[stage]]\nname = \"on\"\ncycles = 10\n",
+        spec.join("checkpoint.bin").display()
+    );
+    let scenario = dir.path().join("next.toml");
+    std::fs::write(&scenario, next).unwrap();
+    let out = dir.path().join("next");
+    let o = seepdem()
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["dt_s"].as_f64().unwrap(), fixed);
+}
