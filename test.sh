@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's second command: everything the tests need, then the tests. On a fresh machine it installs Debian's
-# OpenFOAM (v1912) and the tools that build the project's persistent solver (dpkg-dev for `apt-get source`, g++,
-# make) with apt-get when they are missing — saying so, and asking for root (sudo) only then —, builds seepdemFoam
+# OpenFOAM (v1912), the tools that build the project's persistent solver (dpkg-dev for `apt-get source`, g++,
+# make) and the two VTK readers the output tests use (python3-vtk9, python3-meshio) with apt-get when they are
+# missing — saying so, and asking for root (sudo) only then —, builds seepdemFoam
 # (openfoam-case/build.sh: skipped when it is up to date), and runs `cargo test --release --workspace`.
 # Extra arguments go to cargo test. `.ci/run` calls exactly this.
 set -euo pipefail
@@ -15,6 +16,9 @@ command -v blockMesh >/dev/null 2>&1 || need+=(openfoam)
 command -v dpkg-source >/dev/null 2>&1 || need+=(dpkg-dev)
 command -v g++ >/dev/null 2>&1 || need+=(g++)
 command -v make >/dev/null 2>&1 || need+=(make)
+# VTK's reader (ParaView's) and meshio read every .vtu back in tests/vtk_readers.rs
+readers() { "$1" -c "import vtk, meshio" >/dev/null 2>&1; }
+readers python3 || readers /usr/bin/python3 || need+=(python3-vtk9 python3-meshio)
 if [ ${#need[@]} -gt 0 ]; then
   echo "test.sh: installing ${need[*]} with apt-get (the OpenFOAM tests and the solver build need them)"
   sudo=()

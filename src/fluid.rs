@@ -119,6 +119,135 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
     Ok(())
 }
 
+/// What `seepdem check` says about the fluid side, from the built mesh and the specimen: the backend and mode,
+/// the mesh's cells and patches with their conditions, Δt_CFD, the intact rock's Kozeny–Carman conductivity, the
+/// diffusion time over the drainage length against the coupled fluid time, and the particle Reynolds number of
+/// the expected Darcy flow. Returns the lines and the warnings (Darcy's law out of range, a transient that never
+/// approaches steady or is steady long before the run ends is said, not refused). `radii` are the particles'
+/// final radii (after a radius expansion), `dt_dem` the first cycle's Δt.
+pub fn describe<D: Dim>(sc: &Scenario, w: &World<D>, radii: &[f64], dt_dem: f64) -> Result<(Vec<String>, Vec<String>)> {
+    let Some(spec) = &sc.fluid else {
+        return Ok((vec![], vec![]));
+    };
+    let mut lines = vec![];
+    let mut warn = vec![];
+    let mesh = mesh_of(spec)?;
+    let area: f64 = mesh.cell_volumes.iter().sum::<f64>() / mesh.thickness;
+    lines.push(format!(
+        "fluid: backend {}, {:?}, mesh {} with {} cells ({:.4e} m² in the plane), starts at stage {}",
+        spec.backend,
+        spec.mode,
+        spec.mesh.kind,
+        mesh.n_cells(),
+        area,
+        spec.start_stage
+    ));
+    let mut heads = vec![];
+    for p in &mesh.patches {
+        let bc = spec.boundary.get(&p.name).map(|b| b.condition());
+        let said = match bc {
+            Some(coupling::darcy::BoundaryCondition::FixedHead(h)) => {
+                heads.push((p, h));
+                format!("head {h} m")
+            }
+            Some(coupling::darcy::BoundaryCondition::FixedFlux(q)) => format!("inflow {q:e} m/s"),
+            Some(coupling::darcy::BoundaryCondition::NoFlux) => "no flow".into(),
+            None => "no condition".into(),
+        };
+        lines.push(format!("  patch {}: {} faces, {said}", p.name, p.size));
+    }
+    let dt_cfd = spec.n_cycle as f64 * dt_dem * spec.time_scale;
+    lines.push(format!(
+        "  exchange every {} cycles: Δt_CFD = {} × Δt_DEM × time_scale {} ≈ {dt_cfd:.4e} s (at the first cycle's Δt)",
+        spec.n_cycle, spec.n_cycle, spec.time_scale
+    ));
+    // the intact rock: Kozeny–Carman at the specimen's porosity (solid area over the particles' bounding box)
+    let p = &w.particles;
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for (x, &r) in p.pos.iter().zip(radii) {
+        for a in 0..2 {
+            lo[a] = lo[a].min(x.get(a) - r);
+            hi[a] = hi[a].max(x.get(a) + r);
+        }
+    }
+    let solid: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
+    let eps = 1.0 - solid / ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(f64::MIN_POSITIVE);
+    let d = spec
+        .diameter
+        .unwrap_or_else(|| 2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64);
+    let mut kc = KozenyCarman::new(d).with_beta(spec.beta);
+    kc.k0 = spec.k0;
+    kc.eps_min = spec.porosity_range[0];
+    kc.eps_max = spec.porosity_range[1];
+    let fluid = Fluid {
+        density: spec.density,
+        viscosity: spec.viscosity,
+        gravity: spec.gravity,
+    };
+    let k0 = fluid.conductivity(kc.permeability(eps, 0.0));
+    lines.push(format!(
+        "  intact rock: porosity ≈ {eps:.3} (2D solid area over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
+         (Kozeny–Carman, k0 = {}); × exp(β) = {:.3e} where every bond is broken (β = {})",
+        spec.k0,
+        spec.beta.exp(),
+        spec.beta
+    ));
+    // the drainage length: the farthest any cell lies from a fixed-head face
+    let fixed: Vec<Vec2> = heads
+        .iter()
+        .flat_map(|(p, _)| p.faces().map(|f| mesh.faces[f].centre))
+        .collect();
+    let drain = mesh
+        .cell_centres
+        .iter()
+        .map(|c| fixed.iter().map(|f| (c - f).norm()).fold(f64::INFINITY, f64::min))
+        .fold(0.0, f64::max);
+    let coupled: u64 = sc
+        .stages
+        .iter()
+        .skip_while(|st| st.name != spec.start_stage && !st.name.starts_with(&format!("{}:", spec.start_stage)))
+        .map(|st| st.cycles)
+        .sum();
+    let t_run = coupled as f64 * dt_dem * spec.time_scale;
+    if drain.is_finite() && drain > 0.0 {
+        let t_d = drain * drain * spec.storage / k0;
+        let steady = 4.0 / std::f64::consts::PI.powi(2) * (400.0 / std::f64::consts::PI).ln() * t_d;
+        lines.push(format!(
+            "  diffusion: drainage length L = {drain:.4e} m, t_D = L²·S_s/K = {t_d:.4e} s; a transient is within 1 % of \
+             steady after ≈ {steady:.4e} s (1D diffusion's slowest mode, e^(−π²t/4t_D)), {:.0} % of the coupled \
+             stages' {coupled} cycles ≈ {t_run:.4e} s of fluid time (at most)",
+            100.0 * steady / t_run.max(f64::MIN_POSITIVE)
+        ));
+        if spec.mode == coupling::coupler::Mode::Transient && t_run > 0.0 && t_run < 0.1 * t_d {
+            warn.push(format!(
+                "fluid: the run's fluid time ({t_run:.2e} s) is under a tenth of the diffusion time ({t_d:.2e} s): the \
+                 head barely moves from fluid.initial_head (raise fluid.time_scale or the cycles, or say why)"
+            ));
+        }
+    }
+    if let (Some(hmax), Some(hmin)) = (
+        heads.iter().map(|(_, h)| *h).reduce(f64::max),
+        heads.iter().map(|(_, h)| *h).reduce(f64::min),
+    ) {
+        if hmax > hmin && drain > 0.0 {
+            let q = k0 * (hmax - hmin) / drain;
+            let re = spec.density * q * d / spec.viscosity;
+            lines.push(format!(
+                "  expected flow: mean gradient (Δh = {:.4} m over L) → Darcy speed {q:.4e} m/s, particle Reynolds \
+                 number ρ·q·d/μ = {re:.3e} (× exp(βD) where damaged)",
+                hmax - hmin
+            ));
+            if re > 10.0 {
+                warn.push(format!(
+                    "fluid: the particle Reynolds number of the expected flow is {re:.2e}, above Darcy's range (Re < 1–10; the \
+                     study's own limit is 10): inertial losses (Forchheimer) are not modelled"
+                ));
+            }
+        }
+    }
+    Ok((lines, warn))
+}
+
 /// Build the coupler for a world (at the start of the coupling, or on resume with the saved head).
 pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<FluidRun> {
     let spec = sc.fluid.as_ref().expect("fluid table");
@@ -229,6 +358,8 @@ pub fn header(spec: &FluidSpec) -> Vec<String> {
         "fluid_force_x_N".into(),
         "fluid_force_y_N".into(),
         "clamped_cells".into(),
+        "damage_max".into(),
+        "permeability_gain_max".into(),
     ]);
     h
 }
@@ -293,6 +424,10 @@ pub fn maybe_exchange<D: Dim>(
         format!("{:.9e}", ex.total_force[1]),
         ex.clamped.to_string(),
     ]);
+    // the damage–permeability link's reach: the most damaged cell's D and its factor exp(βD) on Kozeny–Carman
+    let d_max = run.coupler.fields.damage.iter().copied().fold(0.0, f64::max);
+    let gain = (run.coupler.settings.permeability.beta * d_max).exp();
+    row.extend([format!("{d_max:.9e}"), format!("{gain:.9e}")]);
     st.last_row = row;
     run.last = Some(ex);
     Ok(true)
@@ -361,7 +496,6 @@ pub fn write_mesh_vtk(
         conn.extend(c.iter().map(|&v| v as u64));
         offsets.push(conn.len() as u64);
     }
-    let n = mesh.n_cells();
     let mut cell = vec![];
     for (name, v) in scalars {
         cell.push(Attribute::DataArray(DataArray {
@@ -392,14 +526,20 @@ pub fn write_mesh_vtk(
                     connectivity: conn,
                     offsets,
                 },
-                types: vec![CellType::Polygon; n],
+                // triangles and quadrilaterals by their own types (as OpenFOAM's foamToVTK writes them),
+                // other cells as polygons
+                types: mesh
+                    .cell_vertices
+                    .iter()
+                    .map(|c| match c.len() {
+                        3 => CellType::Triangle,
+                        4 => CellType::Quad,
+                        _ => CellType::Polygon,
+                    })
+                    .collect(),
             },
             data: Attributes { point: vec![], cell },
         }),
     };
-    let tmp = path.with_extension("tmp.vtu");
-    vtk.export(&tmp)
-        .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    crate::output::export_vtu(vtk, path)
 }

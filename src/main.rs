@@ -264,6 +264,9 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
                 if let Some(t) = &s.tunnel {
                     print_tunnel(t, &s.monitors);
                 }
+                if let Some(f) = &s.fluid {
+                    print_fluid(f);
+                }
                 if let Some(c) = &s.calibration {
                     print_calibration(c);
                 }
@@ -330,6 +333,25 @@ fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::Monit
             m.head_drop_cycle
                 .map(|c| format!(", dropped below {} × max at cycle {c}", m.drop_fraction))
                 .unwrap_or_default()
+        );
+    }
+}
+
+/// The seepage at the last exchange: the tunnel's inflow and how far the damage raised the permeability.
+fn print_fluid(f: &seepdem::run::FluidSummary) {
+    let last = |name: &str| {
+        let k = f.columns.iter().position(|c| c == name)?;
+        f.last.get(k).copied().flatten()
+    };
+    if let (Some(q), Some(d), Some(g)) = (
+        last("tunnel_inflow_m3_per_s"),
+        last("damage_max"),
+        last("permeability_gain_max"),
+    ) {
+        coupling::outln!(
+            "seepage: tunnel inflow {q:.3e} m³/s per metre after {} exchanges; the most damaged cell D = {d:.3}, \
+             its permeability × {g:.2} (exp(βD))",
+            f.exchanges
         );
     }
 }
@@ -480,7 +502,15 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         );
     }
     coupling::outln!("  total cycles (at most): {}", sc.total_cycles());
-    for wmsg in warnings {
+    let radii = match &expansion {
+        Some(ex) => ex.final_radius.clone(),
+        None => w.particles.radius.clone(),
+    };
+    let (fluid, fluid_warnings) = seepdem::fluid::describe(sc, &w, &radii, w.dt)?;
+    for line in fluid {
+        coupling::outln!("  {line}");
+    }
+    for wmsg in warnings.iter().chain(&fluid_warnings) {
         coupling::outln!("  warning: {wmsg}");
     }
     Ok(())

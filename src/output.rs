@@ -282,12 +282,34 @@ fn grid(
     }
 }
 
-fn export(vtk: Vtk, path: &Path) -> Result<()> {
-    let tmp = path.with_extension("tmp.vtu");
-    vtk.export(&tmp)
+/// Write a VTK XML unstructured grid atomically, in the form every reader takes: vtkio's XML is amended where
+/// VTK's own writer differs — `NumberOfCells="0"` on a piece without cells (vtkio leaves the attribute out, and
+/// VTK's reader, ParaView's, then refuses the file), and the connectivity and offsets declared `Int64` as VTK
+/// writes them (vtkio declares `UInt64`, on which meshio's polygon reader fails; the bytes are the same for
+/// every index below 2⁶³).
+pub fn export_vtu(vtk: Vtk, path: &Path) -> Result<()> {
+    let mut xml = Vec::new();
+    vtk.write_xml(&mut xml)
         .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    let mut text = String::from_utf8(xml).context("vtkio wrote XML that is not UTF-8")?;
+    for name in ["connectivity", "offsets"] {
+        text = text.replace(
+            &format!("<DataArray type=\"UInt64\" Name=\"{name}\""),
+            &format!("<DataArray type=\"Int64\" Name=\"{name}\""),
+        );
+    }
+    let mut out = String::with_capacity(text.len() + 64);
+    let mut rest = text.as_str();
+    while let Some(k) = rest.find("<Piece ") {
+        let end = k + rest[k..].find('>').unwrap_or(rest.len() - k);
+        out.push_str(&rest[..end]);
+        if !rest[k..end].contains("NumberOfCells=") {
+            out.push_str(" NumberOfCells=\"0\"");
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    write_atomic(path, out.as_bytes())
 }
 
 /// One VTK frame: particles, bonds (lines between centres) and cracks (points), named by cycle.
@@ -374,7 +396,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
     let mut written = vec![];
     for (name, vtk) in [("particles", particles), ("bonds", bonds_vtk), ("cracks", cracks_vtk)] {
         let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
-        export(vtk, &path)?;
+        export_vtu(vtk, &path)?;
         written.push((name.to_string(), path));
     }
     Ok(written)

@@ -247,6 +247,10 @@ pub struct SweepRow {
     /// Cycles from the excavation to the monitor-head drop (below `drop_fraction` × its maximum).
     pub head_drop_after_cycles: Option<u64>,
     pub support_on_after_cycles: Option<u64>,
+    /// The last exchange's tunnel inflow (m³/s per metre), most damaged cell's D and its exp(βD).
+    pub tunnel_inflow_m3_per_s: Option<f64>,
+    pub damage_max: Option<f64>,
+    pub permeability_gain_max: Option<f64>,
     pub excavated_at_cycle: Option<u64>,
     pub cycles: u64,
     pub state_hash: String,
@@ -327,11 +331,24 @@ fn row_of(s: &serde_json::Value, sc: &Scenario, scheme: &Scheme, secs: f64) -> S
         support_on_after_cycles: u(&s["support"]["switched_on_at_cycle"])
             .zip(exc)
             .map(|(c, e)| c.saturating_sub(e)),
+        tunnel_inflow_m3_per_s: fluid_last(s, "tunnel_inflow_m3_per_s"),
+        damage_max: fluid_last(s, "damage_max"),
+        permeability_gain_max: fluid_last(s, "permeability_gain_max"),
         excavated_at_cycle: exc,
         cycles: u(&s["cycles"]).unwrap_or(0),
         state_hash: s["state_hash"].as_str().unwrap_or_default().to_string(),
         wall_clock_s: secs,
     }
+}
+
+/// A cell of the summary's last fluid exchange by its column name (`None` without a fluid or before it starts).
+fn fluid_last(s: &serde_json::Value, column: &str) -> Option<f64> {
+    let f = &s["fluid"];
+    let k = f["columns"]
+        .as_array()?
+        .iter()
+        .position(|c| c.as_str() == Some(column))?;
+    crate::output::json_number(&f["last"][k])
 }
 
 #[derive(Serialize)]
@@ -558,7 +575,7 @@ fn optf(v: &Option<f64>, digits: usize) -> String {
     v.map(|x| format!("{x:.digits$}")).unwrap_or_default()
 }
 
-const COLUMNS: [&str; 20] = [
+const COLUMNS: [&str; 23] = [
     "cracks_before_excavation",
     "cracks_since_excavation",
     "cracks_in_zone",
@@ -576,6 +593,9 @@ const COLUMNS: [&str; 20] = [
     "monitor_final_head_m",
     "head_drop_after_cycles",
     "support_on_after_cycles",
+    "tunnel_inflow_m3_per_s",
+    "damage_max",
+    "permeability_gain_max",
     "stress_ratio",
     "wall_clock_s",
     "state_hash",
@@ -600,6 +620,9 @@ fn cells(r: &SweepRow) -> Vec<String> {
         optf(&r.monitor_final_head_m, 3),
         opt(&r.head_drop_after_cycles),
         opt(&r.support_on_after_cycles),
+        r.tunnel_inflow_m3_per_s.map(|q| format!("{q:.4e}")).unwrap_or_default(),
+        optf(&r.damage_max, 4),
+        optf(&r.permeability_gain_max, 3),
         optf(&r.stress_ratio, 2),
         format!("{:.1}", r.wall_clock_s),
         r.state_hash.clone(),

@@ -303,3 +303,48 @@ fn a_redirected_run_still_logs_its_stages() {
     }
     assert!(log.contains("installed"), "no bond installation line in:\n{log}");
 }
+
+/// `seepdem check` tells the fluid side: the mesh and its patches with their conditions, Δt_CFD, the intact rock's
+/// Kozeny–Carman K, the drainage length and diffusion time, and the particle Reynolds number, with a warning where
+/// Darcy's law is out of range (the main job's expected flow has Re ≈ 180).
+#[test]
+fn check_tells_the_fluid_side() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tunnel.toml");
+    let o = seepdem().args(["check", file]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for said in [
+        "fluid: backend embedded, Transient, mesh square-tunnel with 1600 cells",
+        "patch tunnel: 80 faces, head 0 m",
+        "patch left: 20 faces, head 25 m",
+        "Δt_CFD = 100 × Δt_DEM",
+        "warning: fluid: the particle Reynolds number",
+    ] {
+        assert!(out.contains(said), "{said:?} in\n{out}");
+    }
+    let number_after = |key: &str| -> f64 {
+        let k = out.find(key).unwrap_or_else(|| panic!("{key:?} in\n{out}")) + key.len();
+        let s: String = out[k..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || ".e-+".contains(*c))
+            .collect();
+        s.parse().unwrap_or_else(|_| panic!("a number after {key:?}: {s:?}"))
+    };
+    // K from the printed porosity and diameter by Kozeny–Carman, ρg/μ · d²ε³/(180(1−ε)²), to the print's rounding
+    let (eps, d, k) = (
+        number_after("porosity ≈ "),
+        number_after("d = "),
+        number_after("→ K = "),
+    );
+    let kc = 1000.0 * 9.81 / 1e-3 * d * d * eps.powi(3) / (180.0 * (1.0 - eps).powi(2));
+    assert!((k - kc).abs() < 0.02 * kc, "K {k} against {kc}");
+    // the farthest point from a fixed head in the square with the R0 = 10 mm hole (half-width 50 mm): on the
+    // diagonal, s − R0 = 0.05 − s/√2 → L = 0.06/(1 + 1/√2) − 0.01 = 25.1 mm; the cells' centres sit a little inside
+    let l = number_after("drainage length L = ");
+    assert!((l - 0.02515).abs() < 0.05 * 0.02515, "L {l}");
+    let t_d = number_after("t_D = L²·S_s/K = ");
+    assert!((t_d - l * l * 1e-4 / k).abs() < 1e-3 * t_d, "t_D {t_d}");
+    let re = number_after("particle Reynolds number ρ·q·d/μ = ");
+    let q = k * 25.0 / l;
+    assert!((re - 1000.0 * q * d / 1e-3).abs() < 0.01 * re, "Re {re}");
+}

@@ -10,7 +10,11 @@ import sys
 
 
 def reading(r):
-    start = r["start_from"].split("/")[0].replace("insitu-", "").replace("-b", "")
+    # the in-situ state's folder names its bonding and its packing: insitu-mean, insitu-mean-b (the sweeps in
+    # docs/reproduction/) or runs/half/insitu-a-mean, runs/half/insitu-b-before (half-size/half-size.sh)
+    folder = r["start_from"].strip('"').split("/")[-2]
+    parts = [w for w in folder.split("-")[1:] if w not in ("a", "b")]
+    start = "-".join(parts)
     return (start, r["stage.excavate.local_damping"], r["stage.excavate.excavate.release_cycles"])
 
 

@@ -1,0 +1,214 @@
+//! Every `.vtu` seepdem writes opens in VTK's own reader — `vtkXMLUnstructuredGridReader`, the one ParaView
+//! uses — and, where it has cells, in an independent one, meshio (Debian's `python3-vtk9` and `python3-meshio`,
+//! which `./test.sh` installs when they are missing). meshio reads no grid without cells, not even its own output
+//! for an empty mesh, so the empty bond and crack frames before any bond exists are VTK's alone. A coupled run's
+//! particle, bond, crack and fluid frames, and `seepdem seepage`'s `fluid.vtu` on a quadrilateral O-grid and on a
+//! user's triangular Gmsh mesh: every file read without an error, with the point and cell counts its header
+//! declares and every cell array one value per cell, the same in both readers.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn seepdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_seepdem"))
+}
+
+/// The Python interpreter that imports vtk and meshio: `SEEPDEM_PYTHON`, else `python3` on the path, else
+/// Debian's.
+fn python_with_readers() -> String {
+    let candidates = std::env::var("SEEPDEM_PYTHON")
+        .into_iter()
+        .chain(["python3".to_string(), "/usr/bin/python3".to_string()]);
+    for py in candidates {
+        let ok = Command::new(&py)
+            .args(["-c", "import vtk, meshio"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if ok {
+            return py;
+        }
+    }
+    panic!(
+        "no Python with vtk and meshio: ./test.sh installs Debian's python3-vtk9 and python3-meshio (or set \
+         SEEPDEM_PYTHON)"
+    );
+}
+
+const READ: &str = r#"
+import json, sys, vtk, meshio
+log = vtk.vtkStringOutputWindow()
+vtk.vtkOutputWindow.SetInstance(log)
+for path in sys.argv[1:]:
+    before = len(log.GetOutput())
+    r = vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(path)
+    r.Update()
+    g = r.GetOutput()
+    cd = g.GetCellData()
+    row = {"path": path, "vtk_errors": log.GetOutput()[before:], "points": g.GetNumberOfPoints(),
+           "cells": g.GetNumberOfCells(),
+           "cell_data": {cd.GetArrayName(i): cd.GetArray(i).GetNumberOfTuples() for i in range(cd.GetNumberOfArrays())}}
+    if g.GetNumberOfCells() > 0:
+        m = meshio.read(path)
+        types = {}
+        for b in m.cells:
+            types[b.type] = types.get(b.type, 0) + len(b.data)
+        row["meshio"] = {"points": len(m.points), "cells": types,
+                         "cell_data": {k: sum(len(a) for a in v) for k, v in m.cell_data.items()}}
+    print(json.dumps(row))
+"#;
+
+/// Read each file with VTK and meshio.
+fn read_all(files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let o = Command::new(python_with_readers())
+        .args(["-c", READ])
+        .args(files)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "readers: {}", String::from_utf8_lossy(&o.stderr));
+    let rows: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), files.len());
+    rows
+}
+
+/// Check one read file: no reader error, the counts its XML header declares, every array one value per cell, and
+/// meshio's reading the same as VTK's.
+fn check(row: &serde_json::Value) {
+    let path = Path::new(row["path"].as_str().unwrap());
+    assert_eq!(row["vtk_errors"], "", "{}", path.display());
+    let xml = std::fs::read_to_string(path).unwrap();
+    let attr = |name: &str| -> u64 {
+        let key = format!("{name}=\"");
+        let k = xml
+            .find(&key)
+            .unwrap_or_else(|| panic!("{} has no {name}", path.display()))
+            + key.len();
+        xml[k..].split('"').next().unwrap().parse().unwrap()
+    };
+    let cells = row["cells"].as_u64().unwrap();
+    assert_eq!(
+        row["points"].as_u64().unwrap(),
+        attr("NumberOfPoints"),
+        "{}",
+        path.display()
+    );
+    assert_eq!(cells, attr("NumberOfCells"), "{}", path.display());
+    for (name, len) in row["cell_data"].as_object().unwrap() {
+        assert_eq!(len.as_u64().unwrap(), cells, "{name} in {}", path.display());
+    }
+    if cells > 0 {
+        let m = &row["meshio"];
+        assert_eq!(m["points"], row["points"], "{}", path.display());
+        let n: u64 = m["cells"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(n, cells, "{}", path.display());
+        assert_eq!(m["cell_data"], row["cell_data"], "{}", path.display());
+    }
+}
+
+fn vtu_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "vtu"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = seepdem()
+        .args(["run", file, "--quiet", "--threads", "2"])
+        .args(["--set", "stage.seat.cycles=2000", "--set", "stage.confine.cycles=2000"])
+        .args([
+            "--set",
+            "stage.excavate.cycles=1000",
+            "--set",
+            "stage.excavate.min_cycles=0",
+        ])
+        .args(["--set", "output.vtk_every=2000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let files = vtu_files(&out.join("vtk"));
+    let rows = read_all(&files);
+    let name = |r: &serde_json::Value| {
+        Path::new(r["path"].as_str().unwrap())
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned()
+    };
+    for r in &rows {
+        check(r);
+    }
+    // the kinds a user opens: particles, bonds (an empty frame before the bonding), cracks, and the fluid's cells
+    for kind in ["particles_", "bonds_", "cracks_", "fluid_"] {
+        assert!(rows.iter().any(|r| name(r).starts_with(kind)), "{kind} in {files:?}");
+    }
+    assert!(
+        rows.iter().any(|r| name(r).starts_with("bonds_") && r["cells"] == 0),
+        "an empty bond frame (before the bonding) is among them"
+    );
+    let fluid = rows.iter().find(|r| name(r).starts_with("fluid_")).unwrap();
+    // the square-tunnel O-grid (n_r = 20, n_theta = 80): quadrilaterals, read as such
+    assert_eq!(fluid["meshio"]["cells"]["quad"], 1600);
+    for field in ["head_m", "K_m_per_s", "voidfraction", "damage"] {
+        assert_eq!(fluid["cell_data"][field], 1600, "{field}");
+    }
+}
+
+#[test]
+fn the_seepage_solvers_vtu_opens_in_vtk_and_meshio_on_quads_and_triangles() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let own = dir.path().join("gmsh.toml");
+    std::fs::write(
+        &own,
+        format!(
+            "title = \"own mesh\"\nmode = \"steady\"\n[mesh]\nkind = \"gmsh\"\npath = \"{root}/coupling/tests/data/gmsh_4.8.4/hole_41.msh\"\n\
+             [conductivity]\nuniform = 1e-5\n[boundary]\nleft = {{ head = 10.0 }}\nright = {{ head = 10.0 }}\ntop = {{ head = 10.0 }}\nbottom = {{ head = 10.0 }}\ntunnel = {{ head = 0.0 }}\n"
+        ),
+    )
+    .unwrap();
+    let mut files = vec![];
+    for (name, scenario) in [
+        ("halo", PathBuf::from(format!("{root}/examples/seepage-halo.toml"))),
+        ("gmsh", own),
+    ] {
+        let out = dir.path().join(name);
+        let o = seepdem()
+            .arg("seepage")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        files.push(out.join("fluid.vtu"));
+    }
+    let rows = read_all(&files);
+    for r in &rows {
+        check(r);
+        assert!(r["cell_data"]["head_m"].as_u64().unwrap() > 0);
+    }
+    assert_eq!(rows[0]["meshio"]["cells"]["quad"], 40 * 160);
+    assert!(
+        rows[1]["meshio"]["cells"]["triangle"].as_u64().is_some_and(|n| n > 0),
+        "{}",
+        rows[1]
+    );
+}
