@@ -119,6 +119,86 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
     Ok(())
 }
 
+/// The void-fraction settings against the particles they measure, refused where they cannot work: CFDEM's
+/// `divided` needs cells larger than the particles (a typical cell smaller than one disc holds pieces of discs
+/// and reads a porosity of 0 or 1, clamped); a measurement circle must hold several discs (a radius of at least
+/// the mean diameter) and lie mostly in the seepage domain (at least a tenth of every circle inside the mesh).
+pub fn check_void_fraction<D: Dim>(
+    sc: &Scenario,
+    file: &str,
+    w: &World<D>,
+) -> Result<(), crate::scenario::ScenarioError> {
+    let Some(spec) = &sc.fluid else { return Ok(()) };
+    if D::N != 2 {
+        return Ok(());
+    }
+    // the particles' final mean diameter: the generator's, else the saved specimen's
+    let d = match sc.particles.as_ref() {
+        Some(ps) if ps.random.is_some() => {
+            let r = ps.random.as_ref().unwrap();
+            0.5 * (r.diameter[0] + r.diameter[1])
+        }
+        Some(ps) if ps.lattice.is_some() => 2.0 * ps.lattice.as_ref().unwrap().radius,
+        _ => 2.0 * w.particles.radius.iter().sum::<f64>() / w.particles.len().max(1) as f64,
+    };
+    if !(d > 0.0) {
+        return Ok(());
+    }
+    let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
+    let key = "fluid.void_fraction";
+    match spec.void_fraction {
+        coupling::exchange::VoidFraction::Divided => {
+            let mut areas: Vec<f64> = mesh.cell_volumes.iter().map(|v| v / mesh.thickness).collect();
+            areas.sort_by(f64::total_cmp);
+            let median = areas[areas.len() / 2];
+            let disc = std::f64::consts::PI * 0.25 * d * d;
+            if median < disc {
+                return Err(sc.err(
+                    file,
+                    key,
+                    format!(
+                        "the divided model needs cells larger than the particles: the median cell is {median:.3e} m², a \
+                         disc of the mean diameter {d:.3e} m is {disc:.3e} m² (each cell would hold pieces of discs and \
+                         read a porosity of 0 or 1): use a coarser mesh or the circle model"
+                    ),
+                ));
+            }
+        }
+        coupling::exchange::VoidFraction::Circle { radius } => {
+            if radius < d {
+                return Err(sc.err(
+                    file,
+                    &format!("{key}.radius"),
+                    format!(
+                        "a measurement circle of radius {radius:e} m holds too few discs to measure a porosity: make it at \
+                         least the mean disc diameter, {d:.3e} m (PFC's practice: several particles across)"
+                    ),
+                ));
+            }
+            let full = std::f64::consts::PI * radius * radius;
+            let areas = coupling::exchange::circle_domain_areas(&mesh, radius);
+            if let Some((c, a)) = areas.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) {
+                if *a < 0.1 * full {
+                    let x = mesh.cell_centres[c];
+                    return Err(sc.err(
+                        file,
+                        &format!("{key}.radius"),
+                        format!(
+                            "the circle about cell {c} at ({:.4e}, {:.4e}) m has only {:.1} % of its area in the fluid mesh: \
+                             circles far larger than the cells near the boundary measure mostly outside the rock (make \
+                             the radius smaller)",
+                            x.x,
+                            x.y,
+                            100.0 * a / full
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// What `seepdem check` says about the fluid side, from the built mesh and the specimen: the backend and mode,
 /// the mesh's cells and patches with their conditions, Δt_CFD, the intact rock's Kozeny–Carman conductivity, the
 /// diffusion time over the drainage length against the coupled fluid time, and the particle Reynolds number of

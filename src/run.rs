@@ -286,6 +286,7 @@ pub fn preflight<D: Dim>(sc: &Scenario, file: &str, world: &World<D>) -> Result<
         }
     }
     check_excavations(sc, file, world)?;
+    crate::fluid::check_void_fraction(sc, file, world)?;
     if sc.calibration.is_some() {
         for name in ["ymin", "ymax"] {
             if !world.walls.iter().any(|w| w.name == name && w.box_side.is_some()) {

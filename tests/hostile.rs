@@ -643,3 +643,37 @@ fn check_of_a_scheme_before_its_specimen_names_the_scenario_to_run_first() {
         "a scheme before its specimen",
     );
 }
+
+/// Void-fraction settings that cannot work are refused before anything runs, naming the key and why: CFDEM's
+/// `divided` on cells smaller than the discs (it clamped 4,767 cells and read a head of 2.7 m against 10.2 m), a
+/// measurement circle smaller than a disc, and circles far larger than the mesh near its boundary.
+#[test]
+fn void_fraction_settings_that_cannot_work_are_refused() {
+    let file = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml"));
+    let fine = "fluid.mesh={ kind = \"square-tunnel\", center = [0.05, 0.05], half_width = 0.05, r0 = 0.01, n_r = 40, n_theta = 160 }";
+    let cases: [(&[&str], &[&str]); 3] = [
+        (
+            &["--set", "fluid.void_fraction={ model = \"divided\" }", "--set", fine],
+            &["fluid.void_fraction", "needs cells larger than the particles"],
+        ),
+        (
+            &["--set", "fluid.void_fraction.radius=0.001"],
+            &["fluid.void_fraction.radius", "too few discs"],
+        ),
+        (
+            &["--set", "fluid.void_fraction.radius=0.2"],
+            &["fluid.void_fraction.radius", "of its area in the fluid mesh"],
+        ),
+    ];
+    for (sets, needles) in cases {
+        let o = seepdem().arg("check").arg(file).args(sets).output().unwrap();
+        ended_with(&o, 2, needles, &format!("check {sets:?}"));
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        ended_with(&run(file, &out, sets), 2, needles, &format!("run {sets:?}"));
+        assert!(!out.join("timeseries.csv").exists(), "{sets:?}: nothing written");
+    }
+    // the shipped settings pass
+    let o = seepdem().arg("check").arg(file).output().unwrap();
+    ended_with(&o, 0, &["fluid: backend embedded"], "check tunnel-small");
+}

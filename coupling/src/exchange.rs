@@ -26,7 +26,10 @@ pub struct ParticleView<'a> {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum VoidFraction {
     /// The study's measurement circles: a circle of the given radius centred on each cell; ε = 1 − (solid area
-    /// inside the circle, disc–circle lens areas to 2.5e-8·(R² + r²))/(circle area). Damage and Us over the same circle.
+    /// inside the circle, disc–circle lens areas to 2.5e-8·(R² + r²))/(circle area), where both count only the
+    /// seepage domain: the area is the part of the circle inside the mesh, the solid that of the discs centred in
+    /// the mesh (so a mesh smaller than the assembly, or its hole, reads the porosity of the rock it covers). Damage
+    /// and Us over the same circle.
     Circle { radius: f64 },
     /// CFDEM's `divided`: each disc split into 19 equal-area parts (centre, rings of 6 and 12) located in the
     /// cells that contain their centroids; ε = 1 − solid/cell area.
@@ -387,7 +390,7 @@ impl CircleLists {
                 .all(|(a, b)| (a - b).norm_squared() <= self.margin * self.margin)
     }
 
-    fn build(&mut self, mesh: &Mesh, p: &ParticleView<'_>, circle: f64) {
+    fn build(&mut self, mesh: &Mesh, locator: &Locator, p: &ParticleView<'_>, circle: f64) {
         assert!(
             p.pos.len() < WHOLLY_INSIDE as usize,
             "more particles than the circle lists can index"
@@ -398,12 +401,19 @@ impl CircleLists {
         let margin = rmax / 3.0;
         let reach = circle + rmax + margin;
         let bins = Bins::new(p.pos, 0.5 * reach);
+        // only the particles centred in the seepage domain: the denominator is the part of the circle inside the
+        // domain, so the discs outside it (an O-grid inside the square assembly, the tunnel's hole) must not add
+        // their solid to it
+        let in_domain: Vec<bool> = p.pos.par_iter().map(|&x| locator.locate(x).is_some()).collect();
         let per_cell: Vec<Vec<u32>> = (0..mesh.n_cells())
             .into_par_iter()
             .map(|c| {
                 let centre = mesh.cell_centres[c];
                 let mut v = vec![];
                 bins.near(centre, reach, |k| {
+                    if !in_domain[k] {
+                        return;
+                    }
                     let d = (p.pos[k] - centre).norm();
                     let r = p.radius[k];
                     if d + margin <= circle - r {
@@ -433,10 +443,16 @@ impl CircleLists {
     }
 
     /// Solid area, area-weighted velocity and installed/intact bonds of the particles centred in the circle,
-    /// per cell.
-    fn sums(&mut self, mesh: &Mesh, p: &ParticleView<'_>, circle: f64) -> Vec<(f64, Vec2, f64, f64)> {
+    /// per cell; particles centred outside the seepage domain count in no circle.
+    fn sums(
+        &mut self,
+        mesh: &Mesh,
+        locator: &Locator,
+        p: &ParticleView<'_>,
+        circle: f64,
+    ) -> Vec<(f64, Vec2, f64, f64)> {
         if !self.valid(p, circle) {
-            self.build(mesh, p, circle);
+            self.build(mesh, locator, p, circle);
         }
         (0..mesh.n_cells())
             .into_par_iter()
@@ -507,7 +523,7 @@ pub fn map_particles_with(
     let denom: Vec<f64>;
     match model {
         VoidFraction::Circle { radius } => {
-            for (c, (s, u, n0, n1)) in lists.sums(mesh, &p, *radius).into_iter().enumerate() {
+            for (c, (s, u, n0, n1)) in lists.sums(mesh, locator, &p, *radius).into_iter().enumerate() {
                 solid[c] = s;
                 us[c] = u;
                 b0[c] = n0;
