@@ -141,7 +141,7 @@ pub fn check_void_fraction<D: Dim>(
         Some(ps) if ps.lattice.is_some() => 2.0 * ps.lattice.as_ref().unwrap().radius,
         _ => 2.0 * w.particles.radius.iter().sum::<f64>() / w.particles.len().max(1) as f64,
     };
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         return Ok(());
     }
     let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;

@@ -677,25 +677,23 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     let elapsed0 = cp.state.elapsed_s;
     let out = &opts.out;
     let vtk_dir = out.join("vtk");
-    let total = sc.total_cycles();
-    let bar = if opts.quiet || !std::io::stdout().is_terminal() {
+    // one bar per stage (its length the stage's cycle limit, so the eta is the stage's at most), with the
+    // stage, its end condition, the cracks and the unbalanced ratio beside it, as PFC's cycle display and
+    // LIGGGHTS' thermo output show them; with stdout not a terminal the same status is a line every
+    // `STATUS_EVERY` output rows
+    let terminal = std::io::stdout().is_terminal();
+    let bar = if opts.quiet || !terminal {
         ProgressBar::hidden()
     } else {
-        let b = ProgressBar::new(total);
+        let b = ProgressBar::new(1);
         b.set_style(
             ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles ({per_sec}, eta {eta}) {msg}",
+                "{spinner} [{elapsed_precise}] {prefix} {bar:30} {pos}/{len} ({per_sec}, eta {eta}) {msg}",
             )
             .unwrap(),
         );
         b
     };
-    let done_before: u64 = sc.stages[..cp.state.stage.min(sc.stages.len())]
-        .iter()
-        .map(|s| s.cycles)
-        .sum::<u64>()
-        + cp.state.stage_cycle;
-    bar.set_position(done_before);
     let quiet = opts.quiet;
     let log = |m: String| match (quiet, bar.is_hidden()) {
         (true, _) => {}
@@ -756,7 +754,19 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 write_row(&mut ts, series_row(sc, cp, &stage.name))?;
             }
         }
-        bar.set_message(stage.name.clone());
+        bar.set_length(stage.cycles.max(1));
+        bar.set_position(cp.state.stage_cycle);
+        bar.set_prefix(format!(
+            "stage {}/{} {}{}",
+            cp.state.stage + 1,
+            sc.stages.len(),
+            stage.name,
+            stage
+                .stop_ratio
+                .map(|r| format!(" (until ratio ≤ {r:e})"))
+                .unwrap_or_default()
+        ));
+        bar.set_message(status(cp, fluid.is_some()));
         let mut ended_by = "cycles".to_string();
         while cp.state.stage_cycle < stage.cycles {
             if stage.radius_expansion {
@@ -832,9 +842,19 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
             }
             if c.is_multiple_of(every) {
                 write_row(&mut ts, series_row(sc, cp, &stage.name))?;
+                if !quiet && !terminal && (c / every).is_multiple_of(STATUS_EVERY) {
+                    coupling::outln!(
+                        "stage {} {}/{} cycles: {}",
+                        stage.name,
+                        cp.state.stage_cycle,
+                        stage.cycles,
+                        status(cp, fluid.is_some())
+                    );
+                }
             }
-            if c.is_multiple_of(1000) {
-                bar.set_position(done_before_stage(sc, &cp.state));
+            if c.is_multiple_of(500) {
+                bar.set_position(cp.state.stage_cycle);
+                bar.set_message(status(cp, fluid.is_some()));
             }
             if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
                 output::write_vtk(&cp.world, &vtk_dir)?;
@@ -925,8 +945,28 @@ pub fn zone_radius(sc: &Scenario) -> f64 {
         .unwrap_or(3.0)
 }
 
-fn done_before_stage(sc: &Scenario, st: &RunState) -> u64 {
-    sc.stages[..st.stage].iter().map(|s| s.cycles).sum::<u64>() + st.stage_cycle
+/// Output rows between two status lines when stdout is not a terminal.
+const STATUS_EVERY: u64 = 10;
+
+/// The live status of a run: the model's cycle, cracks, unbalanced ratio and, coupled, the monitor heads.
+fn status<D: Dim>(cp: &Checkpoint<D>, coupled: bool) -> String {
+    let w = &cp.world;
+    let mut s = format!(
+        "cycle {}, cracks {} t / {} s, ratio {:.2e}",
+        w.cycle,
+        w.broken[0],
+        w.broken[1],
+        w.unbalanced_ratio()
+    );
+    if coupled {
+        // the last exchange's row: fluid time, exchanges, then the monitor heads
+        for k in 0..cp.state.monitors.len() {
+            if let Some(h) = cp.state.fluid.last_row.get(2 + k).and_then(|v| v.parse::<f64>().ok()) {
+                s += &format!(", head{} {h:.2} m", k + 1);
+            }
+        }
+    }
+    s
 }
 
 /// Radius expansion: radii grow linearly from their initial scale to their final value over the first 80 %

@@ -348,3 +348,27 @@ fn check_tells_the_fluid_side() {
     let q = k * 25.0 / l;
     assert!((re - 1000.0 * q * d / 1e-3).abs() < 0.01 * re, "Re {re}");
 }
+
+/// With stdout not a terminal a run prints its live status as plain lines, every ten output rows: the stage, its
+/// cycles against its limit, the model's cycle, the cracks and the unbalanced ratio (PFC's cycle display,
+/// LIGGGHTS' thermo output).
+#[test]
+fn a_run_prints_its_status_as_lines_to_a_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "small.toml", SMALL);
+    let o = seepdem()
+        .args(["run", "--threads", "1", "--out"])
+        .arg(dir.path().join("out"))
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    // every = 100: a status line at cycles 1000 (expand, 1000 of its 1500) and 2000 (confine, 500 of 1500)
+    for line in [
+        "stage expand 1000/1500 cycles: cycle 1000, cracks 0 t / 0 s, ratio ",
+        "stage confine 500/1500 cycles: cycle 2000, cracks ",
+    ] {
+        assert!(out.contains(line), "{line:?} in\n{out}");
+    }
+}

@@ -5,7 +5,8 @@
 # any thread count. Then: python3 docs/reproduction/full-size/collect.py runs/full > docs/reproduction/full-size.csv
 # Packing a's α = 0.7 excavations here run from the saved in-situ state; docs/reproduction.md's table quotes for them
 # the runs of docs/reproduction/sweep-full-a.csv, where the in-situ loading and the excavation were one scenario
-# (105 cracks for the mean bonding there, 93 from the saved state: the support study's unsupported scheme).
+# (105 cracks for the mean bonding there, 93 from the saved state: the support study's unsupported scheme; both
+# reproduced to the bit by the build of 2026-12-17 evening, the difference not yet explained: docs/reproduction.md).
 set -e
 S=target/release/seepdem
 D=docs/reproduction/full-size

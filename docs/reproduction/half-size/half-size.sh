@@ -42,3 +42,6 @@ for r in 1to1:3e6,3e6 1to2:1.5e6,3e6; do
       --out $R/exc-$p-${r%%:*} --threads 2 --quiet
   done
 done
+# the support pressure: 0.1, 0.3 (the examples') and 1 MPa, on at once and at 10 cracks (sweep-2x-support.csv)
+sweep support $D/support.toml --set "start_from=$(both mean)" --set support.pressure=1e5,3e5,1e6 \
+  --set support.trigger_cracks=0,10
