@@ -115,7 +115,11 @@ pub fn crack_map<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
     let ext = extent(w);
     let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
     let (nt, ns) = (w.broken[0], w.broken[1]);
-    let mut c = map_chart(&root, &format!("Cracks: {nt} tensile (red), {ns} shear (blue)"), ext)?;
+    let mut c = map_chart(
+        &root,
+        &format!("Cracks: {nt} tensile (red), {ns} shear (blue){}", stamp(w)),
+        ext,
+    )?;
     draw_particles(&mut c, w, ext, RGBColor(215, 215, 215).filled())?;
     let s = scale(ext);
     let size = ((0.5 * w.particles.min_radius() * s) as i32).max(2);
@@ -156,7 +160,7 @@ pub fn force_chains<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
     let fmax = fnorm.iter().cloned().fold(0.0, f64::max);
     let mut c = map_chart(
         &root,
-        &format!("Contact force chains (max {:.3e} N/m, compression)", fmax),
+        &format!("Contact force chains (max {:.3e} N/m, compression){}", fmax, stamp(w)),
         ext,
     )?;
     let mut order: Vec<usize> = (0..contacts.len()).filter(|&k| fnorm[k] > 0.0).collect();
@@ -210,8 +214,9 @@ pub fn stress_cross<D: Dim>(w: &World<D>, stresses: &[Stress2], n: usize, path: 
     let mut c = map_chart(
         &root,
         &format!(
-            "Principal stresses in measurement circles (longest {:.2} MPa)",
-            smax / 1e6
+            "Principal stresses in measurement circles (longest {:.2} MPa){}",
+            smax / 1e6,
+            stamp(w)
         ),
         ext,
     )?;
@@ -377,13 +382,54 @@ pub fn write_all<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<String>> {
     .collect())
 }
 
-/// A colour from blue (low) through green to red (high), t in [0, 1].
+/// A colour of viridis, the perceptually uniform map (matplotlib's default), t in [0, 1].
 fn ramp(t: f64) -> RGBColor {
-    let t = t.clamp(0.0, 1.0);
-    let r = (255.0 * (1.5 - (4.0 * t - 3.0).abs()).clamp(0.0, 1.0)) as u8;
-    let g = (255.0 * (1.5 - (4.0 * t - 2.0).abs()).clamp(0.0, 1.0)) as u8;
-    let b = (255.0 * (1.5 - (4.0 * t - 1.0).abs()).clamp(0.0, 1.0)) as u8;
-    RGBColor(r, g, b)
+    use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
+    ViridisRGB.get_color(t.clamp(0.0, 1.0) as f32)
+}
+
+/// The model's cycle and time, for every map's title.
+fn stamp<D: Dim>(w: &World<D>) -> String {
+    format!(" — cycle {}, t = {:.4e} s", w.cycle, w.time)
+}
+
+/// Pixels added to the right of a cell map for its colour bar.
+const BAR: u32 = 130;
+
+/// A vertical colour bar from `lo` to `hi` with its label (the quantity and its unit).
+fn colour_bar(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+) -> Result<()> {
+    area.fill(&WHITE).map_err(pe)?;
+    let hi = if hi > lo { hi } else { lo + 1.0 };
+    let mut c = ChartBuilder::on(area)
+        .margin_top(60)
+        .margin_bottom(57)
+        .margin_right(8)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(label)
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(pe)?;
+    let n = 200;
+    c.draw_series((0..n).map(|k| {
+        let (a, b) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+        Rectangle::new(
+            [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+            ramp((a + b) / 2.0).filled(),
+        )
+    }))
+    .map_err(pe)?;
+    Ok(())
 }
 
 fn cell_map<D: Dim>(
@@ -410,13 +456,19 @@ fn cell_map<D: Dim>(
         }
         (x0, x1, y0, y1)
     };
-    let root = BitMapBackend::new(path, (SIZE, SIZE)).into_drawing_area();
-    let range = if log {
-        format!("log10 from {lo:.2} (blue) to {hi:.2} (red)")
-    } else {
-        format!("from {lo:.3} (blue) to {hi:.3} (red)")
-    };
-    let mut c = map_chart(&root, &format!("{title}: {range}"), ext)?;
+    let whole = BitMapBackend::new(path, (SIZE + BAR, SIZE)).into_drawing_area();
+    let (root, bar) = whole.split_horizontally(SIZE);
+    colour_bar(
+        &bar,
+        lo,
+        hi,
+        &if log {
+            format!("log10 {title}")
+        } else {
+            title.to_string()
+        },
+    )?;
+    let mut c = map_chart(&root, &format!("{title}{}", stamp(w)), ext)?;
     for (k, verts) in mesh.cell_vertices.iter().enumerate() {
         let pts: Vec<(f64, f64)> = verts.iter().map(|&v| (mesh.points[v].x, mesh.points[v].y)).collect();
         let col = ramp((tr(values[k]) - lo) / span);
@@ -428,7 +480,7 @@ fn cell_map<D: Dim>(
         c.draw_series(std::iter::once(Cross::new((m.x, m.y), 8, BLACK.stroke_width(2))))
             .map_err(pe)?;
     }
-    root.present().map_err(pe)?;
+    whole.present().map_err(pe)?;
     Ok(())
 }
 
