@@ -256,7 +256,9 @@ pub struct FluidSpec {
     pub start_stage: String,
     pub mesh: MeshSpec,
     pub mode: coupling::coupler::Mode,
-    /// DEM cycles per coupling interval: Δt_CFD = n_cycle · Δt_DEM · time_scale.
+    /// DEM cycles per coupling interval: Δt_CFD = n_cycle · Δt_DEM · time_scale (CFDEM's `couplingInterval`,
+    /// accepted by that name).
+    #[serde(alias = "couplingInterval")]
     pub n_cycle: u64,
     /// Fluid seconds per DEM second (1: physical time).
     #[serde(default = "one")]

@@ -372,3 +372,17 @@ fn a_run_prints_its_status_as_lines_to_a_log() {
         assert!(out.contains(line), "{line:?} in\n{out}");
     }
 }
+
+/// CFDEM's name for the exchange interval, `couplingInterval`, is accepted for `fluid.n_cycle`.
+#[test]
+fn cfdem_coupling_interval_names_the_exchange_interval() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml"))
+        .unwrap()
+        .replace("n_cycle = 100", "couplingInterval = 50");
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "cfdem.toml", &text);
+    let o = seepdem().arg("check").arg(&f).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("exchange every 50 cycles"), "{out}");
+}
