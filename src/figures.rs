@@ -645,3 +645,142 @@ pub fn calibration_curve(
     root.present().map_err(pe)?;
     Ok(())
 }
+
+/// One panel of the history figure: its title, y label, whether the axis is logarithmic, and its curves as
+/// (column name, legend) pairs; a panel whose columns are all absent or empty is left out.
+type Panel = (&'static str, &'static str, bool, Vec<(String, String)>);
+
+/// A panel with its curves' points.
+type DrawnPanel = (Panel, Vec<Vec<(f64, f64)>>);
+
+/// `timeseries.png`: the run's history against cycle, as PFC's history plots give it — the cracks (tensile,
+/// shear), the unbalanced ratio, the servo walls' stresses, and with a fluid the head at each monitor and the
+/// tunnel inflow. Read from the run's `timeseries.csv` text; empty cells (a column before its quantity exists)
+/// are skipped.
+pub fn history(csv: &str, path: &Path) -> Result<()> {
+    font();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let Some(cyc) = col("cycle") else {
+        return Ok(());
+    };
+    let series = |name: &str, scale: f64| -> Vec<(f64, f64)> {
+        let Some(k) = col(name) else { return vec![] };
+        rows.iter()
+            .filter_map(|r| Some((r.get(cyc)?.parse::<f64>().ok()?, r.get(k)?.parse::<f64>().ok()? * scale)))
+            .collect()
+    };
+    let walls: Vec<(String, String)> = header
+        .iter()
+        .filter_map(|h| h.strip_suffix("_stress_Pa"))
+        .map(|w| (format!("{w}_stress_Pa"), w.to_string()))
+        .collect();
+    let monitors: Vec<(String, String)> = header
+        .iter()
+        .filter(|h| h.starts_with("monitor") && h.ends_with("_head_m"))
+        .map(|h| (h.to_string(), h.trim_end_matches("_head_m").to_string()))
+        .collect();
+    let panels: Vec<Panel> = vec![
+        (
+            "Cracks",
+            "count",
+            false,
+            vec![
+                ("cracks_tensile".into(), "tensile".into()),
+                ("cracks_shear".into(), "shear".into()),
+            ],
+        ),
+        (
+            "Unbalanced-force ratio",
+            "ratio (log10)",
+            true,
+            vec![("unbalanced_ratio".into(), "ratio".into())],
+        ),
+        ("Wall stresses", "MPa", false, walls),
+        ("Head at the monitor points", "m", false, monitors),
+        (
+            "Tunnel inflow",
+            "m³/s per m",
+            false,
+            vec![("tunnel_inflow_m3_per_s".into(), "inflow".into())],
+        ),
+    ];
+    let scale_of = |title: &str| if title == "Wall stresses" { 1e-6 } else { 1.0 };
+    let drawn: Vec<DrawnPanel> = panels
+        .into_iter()
+        .map(|p| {
+            let data: Vec<Vec<(f64, f64)>> =
+                p.3.iter()
+                    .map(|(c, _)| {
+                        let s = series(c, scale_of(p.0));
+                        if p.2 {
+                            s.into_iter()
+                                .filter(|v| v.1 > 0.0)
+                                .map(|(x, y)| (x, y.log10()))
+                                .collect()
+                        } else {
+                            s
+                        }
+                    })
+                    .collect();
+            (p, data)
+        })
+        .filter(|(_, d)| d.iter().any(|s| !s.is_empty()))
+        .collect();
+    if drawn.is_empty() {
+        return Ok(());
+    }
+    let root = BitMapBackend::new(path, (SIZE, 260 * drawn.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let areas = root.split_evenly((drawn.len(), 1));
+    let palette = [
+        RGBColor(200, 40, 40),
+        RGBColor(40, 70, 200),
+        RGBColor(30, 140, 60),
+        RGBColor(150, 90, 20),
+    ];
+    // one cycle axis for every panel, so that the panels line up as PFC's history plots do
+    let cycles = rows.iter().filter_map(|r| r.get(cyc)?.parse::<f64>().ok());
+    let (x0, x1) = cycles.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    for (area, ((title, unit, _, curves), data)) in areas.iter().zip(&drawn) {
+        let pts = data.iter().flatten();
+        let (y0, y1) = pts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let pad = if y1 > y0 {
+            0.05 * (y1 - y0)
+        } else {
+            0.5 * y0.abs().max(1.0)
+        };
+        let mut c = ChartBuilder::on(area)
+            .caption(*title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(75)
+            .build_cartesian_2d(x0..x1, y0 - pad..y1 + pad)
+            .map_err(pe)?;
+        c.configure_mesh()
+            .x_desc("cycle")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_desc(*unit)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(pe)?;
+        for (k, (s, (_, legend))) in data.iter().zip(curves).enumerate() {
+            let color = palette[k % palette.len()];
+            c.draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
+                .map_err(pe)?
+                .label(legend.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(pe)?;
+    }
+    root.present().map_err(pe)?;
+    Ok(())
+}

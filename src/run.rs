@@ -923,6 +923,10 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     ts.flush()?;
     output::write_pvd(&vtk_dir, &cp.state.vtk_frames)?;
     crate::figures::write_all(&cp.world, &out.join("figures"))?;
+    // the run's history against cycle (PFC's history plots), from its time series
+    let history = std::fs::read_to_string(out.join("timeseries.csv"))?;
+    std::fs::create_dir_all(out.join("figures"))?;
+    crate::figures::history(&history, &out.join("figures").join("timeseries.png"))?;
     if let Some(c) = &sc.calibration {
         crate::figures::calibration_curve(c, &cp.state.calib, &out.join("figures"))?;
     }

@@ -66,7 +66,13 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     // force is small compared with the force on one side; here just check it is finite and recorded
     let fx: Vec<f64> = column(&ts, "fluid_force_x_N").into_iter().flatten().collect();
     assert!(fx.iter().all(|v| v.is_finite()));
-    for m in ["head_map", "conductivity_map", "porosity_map", "damage_map"] {
+    for m in [
+        "head_map",
+        "conductivity_map",
+        "porosity_map",
+        "damage_map",
+        "timeseries",
+    ] {
         let png = std::fs::read(out.join(format!("figures/{m}.png"))).unwrap();
         assert_eq!(&png[1..4], b"PNG", "{m}");
     }
