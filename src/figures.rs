@@ -310,8 +310,12 @@ pub fn crack_rose<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
     root.fill(&WHITE).map_err(pe)?;
     let mut c = ChartBuilder::on(&root)
         .caption(
-            format!("Crack orientations ({} cracks)", w.cracks.len()),
-            ("sans-serif", 22),
+            format!(
+                "Crack planes, angle from +x in 10° bins ({} cracks){}",
+                w.cracks.len(),
+                stamp(w)
+            ),
+            ("sans-serif", 18),
         )
         .margin(20)
         .build_cartesian_2d(-1.1f64..1.1, -1.1f64..1.1)
@@ -323,7 +327,24 @@ pub fn crack_rose<D: Dim>(w: &World<D>, path: &Path) -> Result<()> {
             .collect();
         c.draw_series(LineSeries::new(pts, RGBColor(190, 190, 190)))
             .map_err(pe)?;
+        // the radial scale: cracks per 10° bin at each ring
+        c.draw_series(std::iter::once(Text::new(
+            if (ring * m).fract() == 0.0 {
+                format!("{}", ring * m)
+            } else {
+                format!("{:.2}", ring * m)
+            },
+            (ring * 0.74, ring * 0.67),
+            ("sans-serif", 13).into_font().color(&RGBColor(110, 110, 110)),
+        )))
+        .map_err(pe)?;
     }
+    c.draw_series(std::iter::once(Text::new(
+        "rings: cracks per bin; a petal is the planes' direction (the normal turned by 90°)",
+        (-1.08, -1.08),
+        ("sans-serif", 13),
+    )))
+    .map_err(pe)?;
     for (b, &count) in bins.iter().enumerate() {
         let r = count as f64 / m;
         for base in [0.0, 180.0] {
