@@ -1,4 +1,4 @@
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use seepdem::math::{Dim, VecN, D2, D3};
 use seepdem::run::{self, Outcome, RunOptions};
@@ -59,6 +59,17 @@ enum Cmd {
         sets: Vec<seepdem::scenario::Setting>,
         #[command(flatten)]
         exec: Exec,
+    },
+    /// Write a commented starting scenario of a kind (the shipped example it is), to FILE or stdout.
+    Init {
+        /// What to start from: tunnel (the main job: specimen, in-situ state, excavation and transient seepage in
+        /// one file), tunnel-quick (the same on discs five times larger, 30 s), specimen (the study's full-size
+        /// specimen), uniaxial (the calibration test), seepage (the seepage solver alone), settle3d (LIGGGHTS'
+        /// benchmark of spheres settling, hertz).
+        #[arg(value_parser = init_names())]
+        kind: String,
+        /// Where to write it (refused if it exists); stdout without it.
+        file: Option<PathBuf>,
     },
     /// Validate a scenario and print the derived values.
     Check {
@@ -219,6 +230,50 @@ fn verify_names() -> clap::builder::PossibleValuesParser {
     let mut v: Vec<&'static str> = seepdem::verify::NAMES.to_vec();
     v.push("all");
     clap::builder::PossibleValuesParser::new(v)
+}
+
+/// `seepdem init`'s kinds: the shipped examples a scenario starts from, each complete and commented.
+const INIT_KINDS: [(&str, &str); 6] = [
+    ("tunnel", include_str!("../examples/tunnel.toml")),
+    ("tunnel-quick", include_str!("../examples/tunnel-quick.toml")),
+    ("specimen", include_str!("../examples/specimen.toml")),
+    ("uniaxial", include_str!("../examples/uniaxial.toml")),
+    ("seepage", include_str!("../examples/seepage-halo.toml")),
+    ("settle3d", include_str!("../examples/settle3d.toml")),
+];
+
+fn init_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(INIT_KINDS.iter().map(|(n, _)| *n))
+}
+
+/// `seepdem init KIND [FILE]`: the example with a first line that says where it came from and how to run it.
+fn init(kind: &str, file: Option<&std::path::Path>) -> Result<()> {
+    let (_, text) = INIT_KINDS
+        .iter()
+        .find(|(n, _)| *n == kind)
+        .with_context(|| format!("no scenario kind `{kind}`"))?;
+    let run = if kind == "seepage" { "seepage" } else { "run" };
+    let name = file
+        .map(|f| f.display().to_string())
+        .unwrap_or_else(|| format!("{kind}.toml"));
+    let header = format!(
+        "# Written by `seepdem init {kind}` from the shipped example; edit it, check it with `seepdem check {name}`, run it \
+         with `seepdem {run} {name}`.\n"
+    );
+    let out = header + text;
+    match file {
+        Some(f) => {
+            let mut w = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(f)
+                .with_context(|| format!("writing {} (an existing file is never overwritten)", f.display()))?;
+            std::io::Write::write_all(&mut w, out.as_bytes())?;
+            coupling::outln!("wrote {} ({kind})", f.display());
+        }
+        None => coupling::out!("{out}"),
+    }
+    Ok(())
 }
 
 /// `seepdem bench`'s cases.
@@ -526,6 +581,7 @@ fn main() -> ExitCode {
                 report(run::run_file_with(&file, &sets, &exec.options(&out))?, &out, exec.quiet);
             }
             Cmd::Check { file, sets } => check(&file, &sets)?,
+            Cmd::Init { kind, file } => init(&kind, file.as_deref())?,
             Cmd::Seepage { file, out } => {
                 let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
                 let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));

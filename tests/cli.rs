@@ -386,3 +386,40 @@ fn cfdem_coupling_interval_names_the_exchange_interval() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("exchange every 50 cycles"), "{out}");
 }
+
+/// `seepdem init KIND FILE` writes a starting scenario that `check` (or, for the seepage kind, `seepage`) takes as
+/// it is, the same text on stdout without FILE, and never overwrites a file.
+#[test]
+fn init_writes_starting_scenarios_that_check_accepts() {
+    let dir = tempfile::tempdir().unwrap();
+    for kind in ["tunnel", "tunnel-quick", "specimen", "uniaxial", "seepage", "settle3d"] {
+        let f = dir.path().join(format!("{kind}.toml"));
+        let o = seepdem().args(["init", kind]).arg(&f).output().unwrap();
+        assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(
+            text.starts_with(&format!("# Written by `seepdem init {kind}`")),
+            "{kind}"
+        );
+        let piped = seepdem().args(["init", kind]).output().unwrap();
+        assert!(
+            String::from_utf8_lossy(&piped.stdout).ends_with(&text[text.find('\n').unwrap()..]),
+            "{kind}"
+        );
+        let o = if kind == "seepage" {
+            seepdem()
+                .arg("seepage")
+                .arg(&f)
+                .arg("--out")
+                .arg(dir.path().join("s"))
+                .output()
+                .unwrap()
+        } else {
+            seepdem().arg("check").arg(&f).output().unwrap()
+        };
+        assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));
+        let again = seepdem().args(["init", kind]).arg(&f).output().unwrap();
+        assert_eq!(again.status.code(), Some(1), "{kind}: an existing file is refused");
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), text, "{kind}: left as it was");
+    }
+}
