@@ -42,6 +42,36 @@ pub struct FluidRun {
     pub last: Option<Exchange>,
 }
 
+impl FluidState {
+    /// The head at monitor `k` at the last exchange (the time-series row: fluid time, exchanges, then the heads).
+    pub fn monitor_head(&self, k: usize) -> Option<f64> {
+        self.last_row.get(2 + k).and_then(|v| v.parse().ok())
+    }
+}
+
+/// The mean diameter of discs of these radii (m).
+fn mean_diameter(radii: &[f64]) -> f64 {
+    2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64
+}
+
+/// The scenario's Kozeny–Carman law for particles of mean diameter `d` (`fluid.diameter` where given).
+fn kozeny_carman(spec: &FluidSpec, d: f64) -> KozenyCarman {
+    let mut kc = KozenyCarman::new(spec.diameter.unwrap_or(d)).with_beta(spec.beta);
+    kc.k0 = spec.k0;
+    kc.eps_min = spec.porosity_range[0];
+    kc.eps_max = spec.porosity_range[1];
+    kc
+}
+
+/// The scenario's fluid properties.
+fn fluid_of(spec: &FluidSpec) -> Fluid {
+    Fluid {
+        density: spec.density,
+        viscosity: spec.viscosity,
+        gravity: spec.gravity,
+    }
+}
+
 fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
     let m = &spec.mesh;
     if let (Some(p), "polymesh" | "gmsh") = (&m.path, m.kind.as_str()) {
@@ -133,13 +163,13 @@ pub fn check_void_fraction<D: Dim>(
         return Ok(());
     }
     // the particles' final mean diameter: the generator's, else the saved specimen's
-    let d = match sc.particles.as_ref() {
-        Some(ps) if ps.random.is_some() => {
-            let r = ps.random.as_ref().unwrap();
-            0.5 * (r.diameter[0] + r.diameter[1])
-        }
-        Some(ps) if ps.lattice.is_some() => 2.0 * ps.lattice.as_ref().unwrap().radius,
-        _ => 2.0 * w.particles.radius.iter().sum::<f64>() / w.particles.len().max(1) as f64,
+    let ps = sc.particles.as_ref();
+    let d = if let Some(r) = ps.and_then(|p| p.random.as_ref()) {
+        0.5 * (r.diameter[0] + r.diameter[1])
+    } else if let Some(l) = ps.and_then(|p| p.lattice.as_ref()) {
+        2.0 * l.radius
+    } else {
+        mean_diameter(&w.particles.radius)
     };
     if d.is_nan() || d <= 0.0 {
         return Ok(());
@@ -252,19 +282,9 @@ pub fn describe<D: Dim>(sc: &Scenario, w: &World<D>, radii: &[f64], dt_dem: f64)
     }
     let solid: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
     let eps = 1.0 - solid / ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(f64::MIN_POSITIVE);
-    let d = spec
-        .diameter
-        .unwrap_or_else(|| 2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64);
-    let mut kc = KozenyCarman::new(d).with_beta(spec.beta);
-    kc.k0 = spec.k0;
-    kc.eps_min = spec.porosity_range[0];
-    kc.eps_max = spec.porosity_range[1];
-    let fluid = Fluid {
-        density: spec.density,
-        viscosity: spec.viscosity,
-        gravity: spec.gravity,
-    };
-    let k0 = fluid.conductivity(kc.permeability(eps, 0.0));
+    let kc = kozeny_carman(spec, mean_diameter(radii));
+    let d = kc.diameter;
+    let k0 = fluid_of(spec).conductivity(kc.permeability(eps, 0.0));
     lines.push(format!(
         "  intact rock: porosity ≈ {eps:.3} (2D solid area over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
          (Kozeny–Carman, k0 = {}); × exp(β) = {:.3e} where every bond is broken (β = {})",
@@ -353,23 +373,11 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
             );
         }
     }
-    let d = spec.diameter.unwrap_or_else(|| {
-        let p = &w.particles;
-        2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64
-    });
-    let mut kc = KozenyCarman::new(d).with_beta(spec.beta);
-    kc.k0 = spec.k0;
-    kc.eps_min = spec.porosity_range[0];
-    kc.eps_max = spec.porosity_range[1];
     let settings = Settings {
         void_fraction: spec.void_fraction.clone(),
         force: spec.force.clone(),
-        permeability: kc,
-        fluid: Fluid {
-            density: spec.density,
-            viscosity: spec.viscosity,
-            gravity: spec.gravity,
-        },
+        permeability: kozeny_carman(spec, mean_diameter(&w.particles.radius)),
+        fluid: fluid_of(spec),
         mode: spec.mode,
         porosity_source: spec.porosity_source,
     };

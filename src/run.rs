@@ -852,7 +852,8 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                     );
                 }
             }
-            if c.is_multiple_of(500) {
+            // the status string (and its unbalanced-ratio reduction) only for a bar that shows
+            if c.is_multiple_of(500) && !bar.is_hidden() {
                 bar.set_position(cp.state.stage_cycle);
                 bar.set_message(status(cp, fluid.is_some()));
             }
@@ -963,9 +964,8 @@ fn status<D: Dim>(cp: &Checkpoint<D>, coupled: bool) -> String {
         w.unbalanced_ratio()
     );
     if coupled {
-        // the last exchange's row: fluid time, exchanges, then the monitor heads
         for k in 0..cp.state.monitors.len() {
-            if let Some(h) = cp.state.fluid.last_row.get(2 + k).and_then(|v| v.parse::<f64>().ok()) {
+            if let Some(h) = cp.state.fluid.monitor_head(k) {
                 s += &format!(", head{} {h:.2} m", k + 1);
             }
         }
@@ -1097,7 +1097,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
                             max_head_cycle: t.max_cycle,
                             head_drop_cycle: t.drop_cycle,
                             drop_fraction: sc.monitor.drop_fraction,
-                            last_head_m: cp.state.fluid.last_row.get(2 + k).and_then(|v| v.parse().ok()),
+                            last_head_m: cp.state.fluid.monitor_head(k),
                         }
                     })
                     .collect()
