@@ -40,6 +40,10 @@ pub struct FluidState {
 pub struct FluidRun {
     pub coupler: Coupler,
     pub last: Option<Exchange>,
+    /// The last exchange's force on each particle (N per metre of thickness), with the particles' ids: CFDEM's
+    /// per-particle fluid force, written to `particles_*.vtu`. Not in the checkpoint: after a resume it is known
+    /// again from the next exchange on.
+    pub particle_force: Option<(Vec<u32>, Vec<Vec2>)>,
 }
 
 impl FluidState {
@@ -254,14 +258,26 @@ pub fn describe<D: Dim>(sc: &Scenario, w: &World<D>, radii: &[f64], dt_dem: f64)
     ));
     let mut heads = vec![];
     for p in &mesh.patches {
-        let bc = spec.boundary.get(&p.name).map(|b| b.condition());
-        let said = match bc {
-            Some(coupling::darcy::BoundaryCondition::FixedHead(h)) => {
+        let b = spec.boundary.get(&p.name);
+        let said = match b.map(|b| (b.condition(), b.head_table.as_deref())) {
+            Some((_, Some(rows))) => {
+                let last = &rows[rows.len() - 1];
+                heads.push((p, last[1]));
+                format!(
+                    "head from a table of {} rows: {} m at t ≤ {} s … {} m at t ≥ {} s",
+                    rows.len(),
+                    rows[0][1],
+                    rows[0][0],
+                    last[1],
+                    last[0]
+                )
+            }
+            Some((coupling::darcy::BoundaryCondition::FixedHead(h), None)) => {
                 heads.push((p, h));
                 format!("head {h} m")
             }
-            Some(coupling::darcy::BoundaryCondition::FixedFlux(q)) => format!("inflow {q:e} m/s"),
-            Some(coupling::darcy::BoundaryCondition::NoFlux) => "no flow".into(),
+            Some((coupling::darcy::BoundaryCondition::FixedFlux(q), _)) => format!("inflow {q:e} m/s"),
+            Some((coupling::darcy::BoundaryCondition::NoFlux, _)) => "no flow".into(),
             None => "no condition".into(),
         };
         lines.push(format!("  patch {}: {} faces, {said}", p.name, p.size));
@@ -358,8 +374,8 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
             .boundary
             .get(&p.name)
             .with_context(|| format!("[fluid.boundary] has no condition for the mesh patch `{}`", p.name))?;
-        let bc = b.condition();
-        bcs.push((p.name.clone(), bc));
+        // a head that varies in time at the fluid time reached (0 at the start, the saved time on resume)
+        bcs.push((p.name.clone(), b.condition_at(state.fluid_time)));
     }
     for name in spec.boundary.keys() {
         if !mesh.patches.iter().any(|p| &p.name == name) {
@@ -432,7 +448,11 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
         coupler.backend.set_head(&state.head)?;
     }
     coupler.prev_porosity.clone_from(&state.prev_porosity);
-    Ok(FluidRun { coupler, last: None })
+    Ok(FluidRun {
+        coupler,
+        last: None,
+        particle_force: None,
+    })
 }
 
 /// Time-series columns of the coupling.
@@ -477,6 +497,13 @@ pub fn maybe_exchange<D: Dim>(
     // Δt_CFD = the DEM time of this interval (N_cycle cycles of the possibly varying Δt_DEM) × time_scale
     let dt_cfd = (w.time - st.last_time) * spec.time_scale;
     let t_view = t0.elapsed().as_secs_f64();
+    // heads that vary in time (`head_table`): this interval's solve takes the value at its end
+    for (patch, b) in spec.boundary.iter().filter(|(_, b)| b.varies()) {
+        run.coupler
+            .backend
+            .set_boundary(patch, b.condition_at(st.fluid_time + dt_cfd))
+            .with_context(|| format!("[fluid.boundary.{patch}] at fluid time {} s", st.fluid_time + dt_cfd))?;
+    }
     let (forces, ex) = run
         .coupler
         .exchange(view, dt_cfd)
@@ -484,6 +511,7 @@ pub fn maybe_exchange<D: Dim>(
     for (f, e) in w.particles.ext_force.iter_mut().zip(&forces) {
         *f = D::V::from_slice(&[e.x, e.y]);
     }
+    run.particle_force = Some((w.particles.id.clone(), forces));
     st.exchange_s += t0.elapsed().as_secs_f64();
     let mut parts = ex.seconds;
     parts.map += t_view;
@@ -530,8 +558,44 @@ pub fn row(spec: &FluidSpec, st: &FluidState) -> Vec<String> {
     }
 }
 
+/// The per-particle fluid force of the last exchange for the particles' VTK frame (`fluid_force_N`, x y z per
+/// particle, matched by id: particles removed since have none), or nothing before the first exchange.
+pub fn particle_force_field<D: Dim>(run: &FluidRun, w: &World<D>) -> Vec<(&'static str, Vec<f64>)> {
+    let Some((ids, forces)) = &run.particle_force else {
+        return vec![];
+    };
+    let mut v = Vec::with_capacity(3 * w.particles.len());
+    if ids == &w.particles.id {
+        for f in forces {
+            v.extend([f.x, f.y, 0.0]);
+        }
+    } else {
+        let by_id: std::collections::HashMap<u32, Vec2> = ids.iter().copied().zip(forces.iter().copied()).collect();
+        for id in &w.particles.id {
+            let f = by_id.get(id).copied().unwrap_or_else(Vec2::zeros);
+            v.extend([f.x, f.y, 0.0]);
+        }
+    }
+    vec![("fluid_force_N", v)]
+}
+
+/// CFDEM's momentum-exchange coefficient per cell, Ksl = ε ρ g / K (kg/(m³·s)): the drag per unit bulk volume
+/// over the fluid's speed relative to the skeleton, Darcy's μ ε / k with k = K μ/(ρg); 0 where K is not set.
+pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
+    let n = run.coupler.backend.mesh().n_cells();
+    let (eps, k) = (&run.coupler.fields.porosity, &run.coupler.conductivity);
+    if eps.len() != n || k.len() != n {
+        return vec![0.0; n];
+    }
+    let rho_g = run.coupler.settings.fluid.density * run.coupler.settings.fluid.gravity;
+    eps.iter()
+        .zip(k)
+        .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
+        .collect()
+}
+
 /// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
-/// damage, Darcy velocity, head gradient, particle velocity.
+/// damage, the momentum-exchange coefficient Ksl, Darcy velocity, head gradient, particle velocity.
 pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()> {
     let mesh = run.coupler.backend.mesh();
     let n = mesh.n_cells();
@@ -542,6 +606,7 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
         ("K_m_per_s", or_zero(&run.coupler.conductivity)),
         ("voidfraction", or_zero(&f.porosity)),
         ("damage", or_zero(&f.damage)),
+        ("Ksl_kg_per_m3_s", momentum_exchange(run)),
     ];
     let grad = run.coupler.backend.gradient();
     let fl = &run.coupler.settings.fluid;

@@ -313,7 +313,8 @@ pub fn export_vtu(vtk: Vtk, path: &Path) -> Result<()> {
 }
 
 /// One VTK frame: particles, bonds (lines between centres) and cracks (points), named by cycle.
-pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+/// `extra` adds per-particle vectors to `particles_*.vtu` (name, x y z per particle), such as the fluid force.
+pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -> Result<Vec<(String, PathBuf)>> {
     std::fs::create_dir_all(dir)?;
     let p = &w.particles;
     let n = p.len();
@@ -346,7 +347,15 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path) -> Result<Vec<(String, PathBu
             scalars("spin", spin),
             scalars("bonded_neighbours", bonds.iter().map(|&b| b as f64).collect()),
             scalars("damage", damage),
-        ],
+        ]
+        .into_iter()
+        .chain(
+            extra
+                .iter()
+                .filter(|(_, v)| v.len() == 3 * n)
+                .map(|(name, v)| vectors(name, v.clone())),
+        )
+        .collect(),
         vec![],
     );
     let (mut conn, mut fnorm, mut fshear) = (vec![], vec![], vec![]);

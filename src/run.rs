@@ -858,7 +858,14 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 bar.set_message(status(cp, fluid.is_some()));
             }
             if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
-                output::write_vtk(&cp.world, &vtk_dir)?;
+                output::write_vtk(
+                    &cp.world,
+                    &vtk_dir,
+                    &fluid
+                        .as_ref()
+                        .map(|r| crate::fluid::particle_force_field(r, &cp.world))
+                        .unwrap_or_default(),
+                )?;
                 if let Some(run) = &fluid {
                     crate::fluid::write_vtk(run, c, &vtk_dir)?;
                 }
@@ -906,7 +913,14 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         cp.state
             .stages_done
             .push((stage.name.clone(), cp.state.stage_cycle, ended_by));
-        output::write_vtk(&cp.world, &vtk_dir)?;
+        output::write_vtk(
+            &cp.world,
+            &vtk_dir,
+            &fluid
+                .as_ref()
+                .map(|r| crate::fluid::particle_force_field(r, &cp.world))
+                .unwrap_or_default(),
+        )?;
         if let Some(run) = &fluid {
             crate::fluid::write_vtk(run, c, &vtk_dir)?;
         }

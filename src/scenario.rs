@@ -52,6 +52,8 @@ pub const UNITS: &[(&str, &str)] = &[
     ("contact.model", "\"linear\", \"linear-pbond\", \"hertz\" or \"hooke\""),
     ("contact.emod", "Pa"),
     ("contact.kratio", "a ratio > 0"),
+    ("contact.kn", "N/m (per metre of thickness in 2D)"),
+    ("contact.ks", "N/m (per metre of thickness in 2D)"),
     ("contact.fric", "a coefficient ≥ 0"),
     ("contact.dp_nratio", "a critical-damping ratio ≥ 0"),
     ("contact.dp_sratio", "a critical-damping ratio ≥ 0"),
@@ -136,7 +138,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("fluid.initial_head", "m"),
     (
         "fluid.boundary",
-        "per patch: { head = m } or { flux = m/s } or { no_flux = true }",
+        "per patch: { head = m } or { head_table = [[s, m], …] } or { flux = m/s } or { no_flux = true }",
     ),
     ("fluid.beta", "dimensionless"),
     ("fluid.diameter", "m"),
@@ -360,6 +362,13 @@ pub struct BoundarySpec {
     /// Fixed head (m).
     #[serde(default)]
     pub head: Option<f64>,
+    /// A fixed head that varies in time, as OpenFOAM's `uniformFixedValue` with a `table`: rows
+    /// `[fluid time (s), head (m)]` with increasing times, linear between rows and held at the first and last
+    /// row's head outside them (OpenFOAM's `outOfBounds clamp`). A ramp is two rows. The fluid time is Σ Δt_CFD
+    /// (the time series' `fluid_time_s`); each interval's solve takes the head at its end, as OpenFOAM evaluates
+    /// a boundary condition at the new time level.
+    #[serde(default)]
+    pub head_table: Option<Vec<Vec<f64>>>,
     /// Fixed Darcy flux into the domain (m/s).
     #[serde(default)]
     pub flux: Option<f64>,
@@ -369,15 +378,71 @@ pub struct BoundarySpec {
 }
 
 impl BoundarySpec {
-    /// The solver's condition (validation has made sure exactly one of the three is given).
-    pub fn condition(&self) -> coupling::darcy::BoundaryCondition {
+    /// What is wrong with this condition, if anything (exactly one kind, a table's rows well formed).
+    pub fn problem(&self) -> Option<String> {
+        let given = self.head.is_some() as u8
+            + self.head_table.is_some() as u8
+            + self.flux.is_some() as u8
+            + self.no_flux as u8;
+        if given != 1 {
+            return Some("give exactly one of head, head_table, flux, no_flux = true".into());
+        }
+        let rows = self.head_table.as_ref()?;
+        if rows.is_empty() {
+            return Some("head_table needs at least one row [time s, head m]".into());
+        }
+        for (k, r) in rows.iter().enumerate() {
+            if r.len() != 2 || !r.iter().all(|v| v.is_finite()) {
+                return Some(format!(
+                    "head_table row {k} must be [time s, head m] (two finite numbers), got {r:?}"
+                ));
+            }
+            if k > 0 && r[0] <= rows[k - 1][0] {
+                return Some(format!(
+                    "head_table times must increase: row {k} has t = {} s after {} s",
+                    r[0],
+                    rows[k - 1][0]
+                ));
+            }
+        }
+        None
+    }
+
+    /// Whether the condition changes in time (a `head_table`).
+    pub fn varies(&self) -> bool {
+        self.head_table.is_some()
+    }
+
+    /// The solver's condition at fluid time `t` (s) (validation has made sure exactly one kind is given).
+    pub fn condition_at(&self, t: f64) -> coupling::darcy::BoundaryCondition {
         use coupling::darcy::BoundaryCondition as B;
+        if let Some(rows) = &self.head_table {
+            return B::FixedHead(table_value(rows, t));
+        }
         match (self.head, self.flux) {
             (Some(h), _) => B::FixedHead(h),
             (None, Some(q)) => B::FixedFlux(q),
             _ => B::NoFlux,
         }
     }
+
+    /// The solver's condition at the start (fluid time 0).
+    pub fn condition(&self) -> coupling::darcy::BoundaryCondition {
+        self.condition_at(0.0)
+    }
+}
+
+/// A table's value at `t`: linear between rows, the end rows' values outside them (OpenFOAM's `clamp`).
+fn table_value(rows: &[Vec<f64>], t: f64) -> f64 {
+    let k = rows.partition_point(|r| r[0] <= t);
+    if k == 0 {
+        return rows[0][1];
+    }
+    if k == rows.len() {
+        return rows[k - 1][1];
+    }
+    let (a, b) = (&rows[k - 1], &rows[k]);
+    a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -429,6 +494,9 @@ pub struct ContactSpec {
     pub model: String,
     pub emod: Option<f64>,
     pub kratio: Option<f64>,
+    /// PFC's `kn`, `ks` of the linear model (N/m), instead of `emod`/`kratio`.
+    pub kn: Option<f64>,
+    pub ks: Option<f64>,
     pub fric: Option<f64>,
     pub dp_nratio: Option<f64>,
     pub dp_sratio: Option<f64>,
@@ -1276,12 +1344,8 @@ impl Scenario {
                 return e("fluid.porosity_range", format!("got {:?}", f.porosity_range));
             }
             for (name, b) in &f.boundary {
-                let given = b.head.is_some() as u8 + b.flux.is_some() as u8 + b.no_flux as u8;
-                if given != 1 {
-                    return e(
-                        &format!("fluid.boundary.{name}"),
-                        "give exactly one of head, flux, no_flux = true".into(),
-                    );
+                if let Some(m) = b.problem() {
+                    return e(&format!("fluid.boundary.{name}"), m);
                 }
             }
             if let coupling::exchange::VoidFraction::Circle { radius } = f.void_fraction {
@@ -1314,6 +1378,8 @@ impl Scenario {
         let linear = [
             "emod",
             "kratio",
+            "kn",
+            "ks",
             "fric",
             "dp_nratio",
             "dp_sratio",
@@ -1383,9 +1449,30 @@ impl Scenario {
             if lin_mode > 1 {
                 return Err(self.err(file, "contact.lin_mode", format!("got {lin_mode}")));
             }
+            // PFC's two ways to give the linear stiffness: kn and ks, or the deformability method's emod, kratio
+            let kn_ks = match (c.kn, c.ks) {
+                (None, None) => None,
+                (Some(_), None) => return Err(self.err(file, "contact.ks", "is required with contact.kn")),
+                (None, Some(_)) => return Err(self.err(file, "contact.kn", "is required with contact.ks")),
+                (kn, ks) => {
+                    if let Some(k) = ["emod", "kratio"].iter().find(|k| given.iter().any(|g| g == *k)) {
+                        return Err(self.err(
+                            file,
+                            &format!("contact.{k}"),
+                            "give either kn and ks or emod and kratio, not both",
+                        ));
+                    }
+                    Some([pos("kn", kn)?, pos("ks", ks)?])
+                }
+            };
+            let (emod, kratio) = match kn_ks {
+                Some(_) => (0.0, 0.0),
+                None => (pos("emod", c.emod)?, pos("kratio", c.kratio)?),
+            };
             Ok(LinearParams {
-                emod: pos("emod", c.emod)?,
-                kratio: pos("kratio", c.kratio)?,
+                emod,
+                kratio,
+                kn_ks,
                 fric: need("fric", c.fric)?,
                 dp_nratio: need("dp_nratio", Some(c.dp_nratio.unwrap_or(0.0)))?,
                 dp_sratio: need("dp_sratio", Some(c.dp_sratio.unwrap_or(0.0)))?,
@@ -1506,6 +1593,35 @@ cycles = 10
     fn a_minimal_scenario_parses() {
         let s = Scenario::parse(OK, "t.toml").unwrap();
         assert_eq!(s.contact_model("t").unwrap().name(), "linear");
+    }
+
+    #[test]
+    fn pfc_kn_ks_give_the_linear_stiffness() {
+        let t = OK.replace("emod = 1e8\nkratio = 1.5", "kn = 2e6\nks = 1e6");
+        let s = Scenario::parse(&t, "t.toml").unwrap();
+        match s.contact_model("t").unwrap() {
+            ContactModel::Linear(p) => {
+                assert_eq!(p.kn_ks, Some([2e6, 1e6]));
+                assert_eq!(p.stiffness(2, 1e-3, 2e-3), (2e6, 1e6));
+                assert_eq!(p.stiffness(2, 5e-3, 1e-2), (2e6, 1e6), "whatever the size");
+            }
+            m => panic!("{m:?}"),
+        }
+        // both ways at once, or kn without ks, name the key
+        for (text, path) in [
+            (
+                OK.replace("kratio = 1.5", "kratio = 1.5\nkn = 2e6\nks = 1e6"),
+                "contact.emod",
+            ),
+            (OK.replace("emod = 1e8\nkratio = 1.5", "kn = 2e6"), "contact.ks"),
+            (
+                OK.replace("emod = 1e8\nkratio = 1.5", "kn = -2e6\nks = 1e6"),
+                "contact.kn",
+            ),
+        ] {
+            let e = Scenario::parse(&text, "t.toml").unwrap_err();
+            assert_eq!(e.path, path, "{e}");
+        }
     }
 
     #[test]

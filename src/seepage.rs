@@ -101,7 +101,9 @@ fn unit_of_seepage(path: &str) -> &'static str {
         "steps" => "an integer ≥ 1",
         p if p.starts_with("mesh.n") => "cells",
         p if p.starts_with("mesh.") => "m",
-        p if p.starts_with("boundary") => "per patch: { head = m } or { flux = m/s } or { no_flux = true }",
+        p if p.starts_with("boundary") => {
+            "per patch: { head = m } or { head_table = [[s, m], …] } or { flux = m/s } or { no_flux = true }"
+        }
         p => unit_of(p),
     }
 }
@@ -345,14 +347,8 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
                 ),
             )
         })?;
-        let given = b.head.is_some() as u8 + b.flux.is_some() as u8 + b.no_flux as u8;
-        if given != 1 {
-            return Err(err(
-                &name,
-                &format!("boundary.{}", p.name),
-                "give exactly one of head, flux, no_flux = true",
-            )
-            .into());
+        if let Some(m) = b.problem() {
+            return Err(err(&name, &format!("boundary.{}", p.name), m).into());
         }
         bcs.push((p.name.clone(), b.condition()));
     }
@@ -399,10 +395,15 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     writeln!(series, "{}", header.join(","))?;
     let mut time = 0.0;
     let mut solve_s = 0.0;
+    // the heads that vary in time (`head_table`), set at each step's end time before its solve
+    let varying: Vec<(&String, &BoundarySpec)> = sc.boundary.iter().filter(|(_, b)| b.varies()).collect();
     for step in 1..=steps {
         let t0 = std::time::Instant::now();
         match dt {
             Some(dt) => {
+                for (patch, b) in &varying {
+                    solver.set_boundary(patch, b.condition_at(time + dt))?;
+                }
                 solver.step(dt)?;
                 time += dt;
             }

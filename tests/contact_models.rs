@@ -18,6 +18,7 @@ fn linear_dashpot_gives_the_closed_form_restitution() {
         let model = ContactModel::Linear(LinearParams {
             emod: 1e7,
             kratio: 1.5,
+            kn_ks: None,
             fric: 0.0,
             dp_nratio: beta,
             dp_sratio: 0.0,
@@ -40,6 +41,7 @@ fn linear_incremental_mode_is_elastic_like_absolute() {
         ContactModel::Linear(LinearParams {
             emod: 1e7,
             kratio: 1.5,
+            kn_ks: None,
             fric: 0.0,
             dp_nratio: 0.0,
             dp_sratio: 0.0,
@@ -51,6 +53,66 @@ fn linear_incremental_mode_is_elastic_like_absolute() {
     let (e1, t1, _, _) = collide::<D3>(lin(1), 0.5, 1e-7);
     assert!((e0 - 1.0).abs() < 1e-3 && (e1 - 1.0).abs() < 1e-3, "{e0} {e1}");
     assert!(((t1 - t0) / t0).abs() < 1e-3);
+}
+
+/// PFC's `kn`/`ks` given directly: the linear spring of a head-on collision has the contact duration
+/// π√(m*/k_n) of that stiffness (0.5 %), in 2D and 3D, whatever the particles' size; the deformability method's
+/// duration for an `emod` with the same k_n at this size is the same (the two are one spring). Δt is at most a
+/// 360th of the contact (3.6 µs in 3D).
+#[test]
+fn linear_kn_ks_gives_the_spring_of_that_stiffness() {
+    let kn = 4e6;
+    let lin = |emod: f64, kn_ks: Option<[f64; 2]>| {
+        ContactModel::Linear(LinearParams {
+            emod,
+            kratio: 1.5,
+            kn_ks,
+            fric: 0.0,
+            dp_nratio: 0.0,
+            dp_sratio: 0.0,
+            dp_mode: 0,
+            lin_mode: 0,
+        })
+    };
+    let (e2, t2, m2, _) = collide::<D2>(lin(0.0, Some([kn, kn / 1.5])), 0.5, 1e-8);
+    let (e3, t3, m3, _) = collide::<D3>(lin(0.0, Some([kn, kn / 1.5])), 0.5, 1e-9);
+    for (e, t, m) in [(e2, t2, m2), (e3, t3, m3)] {
+        let want = std::f64::consts::PI * (m / kn).sqrt();
+        assert!((e - 1.0).abs() < 1e-3, "{e}");
+        assert!(
+            ((t - want) / want).abs() < 0.005,
+            "duration {t} against π√(m*/kn) = {want}"
+        );
+    }
+    // 2D deformability: k_n = A·emod/L = 2r·emod/(2r) = emod for equal discs, so emod = kn is the same spring
+    let (_, t_emod, _, _) = collide::<D2>(lin(kn, None), 0.5, 1e-8);
+    assert!(((t_emod - t2) / t2).abs() < 1e-6, "{t_emod} vs {t2}");
+}
+
+/// A checkpoint keeps the linear parameters in the layout saved specimens have (`kn`/`ks` flagged in
+/// `lin_mode`): both ways of giving the stiffness round-trip, and a specimen saved before `kn`/`ks` existed
+/// (the seven fields alone) reads as the deformability method.
+#[test]
+fn linear_parameters_keep_the_checkpoint_layout() {
+    let p = |kn_ks: Option<[f64; 2]>| LinearParams {
+        emod: if kn_ks.is_some() { 0.0 } else { 2e9 },
+        kratio: if kn_ks.is_some() { 0.0 } else { 1.5 },
+        kn_ks,
+        fric: 0.5,
+        dp_nratio: 0.1,
+        dp_sratio: 0.0,
+        dp_mode: 1,
+        lin_mode: 1,
+    };
+    for v in [p(None), p(Some([3e8, 1e8]))] {
+        let bytes = bincode::serialize(&v).unwrap();
+        assert_eq!(bytes.len(), 5 * 8 + 2, "the saved layout: five numbers and two bytes");
+        let back: LinearParams = bincode::deserialize(&bytes).unwrap();
+        assert_eq!(back, v);
+    }
+    let old = bincode::serialize(&(2e9f64, 1.5f64, 0.5f64, 0.1f64, 0.0f64, 1u8, 1u8)).unwrap();
+    let read: LinearParams = bincode::deserialize(&old).unwrap();
+    assert_eq!(read, p(None));
 }
 
 /// ktToKnUser: k_t = 2/7 k_n.

@@ -49,6 +49,19 @@ for path in sys.argv[1:]:
     row = {"path": path, "vtk_errors": log.GetOutput()[before:], "points": g.GetNumberOfPoints(),
            "cells": g.GetNumberOfCells(),
            "cell_data": {cd.GetArrayName(i): cd.GetArray(i).GetNumberOfTuples() for i in range(cd.GetNumberOfArrays())}}
+    pd = g.GetPointData()
+    sums = {}
+    for i in range(pd.GetNumberOfArrays()):
+        a = pd.GetArray(i)
+        sums[pd.GetArrayName(i)] = [sum(a.GetComponent(t, c) for t in range(a.GetNumberOfTuples()))
+                                    for c in range(a.GetNumberOfComponents())]
+    row["point_sums"] = sums
+    names = [cd.GetArrayName(i) for i in range(cd.GetNumberOfArrays())]
+    if "Ksl_kg_per_m3_s" in names:
+        # Ksl = eps rho g / K with the scenario's (default) water, 1000 kg/m3 and 9.81 m/s2
+        ksl, eps, k = (cd.GetArray(n) for n in ("Ksl_kg_per_m3_s", "voidfraction", "K_m_per_s"))
+        row["ksl_error"] = max(abs(ksl.GetValue(c) - eps.GetValue(c) * 1000.0 * 9.81 / k.GetValue(c)) / ksl.GetValue(c)
+                               for c in range(g.GetNumberOfCells()))
     if g.GetNumberOfCells() > 0:
         m = meshio.read(path)
         types = {}
@@ -166,9 +179,36 @@ fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
     let fluid = rows.iter().find(|r| name(r).starts_with("fluid_")).unwrap();
     // the square-tunnel O-grid (n_r = 20, n_theta = 80): quadrilaterals, read as such
     assert_eq!(fluid["meshio"]["cells"]["quad"], 1600);
-    for field in ["head_m", "K_m_per_s", "voidfraction", "damage"] {
+    for field in ["head_m", "K_m_per_s", "voidfraction", "damage", "Ksl_kg_per_m3_s"] {
         assert_eq!(fluid["cell_data"][field], 1600, "{field}");
     }
+    // CFDEM's momentum-exchange coefficient, Ksl = ε ρg / K, in every cell of every fluid frame (round-off)
+    for r in rows.iter().filter(|r| name(r).starts_with("fluid_")) {
+        assert!(
+            r["ksl_error"].as_f64().unwrap() < 1e-12,
+            "{}: {}",
+            name(r),
+            r["ksl_error"]
+        );
+    }
+    // the per-particle fluid force of the last exchange in the last particle frame: its sum is the time
+    // series' total fluid force (the same forces, summed in another order)
+    let last = rows.iter().rfind(|r| name(r).starts_with("particles_")).unwrap();
+    let sum = &last["point_sums"]["fluid_force_N"];
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = ts.lines().last().unwrap().split(',').collect();
+    for (k, col) in ["fluid_force_x_N", "fluid_force_y_N"].iter().enumerate() {
+        let want: f64 = row[header.iter().position(|h| h == col).unwrap()].parse().unwrap();
+        let got = sum[k].as_f64().unwrap();
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
+            "{col}: VTU sum {got}, time series {want}"
+        );
+    }
+    // the frames before the coupling starts have no fluid force
+    let first = rows.iter().find(|r| name(r).starts_with("particles_")).unwrap();
+    assert!(first["point_sums"].get("fluid_force_N").is_none(), "{}", name(first));
 }
 
 #[test]

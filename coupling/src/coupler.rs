@@ -18,6 +18,9 @@ pub trait SeepageBackend {
     fn mesh(&self) -> &Mesh;
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError>;
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError>;
+    /// Change one patch's condition for the next solve (a head that varies in time). The same kind of
+    /// condition keeps a kept factorisation: a head's value is on the right-hand side only.
+    fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError>;
     /// A volumetric source per cell (1/s); backends that cannot take one say so.
     fn set_source(&mut self, q: &[f64]) -> Result<(), CouplingError>;
     /// Advance by `dt` (transient) or solve to steady state (`None`).
@@ -61,6 +64,9 @@ impl SeepageBackend for Embedded {
     }
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.0.set_head(h)
+    }
+    fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError> {
+        self.0.set_boundary(patch, bc)
     }
     fn set_source(&mut self, q: &[f64]) -> Result<(), CouplingError> {
         self.0.set_source(q)

@@ -862,6 +862,9 @@ impl SeepageBackend for FoamPersistent {
         self.q.copy_from_slice(q);
         Ok(())
     }
+    fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError> {
+        FoamPersistent::set_boundary(self, patch, bc)
+    }
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.shadow.set_head(h)?;
         self.head.copy_from_slice(h);

@@ -811,6 +811,9 @@ impl SeepageBackend for FoamRestart {
         }
         Ok(())
     }
+    fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError> {
+        FoamRestart::set_boundary(self, patch, bc)
+    }
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError> {
         self.shadow.set_head(h)?;
         self.head.copy_from_slice(h);

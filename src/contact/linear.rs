@@ -7,11 +7,15 @@ use crate::math::{project_keep_norm, Dim, VecN};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "LinearWire", into = "LinearWire")]
 pub struct LinearParams {
-    /// Effective modulus E* (Pa).
+    /// Effective modulus E* (Pa) of the deformability method (unused when `kn_ks` is given).
     pub emod: f64,
-    /// k_n/k_s.
+    /// k_n/k_s of the deformability method (unused when `kn_ks` is given).
     pub kratio: f64,
+    /// PFC's `kn`, `ks` given directly (N/m; per metre of thickness in 2D): the same stiffness for every
+    /// contact, whatever its size, instead of the deformability method's A·emod/L.
+    pub kn_ks: Option<[f64; 2]>,
     /// Friction coefficient μ.
     pub fric: f64,
     /// Normal and shear critical damping ratios of the dashpots.
@@ -24,6 +28,56 @@ pub struct LinearParams {
     pub lin_mode: u8,
 }
 
+/// How [`LinearParams`] is stored in a checkpoint: the layout of the parameters before `kn`/`ks` existed, so
+/// that saved specimens still load. Bit 7 of `lin_mode` marks a `kn`/`ks` model, whose `kn` and `ks` are then
+/// in `emod` and `kratio`.
+#[derive(Serialize, Deserialize)]
+struct LinearWire {
+    emod: f64,
+    kratio: f64,
+    fric: f64,
+    dp_nratio: f64,
+    dp_sratio: f64,
+    dp_mode: u8,
+    lin_mode: u8,
+}
+
+const KN_KS_FLAG: u8 = 0x80;
+
+impl From<LinearParams> for LinearWire {
+    fn from(p: LinearParams) -> Self {
+        let (emod, kratio, flag) = match p.kn_ks {
+            Some([kn, ks]) => (kn, ks, KN_KS_FLAG),
+            None => (p.emod, p.kratio, 0),
+        };
+        LinearWire {
+            emod,
+            kratio,
+            fric: p.fric,
+            dp_nratio: p.dp_nratio,
+            dp_sratio: p.dp_sratio,
+            dp_mode: p.dp_mode,
+            lin_mode: p.lin_mode | flag,
+        }
+    }
+}
+
+impl From<LinearWire> for LinearParams {
+    fn from(w: LinearWire) -> Self {
+        let fixed = w.lin_mode & KN_KS_FLAG != 0;
+        LinearParams {
+            emod: if fixed { 0.0 } else { w.emod },
+            kratio: if fixed { 0.0 } else { w.kratio },
+            kn_ks: fixed.then_some([w.emod, w.kratio]),
+            fric: w.fric,
+            dp_nratio: w.dp_nratio,
+            dp_sratio: w.dp_sratio,
+            dp_mode: w.dp_mode,
+            lin_mode: w.lin_mode & !KN_KS_FLAG,
+        }
+    }
+}
+
 impl LinearParams {
     /// Contact area of the linear part: A = 2r·1 (2D, unit thickness) or πr² (3D), r = min radius.
     pub fn area(n: usize, r: f64) -> f64 {
@@ -33,8 +87,12 @@ impl LinearParams {
             std::f64::consts::PI * r * r
         }
     }
-    /// (k_n, k_s) for a contact of minimum radius `r_min` and length L.
+    /// (k_n, k_s) for a contact of minimum radius `r_min` and length L: PFC's `kn`, `ks` where given, else the
+    /// deformability method.
     pub fn stiffness(&self, n: usize, r_min: f64, l: f64) -> (f64, f64) {
+        if let Some([kn, ks]) = self.kn_ks {
+            return (kn, ks);
+        }
         let kn = Self::area(n, r_min) * self.emod / l;
         (kn, kn / self.kratio)
     }

@@ -20,6 +20,7 @@ pub fn table1(mcf: f64) -> ContactModel {
         LinearParams {
             emod: 2e9,
             kratio: 1.5,
+            kn_ks: None,
             fric: 0.5,
             dp_nratio: 0.0,
             dp_sratio: 0.0,
