@@ -292,6 +292,75 @@ fn short_coupled_scenario(checkpoint: &std::path::Path, cycles: u64, fluid: &str
 /// missing, unless SEEPDEM_SKIP_OPENFOAM=1.
 #[test]
 fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
+    if !openfoam_or_skip() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = quick_specimen(dir.path());
+    let backends = ["embedded", "restart", "files", "socket"];
+    let last = runs_per_backend(dir.path(), &checkpoint, &backends, |t| t);
+    backends_agree(&last, &backends);
+}
+
+/// A head that varies in time (`head_table`) on the outer sides, a ramp from 0 to 25 m over the first 1e-4 s of
+/// the run's 1.36e-4 s of fluid time: the restart and socket backends follow the embedded solver to the same 1e-6
+/// as with fixed heads (measured 2e-9; each interval's solve takes the table's value at its end on every
+/// backend; before the embedded solver took its first correction from the new boundary value it was 1e-5).
+/// Needs OpenFOAM, as the test above.
+#[test]
+fn a_head_table_drives_the_openfoam_backends_as_the_embedded_solver() {
+    if !openfoam_or_skip() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = quick_specimen(dir.path());
+    let backends = ["embedded", "restart", "socket"];
+    let last = runs_per_backend(dir.path(), &checkpoint, &backends, ramp_outer);
+    backends_agree(&last, &backends);
+}
+
+/// The quick tunnel's outer sides on a ramp of `head_table` from 0 m to 25 m over `until` seconds of fluid time.
+fn ramp_outer_until(text: String, until: f64) -> String {
+    ["left", "right", "top", "bottom"].iter().fold(text, |t, side| {
+        t.replace(
+            &format!("{side} = {{ head = 25.0 }}"),
+            &format!("{side} = {{ head_table = [[0.0, 0.0], [{until:e}, 25.0]] }}"),
+        )
+    })
+}
+
+fn ramp_outer(text: String) -> String {
+    ramp_outer_until(text, 1e-4)
+}
+
+/// `head_table` in a coupled run on the embedded solver: a table of one row is the constant head to the bit
+/// (the same state hash), and a ramp from a dry boundary leaves less head at the monitor than the constant 25 m.
+#[test]
+fn a_head_table_of_one_row_is_the_constant_head_and_a_ramp_lowers_the_monitor_head() {
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = quick_specimen(dir.path());
+    let one_row = |t: String| t.replace("head = 25.0 }", "head_table = [[0.0, 25.0]] }");
+    let runs = [
+        runs_per_backend(&dir.path().join("constant"), &checkpoint, &["embedded"], |t| t),
+        runs_per_backend(&dir.path().join("one-row"), &checkpoint, &["embedded"], one_row),
+        runs_per_backend(&dir.path().join("ramp"), &checkpoint, &["embedded"], ramp_outer),
+    ];
+    let [constant, one, ramp] = [&runs[0][0], &runs[1][0], &runs[2][0]];
+    assert_eq!(constant["state_hash"], one["state_hash"]);
+    let fluid_time = ramp["fluid"]["fluid_time_s"].as_f64().unwrap();
+    println!("fluid time {fluid_time:e} s");
+    let head = |s: &serde_json::Value| s["fluid"]["last"][2].as_f64().unwrap();
+    assert!(
+        head(ramp) < head(constant),
+        "ramp {} against constant {}",
+        head(ramp),
+        head(constant)
+    );
+}
+
+/// laplacianFoam and the built seepdemFoam are there, or the test may be skipped (SEEPDEM_SKIP_OPENFOAM=1);
+/// otherwise it fails with the reason.
+fn openfoam_or_skip() -> bool {
     let have = Command::new("sh")
         .args(["-c", "command -v laplacianFoam"])
         .output()
@@ -301,30 +370,39 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
     if !have {
         if skip {
             println!("SKIPPED: laplacianFoam is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
-            return;
+            return false;
         }
         panic!("laplacianFoam is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
     }
     if let Err(e) = coupling::foam_persistent::default_solver() {
         if skip {
             println!("SKIPPED: {e} (SEEPDEM_SKIP_OPENFOAM=1)");
-            return;
+            return false;
         }
         panic!("{e} (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
     }
-    let dir = tempfile::tempdir().unwrap();
-    let checkpoint = quick_specimen(dir.path());
+    true
+}
+
+/// The 600-cycle coupled interval sequence once per backend (laplacianFoam's schemes), the scenario text passed
+/// through `edit`; their summaries.
+fn runs_per_backend(
+    dir: &std::path::Path,
+    checkpoint: &std::path::Path,
+    backends: &[&str],
+    edit: impl Fn(String) -> String,
+) -> Vec<serde_json::Value> {
     let mut last = vec![];
-    let backends = ["embedded", "restart", "files", "socket"];
     for backend in backends {
-        let text = short_coupled_scenario(
-            &checkpoint,
+        let text = edit(short_coupled_scenario(
+            checkpoint,
             600,
             &format!("backend = \"{backend}\"\nschemes = \"openfoam\""),
-        );
-        let file = dir.path().join(format!("{backend}.toml"));
+        ));
+        std::fs::create_dir_all(dir).unwrap();
+        let file = dir.join(format!("{backend}.toml"));
         std::fs::write(&file, text).unwrap();
-        let out = dir.path().join(backend);
+        let out = dir.join(backend);
         let o = seepdem()
             .arg("run")
             .arg(&file)
@@ -338,6 +416,12 @@ fn openfoam_backends_match_the_embedded_solver_in_a_coupled_run() {
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
         last.push(s);
     }
+    last
+}
+
+/// Every backend's run against the first's: the same exchanges and cracks, the monitor head and tunnel inflow
+/// within 1e-6 relative (see the test above for why this bound).
+fn backends_agree(last: &[serde_json::Value], backends: &[&str]) {
     let a = &last[0];
     assert_eq!(a["fluid"]["exchanges"], 6);
     let cell = |s: &serde_json::Value, k: usize| s["fluid"]["last"][k].as_f64().unwrap();

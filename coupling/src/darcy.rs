@@ -676,6 +676,11 @@ impl DarcySolver {
             self.factor_for = None;
         }
         self.bcs[p] = bc;
+        // the next solve's first deferred correction comes from the gradient of the current head with the new
+        // boundary value, as OpenFOAM evaluates it (the gradient of the last solve's boundary values made a
+        // boundary head that changes every interval differ from laplacianFoam by 1e-4 of the range on the
+        // study's non-orthogonal square); the fluxes keep the last solve's correction
+        self.update_gradient();
         Ok(())
     }
 

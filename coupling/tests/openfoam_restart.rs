@@ -128,6 +128,45 @@ fn transient_radial_matches_the_embedded_solver() {
     );
 }
 
+/// A boundary head that changes before every step (a ramp, as `head_table` gives), on the study's
+/// non-orthogonal square mesh: laplacianFoam follows the embedded solver (laplacianFoam's schemes) to the same
+/// 1e-6 of the range as with fixed heads.
+#[test]
+fn a_changed_boundary_head_takes_the_first_correction_from_its_new_value() {
+    if !openfoam_available() {
+        return;
+    }
+    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
+    let n = m.n_cells();
+    let k = conductivity(&m);
+    let mut bcs = vec![("tunnel", BoundaryCondition::FixedHead(0.0))];
+    for p in ["left", "right", "top", "bottom"] {
+        bcs.push((p, BoundaryCondition::FixedHead(0.0)));
+    }
+    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
+    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
+    emb.set_conductivity(&k).unwrap();
+    foam.set_conductivity(&k).unwrap();
+    emb.set_head(&vec![0.0; n]).unwrap();
+    foam.set_head(&vec![0.0; n]).unwrap();
+    emb.set_storage(&vec![1e-4; n]).unwrap();
+    foam.set_storage(&vec![1e-4; n]).unwrap();
+    let mut worst = 0.0f64;
+    for i in 1..=6 {
+        let h = HE * i as f64 / 6.0;
+        for p in ["left", "right", "top", "bottom"] {
+            emb.set_boundary(p, BoundaryCondition::FixedHead(h)).unwrap();
+            foam.set_boundary(p, BoundaryCondition::FixedHead(h)).unwrap();
+        }
+        emb.step(300.0).unwrap();
+        foam.solve(Some(300.0)).unwrap();
+        let d = max_diff(emb.head(), &foam.head()) / HE;
+        println!("ramp step {i}, outer head {h} m: max|Δh|/ΔH = {d:.3e}");
+        worst = worst.max(d);
+    }
+    assert!(worst <= 1e-6, "{worst:e}");
+}
+
 #[test]
 fn two_mpi_processes_match_the_serial_solver() {
     // processes = 2: decomposePar (hierarchical 2 × 1 × 1), mpirun -np 2 laplacianFoam -parallel, reconstructPar
