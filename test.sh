@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The README's second command: everything the tests need, then the tests. On a fresh machine it installs Debian's
 # OpenFOAM (v1912), the tools that build the project's persistent solver (dpkg-dev for `apt-get source`, g++,
-# make) and the two VTK readers the output tests use (python3-vtk9, python3-meshio) with apt-get when they are
-# missing — saying so, and asking for root (sudo) only then —, builds seepdemFoam
+# make), the two VTK readers the output tests use (python3-vtk9, python3-meshio), ParaView (its pvpython opens a
+# run's series with the run folder's view-in-paraview.py) and Gmsh (the mesh templates' walk-through) with apt-get
+# when they are missing — saying so, and asking for root (sudo) only then —, builds seepdemFoam
 # (openfoam-case/build.sh: skipped when it is up to date), and runs `cargo test --release --workspace`.
 # Extra arguments go to cargo test. `.ci/run` calls exactly this.
 set -euo pipefail
@@ -19,8 +20,10 @@ command -v make >/dev/null 2>&1 || need+=(make)
 # VTK's reader (ParaView's) and meshio read every .vtu back in tests/vtk_readers.rs
 readers() { "$1" -c "import vtk, meshio" >/dev/null 2>&1; }
 readers python3 || readers /usr/bin/python3 || need+=(python3-vtk9 python3-meshio)
+command -v pvpython >/dev/null 2>&1 || need+=(paraview)
+command -v gmsh >/dev/null 2>&1 || need+=(gmsh)
 if [ ${#need[@]} -gt 0 ]; then
-  echo "test.sh: installing ${need[*]} with apt-get (the OpenFOAM tests and the solver build need them)"
+  echo "test.sh: installing ${need[*]} with apt-get (the OpenFOAM, ParaView and Gmsh tests and the solver build need them)"
   sudo=()
   if [ "$(id -u)" != 0 ]; then
     command -v sudo >/dev/null 2>&1 || { echo "test.sh: installing needs root: run as root or install sudo" >&2; exit 1; }
@@ -32,6 +35,6 @@ if [ ${#need[@]} -gt 0 ]; then
 fi
 # the persistent solver seepdemFoam (skipped when already built and newer than its sources)
 openfoam-case/build.sh
-# a missing OpenFOAM or solver fails the OpenFOAM tests
-unset SEEPDEM_SKIP_OPENFOAM
+# a missing OpenFOAM, solver, pvpython or gmsh fails their tests
+unset SEEPDEM_SKIP_OPENFOAM SEEPDEM_SKIP_PARAVIEW SEEPDEM_SKIP_GMSH
 exec cargo test --release --workspace "$@"

@@ -691,6 +691,9 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
         let Some(k) = col(name) else { return vec![] };
         rows.iter()
             .filter_map(|r| Some((r.get(cyc)?.parse::<f64>().ok()?, r.get(k)?.parse::<f64>().ok()? * scale)))
+            // an unbalanced ratio of `inf` (no contact force yet) has no place on an axis: an infinite range made
+            // the axis' mesh lines endless
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
             .collect()
     };
     let walls: Vec<(String, String)> = header
@@ -804,4 +807,23 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
     }
     root.present().map_err(pe)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// A run whose unbalanced ratio is `inf` in its first rows (spheres falling, no contact yet: the peers' settling
+    /// benchmarks) drew its history forever: the infinite values are left out and the figure is written.
+    #[test]
+    fn a_history_with_an_infinite_unbalanced_ratio_is_drawn() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("timeseries.png");
+        let csv = "cycle,time_s,unbalanced_ratio,cracks_tensile,cracks_shear\n0,0,inf,0,0\n100,1e-3,inf,0,0\n\
+                   200,2e-3,0.5,0,0\n300,3e-3,0.01,1,0\n";
+        super::history(csv, &path).unwrap();
+        assert_eq!(&std::fs::read(&path).unwrap()[1..4], b"PNG");
+        // only infinite values: the ratio panel is left out, the cracks panel drawn
+        let csv = "cycle,unbalanced_ratio,cracks_tensile\n0,inf,0\n100,inf,0\n";
+        super::history(csv, &path).unwrap();
+        assert_eq!(&std::fs::read(&path).unwrap()[1..4], b"PNG");
+    }
 }

@@ -12,6 +12,7 @@ pub mod neighbor;
 pub mod output;
 pub mod paper;
 pub mod particles;
+pub mod read_data;
 pub mod release;
 pub mod run;
 pub mod scenario;

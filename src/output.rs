@@ -8,6 +8,16 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::*;
 
+/// The pvpython script written into every run folder: it opens the run's VTK series in ParaView
+/// (`pvpython OUT/view-in-paraview.py`, `paraview --script=OUT/view-in-paraview.py`, `--check` to list them).
+pub const PARAVIEW_SCRIPT: &str = "view-in-paraview.py";
+const PARAVIEW_SCRIPT_TEXT: &str = include_str!("../assets/view-in-paraview.py");
+
+/// Write the ParaView script into a run folder.
+pub fn write_paraview_script(dir: &Path) -> Result<()> {
+    write_atomic(&dir.join(PARAVIEW_SCRIPT), PARAVIEW_SCRIPT_TEXT.as_bytes())
+}
+
 /// The temporary files' name prefix: a kill between a temporary's creation and its rename leaves one behind,
 /// and the next run or resume in that folder removes it (`remove_stale_temporaries`).
 const TMP_PREFIX: &str = ".seepdem-";

@@ -241,6 +241,7 @@ fn start<D: Dim>(sc: &Scenario, text: &str, file: &str, opts: &RunOptions) -> Re
     }
     let _lock = output::lock_folder(&opts.out)?;
     std::fs::write(opts.out.join("scenario.toml"), text)?;
+    output::write_paraview_script(&opts.out)?;
     std::fs::write(
         opts.out.join("timeseries.csv"),
         output::timeseries_header(&world, &extra_header(sc)) + "\n",

@@ -37,6 +37,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("gravity", "m/s², one component per dimension"),
     ("start_from", "a path to a run folder's checkpoint.bin"),
     ("particles.density", "kg/m³"),
+    (
+        "particles.read_data",
+        "a path to a LAMMPS data file (atom_style sphere)",
+    ),
     ("particles.mass_convention", "\"disc\" or \"sphere\""),
     ("particles.skin", "m"),
     ("particles.lattice.counts", "integers, one per dimension"),
@@ -448,7 +452,9 @@ fn table_value(rows: &[Vec<f64>], t: f64) -> f64 {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSpec {
-    pub density: f64,
+    /// Density (kg/m³) of the generated particles (a `read_data` file gives each atom's own).
+    #[serde(default)]
+    pub density: Option<f64>,
     #[serde(default)]
     pub mass_convention: MassConvention,
     /// Verlet skin (default 0.2 × smallest radius).
@@ -458,6 +464,11 @@ pub struct ParticlesSpec {
     pub lattice: Option<LatticeSpec>,
     #[serde(default)]
     pub random: Option<RandomSpec>,
+    /// Start from a LAMMPS/LIGGGHTS data file (`atom_style sphere`: id type diameter density x y z, optional
+    /// Velocities), as LAMMPS' `read_data` (the format `seepdem bench --write-data` writes); a relative path is
+    /// taken from the folder the run starts in, as `start_from`.
+    #[serde(default)]
+    pub read_data: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -951,15 +962,33 @@ impl Scenario {
         let n = self.dimension as usize;
         let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
         let positive = |p: &str, v: f64| self.check_positive(file, p, v);
-        positive("particles.density", ps.density)?;
         if let Some(s) = ps.skin {
             positive("particles.skin", s)?;
+        }
+        if ps.read_data.is_some() {
+            if ps.lattice.is_some() || ps.random.is_some() {
+                return e(
+                    "particles.read_data",
+                    "give either read_data or a generator ([particles.lattice], [particles.random]), not both".into(),
+                );
+            }
+            if ps.density.is_some() {
+                return e(
+                    "particles.density",
+                    "comes from the data file with read_data (each atom's density column): leave it out".into(),
+                );
+            }
+            return Ok(());
+        }
+        match ps.density {
+            None => return e("particles.density", "is required by a generator".into()),
+            Some(d) => positive("particles.density", d)?,
         }
         match (&ps.lattice, &ps.random) {
             (Some(_), Some(_)) | (None, None) => {
                 return e(
                     "particles",
-                    "give exactly one generator: [particles.lattice] or [particles.random]".into(),
+                    "give exactly one generator: [particles.lattice] or [particles.random], or read_data".into(),
                 )
             }
             (Some(l), None) => {

@@ -119,11 +119,41 @@ fn generate<D: Dim>(
     let n = D::N;
     let model = sc.contact_model(file)?;
     let conv = ps.mass_convention;
+    // validated: a generator has its density (a data file gives each atom's)
+    let density = ps.density.unwrap_or(0.0);
     let mut rng = ChaCha8Rng::seed_from_u64(sc.seed);
     let mut p = Particles::<D>::default();
     let mut expansion = None;
     let (box_lo, box_hi): (Vec<f64>, Vec<f64>);
-    if let Some(l) = &ps.lattice {
+    if let Some(path) = &ps.read_data {
+        // a LAMMPS/LIGGGHTS start state, in the order of its atom ids
+        let fail = |m: String| sc.err(file, "particles.read_data", m);
+        let data = crate::read_data::read(std::path::Path::new(path)).map_err(fail)?;
+        if data.atoms.len() as f64 > crate::scenario::MAX_PARTICLES {
+            return Err(fail(format!(
+                "{} atoms: more than the {} particles a run takes",
+                data.atoms.len(),
+                crate::scenario::MAX_PARTICLES
+            )));
+        }
+        for a in &data.atoms {
+            if n == 2 && a.pos[2] != 0.0 {
+                return Err(fail(format!(
+                    "{path}: atom {} is at z = {} in a 2D scenario (LAMMPS' 2D atoms lie at z = 0)",
+                    a.id, a.pos[2]
+                )));
+            }
+            let k = p.push(vec_of::<D>(&a.pos[..n]), 0.5 * a.diameter, a.density, conv);
+            p.vel[k] = vec_of::<D>(&a.vel[..n]);
+            p.omega[k] = if n == 2 {
+                D::A::from_slice(&a.omega[2..])
+            } else {
+                D::A::from_slice(&a.omega)
+            };
+        }
+        box_lo = data.lo[..n].to_vec();
+        box_hi = data.hi[..n].to_vec();
+    } else if let Some(l) = &ps.lattice {
         let origin = l.origin.clone().unwrap_or(vec![0.0; n]);
         let total: usize = l.counts.iter().product();
         for k in 0..total {
@@ -142,7 +172,7 @@ fn generate<D: Dim>(
                 };
                 x.set(a, x.get(a) + j);
             }
-            p.push(x, l.radius, ps.density, conv);
+            p.push(x, l.radius, density, conv);
         }
         box_lo = origin.clone();
         box_hi = (0..n).map(|a| origin[a] + l.counts[a] as f64 * l.spacing).collect();
@@ -186,7 +216,7 @@ fn generate<D: Dim>(
         };
         placed.sort_by(|a, b| key(&a.0).cmp(&key(&b.0)).then(a.0.get(0).total_cmp(&b.0.get(0))));
         for (x, rad) in &placed {
-            p.push(*x, rad * r.initial_scale, ps.density, conv);
+            p.push(*x, rad * r.initial_scale, density, conv);
         }
         expansion = Some(Expansion {
             final_radius: placed.iter().map(|p| p.1).collect(),

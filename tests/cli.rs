@@ -423,3 +423,98 @@ fn init_writes_starting_scenarios_that_check_accepts() {
         assert_eq!(std::fs::read_to_string(&f).unwrap(), text, "{kind}: left as it was");
     }
 }
+
+/// `[particles] read_data`: the start state `seepdem bench --write-data` writes for LIGGGHTS, read back as
+/// LAMMPS' `read_data` reads it, is the generated start state to the bit — the same state hash after 200 cycles of
+/// the peers' settling benchmarks, in 3D and in 2D (spheres in a plane). A data file with an atom out of the
+/// plane of a 2D scenario, or the density given twice, is an error naming the key.
+#[test]
+fn read_data_starts_from_the_state_bench_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    for case in ["settle3d", "settle2d"] {
+        let data = dir.path().join(format!("{case}.data"));
+        let o = seepdem()
+            .args(["bench", case, "--write-data"])
+            .arg(&data)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(format!("{root}/examples/{case}.toml")).unwrap();
+        let mut sc: toml::Table = toml::from_str(&text).unwrap();
+        let generated = write(dir.path(), &format!("{case}-generated.toml"), &text);
+        let p = sc["particles"].as_table_mut().unwrap();
+        p.remove("density");
+        p.remove("lattice");
+        p.insert("read_data".into(), toml::Value::String(data.display().to_string()));
+        let from_data = write(dir.path(), &format!("{case}-data.toml"), &toml::to_string(&sc).unwrap());
+        let mut hashes = vec![];
+        for (name, file) in [("generated", &generated), ("data", &from_data)] {
+            let out = dir.path().join(format!("{case}-{name}"));
+            let o = seepdem()
+                .arg("run")
+                .arg(file)
+                .args([
+                    "--quiet",
+                    "--set",
+                    "stage.settle.cycles=200",
+                    "--set",
+                    "output.vtk_every=0",
+                    "--out",
+                ])
+                .arg(&out)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{case} {name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let s: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+            assert_eq!(s["cycles"], 200);
+            hashes.push(s["state_hash"].clone());
+        }
+        assert_eq!(hashes[0], hashes[1], "{case}");
+        if case == "settle2d" {
+            // an atom out of the plane
+            let t = std::fs::read_to_string(&data).unwrap();
+            let line = t.lines().position(|l| l.starts_with("1 1 ")).unwrap();
+            let bad: Vec<String> = t
+                .lines()
+                .enumerate()
+                .map(|(k, l)| {
+                    if k == line {
+                        format!("{} 1e-3", l.rsplit_once(' ').unwrap().0)
+                    } else {
+                        l.into()
+                    }
+                })
+                .collect();
+            let bad_data = dir.path().join("bad.data");
+            std::fs::write(&bad_data, bad.join("\n")).unwrap();
+            let s = std::fs::read_to_string(&from_data)
+                .unwrap()
+                .replace(&data.display().to_string(), &bad_data.display().to_string());
+            let f = write(dir.path(), "bad.toml", &s);
+            let o = seepdem().arg("check").arg(&f).output().unwrap();
+            assert_eq!(o.status.code(), Some(2));
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                err.contains("particles.read_data") && err.contains("z = 0.001"),
+                "{err}"
+            );
+            // the density from the scenario as well as from the file
+            let f = write(
+                dir.path(),
+                "twice.toml",
+                &std::fs::read_to_string(&from_data)
+                    .unwrap()
+                    .replace("[particles]\n", "[particles]\ndensity = 2500.0\n"),
+            );
+            let o = seepdem().arg("check").arg(&f).output().unwrap();
+            assert_eq!(o.status.code(), Some(2));
+            assert!(String::from_utf8_lossy(&o.stderr).contains("particles.density"));
+        }
+    }
+}

@@ -137,11 +137,10 @@ fn vtu_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-#[test]
-fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
+/// The small coupled tunnel, shortened, with a VTK frame every 2,000 cycles, in `dir/run`.
+fn small_coupled_run(dir: &Path) -> PathBuf {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
+    let out = dir.join("run");
     let o = seepdem()
         .args(["run", file, "--quiet", "--threads", "2"])
         .args(["--set", "stage.seat.cycles=2000", "--set", "stage.confine.cycles=2000"])
@@ -156,6 +155,13 @@ fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+#[test]
+fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = small_coupled_run(dir.path());
     let files = vtu_files(&out.join("vtk"));
     let rows = read_all(&files);
     let name = |r: &serde_json::Value| {
@@ -251,4 +257,69 @@ fn the_seepage_solvers_vtu_opens_in_vtk_and_meshio_on_quads_and_triangles() {
         "{}",
         rows[1]
     );
+}
+
+/// pvpython on PATH (Debian's `paraview`, which `./test.sh` installs), or false where the test may be skipped.
+fn have_pvpython() -> bool {
+    let have = Command::new("sh")
+        .args(["-c", "command -v pvpython"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !have {
+        if std::env::var("SEEPDEM_SKIP_PARAVIEW").is_ok_and(|v| v == "1") {
+            println!("SKIPPED: pvpython is not on PATH (SEEPDEM_SKIP_PARAVIEW=1)");
+            return false;
+        }
+        panic!("pvpython is not on PATH: apt-get install paraview (or SEEPDEM_SKIP_PARAVIEW=1 to skip)");
+    }
+    true
+}
+
+/// Every run folder holds `view-in-paraview.py`, which ParaView's own Python opens: `--check` loads each series
+/// of the run (without rendering, so without a display) and reports as many time steps as its `.pvd` lists and
+/// the arrays a user colours by — the per-particle fluid force and CFDEM's Ksl among them. A folder without VTK
+/// series is a one-line error with exit status 2.
+#[test]
+fn the_run_folders_paraview_script_opens_every_series() {
+    if !have_pvpython() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = small_coupled_run(dir.path());
+    let script = out.join("view-in-paraview.py");
+    let o = Command::new("pvpython").arg(&script).arg("--check").output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    for (series, arrays) in [
+        ("particles", &["damage", "radius", "fluid_force_N"][..]),
+        ("bonds", &["bond_normal_force_N"][..]),
+        ("cracks", &["type_1tensile_2shear"][..]),
+        ("fluid", &["head_m", "voidfraction", "Ksl_kg_per_m3_s"][..]),
+    ] {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{series}:")))
+            .unwrap_or_else(|| panic!("no {series} line in {stdout}"));
+        let pvd = std::fs::read_to_string(out.join(format!("vtk/{series}.pvd"))).unwrap();
+        let frames = pvd.matches("<DataSet ").count();
+        assert!(
+            line.contains(&format!(": {frames} time steps")),
+            "{line} ({frames} frames)"
+        );
+        for a in arrays {
+            assert!(line.contains(a), "{a} in {line}");
+        }
+    }
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = Command::new("pvpython")
+        .arg(&script)
+        .arg(&empty)
+        .arg("--check")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.lines().count() == 1 && err.contains("vtk"), "{err}");
 }

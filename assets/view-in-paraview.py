@@ -1,12 +1,12 @@
 # seepdem: a ParaView view of one run's VTK series. seepdem copies this file into every run folder as
-# OUT/paraview.py; it opens the series in OUT/vtk (particles.pvd, bonds.pvd, cracks.pvd and, with a fluid,
+# OUT/view-in-paraview.py; it opens the series in OUT/vtk (particles.pvd, bonds.pvd, cracks.pvd and, with a fluid,
 # fluid.pvd), OUT being the folder this file is in, or the run folder given as the first argument.
 #
-#   pvpython OUT/paraview.py [OUT]                     a window on the run (needs a display); close it to exit
-#   paraview --script=OUT/paraview.py                  the same pipeline in the ParaView GUI, with its time controls
-#   pvpython OUT/paraview.py [OUT] --check             loads every series without rendering and prints one line per
+#   pvpython OUT/view-in-paraview.py [OUT]                     a window on the run (needs a display); close it to exit
+#   paraview --script=OUT/view-in-paraview.py                  the same pipeline in the ParaView GUI, with its time controls
+#   pvpython OUT/view-in-paraview.py [OUT] --check             loads every series without rendering and prints one line per
 #                                                      series: time steps, points and cells of the last one, arrays
-#   pvpython OUT/paraview.py [OUT] --screenshot F.png  renders the last time step offscreen into F.png
+#   pvpython OUT/view-in-paraview.py [OUT] --screenshot F.png  renders the last time step offscreen into F.png
 #                                                      [--size 1200x1000]; needs a display with Debian's ParaView
 #
 # The view: 2D (camera looking down -z, parallel projection), the last time step. Particles as Point Gaussian
@@ -19,8 +19,8 @@
 import os
 import sys
 
-# Named paraview.py in a run folder, this file would shadow the `paraview` package when Python puts its folder
-# on sys.path: take that folder off before importing ParaView.
+# A run folder on sys.path (Python puts this file's folder there) could hold a file that shadows a ParaView
+# module (a user's own paraview.py): take the folder off before importing ParaView.
 try:
     _HERE = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
@@ -101,8 +101,8 @@ def parse_args(argv):
 
 def usage():
     return (
-        "usage: pvpython paraview.py [RUN_FOLDER] [--check | --screenshot FILE.png [--size WxH]]\n"
-        "       paraview --script=RUN_FOLDER/paraview.py\n"
+        "usage: pvpython view-in-paraview.py [RUN_FOLDER] [--check | --screenshot FILE.png [--size WxH]]\n"
+        "       paraview --script=RUN_FOLDER/view-in-paraview.py\n"
         "RUN_FOLDER defaults to the folder of this script; its series are in RUN_FOLDER/vtk.\n"
     )
 
@@ -167,8 +167,10 @@ def check(readers):
         else:
             r.UpdatePipeline()
         info = r.GetDataInformation()
-        pa = list(r.PointArrays) if r.PointArrays else []
-        ca = list(r.CellArrays) if r.CellArrays else []
+        # the arrays of the last step's data (a series' first file may have fewer: the fluid force comes with
+        # the coupling)
+        pa = list(r.PointData.keys())
+        ca = list(r.CellData.keys())
         last = ("%.6e s" % t[-1]) if t else "-"
         print(
             "%s: %d time steps, last t = %s, %d points, %d cells; point arrays [%s]; cell arrays [%s]"
@@ -178,7 +180,7 @@ def check(readers):
 
 def viridis(lut):
     if not lut.ApplyPreset("Viridis (matplotlib)", True):
-        sys.stderr.write("paraview.py: no 'Viridis (matplotlib)' preset, default colours kept\n")
+        sys.stderr.write("view-in-paraview.py: no 'Viridis (matplotlib)' preset, default colours kept\n")
 
 
 def scalar_bar(lut, view, title):
@@ -349,7 +351,7 @@ def run():
     try:
         main(sys.argv[1:] if alone else [], alone)
     except RunError as e:
-        sys.stderr.write("paraview.py: %s\n" % e)
+        sys.stderr.write("view-in-paraview.py: %s\n" % e)
         if alone:
             sys.exit(e.code)
 
