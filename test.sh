@@ -2,9 +2,10 @@
 # The README's second command: everything the tests need, then the tests. On a fresh machine it installs Debian's
 # OpenFOAM (v1912), the tools that build the project's persistent solver (dpkg-dev for `apt-get source`, g++,
 # make), the two VTK readers the output tests use (python3-vtk9, python3-meshio), ParaView (its pvpython opens a
-# run's series with the run folder's view-in-paraview.py) and Gmsh (the mesh templates' walk-through) with apt-get
-# when they are missing — saying so, and asking for root (sudo) only then —, builds seepdemFoam
-# (openfoam-case/build.sh: skipped when it is up to date), and runs `cargo test --release --workspace`.
+# run's series with the run folder's view-in-paraview.py; xvfb, a virtual X server to draw its view on) and Gmsh
+# (the mesh templates' walk-through) with apt-get when they are missing — saying so, and asking for root (sudo)
+# only then —, builds seepdemFoam (openfoam-case/build.sh: skipped when it is up to date), and runs
+# `cargo test --release --workspace`.
 # Extra arguments go to cargo test. `.ci/run` calls exactly this.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
@@ -21,6 +22,8 @@ command -v make >/dev/null 2>&1 || need+=(make)
 readers() { "$1" -c "import vtk, meshio" >/dev/null 2>&1; }
 readers python3 || readers /usr/bin/python3 || need+=(python3-vtk9 python3-meshio)
 command -v pvpython >/dev/null 2>&1 || need+=(paraview)
+# a virtual X server: Debian's ParaView draws through X, and the test draws the script's view
+command -v xvfb-run >/dev/null 2>&1 || need+=(xvfb xauth)
 command -v gmsh >/dev/null 2>&1 || need+=(gmsh)
 if [ ${#need[@]} -gt 0 ]; then
   echo "test.sh: installing ${need[*]} with apt-get (the OpenFOAM, ParaView and Gmsh tests and the solver build need them)"

@@ -7,7 +7,8 @@
 #   pvpython OUT/view-in-paraview.py [OUT] --check             loads every series without rendering and prints one line per
 #                                                      series: time steps, points and cells of the last one, arrays
 #   pvpython OUT/view-in-paraview.py [OUT] --screenshot F.png  renders the last time step offscreen into F.png
-#                                                      [--size 1200x1000]; needs a display with Debian's ParaView
+#                                                      [--size 1200x1000]; needs a display with Debian's ParaView,
+#                                                      e.g. xvfb-run -a -s '-screen 0 1600x1200x24' pvpython ...
 #
 # The view: 2D (camera looking down -z, parallel projection), the last time step. Particles as Point Gaussian
 # discs of their radius coloured by damage (broken over installed bonds, 0..1, viridis); fluid cells by head_m
@@ -183,10 +184,12 @@ def viridis(lut):
         sys.stderr.write("view-in-paraview.py: no 'Viridis (matplotlib)' preset, default colours kept\n")
 
 
-def scalar_bar(lut, view, title):
+def scalar_bar(lut, view, title, corner):
+    """A colour bar in a corner of its own (ParaView stacks every bar in the lower right otherwise)."""
     from paraview import simple
 
     bar = simple.GetScalarBar(lut, view)
+    bar.WindowLocation = corner
     bar.Title = title
     bar.ComponentTitle = ""
     bar.Visibility = 1
@@ -221,7 +224,7 @@ def build(readers, view):
         lut = simple.GetColorTransferFunction("head_m")
         viridis(lut)
         d.RescaleTransferFunctionToDataRange(False, True)
-        scalar_bar(lut, view, "head (m)")
+        scalar_bar(lut, view, "head (m)", "Upper Right Corner")
         d.Position = [0.0, 0.0, -dz]
 
     if "bonds" in readers:
@@ -247,7 +250,7 @@ def build(readers, view):
         lut.AutomaticRescaleRangeMode = "Never"  # damage is 0..1 at every step
         viridis(lut)
         lut.RescaleTransferFunction(0.0, 1.0)
-        scalar_bar(lut, view, "damage (broken / installed bonds)")
+        scalar_bar(lut, view, "damage (broken / installed bonds)", "Lower Right Corner")
 
     if "cracks" in readers:
         d = simple.Show(readers["cracks"], view)
@@ -262,7 +265,7 @@ def build(readers, view):
         lut.IndexedColors = [0.89, 0.10, 0.11, 0.12, 0.47, 0.71]
         d.ColorArrayName = ["POINTS", "type_1tensile_2shear"]  # (ColorBy would look for a range)
         d.LookupTable = lut
-        scalar_bar(lut, view, "crack type")
+        scalar_bar(lut, view, "crack type", "Lower Left Corner")
         d.Position = [0.0, 0.0, dz]
 
     # the time in the upper left corner (ParaView 5.11 formats with {time}, older versions printf-style)
@@ -307,7 +310,8 @@ def can_render(view):
         raise RunError(
             "cannot render: this ParaView draws through X (%s) and DISPLAY is not set, so it has no offscreen "
             "rendering without an X server (pvpython --force-offscreen-rendering still needs one). Run it in a "
-            "desktop session, over `ssh -X`, or under `xvfb-run -a pvpython ...` (apt-get install xvfb); "
+            "desktop session, over `ssh -X`, or under a virtual X server with a 24-bit screen: "
+            "`xvfb-run -a -s '-screen 0 1600x1200x24' pvpython ...` (apt-get install xvfb); "
             "--check needs no display." % name,
             3,
         )

@@ -278,8 +278,8 @@ fn have_pvpython() -> bool {
 
 /// Every run folder holds `view-in-paraview.py`, which ParaView's own Python opens: `--check` loads each series
 /// of the run (without rendering, so without a display) and reports as many time steps as its `.pvd` lists and
-/// the arrays a user colours by — the per-particle fluid force and CFDEM's Ksl among them. A folder without VTK
-/// series is a one-line error with exit status 2.
+/// the arrays a user colours by — the per-particle fluid force and CFDEM's Ksl among them; `--screenshot` draws
+/// the view under a virtual X server. A folder without VTK series is a one-line error with exit status 2.
 #[test]
 fn the_run_folders_paraview_script_opens_every_series() {
     if !have_pvpython() {
@@ -311,6 +311,29 @@ fn the_run_folders_paraview_script_opens_every_series() {
             assert!(line.contains(a), "{a} in {line}");
         }
     }
+    // a picture of the last step, drawn under a virtual X server (Debian's ParaView renders through X only; the
+    // 24-bit screen is needed, xvfb-run's default 8-bit one fails): a PNG of the asked size
+    let png = dir.path().join("view.png");
+    let shot = || {
+        Command::new("xvfb-run")
+            .args(["-a", "-s", "-screen 0 1600x1200x24", "pvpython"])
+            .arg(&script)
+            .arg("--screenshot")
+            .arg(&png)
+            .args(["--size", "800x600"])
+            .output()
+            .expect("xvfb-run (apt-get install xvfb; ./test.sh installs it)")
+    };
+    let mut o = shot();
+    if !o.status.success() {
+        // xvfb-run's server start can race on a loaded machine ("bad X server connection"): once more
+        o = shot();
+    }
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let be = |k: usize| u32::from_be_bytes(bytes[k..k + 4].try_into().unwrap());
+    assert_eq!((be(16), be(20)), (800, 600), "the IHDR size");
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     let o = Command::new("pvpython")
