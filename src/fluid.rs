@@ -2,11 +2,10 @@
 //! `n_cycle` cycles (fluid first, then the particles run with the new forces), and reports what it did.
 
 use crate::math::{Dim, VecN};
-use crate::scenario::{FluidSpec, Scenario};
+use crate::scenario::{Backend, FluidSpec, MeshKind, Scenario, Schemes};
 use crate::world::World;
 use anyhow::{Context, Result};
 use coupling::coupler::{translated, Coupler, Exchange, Settings};
-use coupling::darcy::BoundaryCondition;
 use coupling::exchange::ParticleView;
 use coupling::mesh::{square_with_tunnel, RingPlacement, Vec2};
 use coupling::permeability::{Fluid, KozenyCarman};
@@ -78,9 +77,10 @@ fn fluid_of(spec: &FluidSpec) -> Fluid {
 
 fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
     let m = &spec.mesh;
-    if let (Some(p), "polymesh" | "gmsh") = (&m.path, m.kind.as_str()) {
+    if let (Some(p), MeshKind::Polymesh | MeshKind::Gmsh) = (&m.path, m.kind) {
         // the user's own mesh, in the particles' coordinates as it is
-        return coupling::foam::read_mesh_file(p).with_context(|| format!("reading the fluid mesh {}", p.display()));
+        return coupling::mesh_file::read_mesh_file(p)
+            .with_context(|| format!("reading the fluid mesh {}", p.display()));
     }
     let mesh = square_with_tunnel(m.half_width, m.r0, m.n_r, m.n_theta, RingPlacement::FaceCentresOnCircle)
         .context("building the fluid mesh ([fluid.mesh])")?;
@@ -92,15 +92,15 @@ fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh> {
 pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::ScenarioError> {
     let Some(spec) = &sc.fluid else { return Ok(()) };
     // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
-    match spec.backend.as_str() {
-        "restart" if coupling::openfoam::find_program(std::path::Path::new("laplacianFoam")).is_none() => {
+    match spec.backend {
+        Backend::Restart if coupling::openfoam::find_program(std::path::Path::new("laplacianFoam")).is_none() => {
             return Err(sc.err(
                 file,
                 "fluid.backend",
                 "\"restart\" runs laplacianFoam, which is not on PATH: install OpenFOAM (apt-get install openfoam)",
             ));
         }
-        "files" | "socket" => {
+        Backend::Files | Backend::Socket => {
             let found = match &spec.foam_solver {
                 Some(p) => coupling::openfoam::find_program(p).map(|_| ()).ok_or_else(|| {
                     sc.err(
@@ -118,7 +118,7 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
             };
             found?;
         }
-        _ => {}
+        Backend::Restart | Backend::Embedded => {}
     }
     let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
     let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
@@ -399,47 +399,45 @@ pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
     let timeout = std::time::Duration::try_from_secs_f64(spec.foam_timeout).unwrap_or(std::time::Duration::MAX);
-    let mut coupler = match spec.backend.as_str() {
-        mode @ ("files" | "socket") => {
+    let mut coupler = match spec.backend {
+        mode @ (Backend::Files | Backend::Socket) => {
             // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
             use coupling::coupler::SeepageBackend;
             use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
             let n = mesh.n_cells();
-            let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-            let mut opts = PersistentOptions::new(if mode == "files" {
+            let mut opts = PersistentOptions::new(if mode == Backend::Files {
                 ExchangeMode::Files
             } else {
                 ExchangeMode::Socket
             });
             opts.program.clone_from(&spec.foam_solver);
             opts.foam.timeout = timeout;
-            let mut foam = FoamPersistent::new(mesh, &b, opts)
+            let mut foam = FoamPersistent::new(mesh, &bcs, opts)
                 .map_err(|e| anyhow::anyhow!("OpenFOAM {mode} backend (seepdemFoam): {e}"))?;
             foam.set_storage(&vec![spec.storage; n])?;
             foam.set_head(&vec![spec.initial_head; n])?;
             Coupler::new(Box::new(foam), settings, monitors)
         }
-        "restart" => {
+        Backend::Restart => {
             // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
             let n = mesh.n_cells();
-            let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
             let opts = coupling::openfoam::FoamOptions {
                 timeout,
                 processes: spec.foam_processes,
                 ..Default::default()
             };
-            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &b, opts)
+            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &bcs, opts)
                 .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
             foam.set_storage(&vec![spec.storage; n])?;
             use coupling::coupler::SeepageBackend;
             foam.set_head(&vec![spec.initial_head; n])?;
             Coupler::new(Box::new(foam), settings, monitors)
         }
-        _ => {
-            let options = match spec.schemes.as_str() {
+        Backend::Embedded => {
+            let options = match spec.schemes {
                 // the discretisation laplacianFoam uses (`Gauss linear corrected`, 3 correctors), for comparisons
-                "openfoam" => coupling::openfoam::FoamOptions::default().darcy_options(),
-                _ => Default::default(),
+                Schemes::Openfoam => coupling::openfoam::FoamOptions::default().darcy_options(),
+                Schemes::Accurate => Default::default(),
             };
             Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors, options)?
         }

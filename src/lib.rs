@@ -3,7 +3,9 @@
 
 pub mod bench;
 pub mod calibration;
+pub mod checkpoint;
 pub mod contact;
+pub mod expansion;
 pub mod figures;
 pub mod fluid;
 pub mod math;
@@ -16,11 +18,11 @@ pub mod read_data;
 pub mod release;
 pub mod run;
 pub mod scenario;
-pub mod search;
 pub mod seepage;
 pub mod setup;
 pub mod study;
 pub mod support;
+pub mod support_search;
 pub mod sweep;
 pub mod verify;
 pub mod walls;

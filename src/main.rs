@@ -792,8 +792,8 @@ fn main() -> ExitCode {
                     r.runs,
                     r.rounds,
                     match r.stop {
-                        seepdem::search::Stop::Converged => "converged",
-                        seepdem::search::Stop::MaxRuns => "stopped at --max-runs",
+                        seepdem::support_search::Stop::Converged => "converged",
+                        seepdem::support_search::Stop::MaxRuns => "stopped at --max-runs",
                     },
                     r.jobs,
                     r.specimen_s,

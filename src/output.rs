@@ -18,33 +18,12 @@ pub fn write_paraview_script(dir: &Path) -> Result<()> {
     write_atomic(&dir.join(PARAVIEW_SCRIPT), PARAVIEW_SCRIPT_TEXT.as_bytes())
 }
 
-/// The temporary files' name prefix: a kill between a temporary's creation and its rename leaves one behind,
-/// and the next run or resume in that folder removes it (`remove_stale_temporaries`).
-const TMP_PREFIX: &str = ".seepdem-";
-const TMP_SUFFIX: &str = ".tmp";
+use coupling::{TMP_PREFIX, TMP_SUFFIX};
 
-/// Write `bytes` to `path` atomically (temporary file in the same folder, then rename), readable by all as the
-/// folder's other files are (0644 on Unix, where a bare temporary file would be 0600).
+/// Write `bytes` to `path` atomically (coupling's writer: a temporary in the same folder, synced, renamed), the
+/// error naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut b = tempfile::Builder::new();
-    b.prefix(TMP_PREFIX).suffix(TMP_SUFFIX);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        b.permissions(std::fs::Permissions::from_mode(0o644));
-    }
-    let mut tmp = b
-        .tempfile_in(dir)
-        .with_context(|| format!("creating a file in {}", dir.display()))?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    coupling::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Remove the temporary files a killed run left in `dir` (and its `vtk` folder). Call only while holding the

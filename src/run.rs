@@ -1,24 +1,19 @@
 //! The run driver: a scenario's stages in order, outputs, checkpoints and resume.
 
+use crate::checkpoint::{checkpoint_bytes, load_checkpoint};
+pub use crate::checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, ExcavationState, RunState, CHECKPOINT};
 use crate::math::{Dim, VecN, D2, D3};
 use crate::output;
 use crate::scenario::{Scenario, StageSpec};
-use crate::setup::{self, Expansion};
+use crate::setup;
 use crate::walls::Servo;
 use crate::world::World;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::fs::OpenOptions;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
-
-/// The checkpoint formats: `SEEPDEM2` (this one) is the magic, the dimension byte, the payload's length (u64,
-/// little-endian) and its CRC-32, then the payload; `SEEPDEM1` (before 2026-12-17) has no length or checksum and
-/// is still read.
-const MAGIC: &[u8; 8] = b"SEEPDEM2";
-const MAGIC_V1: &[u8; 8] = b"SEEPDEM1";
-pub const CHECKPOINT: &str = "checkpoint.bin";
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -30,52 +25,6 @@ pub struct RunOptions {
     pub threads: usize,
     /// Stop (with a checkpoint) just before the stage of this name starts (the shared prefix of a study).
     pub stop_before_stage: Option<String>,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, Default)]
-pub struct RunState {
-    pub stage: usize,
-    pub stage_cycle: u64,
-    pub started: bool,
-    pub vtk_frames: Vec<(u64, f64)>,
-    pub expansion: Option<Expansion>,
-    pub elapsed_s: f64,
-    /// Per stage: (name, cycles run, stop reason).
-    pub stages_done: Vec<(String, u64, String)>,
-    pub fluid: crate::fluid::FluidState,
-    /// The walls named in the time-series header (removed walls keep their columns, left empty).
-    pub ts_walls: Vec<String>,
-    /// A calibration test's measurement (with a `[calibration]` table).
-    pub calib: crate::calibration::CalibState,
-    /// The tunnel support (with a `[support]` table). Kept near the end, with `monitors`: checkpoints written
-    /// before they existed are read with their defaults (see `decode_checkpoint`).
-    pub support: crate::support::SupportState,
-    /// The monitor-head drop, per monitor point.
-    pub monitors: Vec<crate::support::DropTracker>,
-    /// What the seepage solver's kept factorisation was built from (K per cell, Δt): a resume rebuilds it, so the
-    /// solves after it are the same to the bit. Last of all: older checkpoints are read without it.
-    pub fluid_factor: Option<(Vec<f64>, Option<f64>)>,
-    /// The excavation's record: bonds it cut and the release of the removed particles' forces. After
-    /// `fluid_factor`: older checkpoints are read with its default.
-    pub excavation: ExcavationState,
-}
-
-/// What the excavation did, for the summary and the relaxation (`excavate.release_cycles`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct ExcavationState {
-    /// Intact bonds between an excavated and a kept particle, removed with the particles (neither broken nor
-    /// counted in the damage).
-    pub bonds_cut: u64,
-    pub release: crate::release::ReleaseState,
-}
-
-#[derive(Serialize, Deserialize)]
-#[serde(bound = "")]
-pub struct Checkpoint<D: Dim> {
-    pub scenario_file: String,
-    pub scenario_text: String,
-    pub world: World<D>,
-    pub state: RunState,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -341,106 +290,6 @@ fn check_excavations<D: Dim>(sc: &Scenario, file: &str, world: &World<D>) -> Res
     Ok(())
 }
 
-/// Read a checkpoint of a known dimension (a specimen to start from).
-pub fn read_checkpoint<D: Dim>(path: &Path) -> Result<Checkpoint<D>> {
-    let (dim, body) = checkpoint_bytes(path)?;
-    if dim as usize != D::N {
-        bail!("{} holds a {dim}D state, the scenario is {}D", path.display(), D::N);
-    }
-    load_checkpoint(&body, path)
-}
-
-/// Decode a checkpoint's payload and check that its state is whole.
-fn load_checkpoint<D: Dim>(body: &[u8], path: &Path) -> Result<Checkpoint<D>> {
-    let mut cp: Checkpoint<D> = decode_checkpoint(body).with_context(|| format!("decoding {}", path.display()))?;
-    cp.world
-        .check_loaded()
-        .map_err(|e| anyhow::anyhow!("{} is damaged: {e}", path.display()))?;
-    cp.world.after_load();
-    Ok(cp)
-}
-
-/// Decode a checkpoint's body. Fields were added at the end of `RunState` (its last struct): checkpoints written
-/// before `excavation` existed end where it begins, before `fluid_factor` where that begins, those written
-/// before the support existed where `RunState.support` begins; each is read with the missing fields' defaults.
-fn decode_checkpoint<D: Dim>(body: &[u8]) -> Result<Checkpoint<D>> {
-    let first = match bincode::deserialize(body) {
-        Ok(cp) => return Ok(cp),
-        Err(e) => e,
-    };
-    let excavation = ExcavationState::default();
-    let mut before_excavation = body.to_vec();
-    bincode::serialize_into(&mut before_excavation, &excavation)?;
-    if let Ok(cp) = bincode::deserialize(&before_excavation) {
-        return Ok(cp);
-    }
-    let mut before_factor = body.to_vec();
-    bincode::serialize_into(
-        &mut before_factor,
-        &(Option::<(Vec<f64>, Option<f64>)>::None, &excavation),
-    )?;
-    if let Ok(cp) = bincode::deserialize(&before_factor) {
-        return Ok(cp);
-    }
-    let mut before_support = body.to_vec();
-    bincode::serialize_into(
-        &mut before_support,
-        &(
-            crate::support::SupportState::default(),
-            Vec::<crate::support::DropTracker>::new(),
-            Option::<(Vec<f64>, Option<f64>)>::None,
-            &excavation,
-        ),
-    )?;
-    bincode::deserialize(&before_support).map_err(|_| first.into())
-}
-
-/// A checkpoint file's dimension and payload, its length and checksum verified (format 2).
-fn checkpoint_bytes(path: &Path) -> Result<(u8, Vec<u8>)> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let damaged = |why: String| {
-        anyhow::anyhow!(
-            "{} is damaged: {why}; nothing was resumed from it (run the scenario again, or resume a copy of the \
-             folder that holds an undamaged checkpoint)",
-            path.display()
-        )
-    };
-    let mut bytes = bytes;
-    if bytes.len() >= 9 && &bytes[..8] == MAGIC_V1 {
-        let dim = bytes[8];
-        bytes.drain(..9);
-        return Ok((dim, bytes));
-    }
-    if bytes.len() < 8 || &bytes[..8] != MAGIC {
-        bail!("{} is not a seepdem checkpoint", path.display());
-    }
-    if bytes.len() < 21 {
-        return Err(damaged(format!(
-            "{} bytes, shorter than a checkpoint's header",
-            bytes.len()
-        )));
-    }
-    let dim = bytes[8];
-    let len = u64::from_le_bytes(bytes[9..17].try_into().expect("8 bytes"));
-    let crc = u32::from_le_bytes(bytes[17..21].try_into().expect("4 bytes"));
-    let body = &bytes[21..];
-    if body.len() as u64 != len {
-        return Err(damaged(format!(
-            "its payload is {} bytes, its header says {len}",
-            body.len()
-        )));
-    }
-    if crc32fast::hash(body) != crc {
-        return Err(damaged("its checksum does not match its contents".into()));
-    }
-    if dim != 2 && dim != 3 {
-        return Err(damaged(format!("unknown dimension {dim}")));
-    }
-    // the payload in place, without a copy of a file that runs to tens of MB
-    bytes.drain(..21);
-    Ok((dim, bytes))
-}
-
 /// Continue a run from `dir/checkpoint.bin`.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Outcome> {
     let path = dir.join(CHECKPOINT);
@@ -486,20 +335,6 @@ fn resume_dim<D: Dim>(body: &[u8], path: &Path, opts: &RunOptions) -> Result<Out
     drive(&sc, &mut cp, opts)
 }
 
-pub fn write_checkpoint<D: Dim>(cp: &Checkpoint<D>, dir: &Path) -> Result<()> {
-    // the header with room for the length and checksum, the payload serialised after it, then the two filled in
-    let mut bytes = MAGIC.to_vec();
-    bytes.push(D::N as u8);
-    bytes.resize(21, 0);
-    bincode::serialize_into(&mut bytes, cp)?;
-    let len = (bytes.len() - 21) as u64;
-    let crc = crc32fast::hash(&bytes[21..]);
-    bytes[9..17].copy_from_slice(&len.to_le_bytes());
-    bytes[17..21].copy_from_slice(&crc.to_le_bytes());
-    output::write_atomic(&dir.join(CHECKPOINT), &bytes)?;
-    output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&cp.world).as_bytes())
-}
-
 /// Apply a stage's settings without logging (benchmarks, tests).
 pub fn apply_stage<D: Dim>(sc: &Scenario, w: &mut World<D>, stage: &StageSpec) {
     start_stage(sc, w, &mut RunState::default(), stage, &|_| {});
@@ -524,6 +359,11 @@ pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunStat
 
 /// Why a stage may end now (checked every 50 cycles, after radius expansion and `min_cycles`): the mean
 /// unbalanced-force ratio is at most `stop_ratio` and every servo wall is within its tolerance.
+/// Radius expansion at the stage's current cycle (`expansion.rs`).
+fn expand<D: Dim>(w: &mut World<D>, st: &mut RunState, stage_cycles: u64) {
+    crate::expansion::step(w, &mut st.expansion, st.stage_cycle, stage_cycles);
+}
+
 fn stop_reason<D: Dim>(w: &World<D>, st: &RunState, stage: &StageSpec) -> Option<String> {
     let r = stage.stop_ratio?;
     if !st.stage_cycle.is_multiple_of(50) || st.expansion.is_some() || st.stage_cycle < stage.min_cycles {
@@ -990,21 +830,6 @@ fn status<D: Dim>(cp: &Checkpoint<D>, coupled: bool) -> String {
 
 /// Radius expansion: radii grow linearly from their initial scale to their final value over the first 80 %
 /// of the stage's cycles (mass follows the radius at constant density), then the assembly settles.
-fn expand<D: Dim>(w: &mut World<D>, st: &mut RunState, stage_cycles: u64) {
-    let Some(ex) = &st.expansion else { return };
-    let span = ((stage_cycles as f64) * 0.8).max(1.0);
-    let f = ((st.stage_cycle + 1) as f64 / span).min(1.0);
-    let s = ex.initial_scale + (1.0 - ex.initial_scale) * f;
-    let conv = w.params.mass_convention;
-    for i in 0..w.particles.len() {
-        w.particles.set_radius(i, ex.final_radius[i] * s, conv);
-    }
-    w.refresh_bounds();
-    if f >= 1.0 {
-        st.expansion = None;
-    }
-}
-
 pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Summary {
     let w = &cp.world;
     Summary {
@@ -1060,7 +885,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             release_cycles: cp.state.excavation.release.cycles,
         }),
         fluid: sc.fluid.as_ref().map(|f| FluidSummary {
-            backend: f.backend.clone(),
+            backend: f.backend.to_string(),
             mode: f.mode,
             n_cycle: f.n_cycle,
             time_scale: f.time_scale,

@@ -235,14 +235,106 @@ pub struct Scenario {
     pub monitor: crate::support::MonitorSpec,
 }
 
+/// A name chosen from a fixed list in a scenario: parsed by serde (an unknown name is an error that lists the
+/// names, at its key path), written back as the same name.
+macro_rules! named_choice {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal),+ $(,)? } default $default:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+        pub enum $name {
+            $($(#[$vdoc])* #[serde(rename = $text)] $variant,)+
+        }
+        impl $name {
+            /// The name a scenario gives it.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)+
+                }
+            }
+        }
+        impl Default for $name {
+            fn default() -> Self {
+                $name::$default
+            }
+        }
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+    };
+}
+
+pub(crate) use named_choice;
+
+named_choice! {
+    /// The contact style (`contact.model`): each a file in `src/contact/`.
+    ContactName {
+        /// PFC's linear model.
+        Linear = "linear",
+        /// PFC's linear parallel bond beside the linear model.
+        LinearPbond = "linear-pbond",
+        /// LIGGGHTS' `model hertz tangential history`.
+        Hertz = "hertz",
+        /// LIGGGHTS' `model hooke`.
+        Hooke = "hooke",
+    } default Linear
+}
+
+named_choice! {
+    /// The seepage backend (`fluid.backend`).
+    Backend {
+        /// The project's own finite-volume Darcy solver.
+        Embedded = "embedded",
+        /// Debian's stock laplacianFoam, started for each coupling interval.
+        Restart = "restart",
+        /// The persistent seepdemFoam, driven by field files.
+        Files = "files",
+        /// The persistent seepdemFoam, driven by a Unix domain socket.
+        Socket = "socket",
+    } default Embedded
+}
+
+named_choice! {
+    /// The embedded solver's discretisation (`fluid.schemes`).
+    Schemes {
+        /// Harmonic K, least-squares gradients, converged non-orthogonal correction.
+        Accurate = "accurate",
+        /// laplacianFoam's `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends.
+        Openfoam = "openfoam",
+    } default Accurate
+}
+
+named_choice! {
+    /// The coupled run's fluid mesh (`fluid.mesh.kind`).
+    MeshKind {
+        /// The study's square with a central tunnel, an O-grid blended into the square.
+        SquareTunnel = "square-tunnel",
+        /// An OpenFOAM case directory's one-layer polyMesh (`path`).
+        Polymesh = "polymesh",
+        /// A Gmsh `.msh` file (`path`).
+        Gmsh = "gmsh",
+    } default SquareTunnel
+}
+
+named_choice! {
+    /// How Δt is set (`timestep.mode`).
+    TimestepMode {
+        /// From the stiffest contact each cycle, times `timestep.safety`.
+        Auto = "auto",
+        /// `timestep.dt`.
+        Fixed = "fixed",
+    } default Auto
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FluidSpec {
     /// The seepage backend: "embedded" (the project's own finite-volume solver), "restart" (stock
     /// laplacianFoam per interval), "files" or "socket" (the persistent seepdemFoam, driven by files or a
     /// Unix domain socket).
-    #[serde(default = "default_backend")]
-    pub backend: String,
+    #[serde(default)]
+    pub backend: Backend,
     /// The seepdemFoam binary of the persistent backends (default: `$SEEPDEM_FOAM_BIN/seepdemFoam`, then
     /// `openfoam-case/bin/seepdemFoam` of the source tree, then `seepdemFoam` on PATH).
     #[serde(default)]
@@ -256,8 +348,8 @@ pub struct FluidSpec {
     /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
     /// correction; second order on the study's skewed square mesh) or "openfoam" (laplacianFoam's
     /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends).
-    #[serde(default = "default_schemes")]
-    pub schemes: String,
+    #[serde(default)]
+    pub schemes: Schemes,
     /// The coupling starts with this stage (after its excavation, if any).
     pub start_stage: String,
     pub mesh: MeshSpec,
@@ -302,18 +394,12 @@ pub struct FluidSpec {
     #[serde(default)]
     pub monitor: Vec<Vec<f64>>,
 }
-fn default_backend() -> String {
-    "embedded".into()
-}
 fn default_foam_processes() -> usize {
     1
 }
 
 fn default_foam_timeout() -> f64 {
     600.0
-}
-fn default_schemes() -> String {
-    "accurate".into()
 }
 fn one() -> f64 {
     1.0
@@ -345,7 +431,7 @@ fn default_force() -> coupling::exchange::ForceModel {
 pub struct MeshSpec {
     /// "square-tunnel": the study's square with a central tunnel, an O-grid blended into the square;
     /// "polymesh": an OpenFOAM case directory's one-layer polyMesh (`path`); "gmsh": a `.msh` file (`path`).
-    pub kind: String,
+    pub kind: MeshKind,
     #[serde(default)]
     pub path: Option<std::path::PathBuf>,
     #[serde(default)]
@@ -502,7 +588,7 @@ fn default_initial_scale() -> f64 {
 #[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 pub struct ContactSpec {
-    pub model: String,
+    pub model: ContactName,
     pub emod: Option<f64>,
     pub kratio: Option<f64>,
     /// PFC's `kn`, `ks` of the linear model (N/m), instead of `emod`/`kratio`.
@@ -542,15 +628,12 @@ pub struct DampingSpec {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimestepSpec {
-    #[serde(default = "default_mode")]
-    pub mode: String,
+    #[serde(default)]
+    pub mode: TimestepMode,
     #[serde(default = "default_safety")]
     pub safety: f64,
     #[serde(default)]
     pub dt: Option<f64>,
-}
-fn default_mode() -> String {
-    "auto".into()
 }
 fn default_safety() -> f64 {
     0.8
@@ -558,7 +641,7 @@ fn default_safety() -> f64 {
 impl Default for TimestepSpec {
     fn default() -> Self {
         Self {
-            mode: default_mode(),
+            mode: TimestepMode::Auto,
             safety: default_safety(),
             dt: None,
         }
@@ -1084,17 +1167,16 @@ impl Scenario {
         if !(0.0..1.0).contains(&self.damping.local) {
             return e("damping.local", format!("got {}", self.damping.local));
         }
-        match self.timestep.mode.as_str() {
-            "auto" => {
+        match self.timestep.mode {
+            TimestepMode::Auto => {
                 if !(self.timestep.safety > 0.0 && self.timestep.safety <= 1.0) {
                     return e("timestep.safety", format!("got {}", self.timestep.safety));
                 }
             }
-            "fixed" => match self.timestep.dt {
+            TimestepMode::Fixed => match self.timestep.dt {
                 Some(dt) => positive("timestep.dt", dt)?,
                 None => return e("timestep.dt", "is required with mode = \"fixed\"".into()),
             },
-            m => return e("timestep.mode", format!("got \"{m}\"")),
         }
         if let Some(w) = &self.walls {
             if let Some(v) = &w.box_min {
@@ -1275,21 +1357,11 @@ impl Scenario {
             if n != 2 {
                 return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
             }
-            if !["embedded", "restart", "files", "socket"].contains(&f.backend.as_str()) {
-                return e(
-                    "fluid.backend",
-                    format!(
-                        "got \"{}\" (\"embedded\"; \"restart\": OpenFOAM's laplacianFoam per interval; \"files\" or \
-                         \"socket\": the persistent seepdemFoam)",
-                        f.backend
-                    ),
-                );
-            }
             positive("fluid.foam_timeout", f.foam_timeout)?;
             if f.foam_processes == 0 {
                 return e("fluid.foam_processes", "must be at least 1".into());
             }
-            if f.foam_processes > 1 && f.backend != "restart" {
+            if f.foam_processes > 1 && f.backend != Backend::Restart {
                 return e(
                     "fluid.foam_processes",
                     format!(
@@ -1298,14 +1370,11 @@ impl Scenario {
                     ),
                 );
             }
-            if f.schemes != "accurate" && f.schemes != "openfoam" {
-                return e("fluid.schemes", format!("got \"{}\"", f.schemes));
-            }
             if !self.stages.iter().any(|s| s.name == f.start_stage) {
                 return e("fluid.start_stage", format!("no stage is named \"{}\"", f.start_stage));
             }
-            match f.mesh.kind.as_str() {
-                "square-tunnel" => {
+            match f.mesh.kind {
+                MeshKind::SquareTunnel => {
                     if f.mesh.center.len() != 2 {
                         return e("fluid.mesh.center", "needs [x, y]".into());
                     }
@@ -1338,19 +1407,13 @@ impl Scenario {
                         }
                     }
                 }
-                "polymesh" | "gmsh" => {
+                MeshKind::Polymesh | MeshKind::Gmsh => {
                     if f.mesh.path.is_none() {
                         return e(
                             "fluid.mesh.path",
                             format!("is required with kind = \"{}\"", f.mesh.kind),
                         );
                     }
-                }
-                k => {
-                    return e(
-                        "fluid.mesh.kind",
-                        format!("got \"{k}\" (\"square-tunnel\", \"polymesh\" or \"gmsh\")"),
-                    )
                 }
             }
             if f.n_cycle == 0 {
@@ -1428,13 +1491,10 @@ impl Scenario {
             "limitForce",
             "ktToKnUser",
         ];
-        let allowed: Vec<&str> = match c.model.as_str() {
-            "linear" => linear.to_vec(),
-            "linear-pbond" => linear.iter().chain(bond.iter()).cloned().collect(),
-            "hertz" | "hooke" => gran.to_vec(),
-            m => {
-                return Err(self.err(file, "contact.model", format!("unknown model \"{m}\"")));
-            }
+        let allowed: Vec<&str> = match c.model {
+            ContactName::Linear => linear.to_vec(),
+            ContactName::LinearPbond => linear.iter().chain(bond.iter()).cloned().collect(),
+            ContactName::Hertz | ContactName::Hooke => gran.to_vec(),
         };
         for k in &given {
             if !allowed.contains(&k.as_str()) {
@@ -1509,9 +1569,9 @@ impl Scenario {
                 lin_mode,
             })
         };
-        Ok(match c.model.as_str() {
-            "linear" => ContactModel::Linear(lin()?),
-            "linear-pbond" => {
+        Ok(match c.model {
+            ContactName::Linear => ContactModel::Linear(lin()?),
+            ContactName::LinearPbond => {
                 let mcf = need("pb_mcf", Some(c.pb_mcf.unwrap_or(1.0)))?;
                 if mcf > 1.0 {
                     return Err(self.err(file, "contact.pb_mcf", format!("got {mcf}")));
@@ -1530,8 +1590,8 @@ impl Scenario {
                     },
                 )
             }
-            _ => {
-                let hooke = c.model == "hooke";
+            ContactName::Hertz | ContactName::Hooke => {
+                let hooke = c.model == ContactName::Hooke;
                 let nu = need("poissonsRatio", c.poissonsRatio)?;
                 if nu > 0.5 {
                     return Err(self.err(file, "contact.poissonsRatio", format!("got {nu}")));

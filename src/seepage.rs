@@ -4,7 +4,7 @@
 
 use crate::scenario::{unit_of, BoundarySpec, ScenarioError};
 use anyhow::{Context, Result};
-use coupling::darcy::{BoundaryCondition, DarcySolver};
+use coupling::darcy::DarcySolver;
 use coupling::mesh::{annulus, rectangle, square_with_tunnel, Mesh, RingPlacement, Vec2};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -38,13 +38,29 @@ fn default_storage() -> f64 {
     1e-4
 }
 
+crate::scenario::named_choice! {
+    /// The seepage solver's mesh (`mesh.kind` of `seepdem seepage`).
+    SeepageMeshKind {
+        /// The study's square with a central tunnel (center, half_width, r0, n_r, n_theta).
+        SquareTunnel = "square-tunnel",
+        /// A ring between two circles (center, r0, re, n_r, n_theta).
+        Annulus = "annulus",
+        /// A rectangle from the origin (lx, ly, nx, ny).
+        Rectangle = "rectangle",
+        /// An OpenFOAM case directory (path).
+        Polymesh = "polymesh",
+        /// A Gmsh `.msh` file (path).
+        Gmsh = "gmsh",
+    } default SquareTunnel
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeepageMesh {
     /// "square-tunnel" (center, half_width, r0, n_r, n_theta), "annulus" (center, r0, re, n_r, n_theta),
     /// "rectangle" (lx, ly, nx, ny), or a file: "polymesh" (path: an OpenFOAM case directory) or "gmsh" (path: a
     /// .msh file); a relative path is taken from the scenario file's folder.
-    pub kind: String,
+    pub kind: SeepageMeshKind,
     #[serde(default)]
     pub path: Option<std::path::PathBuf>,
     #[serde(default)]
@@ -121,13 +137,14 @@ impl SeepageScenario {
     /// The mesh; relative mesh paths start at `base` (the working folder, as in `seepdem run`).
     pub fn build_mesh(&self, file: &str, base: &Path) -> Result<(Mesh, Vec2), ScenarioError> {
         let m = &self.mesh;
-        if let "polymesh" | "gmsh" = m.kind.as_str() {
+        use SeepageMeshKind as K;
+        if let K::Polymesh | K::Gmsh = m.kind {
             let p = m
                 .path
                 .as_ref()
                 .ok_or_else(|| err(file, "mesh.path", format!("is required with kind = \"{}\"", m.kind)))?;
             let p = base.join(p);
-            let mesh = coupling::foam::read_mesh_file(&p).map_err(|e| err(file, "mesh.path", e.to_string()))?;
+            let mesh = coupling::mesh_file::read_mesh_file(&p).map_err(|e| err(file, "mesh.path", e.to_string()))?;
             // the centre (r in K expressions) is the one given, else the origin
             let centre = match &m.center {
                 Some(c) if c.len() == 2 => Vec2::new(c[0], c[1]),
@@ -149,9 +166,11 @@ impl SeepageScenario {
             Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
             None => Vec2::zeros(),
         };
-        let cells = match m.kind.as_str() {
-            "rectangle" => m.nx.unwrap_or(0) as f64 * m.ny.unwrap_or(0) as f64,
-            _ => m.n_r.unwrap_or(0) as f64 * m.n_theta.unwrap_or(0) as f64,
+        let cells = match m.kind {
+            K::Rectangle => m.nx.unwrap_or(0) as f64 * m.ny.unwrap_or(0) as f64,
+            K::SquareTunnel | K::Annulus | K::Polymesh | K::Gmsh => {
+                m.n_r.unwrap_or(0) as f64 * m.n_theta.unwrap_or(0) as f64
+            }
         };
         crate::scenario::fits(
             "cells",
@@ -162,41 +181,36 @@ impl SeepageScenario {
         .map_err(|msg| {
             err(
                 file,
-                &format!("mesh.{}", if m.kind == "rectangle" { "nx" } else { "n_r" }),
+                &format!("mesh.{}", if m.kind == K::Rectangle { "nx" } else { "n_r" }),
                 msg,
             )
         })?;
-        let built = match m.kind.as_str() {
-            "square-tunnel" => square_with_tunnel(
+        let built = match m.kind {
+            K::SquareTunnel => square_with_tunnel(
                 need(m.half_width, "half_width")?,
                 need(m.r0, "r0")?,
                 needn(m.n_r, "n_r")?,
                 needn(m.n_theta, "n_theta")?,
                 RingPlacement::FaceCentresOnCircle,
             ),
-            "annulus" => annulus(
+            K::Annulus => annulus(
                 need(m.r0, "r0")?,
                 need(m.re, "re")?,
                 needn(m.n_r, "n_r")?,
                 needn(m.n_theta, "n_theta")?,
                 RingPlacement::FaceCentresOnCircle,
             ),
-            "rectangle" => rectangle(
+            K::Rectangle => rectangle(
                 need(m.lx, "lx")?,
                 need(m.ly, "ly")?,
                 needn(m.nx, "nx")?,
                 needn(m.ny, "ny")?,
             ),
-            k => {
-                return Err(err(
-                    file,
-                    "mesh.kind",
-                    format!("got \"{k}\" (square-tunnel, annulus, rectangle, polymesh, gmsh)"),
-                ))
-            }
+            // read above
+            K::Polymesh | K::Gmsh => unreachable!("a mesh file is read above"),
         }
         .map_err(|e| err(file, "mesh", e.to_string()))?;
-        let mesh = if m.kind == "rectangle" {
+        let mesh = if m.kind == K::Rectangle {
             built
         } else {
             coupling::coupler::translated(built, centre)
@@ -372,8 +386,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         }
     };
     let n = mesh.n_cells();
-    let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-    let mut solver = DarcySolver::new(mesh.clone(), &b, Default::default())?;
+    let mut solver = DarcySolver::new(mesh.clone(), &bcs, Default::default())?;
     solver.set_conductivity(&k)?;
     solver.set_storage(&vec![sc.storage; n])?;
     solver.set_head(&vec![sc.initial_head; n])?;

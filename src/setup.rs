@@ -8,12 +8,7 @@ use crate::world::{Params, Timestep, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Radius expansion state of a random specimen: final radii and the starting scale.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub struct Expansion {
-    pub final_radius: Vec<f64>,
-    pub initial_scale: f64,
-}
+pub use crate::expansion::Expansion;
 
 /// Warnings found while building (e.g. a fixed timestep above 20 % of the reference time).
 pub type Warnings = Vec<String>;
@@ -76,7 +71,7 @@ fn missing_specimen(path: &str) -> String {
 /// stale: the forces are then evaluated afresh at the saved positions (and a fixed Δt takes effect at once).
 fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<D>, ScenarioError> {
     let fail = |m: String| sc.err(file, "start_from", m);
-    let cp = crate::run::read_checkpoint::<D>(std::path::Path::new(path)).map_err(|e| fail(format!("{e:#}")))?;
+    let cp = crate::checkpoint::read_checkpoint::<D>(std::path::Path::new(path)).map_err(|e| fail(format!("{e:#}")))?;
     let mut w = cp.world;
     let saved_model = bincode::serialize(&w.model).ok();
     let saved_timestep = w.params.timestep.clone();
@@ -103,9 +98,10 @@ fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<
 }
 
 fn timestep_of(sc: &Scenario) -> Timestep {
-    match sc.timestep.mode.as_str() {
-        "fixed" => Timestep::Fixed(sc.timestep.dt.unwrap()),
-        _ => Timestep::Auto {
+    match sc.timestep.mode {
+        // validated: a fixed timestep has its dt
+        crate::scenario::TimestepMode::Fixed => Timestep::Fixed(sc.timestep.dt.unwrap_or(0.0)),
+        crate::scenario::TimestepMode::Auto => Timestep::Auto {
             safety: sc.timestep.safety,
         },
     }

@@ -748,7 +748,7 @@ pub struct SearchReport {
     /// The final bracket around it.
     pub bracket: (u64, u64),
     pub never_value: f64,
-    pub stop: crate::search::Stop,
+    pub stop: crate::support_search::Stop,
     pub runs: usize,
     pub rounds: usize,
     pub jobs: usize,
@@ -830,14 +830,14 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
             (rows.borrow()[0].cracks_total, vec![(lo, v[1])])
         }
     };
-    let so = crate::search::SearchOptions {
+    let so = crate::support_search::SearchOptions {
         lo,
         hi: hi.max(lo),
         tolerance: o.tolerance,
         max_runs: o.max_runs - 1,
         probes: jobs,
     };
-    let res = crate::search::search(&so, &known, |xs| {
+    let res = crate::support_search::search(&so, &known, |xs| {
         round.set(round.get() + 1);
         let mut ts: Vec<Trigger> = xs.iter().map(|&x| Trigger::At(x)).collect();
         let with_never = rows.borrow().is_empty();

@@ -4,14 +4,11 @@
 //! (`start_from`) with its own micro-parameters, so that the packings are identical and only the parameter under
 //! test differs.
 
+mod common;
+use common::seepdem;
 use seepdem::calibration::{self, Sample};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
 
 fn run(dir: &Path, name: &str, text: &str) -> serde_json::Value {
     let f = dir.join(format!("{name}.toml"));
@@ -26,7 +23,7 @@ fn run(dir: &Path, name: &str, text: &str) -> serde_json::Value {
         .output()
         .unwrap();
     assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    common::json(&out.join("summary.json"))
 }
 
 const CONTACT: &str = r#"

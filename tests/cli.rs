@@ -1,11 +1,8 @@
 //! The `seepdem` binary end to end: exit codes, error messages naming key and unit, outputs, resume.
 
+mod common;
+use common::seepdem;
 use std::path::Path;
-use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
 
 const SMALL: &str = r#"
 title = "cli test"
@@ -160,8 +157,7 @@ fn run_writes_every_output_and_resume_matches() {
     assert!(ts.lines().count() > 20);
     let pvd = std::fs::read_to_string(full.join("vtk/particles.pvd")).unwrap();
     assert!(pvd.contains("particles_000001000.vtu"));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(full.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value = common::json(&full.join("summary.json"));
     assert!(s["bonds_installed"].as_u64().unwrap() > 50);
     // interrupted at 2200, resumed with 1 thread: same final state, same time series
     let part = dir.path().join("part");
@@ -184,8 +180,7 @@ fn run_writes_every_output_and_resume_matches() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    let r: serde_json::Value = common::json(&part.join("summary.json"));
     assert_eq!(s["state_hash"], r["state_hash"]);
     assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
 }
@@ -470,8 +465,7 @@ fn read_data_starts_from_the_state_bench_writes() {
                 "{case} {name}: {}",
                 String::from_utf8_lossy(&o.stderr)
             );
-            let s: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+            let s: serde_json::Value = common::json(&out.join("summary.json"));
             assert_eq!(s["cycles"], 200);
             hashes.push(s["state_hash"].clone());
         }

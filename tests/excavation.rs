@@ -1,15 +1,8 @@
 //! A shared specimen and an excavation that starts from it (the quick variant of the study's model): stresses
 //! reached, no particle left in the tunnel, far-field stresses kept, tunnel measures written.
 
-use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
-
-fn json(path: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
+mod common;
+use common::{json, seepdem};
 
 #[test]
 fn specimen_then_excavation_from_it() {

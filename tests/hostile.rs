@@ -3,12 +3,10 @@
 //! number of a scenario. Each case asserts the exit status (2 for a bad scenario or argument, 1 for a run that
 //! had to stop), that the message names what is wrong, and that no panic or signal ended the program.
 
+mod common;
+use common::seepdem;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
+use std::process::{Output, Stdio};
 
 /// A small random specimen: about 700 discs, a few hundred cycles.
 const BASE: &str = r#"title = "hostile base"
@@ -448,8 +446,7 @@ every = 500
     let out = dir.path().join("good");
     let o = run(&good, &out, &[]);
     ended_with(&o, 0, &[], "the automatic Δt");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value = common::json(&out.join("summary.json"));
     assert_eq!(s["cracks_total"], 0, "{s}");
 }
 

@@ -5,46 +5,10 @@
 //! by naming the mesh in `[fluid.mesh]`. Needs OpenFOAM (fails without it unless SEEPDEM_SKIP_OPENFOAM=1) and gmsh
 //! (unless SEEPDEM_SKIP_GMSH=1).
 
+mod common;
+use common::{json, seepdem};
 use std::path::Path;
 use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
-
-/// blockMesh on PATH, or None where the test may be skipped.
-fn have_blockmesh() -> bool {
-    let have = Command::new("sh")
-        .args(["-c", "command -v blockMesh"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have {
-        if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
-            println!("SKIPPED: blockMesh is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
-            return false;
-        }
-        panic!("blockMesh is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
-    }
-    true
-}
-
-/// gmsh on PATH, or false where the test may be skipped.
-fn have_gmsh() -> bool {
-    let have = Command::new("sh")
-        .args(["-c", "command -v gmsh"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have {
-        if std::env::var("SEEPDEM_SKIP_GMSH").is_ok_and(|v| v == "1") {
-            println!("SKIPPED: gmsh is not on PATH (SEEPDEM_SKIP_GMSH=1)");
-            return false;
-        }
-        panic!("gmsh is not on PATH: apt-get install gmsh (or SEEPDEM_SKIP_GMSH=1 to skip)");
-    }
-    true
-}
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -57,10 +21,6 @@ fn copy_dir(from: &Path, to: &Path) {
             std::fs::copy(e.path(), target).unwrap();
         }
     }
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// `seepdem seepage` on a mesh (`kind`, `path`): steady radial flow between the drained wall and a 25 m head
@@ -135,7 +95,7 @@ fn coupled_on(dir: &Path, name: &str, kind: &str, path: &Path) {
 
 #[test]
 fn blockmesh_case_to_seepage_and_to_a_coupled_run() {
-    if !have_blockmesh() {
+    if !common::tool_or_skip("blockMesh", "openfoam", "SEEPDEM_SKIP_OPENFOAM") {
         return;
     }
     let root = env!("CARGO_MANIFEST_DIR");
@@ -159,7 +119,7 @@ fn blockmesh_case_to_seepage_and_to_a_coupled_run() {
 /// patches.
 #[test]
 fn gmsh_mesh_to_seepage_and_to_a_coupled_run() {
-    if !have_gmsh() {
+    if !common::tool_or_skip("gmsh", "gmsh", "SEEPDEM_SKIP_GMSH") {
         return;
     }
     let root = env!("CARGO_MANIFEST_DIR");

@@ -2,11 +2,9 @@
 //! excavation (the head rises from the dry start towards its steady value), the tunnel drains, the particles feel
 //! the seepage force, and a stopped-and-resumed coupled run ends bit-identical.
 
+mod common;
+use common::seepdem;
 use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
 
 fn column(csv: &str, name: &str) -> Vec<Option<f64>> {
     let mut lines = csv.lines();
@@ -57,8 +55,7 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     assert!(head[rising.len()..].iter().all(|&h| (h - last).abs() < 0.01 * last));
     let inflow: Vec<f64> = column(&ts, "tunnel_inflow_m3_per_s").into_iter().flatten().collect();
     assert!(*inflow.last().unwrap() > 0.0, "the tunnel drains");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value = common::json(&out.join("summary.json"));
     let f = &s["fluid"];
     assert_eq!(f["time_scale"], 1.0);
     assert_eq!(f["exchanges"].as_u64().unwrap(), 6000 / 100);
@@ -116,13 +113,11 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     std::fs::write(last.join("checkpoint.bin"), without_excavation_record(&bytes)).unwrap();
     let o = seepdem().arg("resume").arg(&last).arg("--quiet").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let l: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(last.join("summary.json")).unwrap()).unwrap();
+    let l: serde_json::Value = common::json(&last.join("summary.json"));
     assert_eq!(s["state_hash"], l["state_hash"]);
     let o = seepdem().arg("resume").arg(&part).arg("--quiet").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    let r: serde_json::Value = common::json(&part.join("summary.json"));
     assert_eq!(s["state_hash"], r["state_hash"]);
     assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
     // it resumes (refactoring where the kept factor is missing) to the end, close to the uninterrupted run
@@ -361,21 +356,11 @@ fn a_head_table_of_one_row_is_the_constant_head_and_a_ramp_lowers_the_monitor_he
 /// laplacianFoam and the built seepdemFoam are there, or the test may be skipped (SEEPDEM_SKIP_OPENFOAM=1);
 /// otherwise it fails with the reason.
 fn openfoam_or_skip() -> bool {
-    let have = Command::new("sh")
-        .args(["-c", "command -v laplacianFoam"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    let skip = std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1");
-    if !have {
-        if skip {
-            println!("SKIPPED: laplacianFoam is not on PATH (SEEPDEM_SKIP_OPENFOAM=1)");
-            return false;
-        }
-        panic!("laplacianFoam is not on PATH: apt-get install openfoam (or SEEPDEM_SKIP_OPENFOAM=1 to skip)");
+    if !common::tool_or_skip("laplacianFoam", "openfoam", "SEEPDEM_SKIP_OPENFOAM") {
+        return false;
     }
     if let Err(e) = coupling::foam_persistent::default_solver() {
-        if skip {
+        if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
             println!("SKIPPED: {e} (SEEPDEM_SKIP_OPENFOAM=1)");
             return false;
         }
@@ -412,8 +397,7 @@ fn runs_per_backend(
             .output()
             .unwrap();
         assert!(o.status.success(), "{backend}: {}", String::from_utf8_lossy(&o.stderr));
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let s: serde_json::Value = common::json(&out.join("summary.json"));
         last.push(s);
     }
     last
@@ -507,9 +491,7 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let read = |d: &std::path::Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
-    };
+    let read = |d: &std::path::Path| -> serde_json::Value { common::json(&d.join("summary.json")) };
     let (a, b) = (read(&crashed), read(&whole));
     assert_eq!(a["fluid"]["exchanges"], b["fluid"]["exchanges"]);
     assert_eq!(

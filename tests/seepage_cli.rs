@@ -1,11 +1,9 @@
 //! `seepdem seepage`: the solver alone from a scenario file, checked against Thiem through the command line.
 
+mod common;
+use common::seepdem;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
+use std::process::Output;
 
 /// `seepdem seepage FILE --out OUT`.
 fn seepage(file: &Path, out: &Path) -> Output {
@@ -19,7 +17,7 @@ fn seepage(file: &Path, out: &Path) -> Output {
 }
 
 fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    common::json(&out.join("summary.json"))
 }
 
 const ANNULUS: &str = r#"

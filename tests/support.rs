@@ -2,20 +2,13 @@
 //! monitor interpolation and head drop, a short real run, and `study support-timing` and `study support-search`
 //! smoke runs (the search logic itself is in tests/search.rs).
 
+mod common;
+use common::{json, seepdem};
 use seepdem::math::D2;
 use seepdem::scenario::Scenario;
 use seepdem::support::{self, exposed_arcs, head_drop_cycle, magnitudes, radial_forces, SupportState, Trigger};
 use std::f64::consts::PI;
 use std::path::Path;
-use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/support-tiny.toml");
 

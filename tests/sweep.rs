@@ -1,16 +1,9 @@
 //! `seepdem study sweep`: every combination runs, each scheme is the run that `seepdem run --set` gives, a sweep
 //! run again resumes instead of repeating, and a setting that names nothing is a scenario error before any run.
 
+mod common;
+use common::{json, seepdem};
 use std::path::Path;
-use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
 
 fn sweep(file: &str, out: &Path, extra: &[&str]) -> std::process::Output {
     seepdem()

@@ -6,12 +6,10 @@
 //! user's triangular Gmsh mesh: every file read without an error, with the point and cell counts its header
 //! declares and every cell array one value per cell, the same in both readers.
 
+mod common;
+use common::seepdem;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn seepdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_seepdem"))
-}
 
 /// The Python interpreter that imports vtk and meshio: `SEEPDEM_PYTHON`, else `python3` on the path, else
 /// Debian's.
@@ -259,30 +257,13 @@ fn the_seepage_solvers_vtu_opens_in_vtk_and_meshio_on_quads_and_triangles() {
     );
 }
 
-/// pvpython on PATH (Debian's `paraview`, which `./test.sh` installs), or false where the test may be skipped.
-fn have_pvpython() -> bool {
-    let have = Command::new("sh")
-        .args(["-c", "command -v pvpython"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have {
-        if std::env::var("SEEPDEM_SKIP_PARAVIEW").is_ok_and(|v| v == "1") {
-            println!("SKIPPED: pvpython is not on PATH (SEEPDEM_SKIP_PARAVIEW=1)");
-            return false;
-        }
-        panic!("pvpython is not on PATH: apt-get install paraview (or SEEPDEM_SKIP_PARAVIEW=1 to skip)");
-    }
-    true
-}
-
 /// Every run folder holds `view-in-paraview.py`, which ParaView's own Python opens: `--check` loads each series
 /// of the run (without rendering, so without a display) and reports as many time steps as its `.pvd` lists and
 /// the arrays a user colours by — the per-particle fluid force and CFDEM's Ksl among them; `--screenshot` draws
 /// the view under a virtual X server. A folder without VTK series is a one-line error with exit status 2.
 #[test]
 fn the_run_folders_paraview_script_opens_every_series() {
-    if !have_pvpython() {
+    if !common::tool_or_skip("pvpython", "paraview", "SEEPDEM_SKIP_PARAVIEW") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

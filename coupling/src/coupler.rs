@@ -202,8 +202,7 @@ impl Coupler {
         options: crate::darcy::DarcyOptions,
     ) -> Result<Self, CouplingError> {
         let n = mesh.n_cells();
-        let b: Vec<(&str, BoundaryCondition)> = bcs.iter().map(|(n, c)| (n.as_str(), *c)).collect();
-        let mut solver = DarcySolver::new(mesh, &b, options)?;
+        let mut solver = DarcySolver::new(mesh, bcs, options)?;
         solver.set_storage(&vec![storage; n])?;
         solver.set_head(&vec![initial_head; n])?;
         Ok(Coupler::new(Box::new(Embedded(solver)), settings, monitors))

@@ -504,13 +504,14 @@ pub struct DarcySolver {
 impl DarcySolver {
     /// A solver on `mesh` with one boundary condition per patch name (every patch needs one).
     /// K starts at 1 m/s, S_s at 1 1/m, sources and head at 0.
-    pub fn new(
+    pub fn new<S: AsRef<str>>(
         mesh: Mesh,
-        bcs: &[(&str, BoundaryCondition)],
+        bcs: &[(S, BoundaryCondition)],
         opts: DarcyOptions,
     ) -> Result<DarcySolver, CouplingError> {
         let mut patch_bc: Vec<Option<BoundaryCondition>> = vec![None; mesh.patches.len()];
         for (name, bc) in bcs {
+            let name = name.as_ref();
             let p = mesh
                 .patch_index(name)
                 .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;

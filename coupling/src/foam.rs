@@ -1567,14 +1567,7 @@ fn edge_key(p: Vec2, q: Vec2) -> [u64; 4] {
     }
 }
 
-/// Write through a temporary file in the same directory and rename, so a reader never sees a
-/// half-written file.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".seepdem-tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
-}
+pub(crate) use crate::write_atomic;
 
 /// The `FoamFile` header of a file (format, class, arch, object…); defaults (ASCII, no class)
 /// when the file has none.
@@ -1585,22 +1578,6 @@ pub fn parse_header(data: &[u8], file: &str) -> Result<FoamHeader, ReadError> {
 /// Read a one-cell-layer OpenFOAM case's `constant/polyMesh` as a 2D [`Mesh`].
 pub fn read_polymesh_2d(case: &Path) -> Result<Mesh, ReadError> {
     PolyMesh::read_case(case)?.to_mesh_2d()
-}
-
-/// A mesh from a file a user names: an OpenFOAM case directory (its one-layer `constant/polyMesh`) or a Gmsh
-/// `.msh` file (plane 2D, unit thickness, or a one-layer extrusion, whose depth is the thickness).
-pub fn read_mesh_file(path: &Path) -> Result<Mesh, ReadError> {
-    if path.is_dir() {
-        read_polymesh_2d(path)
-    } else if path.extension().is_some_and(|e| e == "msh") {
-        crate::gmsh::read_msh(path, 1.0)
-    } else {
-        Err(ReadError::new(
-            path.display().to_string(),
-            crate::foam::Location::Whole,
-            "not an OpenFOAM case directory (with constant/polyMesh) or a Gmsh .msh file",
-        ))
-    }
 }
 
 // ------------------------------------------------------------------------------------------------

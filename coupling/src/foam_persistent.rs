@@ -192,9 +192,9 @@ pub struct FoamPersistent {
 impl FoamPersistent {
     /// Writes the case, starts the solver and waits until it is ready. K and S_s start at 1,
     /// q and the head at 0.
-    pub fn new(
+    pub fn new<S: AsRef<str>>(
         mesh: Mesh,
-        bcs: &[(&str, BoundaryCondition)],
+        bcs: &[(S, BoundaryCondition)],
         opts: PersistentOptions,
     ) -> Result<FoamPersistent, FoamError> {
         if mesh.patch_index(EMPTY_PATCH).is_some() {

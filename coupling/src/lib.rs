@@ -22,6 +22,7 @@ pub mod foam;
 pub mod foam_persistent;
 pub mod gmsh;
 pub mod mesh;
+pub mod mesh_file;
 pub mod openfoam;
 pub mod permeability;
 pub mod special;
@@ -31,6 +32,43 @@ pub mod verify_openfoam;
 pub use darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme, SolveReport};
 pub use mesh::{Face, Mesh, Patch, RingPlacement, Vec2};
 pub use permeability::{Fluid, KozenyCarman};
+
+/// The name prefix and suffix of [`write_atomic`]'s temporary files: a kill between a temporary's creation and its
+/// rename leaves one behind, which a later run may remove by these.
+pub const TMP_PREFIX: &str = ".seepdem-";
+pub const TMP_SUFFIX: &str = ".tmp";
+
+/// Write `bytes` to `path` atomically, the one writer of every file seepdem writes whole: a temporary file in the
+/// same folder (`.seepdem-<name>.<pid>-<n>.tmp`, created with the folder's usual permissions), synced, then renamed
+/// over `path`, so that a reader — OpenFOAM waiting for an input, a user's viewer — never sees half a file.
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNT: AtomicU64 = AtomicU64::new(0);
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(
+        "{TMP_PREFIX}{name}.{}-{}{TMP_SUFFIX}",
+        std::process::id(),
+        COUNT.fetch_add(1, Ordering::Relaxed)
+    ));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
 
 /// Errors of the fluid side.
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -274,7 +274,11 @@ pub struct FoamRestart {
 impl FoamRestart {
     /// A backend on `mesh` with one condition per patch (as [`DarcySolver::new`]). K and S_s
     /// start at 1, the head at 0. Writes the mesh and the `system` files; starts nothing.
-    pub fn new(mesh: Mesh, bcs: &[(&str, BoundaryCondition)], opts: FoamOptions) -> Result<FoamRestart, FoamError> {
+    pub fn new<S: AsRef<str>>(
+        mesh: Mesh,
+        bcs: &[(S, BoundaryCondition)],
+        opts: FoamOptions,
+    ) -> Result<FoamRestart, FoamError> {
         if mesh.patch_index(EMPTY_PATCH).is_some() {
             return Err(CouplingError::Mesh(format!(
                 "the mesh has a patch named `{EMPTY_PATCH}`, which the extruded case needs"
