@@ -121,16 +121,7 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
         Backend::Restart | Backend::Embedded => {}
     }
     let mesh = mesh_of(spec).map_err(|e| sc.err(file, "fluid.mesh", format!("{e:#}")))?;
-    let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
-    for p in &names {
-        if !spec.boundary.contains_key(*p) {
-            return Err(sc.err(
-                file,
-                &format!("fluid.boundary.{p}"),
-                format!("is missing: the mesh patches are {}", names.join(", ")),
-            ));
-        }
-    }
+    boundary_conditions(spec, &mesh, 0.0).map_err(|(key, m)| sc.err(file, &key, m))?;
     let locator = coupling::exchange::Locator::new(&mesh);
     for (k, m) in spec.monitor.iter().enumerate() {
         if locator.locate(Vec2::new(m[0], m[1])).is_none() {
@@ -138,15 +129,6 @@ pub fn check_spec(sc: &Scenario, file: &str) -> Result<(), crate::scenario::Scen
                 file,
                 &format!("fluid.monitor[{k}]"),
                 format!("the point {m:?} lies outside the fluid mesh (or in its hole): it would never read a head"),
-            ));
-        }
-    }
-    for name in spec.boundary.keys() {
-        if !names.contains(&name.as_str()) {
-            return Err(sc.err(
-                file,
-                &format!("fluid.boundary.{name}"),
-                format!("the mesh has no patch `{name}` (its patches: {})", names.join(", ")),
             ));
         }
     }
@@ -364,31 +346,39 @@ pub fn describe<D: Dim>(sc: &Scenario, w: &World<D>, radii: &[f64], dt_dem: f64)
     Ok((lines, warn))
 }
 
+/// One condition per mesh patch at fluid time `t`, in the mesh's patch order; else the key at fault and why (a
+/// patch without a condition, a condition for a patch the mesh does not have).
+fn boundary_conditions(
+    spec: &FluidSpec,
+    mesh: &coupling::mesh::Mesh,
+    t: f64,
+) -> Result<Vec<(String, coupling::darcy::BoundaryCondition)>, (String, String)> {
+    let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
+    let mut bcs = vec![];
+    for p in &names {
+        let b = spec.boundary.get(*p).ok_or_else(|| {
+            (
+                format!("fluid.boundary.{p}"),
+                format!("is missing: the mesh patches are {}", names.join(", ")),
+            )
+        })?;
+        bcs.push((p.to_string(), b.condition_at(t)));
+    }
+    if let Some(name) = spec.boundary.keys().find(|n| !names.contains(&n.as_str())) {
+        return Err((
+            format!("fluid.boundary.{name}"),
+            format!("the mesh has no patch `{name}` (its patches: {})", names.join(", ")),
+        ));
+    }
+    Ok(bcs)
+}
+
 /// Build the coupler for a world (at the start of the coupling, or on resume with the saved head).
 pub fn build<D: Dim>(sc: &Scenario, w: &World<D>, state: &FluidState) -> Result<FluidRun> {
     let spec = sc.fluid.as_ref().expect("fluid table");
     let mesh = mesh_of(spec)?;
-    let mut bcs = vec![];
-    for p in &mesh.patches {
-        let b = spec
-            .boundary
-            .get(&p.name)
-            .with_context(|| format!("[fluid.boundary] has no condition for the mesh patch `{}`", p.name))?;
-        // a head that varies in time at the fluid time reached (0 at the start, the saved time on resume)
-        bcs.push((p.name.clone(), b.condition_at(state.fluid_time)));
-    }
-    for name in spec.boundary.keys() {
-        if !mesh.patches.iter().any(|p| &p.name == name) {
-            anyhow::bail!(
-                "[fluid.boundary.{name}]: the mesh has no patch `{name}` (its patches: {})",
-                mesh.patches
-                    .iter()
-                    .map(|p| p.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-    }
+    // a head that varies in time at the fluid time reached (0 at the start, the saved time on resume)
+    let bcs = boundary_conditions(spec, &mesh, state.fluid_time).map_err(|(key, m)| anyhow::anyhow!("{key} {m}"))?;
     let settings = Settings {
         void_fraction: spec.void_fraction.clone(),
         force: spec.force.clone(),

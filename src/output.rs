@@ -23,7 +23,7 @@ use coupling::{TMP_PREFIX, TMP_SUFFIX};
 /// Write `bytes` to `path` atomically (coupling's writer: a temporary in the same folder, synced, renamed), the
 /// error naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    coupling::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+    coupling::write_atomic_durable(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Remove the temporary files a killed run left in `dir` (and its `vtk` folder). Call only while holding the

@@ -39,9 +39,20 @@ pub const TMP_PREFIX: &str = ".seepdem-";
 pub const TMP_SUFFIX: &str = ".tmp";
 
 /// Write `bytes` to `path` atomically, the one writer of every file seepdem writes whole: a temporary file in the
-/// same folder (`.seepdem-<name>.<pid>-<n>.tmp`, created with the folder's usual permissions), synced, then renamed
-/// over `path`, so that a reader — OpenFOAM waiting for an input, a user's viewer — never sees half a file.
+/// same folder (`.seepdem-<name>.<pid>-<n>.tmp`, created with the folder's usual permissions), then renamed over
+/// `path`, so that a reader — OpenFOAM waiting for an input, a user's viewer — never sees half a file. Not synced
+/// to the disk: the solver's exchange files live for one interval ([`write_atomic_durable`] for results).
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_whole(path, bytes, false)
+}
+
+/// [`write_atomic`], with the file synced to the disk before the rename (checkpoints and results: a crash of the
+/// machine leaves the old file or the new one).
+pub fn write_atomic_durable(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_whole(path, bytes, true)
+}
+
+fn write_whole(path: &std::path::Path, bytes: &[u8], sync: bool) -> std::io::Result<()> {
     use std::io::Write;
     use std::sync::atomic::{AtomicU64, Ordering};
     static COUNT: AtomicU64 = AtomicU64::new(0);
@@ -61,7 +72,9 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        if sync {
+            f.sync_all()?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if written.is_err() {
