@@ -359,6 +359,19 @@ pub fn run_stage_plain<D: Dim>(sc: &Scenario, w: &mut World<D>, st: &mut RunStat
 
 /// Why a stage may end now (checked every 50 cycles, after radius expansion and `min_cycles`): the mean
 /// unbalanced-force ratio is at most `stop_ratio` and every servo wall is within its tolerance.
+/// The VTK frames of this cycle: particles (with the fluid force per particle when coupled), bonds, cracks and
+/// the fluid's cells.
+fn write_frames<D: Dim>(w: &World<D>, fluid: Option<&crate::fluid::FluidRun>, dir: &Path) -> Result<()> {
+    let extra = fluid
+        .map(|r| crate::fluid::particle_force_field(r, w))
+        .unwrap_or_default();
+    output::write_vtk(w, dir, &extra)?;
+    if let Some(run) = fluid {
+        crate::fluid::write_vtk(run, w.cycle, dir)?;
+    }
+    Ok(())
+}
+
 /// Radius expansion at the stage's current cycle (`expansion.rs`).
 fn expand<D: Dim>(w: &mut World<D>, st: &mut RunState, stage_cycles: u64) {
     crate::expansion::step(w, &mut st.expansion, st.stage_cycle, stage_cycles);
@@ -699,17 +712,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 bar.set_message(status(cp, fluid.is_some()));
             }
             if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
-                output::write_vtk(
-                    &cp.world,
-                    &vtk_dir,
-                    &fluid
-                        .as_ref()
-                        .map(|r| crate::fluid::particle_force_field(r, &cp.world))
-                        .unwrap_or_default(),
-                )?;
-                if let Some(run) = &fluid {
-                    crate::fluid::write_vtk(run, c, &vtk_dir)?;
-                }
+                write_frames(&cp.world, fluid.as_ref(), &vtk_dir)?;
                 cp.state.vtk_frames.push((c, cp.world.time));
             }
             if let Some(why) = stop_reason(&cp.world, &cp.state, stage) {
@@ -754,17 +757,7 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         cp.state
             .stages_done
             .push((stage.name.clone(), cp.state.stage_cycle, ended_by));
-        output::write_vtk(
-            &cp.world,
-            &vtk_dir,
-            &fluid
-                .as_ref()
-                .map(|r| crate::fluid::particle_force_field(r, &cp.world))
-                .unwrap_or_default(),
-        )?;
-        if let Some(run) = &fluid {
-            crate::fluid::write_vtk(run, c, &vtk_dir)?;
-        }
+        write_frames(&cp.world, fluid.as_ref(), &vtk_dir)?;
         if cp.state.vtk_frames.last().map(|f| f.0) != Some(c) {
             cp.state.vtk_frames.push((c, cp.world.time));
         }

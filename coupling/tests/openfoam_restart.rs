@@ -128,6 +128,27 @@ fn transient_radial_matches_the_embedded_solver() {
     );
 }
 
+/// The embedded solver (laplacianFoam's schemes) and laplacianFoam on the study's square (16 × 64 cells): the tunnel
+/// drained, the four sides and the start at head `h`, S_s = 1e-4 1/m.
+fn square_pair(h: f64) -> (DarcySolver, FoamRestart) {
+    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
+    let n = m.n_cells();
+    let k = conductivity(&m);
+    let mut bcs = vec![("tunnel", BoundaryCondition::FixedHead(0.0))];
+    for p in ["left", "right", "top", "bottom"] {
+        bcs.push((p, BoundaryCondition::FixedHead(h)));
+    }
+    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
+    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
+    emb.set_conductivity(&k).unwrap();
+    foam.set_conductivity(&k).unwrap();
+    emb.set_head(&vec![h; n]).unwrap();
+    foam.set_head(&vec![h; n]).unwrap();
+    emb.set_storage(&vec![1e-4; n]).unwrap();
+    foam.set_storage(&vec![1e-4; n]).unwrap();
+    (emb, foam)
+}
+
 /// A boundary head that changes before every step (a ramp, as `head_table` gives), on the study's
 /// non-orthogonal square mesh: laplacianFoam follows the embedded solver (laplacianFoam's schemes) to the same
 /// 1e-6 of the range as with fixed heads.
@@ -136,21 +157,7 @@ fn a_changed_boundary_head_takes_the_first_correction_from_its_new_value() {
     if !openfoam_available() {
         return;
     }
-    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
-    let n = m.n_cells();
-    let k = conductivity(&m);
-    let mut bcs = vec![("tunnel", BoundaryCondition::FixedHead(0.0))];
-    for p in ["left", "right", "top", "bottom"] {
-        bcs.push((p, BoundaryCondition::FixedHead(0.0)));
-    }
-    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
-    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
-    emb.set_conductivity(&k).unwrap();
-    foam.set_conductivity(&k).unwrap();
-    emb.set_head(&vec![0.0; n]).unwrap();
-    foam.set_head(&vec![0.0; n]).unwrap();
-    emb.set_storage(&vec![1e-4; n]).unwrap();
-    foam.set_storage(&vec![1e-4; n]).unwrap();
+    let (mut emb, mut foam) = square_pair(0.0);
     let mut worst = 0.0f64;
     for i in 1..=6 {
         let h = HE * i as f64 / 6.0;
@@ -355,21 +362,8 @@ fn non_orthogonal_square_matches_the_embedded_solver() {
     if !openfoam_available() {
         return;
     }
-    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
-    let n = m.n_cells();
-    let k = conductivity(&m);
-    let mut bcs = vec![("tunnel", BoundaryCondition::FixedHead(0.0))];
-    for p in ["left", "right", "top", "bottom"] {
-        bcs.push((p, BoundaryCondition::FixedHead(HE)));
-    }
-    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
-    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
-    emb.set_conductivity(&k).unwrap();
-    foam.set_conductivity(&k).unwrap();
-    emb.set_head(&vec![HE; n]).unwrap();
-    foam.set_head(&vec![HE; n]).unwrap();
-    emb.set_storage(&vec![1e-4; n]).unwrap();
-    foam.set_storage(&vec![1e-4; n]).unwrap();
+    let (mut emb, mut foam) = square_pair(HE);
+    let n = emb.mesh().n_cells();
     let mut worst = 0.0f64;
     for _ in 0..3 {
         emb.step(300.0).unwrap();
