@@ -55,57 +55,35 @@ def standalone():
 
 
 def parse_args(argv):
-    opts = {"run": None, "check": False, "screenshot": None, "size": (1200, 1000)}
-    i = 0
-    while i < len(argv):
-        a = argv[i]
-        if a == "--check":
-            opts["check"] = True
-        elif a == "--screenshot" or a.startswith("--screenshot="):
-            if "=" in a:
-                value = a.split("=", 1)[1]
-            else:
-                i += 1
-                if i >= len(argv):
-                    raise RunError("--screenshot needs a file name (FILE.png)", 2)
-                value = argv[i]
-            if not value.lower().endswith(".png"):
-                raise RunError("--screenshot %s: the file name must end in .png" % value, 2)
-            opts["screenshot"] = value
-        elif a == "--size" or a.startswith("--size="):
-            if "=" in a:
-                value = a.split("=", 1)[1]
-            else:
-                i += 1
-                value = argv[i] if i < len(argv) else ""
-            try:
-                w, h = (int(x) for x in value.lower().split("x"))
-                if w < 16 or h < 16:
-                    raise ValueError
-            except ValueError:
-                raise RunError("--size %r: expected WIDTHxHEIGHT in pixels, e.g. 1200x1000" % value, 2)
-            opts["size"] = (w, h)
-        elif a in ("-h", "--help"):
-            sys.stdout.write(usage())
-            sys.exit(0)
-        elif a.startswith("-"):
-            raise RunError("unknown option %s\n%s" % (a, usage()), 2)
-        elif opts["run"] is None:
-            opts["run"] = a
-        else:
-            raise RunError("one run folder only (got %s and %s)" % (opts["run"], a), 2)
-        i += 1
-    if opts["check"] and opts["screenshot"]:
-        raise RunError("--check and --screenshot exclude each other", 2)
-    return opts
+    """The command line (argparse: a wrong option is one line and exit status 2)."""
+    import argparse
 
+    def png(value):
+        if not value.lower().endswith(".png"):
+            raise argparse.ArgumentTypeError("the file name must end in .png, got %s" % value)
+        return value
 
-def usage():
-    return (
-        "usage: pvpython view-in-paraview.py [RUN_FOLDER] [--check | --screenshot FILE.png [--size WxH]]\n"
-        "       paraview --script=RUN_FOLDER/view-in-paraview.py\n"
-        "RUN_FOLDER defaults to the folder of this script; its series are in RUN_FOLDER/vtk.\n"
+    def size(value):
+        try:
+            w, h = (int(x) for x in value.lower().split("x"))
+        except ValueError:
+            raise argparse.ArgumentTypeError("expected WIDTHxHEIGHT in pixels, e.g. 1200x1000, got %r" % value)
+        if w < 16 or h < 16:
+            raise argparse.ArgumentTypeError("%r: at least 16x16 pixels" % value)
+        return (w, h)
+
+    p = argparse.ArgumentParser(
+        prog="view-in-paraview.py",
+        description="Open a seepdem run's VTK series in ParaView. RUN_FOLDER defaults to the folder of this "
+        "script; its series are in RUN_FOLDER/vtk. In the GUI: paraview --script=RUN_FOLDER/view-in-paraview.py",
     )
+    p.add_argument("run", nargs="?", default=None, metavar="RUN_FOLDER", help="the run folder (or its vtk folder)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="load every series without drawing; one line each")
+    mode.add_argument("--screenshot", type=png, metavar="FILE.png", help="draw the last time step into FILE.png")
+    p.add_argument("--size", type=size, default=(1200, 1000), metavar="WxH", help="picture size (default 1200x1000)")
+    a = p.parse_args(argv)
+    return {"run": a.run, "check": a.check, "screenshot": a.screenshot, "size": a.size}
 
 
 def vtk_folder(run):
