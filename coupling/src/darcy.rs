@@ -622,6 +622,12 @@ impl DarcySolver {
         self.k.copy_from_slice(k);
         self.refresh_face_conductance();
         self.matrix_for = None;
+        // a fixed-flux patch's boundary head in the gradient is extrapolated with the owner's K: the next solve's
+        // first correction takes the new K's, as laplacianFoam does (the old one's put a flux side 2e-3 of the range
+        // off laplacianFoam on the study's square); the gradient of fixed heads does not depend on K
+        if self.bcs.iter().any(|b| matches!(b, BoundaryCondition::FixedFlux(_))) {
+            self.update_gradient();
+        }
         Ok(())
     }
 

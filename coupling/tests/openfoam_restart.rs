@@ -174,6 +174,43 @@ fn a_changed_boundary_head_takes_the_first_correction_from_its_new_value() {
     assert!(worst <= 1e-6, "{worst:e}");
 }
 
+/// A fixed-flux side on the study's non-orthogonal square while K changes before every step (as a coupled run's
+/// damage changes it every interval): laplacianFoam follows the embedded solver to the same 1e-6 of the range.
+#[test]
+fn a_changed_conductivity_takes_the_flux_boundary_correction_from_its_new_value() {
+    if !openfoam_available() {
+        return;
+    }
+    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
+    let n = m.n_cells();
+    let k0 = conductivity(&m);
+    let bcs = [
+        ("tunnel", BoundaryCondition::FixedHead(0.0)),
+        ("left", BoundaryCondition::FixedFlux(1e-4)),
+        ("right", BoundaryCondition::FixedHead(HE)),
+        ("top", BoundaryCondition::NoFlux),
+        ("bottom", BoundaryCondition::NoFlux),
+    ];
+    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
+    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
+    emb.set_head(&vec![HE; n]).unwrap();
+    foam.set_head(&vec![HE; n]).unwrap();
+    emb.set_storage(&vec![1e-4; n]).unwrap();
+    foam.set_storage(&vec![1e-4; n]).unwrap();
+    let mut worst = 0.0f64;
+    for i in 1..=6 {
+        let k: Vec<f64> = k0.iter().map(|k| k * (1.0 + 0.5 * i as f64)).collect();
+        emb.set_conductivity(&k).unwrap();
+        foam.set_conductivity(&k).unwrap();
+        emb.step(300.0).unwrap();
+        foam.solve(Some(300.0)).unwrap();
+        let d = max_diff(emb.head(), &foam.head()) / HE;
+        println!("step {i}, K × {}: max|Δh|/ΔH = {d:.3e}", 1.0 + 0.5 * i as f64);
+        worst = worst.max(d);
+    }
+    assert!(worst <= 1e-6, "{worst:e}");
+}
+
 #[test]
 fn two_mpi_processes_match_the_serial_solver() {
     // processes = 2: decomposePar (hierarchical 2 × 1 × 1), mpirun -np 2 laplacianFoam -parallel, reconstructPar
