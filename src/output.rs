@@ -307,6 +307,12 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
     std::fs::create_dir_all(dir)?;
     let p = &w.particles;
     let n = p.len();
+    if let Some((name, v)) = extra.iter().find(|(_, v)| v.len() != 3 * n) {
+        anyhow::bail!(
+            "the particle field {name} has {} values for {n} particles (3 each)",
+            v.len()
+        );
+    }
     let mut pts = Vec::with_capacity(3 * n);
     let (mut vel, mut force, mut disp) = (vec![], vec![], vec![]);
     for a in 0..n {
@@ -338,12 +344,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
             scalars("damage", damage),
         ]
         .into_iter()
-        .chain(
-            extra
-                .iter()
-                .filter(|(_, v)| v.len() == 3 * n)
-                .map(|(name, v)| vectors(name, v.clone())),
-        )
+        .chain(extra.iter().map(|(name, v)| vectors(name, v.clone())))
         .collect(),
         vec![],
     );

@@ -134,24 +134,30 @@ impl SeepageScenario {
         })
     }
 
+    /// A user's mesh file (`kind = "polymesh"` or `"gmsh"`) and the centre of K expressions: the one given, else
+    /// the origin.
+    fn read_mesh_file(&self, file: &str, base: &Path) -> Result<(Mesh, Vec2), ScenarioError> {
+        let m = &self.mesh;
+        let p = m
+            .path
+            .as_ref()
+            .ok_or_else(|| err(file, "mesh.path", format!("is required with kind = \"{}\"", m.kind)))?;
+        let mesh =
+            coupling::mesh_file::read_mesh_file(&base.join(p)).map_err(|e| err(file, "mesh.path", e.to_string()))?;
+        let centre = match &m.center {
+            Some(c) if c.len() == 2 => Vec2::new(c[0], c[1]),
+            Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
+            None => Vec2::zeros(),
+        };
+        Ok((mesh, centre))
+    }
+
     /// The mesh; relative mesh paths start at `base` (the working folder, as in `seepdem run`).
     pub fn build_mesh(&self, file: &str, base: &Path) -> Result<(Mesh, Vec2), ScenarioError> {
         let m = &self.mesh;
         use SeepageMeshKind as K;
         if let K::Polymesh | K::Gmsh = m.kind {
-            let p = m
-                .path
-                .as_ref()
-                .ok_or_else(|| err(file, "mesh.path", format!("is required with kind = \"{}\"", m.kind)))?;
-            let p = base.join(p);
-            let mesh = coupling::mesh_file::read_mesh_file(&p).map_err(|e| err(file, "mesh.path", e.to_string()))?;
-            // the centre (r in K expressions) is the one given, else the origin
-            let centre = match &m.center {
-                Some(c) if c.len() == 2 => Vec2::new(c[0], c[1]),
-                Some(_) => return Err(err(file, "mesh.center", "needs [x, y]")),
-                None => Vec2::zeros(),
-            };
-            return Ok((mesh, centre));
+            return self.read_mesh_file(file, base);
         }
         let need = |v: Option<f64>, k: &str| {
             v.filter(|x| *x > 0.0)
@@ -206,8 +212,7 @@ impl SeepageScenario {
                 needn(m.nx, "nx")?,
                 needn(m.ny, "ny")?,
             ),
-            // read above
-            K::Polymesh | K::Gmsh => unreachable!("a mesh file is read above"),
+            K::Polymesh | K::Gmsh => Ok(self.read_mesh_file(file, base)?.0),
         }
         .map_err(|e| err(file, "mesh", e.to_string()))?;
         let mesh = if m.kind == K::Rectangle {

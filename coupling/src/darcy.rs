@@ -457,6 +457,10 @@ pub struct DarcySolver {
     source: Vec<f64>,
     head: Vec<f64>,
     grad: Vec<Vec2>,
+    /// K or a boundary condition changed since `grad` was computed: the next solve recomputes it first, so that
+    /// its first deferred correction comes from the current head with the current K and boundary values, as
+    /// laplacianFoam evaluates it (`gradient()` stays the last solution's until then).
+    grad_stale: bool,
     // linear algebra
     perm: Vec<usize>,
     iperm: Vec<usize>,
@@ -561,6 +565,7 @@ impl DarcySolver {
             source: vec![0.0; n],
             head: vec![0.0; n],
             grad: vec![Vec2::zeros(); n],
+            grad_stale: false,
             perm,
             iperm,
             pattern_offsets,
@@ -622,11 +627,10 @@ impl DarcySolver {
         self.k.copy_from_slice(k);
         self.refresh_face_conductance();
         self.matrix_for = None;
-        // a fixed-flux patch's boundary head in the gradient is extrapolated with the owner's K: the next solve's
-        // first correction takes the new K's, as laplacianFoam does (the old one's put a flux side 2e-3 of the range
-        // off laplacianFoam on the study's square); the gradient of fixed heads does not depend on K
+        // a fixed-flux patch's boundary head in the gradient is extrapolated with the owner's K (a stale one put a
+        // flux side 2e-3 of the range off laplacianFoam on the study's square); a fixed head's does not depend on K
         if self.bcs.iter().any(|b| matches!(b, BoundaryCondition::FixedFlux(_))) {
-            self.update_gradient();
+            self.grad_stale = true;
         }
         Ok(())
     }
@@ -683,11 +687,9 @@ impl DarcySolver {
             self.factor_for = None;
         }
         self.bcs[p] = bc;
-        // the next solve's first deferred correction comes from the gradient of the current head with the new
-        // boundary value, as OpenFOAM evaluates it (the gradient of the last solve's boundary values made a
-        // boundary head that changes every interval differ from laplacianFoam by 1e-4 of the range on the
-        // study's non-orthogonal square); the fluxes keep the last solve's correction
-        self.update_gradient();
+        // a boundary head in the gradient (a stale one made a head that changes every interval differ from
+        // laplacianFoam by 1e-4 of the range on the study's square)
+        self.grad_stale = true;
         Ok(())
     }
 
@@ -905,6 +907,7 @@ impl DarcySolver {
     }
 
     fn update_gradient(&mut self) {
+        self.grad_stale = false;
         let mesh = &self.mesh;
         let geo = &self.geo;
         let mut grad = std::mem::take(&mut self.grad);
@@ -1061,6 +1064,9 @@ impl DarcySolver {
 
     fn solve_with(&mut self, dt: Option<f64>) -> Result<SolveReport, CouplingError> {
         self.ensure_factor(dt)?;
+        if self.grad_stale {
+            self.update_gradient();
+        }
         let correct = self.needs_correction();
         let dt_prev = self.dt_prev.take();
         if let Some(dt) = dt {

@@ -131,13 +131,19 @@ fn transient_radial_matches_the_embedded_solver() {
 /// The embedded solver (laplacianFoam's schemes) and laplacianFoam on the study's square (16 × 64 cells): the tunnel
 /// drained, the four sides and the start at head `h`, S_s = 1e-4 1/m.
 fn square_pair(h: f64) -> (DarcySolver, FoamRestart) {
+    square_pair_with(
+        ["left", "right", "top", "bottom"].map(|p| (p, BoundaryCondition::FixedHead(h))),
+        h,
+    )
+}
+
+/// The same with the four sides' conditions given, the start at head `h`.
+fn square_pair_with(sides: [(&str, BoundaryCondition); 4], h: f64) -> (DarcySolver, FoamRestart) {
     let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
     let n = m.n_cells();
     let k = conductivity(&m);
     let mut bcs = vec![("tunnel", BoundaryCondition::FixedHead(0.0))];
-    for p in ["left", "right", "top", "bottom"] {
-        bcs.push((p, BoundaryCondition::FixedHead(h)));
-    }
+    bcs.extend(sides);
     let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
     let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
     emb.set_conductivity(&k).unwrap();
@@ -181,22 +187,16 @@ fn a_changed_conductivity_takes_the_flux_boundary_correction_from_its_new_value(
     if !openfoam_available() {
         return;
     }
-    let m = coupling::mesh::square_with_tunnel(10.0, 1.0, 16, 64, RingPlacement::FaceCentresOnCircle).unwrap();
-    let n = m.n_cells();
-    let k0 = conductivity(&m);
-    let bcs = [
-        ("tunnel", BoundaryCondition::FixedHead(0.0)),
-        ("left", BoundaryCondition::FixedFlux(1e-4)),
-        ("right", BoundaryCondition::FixedHead(HE)),
-        ("top", BoundaryCondition::NoFlux),
-        ("bottom", BoundaryCondition::NoFlux),
-    ];
-    let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
-    let mut foam = FoamRestart::new(m, &bcs, FoamOptions::default()).unwrap();
-    emb.set_head(&vec![HE; n]).unwrap();
-    foam.set_head(&vec![HE; n]).unwrap();
-    emb.set_storage(&vec![1e-4; n]).unwrap();
-    foam.set_storage(&vec![1e-4; n]).unwrap();
+    let (mut emb, mut foam) = square_pair_with(
+        [
+            ("left", BoundaryCondition::FixedFlux(1e-4)),
+            ("right", BoundaryCondition::FixedHead(HE)),
+            ("top", BoundaryCondition::NoFlux),
+            ("bottom", BoundaryCondition::NoFlux),
+        ],
+        HE,
+    );
+    let k0 = conductivity(emb.mesh());
     let mut worst = 0.0f64;
     for i in 1..=6 {
         let k: Vec<f64> = k0.iter().map(|k| k * (1.0 + 0.5 * i as f64)).collect();
