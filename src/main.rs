@@ -1,8 +1,8 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use seepdem::math::{Dim, VecN, D2, D3};
-use seepdem::run::{self, Outcome, RunOptions};
-use seepdem::scenario::{Scenario, ScenarioError};
+use seepdem::app::run::{self, Outcome, RunOptions};
+use seepdem::app::scenario::{Scenario, ScenarioError};
+use seepdem::dem::math::{Dim, VecN, D2, D3};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -56,7 +56,7 @@ enum Cmd {
         /// `--set stage.excavate.excavate.release_cycles=5000`, `--set stage.in-situ.servo.stress=[3e6,1e6]`
         /// (stages by name or index). The run folder's scenario.toml records the result.
         #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<seepdem::scenario::Setting>,
+        sets: Vec<seepdem::app::scenario::Setting>,
         #[command(flatten)]
         exec: Exec,
     },
@@ -77,7 +77,7 @@ enum Cmd {
         file: PathBuf,
         /// Override a scenario key, as `run --set` does (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<seepdem::scenario::Setting>,
+        sets: Vec<seepdem::app::scenario::Setting>,
     },
     /// Run the embedded seepage solver alone on a seepage scenario (mesh, boundary conditions, K, S_s, steps).
     Seepage {
@@ -128,106 +128,118 @@ enum Cmd {
 #[derive(Subcommand)]
 enum StudyCmd {
     /// The study's §3.4: support switched on at 0, 50, 100, 150 cracks since excavation, or never.
-    SupportTiming {
-        /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
-        file: PathBuf,
-        /// Output folder (default: runs/<scenario name>-support-timing).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The triggers, comma separated: crack counts or `never` (default 0,50,100,150,never).
-        #[arg(long, value_delimiter = ',')]
-        triggers: Option<Vec<seepdem::support::Trigger>>,
-        /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long, value_parser = parse_threads)]
-        threads: Option<usize>,
-        /// Schemes run at once (default: min(schemes, threads)).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// No progress output; the summary lines only.
-        #[arg(long)]
-        quiet: bool,
-    },
+    SupportTiming(SupportTimingArgs),
     /// A parameter sweep: the scenario once per combination of the `--set` lists, side by side (resumable),
     /// and sweep.md: each run against the study's claims, with the noise floor of `--noise`.
-    Sweep {
-        /// The scenario whose keys the sweep sets (e.g. examples/tunnel.toml).
-        file: PathBuf,
-        /// A key and its values, KEY=V1,V2,… in TOML syntax (repeatable; every combination runs):
-        /// `--set stage.in-situ.install_bonds.at=start,isotropic-mean,end`,
-        /// `--set stage.excavate.local_damping=0.7,0.05`.
-        #[arg(long = "set", value_name = "KEY=V1,V2")]
-        sets: Vec<seepdem::sweep::SweepKey>,
-        /// A key whose values should not matter (another packing, the tunnel shifted by a few discs): the
-        /// innermost dimension, whose spread is the noise floor of every comparison.
-        #[arg(long, value_name = "KEY=V1,V2")]
-        noise: Option<seepdem::sweep::SweepKey>,
-        /// Output folder (default: runs/<scenario name>-sweep).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long, value_parser = parse_threads)]
-        threads: Option<usize>,
-        /// Schemes run at once (default: min(schemes, threads)).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// No progress output; the summary lines only.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Sweep(SweepArgs),
     /// The whole study (Figs. 5–14, quick variants) from examples/, and study.md: each claim beside the number.
-    Paper {
-        /// Output folder of the runs (default: runs/study-paper).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Where study.md and its small figures go (default: the output folder; `--docs docs` for the repository's).
-        #[arg(long)]
-        docs: Option<PathBuf>,
-        /// Cores to use in all (default: all).
-        #[arg(long, value_parser = parse_threads)]
-        threads: Option<usize>,
-        /// Runs at once (default: the cores).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// No progress output; the summary lines only.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Paper(PaperArgs),
     /// The support trigger that minimises the final damage: a bracketing search over integer triggers, every
     /// scheme from one shared specimen.
-    SupportSearch {
-        /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
-        file: PathBuf,
-        /// What to minimise: cracks (since excavation), damage_radius (R_d/R0), inflow (m³/s per metre),
-        /// convergence (m).
-        #[arg(long, default_value = "cracks")]
-        objective: seepdem::study::Objective,
-        /// The triggers searched, LO,HI (default: 0 to the unsupported run's final cracks since excavation).
-        #[arg(long, value_delimiter = ',', num_args = 1)]
-        range: Option<Vec<u64>>,
-        /// Stop when the best trigger's evaluated neighbours are at most this many cracks away.
-        #[arg(long, default_value_t = 1)]
-        tolerance: u64,
-        /// Runs in all, "never" and the range's ends included.
-        #[arg(long, default_value_t = 16)]
-        max_runs: usize,
-        /// Output folder (default: runs/<scenario name>-support-search).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Cores to use in all (default: all); each scheme gets threads / jobs.
-        #[arg(long, value_parser = parse_threads)]
-        threads: Option<usize>,
-        /// New triggers per search round, run side by side (default: min(threads, 4)).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// No progress output; the summary lines only.
-        #[arg(long)]
-        quiet: bool,
-    },
+    SupportSearch(SupportSearchArgs),
+}
+
+#[derive(clap::Args)]
+struct SupportTimingArgs {
+    /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
+    file: PathBuf,
+    /// Output folder (default: runs/<scenario name>-support-timing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The triggers, comma separated: crack counts or `never` (default 0,50,100,150,never).
+    #[arg(long, value_delimiter = ',')]
+    triggers: Option<Vec<seepdem::app::support::Trigger>>,
+    /// Cores to use in all (default: all); each scheme gets threads / jobs.
+    #[arg(long, value_parser = parse_threads)]
+    threads: Option<usize>,
+    /// Schemes run at once (default: min(schemes, threads)).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// No progress output; the summary lines only.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// The scenario whose keys the sweep sets (e.g. examples/tunnel.toml).
+    file: PathBuf,
+    /// A key and its values, KEY=V1,V2,… in TOML syntax (repeatable; every combination runs):
+    /// `--set stage.in-situ.install_bonds.at=start,isotropic-mean,end`,
+    /// `--set stage.excavate.local_damping=0.7,0.05`.
+    #[arg(long = "set", value_name = "KEY=V1,V2")]
+    sets: Vec<seepdem::app::sweep::SweepKey>,
+    /// A key whose values should not matter (another packing, the tunnel shifted by a few discs): the
+    /// innermost dimension, whose spread is the noise floor of every comparison.
+    #[arg(long, value_name = "KEY=V1,V2")]
+    noise: Option<seepdem::app::sweep::SweepKey>,
+    /// Output folder (default: runs/<scenario name>-sweep).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Cores to use in all (default: all); each scheme gets threads / jobs.
+    #[arg(long, value_parser = parse_threads)]
+    threads: Option<usize>,
+    /// Schemes run at once (default: min(schemes, threads)).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// No progress output; the summary lines only.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct PaperArgs {
+    /// Output folder of the runs (default: runs/study-paper).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Where study.md and its small figures go (default: the output folder; `--docs docs` for the repository's).
+    #[arg(long)]
+    docs: Option<PathBuf>,
+    /// Cores to use in all (default: all).
+    #[arg(long, value_parser = parse_threads)]
+    threads: Option<usize>,
+    /// Runs at once (default: the cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// No progress output; the summary lines only.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SupportSearchArgs {
+    /// A scenario with a `[support]` table and an `excavate` stage (examples/support.toml).
+    file: PathBuf,
+    /// What to minimise: cracks (since excavation), damage_radius (R_d/R0), inflow (m³/s per metre),
+    /// convergence (m).
+    #[arg(long, default_value = "cracks")]
+    objective: seepdem::app::study::Objective,
+    /// The triggers searched, LO,HI (default: 0 to the unsupported run's final cracks since excavation).
+    #[arg(long, value_delimiter = ',', num_args = 1)]
+    range: Option<Vec<u64>>,
+    /// Stop when the best trigger's evaluated neighbours are at most this many cracks away.
+    #[arg(long, default_value_t = 1)]
+    tolerance: u64,
+    /// Runs in all, "never" and the range's ends included.
+    #[arg(long, default_value_t = 16)]
+    max_runs: usize,
+    /// Output folder (default: runs/<scenario name>-support-search).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Cores to use in all (default: all); each scheme gets threads / jobs.
+    #[arg(long, value_parser = parse_threads)]
+    threads: Option<usize>,
+    /// New triggers per search round, run side by side (default: min(threads, 4)).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// No progress output; the summary lines only.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// `seepdem verify`'s names, listed in `--help` and checked by clap.
 fn verify_names() -> clap::builder::PossibleValuesParser {
-    let mut v: Vec<&'static str> = seepdem::verify::NAMES.to_vec();
+    let mut v: Vec<&'static str> = seepdem::app::verify::NAMES.to_vec();
     v.push("all");
     clap::builder::PossibleValuesParser::new(v)
 }
@@ -278,7 +290,7 @@ fn init(kind: &str, file: Option<&std::path::Path>) -> Result<()> {
 
 /// `seepdem bench`'s cases.
 fn bench_names() -> clap::builder::PossibleValuesParser {
-    clap::builder::PossibleValuesParser::new(seepdem::bench::CASES.iter().map(|(n, _)| *n))
+    clap::builder::PossibleValuesParser::new(seepdem::app::bench::CASES.iter().map(|(n, _)| *n))
 }
 
 /// The most worker threads any command accepts: far beyond any machine's cores, far below what would exhaust the
@@ -334,7 +346,7 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
 }
 
 /// The tunnel's headline: the damage zone around it and the head at the monitor points.
-fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::MonitorSummary]) {
+fn print_tunnel(t: &seepdem::app::run::TunnelSummary, monitors: &[seepdem::app::run::MonitorSummary]) {
     if let Some(z) = &t.damage_zone {
         coupling::outln!(
             "tunnel: {} cracks since excavation, {} within {} R0 ({} tensile / {} shear), R_d/R0 {:.2} (95 %), \
@@ -393,7 +405,7 @@ fn print_tunnel(t: &seepdem::run::TunnelSummary, monitors: &[seepdem::run::Monit
 }
 
 /// The seepage at the last exchange: the tunnel's inflow and how far the damage raised the permeability.
-fn print_fluid(f: &seepdem::run::FluidSummary) {
+fn print_fluid(f: &seepdem::app::run::FluidSummary) {
     let last = |name: &str| {
         let k = f.columns.iter().position(|c| c == name)?;
         f.last.get(k).copied().flatten()
@@ -411,7 +423,7 @@ fn print_fluid(f: &seepdem::run::FluidSummary) {
     }
 }
 
-fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
+fn print_calibration(c: &seepdem::app::calibration::CalibrationSummary) {
     let mpa = |x: f64| x / 1e6;
     let opt = |x: Option<f64>, scale: f64, digits: usize| {
         x.map(|v| format!("{:.digits$}", v / scale))
@@ -455,10 +467,10 @@ fn print_calibration(c: &seepdem::calibration::CalibrationSummary) {
     );
 }
 
-fn check(file: &Path, sets: &[seepdem::scenario::Setting]) -> Result<()> {
+fn check(file: &Path, sets: &[seepdem::app::scenario::Setting]) -> Result<()> {
     let text = std::fs::read_to_string(file)?;
     let name = file.display().to_string();
-    let text = seepdem::scenario::with_settings(&text, &name, sets)?;
+    let text = seepdem::app::scenario::with_settings(&text, &name, sets)?;
     let sc = Scenario::parse(&text, &name)?;
     match sc.dimension {
         2 => check_dim::<D2>(&sc, &name),
@@ -467,7 +479,7 @@ fn check(file: &Path, sets: &[seepdem::scenario::Setting]) -> Result<()> {
 }
 
 fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
-    let (mut w, expansion, warnings) = seepdem::setup::build::<D>(sc, file)?;
+    let (mut w, expansion, warnings) = seepdem::app::setup::build::<D>(sc, file)?;
     run::preflight(sc, file, &w)?;
     let p = &w.particles;
     coupling::outln!("scenario {file}: OK");
@@ -503,7 +515,7 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
     coupling::outln!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
     if let Some(b) = w.model.pbond() {
-        let (rb, a, i, _) = seepdem::contact::pbond::section(D::N, b.pb_rmul, r);
+        let (rb, a, i, _) = seepdem::dem::contact::pbond::section(D::N, b.pb_rmul, r);
         coupling::outln!(
             "  bond of the smallest pair: R̄ = {rb:.4e} m, Ā = {a:.4e}, Ī = {i:.4e}; break force in tension {:.4e} N",
             b.pb_ten * a
@@ -523,8 +535,8 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     }
     w.prime();
     let mode = match w.params.timestep {
-        seepdem::world::Timestep::Fixed(dt) => format!("fixed at {dt:.4e} s"),
-        seepdem::world::Timestep::Auto { safety } => format!("automatic, {safety} × min √(m/k) each cycle"),
+        seepdem::dem::world::Timestep::Fixed(dt) => format!("fixed at {dt:.4e} s"),
+        seepdem::dem::world::Timestep::Auto { safety } => format!("automatic, {safety} × min √(m/k) each cycle"),
     };
     coupling::outln!("  timestep: {mode}; first cycle Δt = {:.4e} s", w.dt);
     coupling::outln!("  neighbour skin: {:.4e} m", w.nlist.skin);
@@ -561,12 +573,276 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         Some(ex) => ex.final_radius.clone(),
         None => w.particles.radius.clone(),
     };
-    let (fluid, fluid_warnings) = seepdem::fluid::describe(sc, &w, &radii, w.dt)?;
+    let (fluid, fluid_warnings) = seepdem::app::setup::describe_fluid(sc, &w, &radii, w.dt)?;
     for line in fluid {
         coupling::outln!("  {line}");
     }
     for wmsg in warnings.iter().chain(&fluid_warnings) {
         coupling::outln!("  warning: {wmsg}");
+    }
+    Ok(())
+}
+
+fn support_timing(args: SupportTimingArgs) -> Result<()> {
+    let SupportTimingArgs {
+        file,
+        out,
+        triggers,
+        threads: t,
+        jobs,
+        quiet,
+    } = args;
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-timing")));
+    let opts = seepdem::app::study::StudyOptions {
+        out: out.clone(),
+        triggers: triggers.unwrap_or_else(|| seepdem::app::study::DEFAULT_TRIGGERS.to_vec()),
+        threads: threads(t),
+        jobs,
+        quiet,
+        exe: std::env::current_exe()?,
+    };
+    let r = seepdem::app::study::support_timing(&file, &opts)?;
+    coupling::outln!(
+            "study support-timing: {} schemes, {} at a time × {} threads; time: specimen {:.1} s, schemes {:.1} s ({}), figures and table {:.1} s, total {:.1} s",
+            r.schemes.len(),
+            r.jobs,
+            r.threads_per_scheme,
+            r.specimen_s,
+            r.schemes_s,
+            r.schemes
+                .iter()
+                .map(|s| format!("{} {:.1} s", s.scheme, s.wall_clock_s))
+                .collect::<Vec<_>>()
+                .join(", "),
+            r.figures_s,
+            r.total_s
+        );
+    coupling::out!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
+    coupling::outln!("outputs in {}", out.display());
+    Ok(())
+}
+
+fn sweep(args: SweepArgs) -> Result<()> {
+    let SweepArgs {
+        file,
+        sets,
+        noise,
+        out,
+        threads: t,
+        jobs,
+        quiet,
+    } = args;
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-sweep")));
+    let opts = seepdem::app::sweep::SweepOptions {
+        out: out.clone(),
+        keys: sets,
+        noise,
+        threads: threads(t),
+        jobs,
+        quiet,
+        exe: std::env::current_exe()?,
+    };
+    let r = seepdem::app::sweep::sweep(&file, &opts)?;
+    coupling::outln!(
+        "study sweep: {} schemes, {} at a time × {} threads, {:.1} s; table in {}, claims in {}",
+        r.rows.len(),
+        r.jobs,
+        r.threads_per_scheme,
+        r.total_s,
+        out.join("sweep.csv").display(),
+        out.join("sweep.md").display()
+    );
+    Ok(())
+}
+
+fn paper(args: PaperArgs) -> Result<()> {
+    let PaperArgs {
+        out,
+        docs,
+        threads: t,
+        jobs,
+        quiet,
+    } = args;
+    let out = out.unwrap_or_else(|| PathBuf::from("runs/study-paper"));
+    let threads = threads(t);
+    seepdem::app::paper::paper(&seepdem::app::paper::PaperOptions {
+        docs: docs.unwrap_or_else(|| out.clone()),
+        out,
+        jobs: jobs.unwrap_or(threads).max(1),
+        threads,
+        quiet,
+        exe: std::env::current_exe()?,
+    })?;
+    Ok(())
+}
+
+fn support_search(args: SupportSearchArgs) -> Result<()> {
+    let SupportSearchArgs {
+        file,
+        objective,
+        range,
+        tolerance,
+        max_runs,
+        out,
+        threads: t,
+        jobs,
+        quiet,
+    } = args;
+    let range = match range.as_deref() {
+        None => None,
+        Some(&[lo, hi]) if lo <= hi => Some((lo, hi)),
+        Some(r) => anyhow::bail!("--range takes LO,HI with LO ≤ HI, got {r:?}"),
+    };
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-search")));
+    let opts = seepdem::app::study::SearchStudyOptions {
+        out: out.clone(),
+        objective,
+        range,
+        tolerance,
+        max_runs,
+        threads: threads(t),
+        jobs,
+        quiet,
+        exe: std::env::current_exe()?,
+    };
+    let r = seepdem::app::study::support_search(&file, &opts)?;
+    let run_s: f64 = r.evaluations.iter().map(|e| e.run_s).sum();
+    coupling::outln!(
+        "study support-search: objective {} ({}) over triggers {}..={}, tolerance {}",
+        r.objective.name(),
+        r.unit,
+        r.range.0,
+        r.range.1,
+        r.tolerance
+    );
+    for e in &r.evaluations {
+        coupling::outln!(
+            "  {:>3}. round {:>2}  trigger {:>6}  {} = {}  ({:.1} s)",
+            e.order,
+            e.round,
+            e.trigger.to_string(),
+            r.objective.name(),
+            seepdem::app::study::fmt_value(e.value),
+            e.run_s
+        );
+    }
+    coupling::outln!(
+        "best: support at {} cracks since excavation, {} = {} ({}); bracket {}..={}; no support: {}{}",
+        r.best_trigger,
+        r.objective.name(),
+        seepdem::app::study::fmt_value(r.best_value),
+        r.unit,
+        r.bracket.0,
+        r.bracket.1,
+        seepdem::app::study::fmt_value(r.never_value),
+        if r.never_value < r.best_value {
+            "; no support is lower still"
+        } else {
+            ""
+        }
+    );
+    coupling::outln!(
+            "{} runs in {} round(s) ({}), {} at a time; time: specimen {:.1} s, search {:.1} s (runs {:.1} s summed), total {:.1} s; outputs in {}",
+            r.runs,
+            r.rounds,
+            match r.stop {
+                seepdem::app::support_search::Stop::Converged => "converged",
+                seepdem::app::support_search::Stop::MaxRuns => "stopped at --max-runs",
+            },
+            r.jobs,
+            r.specimen_s,
+            r.search_s,
+            run_s,
+            r.total_s,
+            out.display()
+        );
+    Ok(())
+}
+
+/// `seepdem seepage`: the seepage solver alone, and a line on what it found.
+fn seepage(file: &Path, out: Option<PathBuf>) -> Result<()> {
+    let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
+    let s = seepdem::app::seepage::run(file, &out)?;
+    coupling::outln!(
+        "seepage: {} cells, {} step(s), head {:.4} – {:.4} m, outflow {}; monitor heads {}; outputs in {}",
+        s.cells,
+        s.steps,
+        s.head_min_m,
+        s.head_max_m,
+        s.outflow_m3_per_s
+            .iter()
+            .map(|(p, q)| format!("{p} {q:.4e} m³/s"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if s.monitor_heads_m.is_empty() {
+            "none".to_string()
+        } else {
+            s.monitor_heads_m
+                .iter()
+                .map(|h| {
+                    h.map(|h| format!("{h:.4} m"))
+                        .unwrap_or_else(|| "outside the mesh".into())
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        },
+        out.display()
+    );
+    Ok(())
+}
+
+/// `seepdem verify NAME|all`: each problem's report, or one JSON line each; an error if one fails.
+fn verify(name: &str, json: bool) -> Result<()> {
+    let names: Vec<&str> = if name == "all" {
+        seepdem::app::verify::NAMES.to_vec()
+    } else {
+        vec![name]
+    };
+    let mut ok = true;
+    for n in names {
+        let r = seepdem::app::verify::run(n)?;
+        ok &= r.pass;
+        if json {
+            coupling::outln!(
+                "{}",
+                serde_json::json!({"name": r.name, "metric": r.metric, "value": r.value,
+                    "tolerance": r.tolerance, "pass": r.pass, "checks": r.checks})
+            );
+        } else {
+            r.print();
+        }
+    }
+    if !ok {
+        anyhow::bail!("verification failed");
+    }
+    Ok(())
+}
+
+/// `seepdem bench NAME`: the case's figures as JSON (or its start state as a LAMMPS data file).
+fn bench(name: &str, json: bool, t: Option<usize>, write_data: Option<PathBuf>) -> Result<()> {
+    let n = threads(t);
+    match seepdem::app::bench::run(name, n, write_data.as_deref())? {
+        None => coupling::outln!("wrote {}", write_data.unwrap().display()),
+        Some(r) => {
+            if json {
+                coupling::outln!("{}", serde_json::to_string(&r)?);
+            } else {
+                coupling::outln!("{}", serde_json::to_string_pretty(&r)?);
+            }
+        }
     }
     Ok(())
 }
@@ -582,269 +858,29 @@ fn main() -> ExitCode {
             }
             Cmd::Check { file, sets } => check(&file, &sets)?,
             Cmd::Init { kind, file } => init(&kind, file.as_deref())?,
-            Cmd::Seepage { file, out } => {
-                let stem = file.file_stem().map(|s| s.to_os_string()).unwrap_or_default();
-                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
-                let s = seepdem::seepage::run(&file, &out)?;
-                coupling::outln!(
-                    "seepage: {} cells, {} step(s), head {:.4} – {:.4} m, outflow {}; monitor heads {}; outputs in {}",
-                    s.cells,
-                    s.steps,
-                    s.head_min_m,
-                    s.head_max_m,
-                    s.outflow_m3_per_s
-                        .iter()
-                        .map(|(p, q)| format!("{p} {q:.4e} m³/s"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    if s.monitor_heads_m.is_empty() {
-                        "none".to_string()
-                    } else {
-                        s.monitor_heads_m
-                            .iter()
-                            .map(|h| {
-                                h.map(|h| format!("{h:.4} m"))
-                                    .unwrap_or_else(|| "outside the mesh".into())
-                            })
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    },
-                    out.display()
-                );
-            }
+            Cmd::Seepage { file, out } => seepage(&file, out)?,
             Cmd::Resume { dir, exec } => {
                 report(run::resume(&dir, &exec.options(&dir))?, &dir, exec.quiet);
             }
             Cmd::Study {
-                study:
-                    StudyCmd::Sweep {
-                        file,
-                        sets,
-                        noise,
-                        out,
-                        threads: t,
-                        jobs,
-                        quiet,
-                    },
-            } => {
-                let stem = file
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-sweep")));
-                let opts = seepdem::sweep::SweepOptions {
-                    out: out.clone(),
-                    keys: sets,
-                    noise,
-                    threads: threads(t),
-                    jobs,
-                    quiet,
-                    exe: std::env::current_exe()?,
-                };
-                let r = seepdem::sweep::sweep(&file, &opts)?;
-                coupling::outln!(
-                    "study sweep: {} schemes, {} at a time × {} threads, {:.1} s; table in {}, claims in {}",
-                    r.rows.len(),
-                    r.jobs,
-                    r.threads_per_scheme,
-                    r.total_s,
-                    out.join("sweep.csv").display(),
-                    out.join("sweep.md").display()
-                );
-            }
+                study: StudyCmd::Sweep(a),
+            } => sweep(a)?,
             Cmd::Study {
-                study:
-                    StudyCmd::SupportTiming {
-                        file,
-                        out,
-                        triggers,
-                        threads: t,
-                        jobs,
-                        quiet,
-                    },
-            } => {
-                let stem = file
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-timing")));
-                let opts = seepdem::study::StudyOptions {
-                    out: out.clone(),
-                    triggers: triggers.unwrap_or_else(|| seepdem::study::DEFAULT_TRIGGERS.to_vec()),
-                    threads: threads(t),
-                    jobs,
-                    quiet,
-                    exe: std::env::current_exe()?,
-                };
-                let r = seepdem::study::support_timing(&file, &opts)?;
-                coupling::outln!(
-                    "study support-timing: {} schemes, {} at a time × {} threads; time: specimen {:.1} s, schemes {:.1} s ({}), figures and table {:.1} s, total {:.1} s",
-                    r.schemes.len(),
-                    r.jobs,
-                    r.threads_per_scheme,
-                    r.specimen_s,
-                    r.schemes_s,
-                    r.schemes
-                        .iter()
-                        .map(|s| format!("{} {:.1} s", s.scheme, s.wall_clock_s))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    r.figures_s,
-                    r.total_s
-                );
-                coupling::out!("{}", std::fs::read_to_string(out.join("support_timing.md"))?);
-                coupling::outln!("outputs in {}", out.display());
-            }
+                study: StudyCmd::SupportTiming(a),
+            } => support_timing(a)?,
             Cmd::Study {
-                study:
-                    StudyCmd::Paper {
-                        out,
-                        docs,
-                        threads: t,
-                        jobs,
-                        quiet,
-                    },
-            } => {
-                let out = out.unwrap_or_else(|| PathBuf::from("runs/study-paper"));
-                let threads = threads(t);
-                seepdem::paper::paper(&seepdem::paper::PaperOptions {
-                    docs: docs.unwrap_or_else(|| out.clone()),
-                    out,
-                    jobs: jobs.unwrap_or(threads).max(1),
-                    threads,
-                    quiet,
-                    exe: std::env::current_exe()?,
-                })?;
-            }
+                study: StudyCmd::Paper(a),
+            } => paper(a)?,
             Cmd::Study {
-                study:
-                    StudyCmd::SupportSearch {
-                        file,
-                        objective,
-                        range,
-                        tolerance,
-                        max_runs,
-                        out,
-                        threads: t,
-                        jobs,
-                        quiet,
-                    },
-            } => {
-                let range = match range.as_deref() {
-                    None => None,
-                    Some(&[lo, hi]) if lo <= hi => Some((lo, hi)),
-                    Some(r) => anyhow::bail!("--range takes LO,HI with LO ≤ HI, got {r:?}"),
-                };
-                let stem = file
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-search")));
-                let opts = seepdem::study::SearchStudyOptions {
-                    out: out.clone(),
-                    objective,
-                    range,
-                    tolerance,
-                    max_runs,
-                    threads: threads(t),
-                    jobs,
-                    quiet,
-                    exe: std::env::current_exe()?,
-                };
-                let r = seepdem::study::support_search(&file, &opts)?;
-                let run_s: f64 = r.evaluations.iter().map(|e| e.run_s).sum();
-                coupling::outln!(
-                    "study support-search: objective {} ({}) over triggers {}..={}, tolerance {}",
-                    r.objective.name(),
-                    r.unit,
-                    r.range.0,
-                    r.range.1,
-                    r.tolerance
-                );
-                for e in &r.evaluations {
-                    coupling::outln!(
-                        "  {:>3}. round {:>2}  trigger {:>6}  {} = {}  ({:.1} s)",
-                        e.order,
-                        e.round,
-                        e.trigger.to_string(),
-                        r.objective.name(),
-                        seepdem::study::fmt_value(e.value),
-                        e.run_s
-                    );
-                }
-                coupling::outln!(
-                    "best: support at {} cracks since excavation, {} = {} ({}); bracket {}..={}; no support: {}{}",
-                    r.best_trigger,
-                    r.objective.name(),
-                    seepdem::study::fmt_value(r.best_value),
-                    r.unit,
-                    r.bracket.0,
-                    r.bracket.1,
-                    seepdem::study::fmt_value(r.never_value),
-                    if r.never_value < r.best_value {
-                        "; no support is lower still"
-                    } else {
-                        ""
-                    }
-                );
-                coupling::outln!(
-                    "{} runs in {} round(s) ({}), {} at a time; time: specimen {:.1} s, search {:.1} s (runs {:.1} s summed), total {:.1} s; outputs in {}",
-                    r.runs,
-                    r.rounds,
-                    match r.stop {
-                        seepdem::support_search::Stop::Converged => "converged",
-                        seepdem::support_search::Stop::MaxRuns => "stopped at --max-runs",
-                    },
-                    r.jobs,
-                    r.specimen_s,
-                    r.search_s,
-                    run_s,
-                    r.total_s,
-                    out.display()
-                );
-            }
-            Cmd::Verify { name, json } => {
-                let names: Vec<&str> = if name == "all" {
-                    seepdem::verify::NAMES.to_vec()
-                } else {
-                    vec![name.as_str()]
-                };
-                let mut ok = true;
-                for n in names {
-                    let r = seepdem::verify::run(n)?;
-                    ok &= r.pass;
-                    if json {
-                        coupling::outln!(
-                            "{}",
-                            serde_json::json!({"name": r.name, "metric": r.metric, "value": r.value,
-                                "tolerance": r.tolerance, "pass": r.pass, "checks": r.checks})
-                        );
-                    } else {
-                        r.print();
-                    }
-                }
-                if !ok {
-                    anyhow::bail!("verification failed");
-                }
-            }
+                study: StudyCmd::SupportSearch(a),
+            } => support_search(a)?,
+            Cmd::Verify { name, json } => verify(&name, json)?,
             Cmd::Bench {
                 name,
                 json,
                 threads: t,
                 write_data,
-            } => {
-                let n = threads(t);
-                match seepdem::bench::run(&name, n, write_data.as_deref())? {
-                    None => coupling::outln!("wrote {}", write_data.unwrap().display()),
-                    Some(r) => {
-                        if json {
-                            coupling::outln!("{}", serde_json::to_string(&r)?);
-                        } else {
-                            coupling::outln!("{}", serde_json::to_string_pretty(&r)?);
-                        }
-                    }
-                }
-            }
+            } => bench(&name, json, t, write_data)?,
         }
         Ok(())
     })();

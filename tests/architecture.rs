@@ -1,13 +1,13 @@
 //! The code's shape, checked (ARCHITECTURE.md): no import circles between the modules of `src/` or of
-//! `coupling/src/` (a module names another by `crate::<name>`; a folder such as `src/contact/` is one module; the
-//! unit tests after `#[cfg(test)]` are left out), and the fluid crate never names the DEM.
+//! `coupling/src/` (a module names another by `crate::<path>`; a layer's files are modules of their own, a
+//! folder deeper down such as `src/dem/contact/` is one module; the unit tests after `#[cfg(test)]` and comments
+//! are left out), the layers of `src/` depend one way, and the fluid crate never names the DEM.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-/// Every module of a crate's `src` folder and the modules it names.
-fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
-    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+/// Every `.rs` file under `root`, with its path relative to `root`.
+fn rust_files(root: &Path) -> Vec<std::path::PathBuf> {
     let mut files = vec![];
     let mut dirs = vec![root.to_path_buf()];
     while let Some(d) = dirs.pop() {
@@ -20,39 +20,116 @@ fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
             }
         }
     }
-    for f in files {
+    files.sort();
+    files
+}
+
+/// The code of a file without its unit tests (after `#[cfg(test)]`) and without `//` comments.
+fn code_of(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    let code = text.split("#[cfg(test)]").next().unwrap();
+    code.lines()
+        .map(|l| l.split("//").next().unwrap())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The module a file belongs to: `a` for `a.rs` or `a/…` when `a` is a plain module, `a/b` for a file in a
+/// folder `a` that holds modules of its own (`src/app/run.rs` is `app/run`, `src/app/verify/bond.rs` is
+/// `app/verify`, `src/app/mod.rs` is `app`).
+fn module_of(rel: &Path, folders: &BTreeSet<String>) -> String {
+    let parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().trim_end_matches(".rs").to_string())
+        .collect();
+    if parts.len() >= 2 && folders.contains(&parts[0]) && parts[1] != "mod" {
+        format!("{}/{}", parts[0], parts[1])
+    } else {
+        parts[0].clone()
+    }
+}
+
+/// The folders directly under a crate's `src` that hold a `mod.rs`: their files are modules of their own (the
+/// layers `src/dem/`, `src/fluid/`, `src/app/`; the concerns of `coupling/src/`); a folder deeper down is one
+/// module (`src/dem/contact/`).
+fn layer_folders(root: &Path) -> BTreeSet<String> {
+    std::fs::read_dir(root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir() && p.join("mod.rs").is_file())
+        .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+        .collect()
+}
+
+/// Every module of a crate's `src` folder and the modules it names (`crate::a::b`, `use crate::{a, b}`,
+/// `super::b` from a layer's module).
+fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let folders = layer_folders(root);
+    let files = rust_files(root);
+    let mut modules: BTreeSet<String> = BTreeSet::new();
+    for f in &files {
         let rel = f.strip_prefix(root).unwrap();
-        let first = rel.components().next().unwrap().as_os_str().to_string_lossy();
-        let module = first.trim_end_matches(".rs").to_string();
+        let m = module_of(rel, &folders);
+        if m != "lib" && m != "main" {
+            modules.insert(m);
+        }
+    }
+    // `a::b` is module `a/b` where that exists, else `a`
+    let resolve = |a: &str, b: &str| -> String {
+        let ab = format!("{a}/{b}");
+        if modules.contains(&ab) {
+            ab
+        } else {
+            a.to_string()
+        }
+    };
+    let ident = |s: &str| -> String {
+        s.chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect()
+    };
+    let mut graph: BTreeMap<String, BTreeSet<String>> = modules.iter().map(|m| (m.clone(), BTreeSet::new())).collect();
+    for f in &files {
+        let rel = f.strip_prefix(root).unwrap();
+        let module = module_of(rel, &folders);
         if module == "lib" || module == "main" {
             continue;
         }
-        let text = std::fs::read_to_string(&f).unwrap();
-        let code = text.split("#[cfg(test)]").next().unwrap();
-        let named = graph.entry(module.clone()).or_default();
+        let code = code_of(f);
+        let mut named = BTreeSet::new();
         for part in code.split("crate::").skip(1) {
-            let name: String = part
-                .chars()
-                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
-                .collect();
-            if !name.is_empty() && name != module {
-                named.insert(name);
+            let a = ident(part);
+            let rest = &part[a.len()..];
+            let b = rest.strip_prefix("::").map(ident).unwrap_or_default();
+            if !a.is_empty() {
+                named.insert(resolve(&a, &b));
             }
         }
         // `use crate::{a, b::c}`
         for part in code.split("use crate::{").skip(1) {
             let list = part.split('}').next().unwrap_or("");
             for item in list.split(',') {
-                let name: String = item
-                    .trim()
-                    .chars()
-                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
-                    .collect();
-                if !name.is_empty() && name != module {
-                    named.insert(name);
+                let item = item.trim();
+                let a = ident(item);
+                let b = item[a.len()..].strip_prefix("::").map(ident).unwrap_or_default();
+                if !a.is_empty() {
+                    named.insert(resolve(&a, &b));
                 }
             }
         }
+        // `super::b` from `layer/x.rs` (a sibling in the layer)
+        if let Some((layer, _)) = module.split_once('/') {
+            if rel.components().count() == 2 {
+                for part in code.split("super::").skip(1) {
+                    let b = ident(part);
+                    if !b.is_empty() {
+                        named.insert(resolve(layer, &b));
+                    }
+                }
+            }
+        }
+        named.remove(&module);
+        graph.get_mut(&module).unwrap().extend(named);
     }
     graph
 }
@@ -107,6 +184,14 @@ fn no_module_imports_itself_through_others() {
     for krate in ["src", "coupling/src"] {
         let graph = module_graph(&root.join(krate));
         assert!(graph.len() > 10, "{krate}: {} modules read", graph.len());
+        if krate == "src" {
+            // the layers' modules are told apart (a circle inside `app` is found)
+            assert!(
+                graph.contains_key("app/run") && graph.contains_key("dem/world"),
+                "{:?}",
+                graph.keys()
+            );
+        }
         let c = circles(&graph);
         assert!(c.is_empty(), "{krate}: import circles {c:?}");
     }
@@ -130,11 +215,68 @@ fn the_fluid_crate_never_names_the_dem() {
     );
     let graph = module_graph(&root.join("src"));
     assert!(graph.len() > 10);
-    for e in std::fs::read_dir(root.join("src")).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "rs") {
-            let text = std::fs::read_to_string(&p).unwrap();
-            assert!(!text.contains("seepdem::"), "{} names the seepdem crate", p.display());
+    for p in rust_files(&root.join("src")) {
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(!text.contains("seepdem::"), "{} names the seepdem crate", p.display());
+    }
+}
+
+/// The layers of `src/` depend one way: the engine (`dem`) names neither the fluid coupling nor the application,
+/// and knows none of the application's things (a tunnel, a scenario, a fix of the application's); the fluid
+/// coupling names nothing of the application.
+#[test]
+fn the_engine_names_nothing_of_the_application() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let graph = module_graph(&src);
+    for (m, named) in &graph {
+        let layer = m.split('/').next().unwrap();
+        let forbidden: &[&str] = match layer {
+            "dem" => &["app", "fluid"],
+            "fluid" => &["app"],
+            _ => &[],
+        };
+        for n in named {
+            let l = n.split('/').next().unwrap();
+            assert!(
+                !forbidden.contains(&l),
+                "{m} names {n}: the layers depend one way (dem ← fluid ← app)"
+            );
         }
     }
+    let app_words = [
+        "Tunnel",
+        "Scenario",
+        "ScenarioError",
+        "Excavation",
+        "ExcavateSpec",
+        "Support",
+        "SupportSpec",
+        "FluidCoupling",
+        "FluidSpec",
+        "Calibration",
+        "RadiusExpansion",
+        "RunState",
+        "Checkpoint",
+        "seepdem::",
+    ];
+    let mut engine_files = 0;
+    for f in rust_files(&src.join("dem")) {
+        engine_files += 1;
+        let code = code_of(&f);
+        for w in app_words {
+            let hit = code.match_indices(w).any(|(k, _)| {
+                let before = code[..k]
+                    .chars()
+                    .next_back()
+                    .is_none_or(|c| !c.is_ascii_alphanumeric() && c != '_');
+                let after = code[k + w.len()..]
+                    .chars()
+                    .next()
+                    .is_none_or(|c| !c.is_ascii_alphanumeric() && c != '_');
+                before && (after || w.ends_with("::"))
+            });
+            assert!(!hit, "{} names `{w}`, a thing of the application", f.display());
+        }
+    }
+    assert!(engine_files >= 8, "{engine_files} engine files read");
 }

@@ -6,7 +6,7 @@
 
 mod common;
 use common::seepdem;
-use seepdem::calibration::{self, Sample};
+use seepdem::app::calibration::{self, Sample};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 

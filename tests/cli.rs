@@ -209,7 +209,12 @@ fn resume_of_a_folder_without_checkpoint_says_so() {
 #[test]
 fn readme_documents_every_scenario_key() {
     let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
-    for (key, _) in seepdem::scenario::UNITS {
+    let keys = seepdem::app::scenario::all_units();
+    assert!(
+        keys.iter().any(|(k, _)| k == "contact.pb_ten"),
+        "the contact styles' keys are listed"
+    );
+    for (key, _) in keys {
         assert!(readme.contains(&format!("`{key}`")), "README lacks the key `{key}`");
     }
 }
@@ -228,11 +233,11 @@ fn every_example_is_a_valid_scenario() {
         let name = path.file_name().unwrap().to_str().unwrap();
         if name.starts_with("seepage-") {
             // `seepdem seepage` scenarios: the solver alone
-            let sc = seepdem::seepage::SeepageScenario::parse(&text, name);
+            let sc = seepdem::app::seepage::SeepageScenario::parse(&text, name);
             assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
             sc.unwrap().build_mesh(name, path.parent().unwrap()).unwrap();
         } else {
-            let sc = seepdem::scenario::Scenario::parse(&text, path.to_str().unwrap());
+            let sc = seepdem::app::scenario::Scenario::parse(&text, path.to_str().unwrap());
             assert!(sc.is_ok(), "{}: {}", path.display(), sc.unwrap_err());
         }
         n += 1;

@@ -4,10 +4,10 @@
 //! value). One test runs them all; a new case is a new file. A zero expectation is compared against the case's
 //! normal force as the scale.
 
-use seepdem::contact::{ContactModel, Geom, PairState};
-use seepdem::math::{Dim, VecN, D2, D3};
-use seepdem::particles::MassConvention;
-use seepdem::scenario::Scenario;
+use seepdem::app::scenario::Scenario;
+use seepdem::dem::contact::{ContactModel, Geom, PairState};
+use seepdem::dem::math::{Dim, VecN, D2, D3};
+use seepdem::dem::particles::MassConvention;
 use std::path::Path;
 
 /// The case's contact model, built by the scenario reader from its `[contact]` table.

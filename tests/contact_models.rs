@@ -1,14 +1,14 @@
 //! Closed-form checks of contact-model options that the named verification problems do not cover:
 //! PFC linear dashpots, LIGGGHTS rolling friction (cdt), hooke's ktToKnUser, and a wall moved at a set velocity.
 
-use seepdem::contact::granular::GranularParams;
-use seepdem::contact::linear::LinearParams;
-use seepdem::contact::{hooke, ContactModel};
-use seepdem::math::{Vec3, D2, D3};
-use seepdem::particles::{MassConvention, Particles};
-use seepdem::verify::collision::{collide, material};
-use seepdem::walls::Wall;
-use seepdem::world::{Params, Timestep, World};
+use seepdem::app::verify::collision::{collide, material};
+use seepdem::dem::contact::granular::GranularParams;
+use seepdem::dem::contact::linear::LinearParams;
+use seepdem::dem::contact::{hooke, ContactModel};
+use seepdem::dem::math::{Vec3, D2, D3};
+use seepdem::dem::particles::{MassConvention, Particles};
+use seepdem::dem::walls::Wall;
+use seepdem::dem::world::{Params, Timestep, World};
 
 /// PFC linear model with a normal dashpot of critical ratio β: e = exp(−πβ/√(1−β²)) (contact ends at zero
 /// overlap, the dashpot force is not capped in dp_mode 0). Tolerance 0.5 %.

@@ -134,9 +134,10 @@ fn specimen_then_excavation_from_it() {
     );
     // Excavation itself leaves no particle centre inside the circle (later, loose particles the unloading frees
     // may move into the opening, as spalling does).
-    let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&spec.join("checkpoint.bin")).unwrap();
+    let mut cp = seepdem::app::run::read_checkpoint::<seepdem::dem::math::D2>(&spec.join("checkpoint.bin")).unwrap();
     let before = cp.world.particles.len();
-    let gone = cp.world.excavate([0.05, 0.05], 0.01).particles;
+    let (gone, t) = seepdem::app::excavation::excavate(&mut cp.world, [0.05, 0.05], 0.01);
+    let gone = gone.particles;
     assert_eq!(gone as u64, removed);
     assert_eq!(cp.world.particles.len() + gone, before);
     for x in &cp.world.particles.pos {
@@ -144,7 +145,6 @@ fn specimen_then_excavation_from_it() {
         assert!(d >= 0.01, "a particle centre at {d} m from the tunnel centre");
     }
     // the surface set: every particle the circle cuts, none that it does not
-    let t = cp.world.tunnel.as_ref().unwrap();
     let p = &cp.world.particles;
     for a in 0..p.len() {
         let d = ((p.pos[a][0] - 0.05).powi(2) + (p.pos[a][1] - 0.05).powi(2)).sqrt();
@@ -238,10 +238,10 @@ cycles = 300
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let mut cp = seepdem::run::read_checkpoint::<seepdem::math::D2>(&out.join("checkpoint.bin")).unwrap();
+    let mut cp = seepdem::app::run::read_checkpoint::<seepdem::dem::math::D2>(&out.join("checkpoint.bin")).unwrap();
     let intact_before = cp.world.bond_count();
     let forces = cp.world.forces_of_removed(&cp.world.inside([0.015, 0.015], 0.006));
-    let gone = cp.world.excavate([0.015, 0.015], 0.006);
+    let (gone, _) = seepdem::app::excavation::excavate(&mut cp.world, [0.015, 0.015], 0.006);
     assert!(gone.particles > 10 && gone.bonds_cut > 10, "{gone:?}");
     let w = &cp.world;
     // the cut bonds left the model: what is intact now is what was intact, less the cut and those inside
@@ -263,8 +263,11 @@ cycles = 300
     let w2 = &mut cp.world;
     assert!(!forces.is_empty());
     let c0 = w2.cycle;
-    let mut rel = seepdem::release::ReleaseState::begin(w2, &forces, c0, 10);
-    let ext = |w: &seepdem::world::World<seepdem::math::D2>, id: u32| {
+    // the excavation fix's buffer, summed by the world into ext_force at each cycle's start
+    let mut rel = seepdem::app::release::ReleaseState::begin::<seepdem::dem::math::D2>(&forces, c0, 10);
+    w2.external.set("excavation", rel.forces_now(w2));
+    w2.external.sum_into(&mut w2.particles.ext_force);
+    let ext = |w: &seepdem::dem::world::World<seepdem::dem::math::D2>, id: u32| {
         let a = w.particles.id.binary_search(&id).unwrap();
         w.particles.ext_force[a]
     };
@@ -272,7 +275,9 @@ cycles = 300
         assert!((ext(w2, *id) - f).norm() <= 1e-12 * f.norm(), "disc {id}");
     }
     for k in 1..=12u64 {
-        rel.step(w2);
+        if rel.step(w2) {
+            w2.external.set("excavation", rel.forces_now(w2));
+        }
         w2.cycle();
         let share = (1.0 - k as f64 / 10.0).max(0.0);
         for (id, f) in &forces {

@@ -352,6 +352,57 @@ fn a_damaged_checkpoint_is_an_error_never_a_wrong_state() {
     }
 }
 
+/// A checkpoint of a format this build does not know names the format and says a newer seepdem wrote it.
+#[test]
+fn a_checkpoint_of_a_newer_format_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "s.toml", BASE);
+    let out = dir.path().join("out");
+    ended_with(&run(&f, &out, &["--stop-at", "100"]), 0, &[], "the run");
+    let mut bytes = std::fs::read(out.join("checkpoint.bin")).unwrap();
+    assert_eq!(&bytes[..8], b"SEEPDEM3");
+    bytes[7] = b'4';
+    std::fs::write(out.join("checkpoint.bin"), &bytes).unwrap();
+    let o = resume(&out);
+    ended_with(
+        &o,
+        1,
+        &["checkpoint.bin", "format 4", "newer seepdem"],
+        "a format-4 file",
+    );
+}
+
+/// Each fix reads its own checkpoint section: a section for a fix the run does not have is an error naming it,
+/// a missing one leaves the fix at its start (as a checkpoint written before the fix existed).
+#[test]
+fn a_checkpoint_section_without_its_fix_is_named() {
+    use seepdem::dem::math::D2;
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "s.toml", BASE);
+    let out = dir.path().join("out");
+    ended_with(&run(&f, &out, &["--stop-at", "100"]), 0, &[], "the run");
+    let mut saved = seepdem::app::run::read_checkpoint::<D2>(&out.join("checkpoint.bin")).unwrap();
+    let names: Vec<&str> = saved.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(
+        names,
+        ["expansion", "excavation"],
+        "the fixes of a plain run, in their order"
+    );
+    saved.sections.push(("magnet".into(), vec![1, 2, 3]));
+    seepdem::app::checkpoint::write_saved(&saved, &out).unwrap();
+    let o = resume(&out);
+    ended_with(
+        &o,
+        1,
+        &["checkpoint.bin", "fix `magnet`", "expansion, excavation"],
+        "an unknown section",
+    );
+    // without any section the run resumes (the fixes at their start: nothing had excavated yet)
+    saved.sections.clear();
+    seepdem::app::checkpoint::write_saved(&saved, &out).unwrap();
+    ended_with(&resume(&out), 0, &[], "no sections");
+}
+
 /// A kill between a temporary file's creation and its rename left `.tmp` files for ever.
 #[test]
 fn temporaries_a_killed_run_left_are_removed_by_the_next_resume() {

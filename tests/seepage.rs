@@ -102,7 +102,9 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     for f in ["checkpoint.bin", "timeseries.csv", "scenario.toml"] {
         std::fs::copy(part.join(f), old.join(f)).unwrap();
     }
-    let bytes = std::fs::read(old.join("checkpoint.bin")).unwrap();
+    // (format 3 holds the fixes' sections; the older formats are made from it as they were written)
+    let bytes =
+        seepdem::app::checkpoint::legacy::as_format_2(&std::fs::read(old.join("checkpoint.bin")).unwrap()).unwrap();
     std::fs::write(old.join("checkpoint.bin"), without_kept_factor(&bytes)).unwrap();
     // and as the last stop's version wrote it, before the excavation record: it resumes to the same state
     let last = dir.path().join("last");

@@ -4,9 +4,12 @@
 
 mod common;
 use common::{json, seepdem};
-use seepdem::math::D2;
-use seepdem::scenario::Scenario;
-use seepdem::support::{self, exposed_arcs, head_drop_cycle, magnitudes, radial_forces, SupportState, Trigger};
+use seepdem::app::fixes::Fixes;
+use seepdem::app::scenario::Scenario;
+use seepdem::app::support::{exposed_arcs, magnitudes, radial_forces, Support, Trigger};
+use seepdem::dem::fix::StageClock;
+use seepdem::dem::math::D2;
+use seepdem::fluid::head_drop_cycle;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -112,7 +115,7 @@ fn force_distribution_sums_to_the_lining_force_and_points_outward() {
     assert_eq!(m[1], 0.0);
 }
 
-fn lattice_world() -> (Scenario, seepdem::world::World<D2>) {
+fn lattice_world() -> (Scenario, seepdem::dem::world::World<D2>, Fixes<D2>) {
     let text = r#"
 dimension = 2
 [particles]
@@ -141,20 +144,35 @@ pressure = 1e5
 update_every = 100
 "#;
     let sc = Scenario::parse(text, "lattice").unwrap();
-    let (mut w, _, _) = seepdem::setup::build::<D2>(&sc, "lattice").unwrap();
-    for st in &sc.stages {
-        seepdem::run::apply_stage(&sc, &mut w, st);
+    let (mut w, _, _) = seepdem::app::setup::build::<D2>(&sc, "lattice").unwrap();
+    let mut fixes = Fixes::of(&sc, &mut w, None);
+    for k in 0..sc.stages.len() {
+        seepdem::app::run::run_stage_plain(&sc, &mut w, &mut fixes, k).unwrap();
     }
-    (sc, w)
+    (sc, w, fixes)
+}
+
+/// One support step: the fixes' work before a cycle of the excavation stage.
+fn support_step(fixes: &mut Fixes<D2>, w: &mut seepdem::dem::world::World<D2>) -> seepdem::app::support::SupportState {
+    let clock = StageClock {
+        index: 1,
+        name: "excavate",
+        cycle: 0,
+        cycles: 0,
+    };
+    fixes.pre_cycle(w, clock, &|_| {}).unwrap();
+    // the world's sum of the fixes' forces, as the next cycle forms it
+    w.external.sum_into(&mut w.particles.ext_force);
+    fixes.get::<Support>().unwrap().state.clone()
 }
 
 /// The surface set on a square lattice around a hole (known answer: the discs with R0 ≤ d < R0 + r), the
 /// pressure on it, then a member that falls inward leaves and the disc behind it joins.
 #[test]
 fn surface_set_on_a_lattice_follows_a_falling_particle() {
-    let (sc, mut w) = lattice_world();
+    let (_, mut w, mut fixes) = lattice_world();
     let (c, r0, r) = ([0.01, 0.01], 2.9e-3, 5e-4);
-    let d = |w: &seepdem::world::World<D2>, a: usize| {
+    let d = |w: &seepdem::dem::world::World<D2>, a: usize| {
         let x = w.particles.pos[a];
         ((x.x - c[0]).powi(2) + (x.y - c[1]).powi(2)).sqrt()
     };
@@ -163,19 +181,18 @@ fn surface_set_on_a_lattice_follows_a_falling_particle() {
         .map(|a| w.particles.id[a])
         .collect();
     assert_eq!(want.len(), 8, "{}", want.len());
-    let sp = sc.support.clone().unwrap();
-    let mut st = SupportState::default();
-    support::step(&sp, &mut st, &mut w);
+    let st = support_step(&mut fixes, &mut w);
     assert_eq!(st.members, want);
     assert!(st.on, "trigger 0: on at once");
     assert_eq!(st.on_cycle, Some(w.cycle));
-    // Σ|F| = 2πR0·p, outward, and it is what ext_force carries
+    // Σ|F| = 2πR0·p, outward, and it is what the support's buffer and the world's ext_force carry
     assert!((st.total_force - 2.0 * PI * r0 * 1e5).abs() < 1e-9);
     let mut sum = 0.0;
     for (id, f) in &st.applied {
         let a = w.particles.id.binary_search(id).unwrap();
         let e = w.particles.ext_force[a];
         assert_eq!([e.x, e.y], *f);
+        assert!(w.external.get("support").contains(&(a as u32, e)));
         let x = w.particles.pos[a];
         assert!(f[0] * (x.x - c[0]) + f[1] * (x.y - c[1]) > 0.0);
         sum += (f[0] * f[0] + f[1] * f[1]).sqrt();
@@ -195,11 +212,11 @@ fn surface_set_on_a_lattice_follows_a_falling_particle() {
     let id = w.particles.id[a];
     let x = w.particles.pos[a];
     let (ux, uy) = ((x.x - c[0]) / d(&w, a), (x.y - c[1]) / d(&w, a));
-    let moved = seepdem::math::Vec2::new(x.x - 1.2 * r * ux, x.y - 1.2 * r * uy);
+    let moved = seepdem::dem::math::Vec2::new(x.x - 1.2 * r * ux, x.y - 1.2 * r * uy);
     w.particles.pos[a] = moved;
     let before = st.members.len();
     w.cycle += 100; // the next surface update
-    support::step(&sp, &mut st, &mut w);
+    let st = support_step(&mut fixes, &mut w);
     assert!(st.departed.contains(&id) && !st.members.contains(&id));
     assert!(st.joined >= 1, "a disc behind it joins");
     // a joiner lies behind the fallen disc: farther out, on nearly the same ray

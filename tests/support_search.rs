@@ -1,6 +1,6 @@
 //! The bracketing search of `study support-search` on constructed objectives with known minima.
 
-use seepdem::support_search::{search, SearchOptions, SearchResult, Stop};
+use seepdem::app::support_search::{search, SearchOptions, SearchResult, Stop};
 use std::cell::RefCell;
 
 fn opts(lo: u64, hi: u64, tolerance: u64, max_runs: usize, probes: usize) -> SearchOptions {

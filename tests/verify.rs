@@ -11,7 +11,7 @@ fn check_openfoam(name: &str) {
 }
 
 fn check(name: &str) {
-    let r = seepdem::verify::run(name).unwrap();
+    let r = seepdem::app::verify::run(name).unwrap();
     r.print();
     assert!(r.pass, "{name} failed: {:#?}", r.checks);
     assert!(!r.checks.is_empty());

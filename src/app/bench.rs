@@ -1,0 +1,201 @@
+//! Benchmarks: `seepdem bench NAME` runs a case from examples/ (built in) and reports throughput, memory and the
+//! figures that must agree with the peer on the same case (bed height, kinetic energy). Timing is never asserted
+//! in a test; the side-by-side runs with LIGGGHTS/LAMMPS are `bench/run-peers.sh`.
+
+use crate::app::scenario::Scenario;
+use crate::app::setup;
+use crate::dem::math::{Dim, VecN, D2, D3};
+use crate::dem::world::World;
+use anyhow::{bail, Result};
+use serde::Serialize;
+use std::io::Write;
+use std::path::Path;
+
+pub const CASES: &[(&str, &str)] = &[
+    ("settle3d", include_str!("../../examples/settle3d.toml")),
+    ("settle2d", include_str!("../../examples/settle2d.toml")),
+    ("bonded2d", include_str!("../../examples/bonded2d.toml")),
+];
+
+#[derive(Debug, Serialize)]
+pub struct BenchResult {
+    pub name: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub peak_rss_mb: f64,
+    pub bytes_per_particle: f64,
+    pub threads: usize,
+    /// 2 × mean height (z in 3D, y in 2D), m.
+    pub height_m: f64,
+    pub ke_3000: Option<f64>,
+    pub ke_6000: Option<f64>,
+    pub ke_end: f64,
+    pub contacts: usize,
+    /// Pairs in the Verlet list at the end.
+    pub pairs: usize,
+    pub bonds: usize,
+    pub cracks: u64,
+    /// Share of the timed loop per pipeline stage.
+    pub profile: std::collections::BTreeMap<String, f64>,
+}
+
+pub fn scenario(name: &str) -> Result<Scenario> {
+    let Some((_, text)) = CASES.iter().find(|(n, _)| *n == name) else {
+        bail!(
+            "unknown benchmark '{name}'; known: {}",
+            CASES.iter().map(|c| c.0).collect::<Vec<_>>().join(", ")
+        );
+    };
+    Ok(Scenario::parse(text, &format!("examples/{name}.toml"))?)
+}
+
+pub fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+/// Bytes the world holds per particle (particles, pairs with their states, bonds, adjacency, scratch, walls).
+pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
+    use std::mem::size_of;
+    let p = &w.particles;
+    let n = p.len().max(1);
+    let per_particle = 4 * size_of::<D::V>() * 2 // pos, vel, force, ext_force, pos0, applied_f, ref_pos (+1 slack)
+        + 3 * size_of::<D::A>() // omega, torque, applied_t
+        + size_of::<D::Q>()
+        + 6 * size_of::<f64>() // radius, density, mass, inertia, k_tran, k_rot
+        + size_of::<f64>() // damping work
+        + 2 * size_of::<u32>() // id, bonds0
+        + 2
+        + 2 * size_of::<u32>(); // fixity, i_start, j_start
+    let pairs = w.nlist.pairs.capacity() * size_of::<crate::dem::neighbor::Pair<D>>()
+        + w.nlist.j_adj.capacity() * size_of::<u32>()
+        + w.touching.capacity()
+        + w.scratch.capacity() * size_of::<crate::dem::world::PairOut<D>>();
+    // Each intact bond lives on the heap: its state plus the allocator's header (16 bytes on glibc).
+    let bonds = w.bond_count() * (size_of::<crate::dem::contact::pbond::BondState<D>>() + 16);
+    let walls: usize = w
+        .walls
+        .iter()
+        .map(|wl| wl.contacts.capacity() * size_of::<crate::dem::walls::WallContact<D>>())
+        .sum();
+    (per_particle * n + pairs + bonds + walls) as f64 / n as f64
+}
+
+fn height<D: Dim>(w: &World<D>) -> f64 {
+    let up = D::N - 1;
+    let p = &w.particles;
+    2.0 * p.pos.iter().map(|x| x.get(up)).sum::<f64>() / p.len().max(1) as f64
+}
+
+/// LAMMPS/LIGGGHTS data file of the start state (id type diameter density x y z).
+pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()> {
+    let p = &w.particles;
+    let ws = sc.walls.as_ref();
+    let lo = ws.and_then(|w| w.box_min.clone()).unwrap_or(vec![0.0; D::N]);
+    let hi = ws.and_then(|w| w.box_max.clone()).unwrap_or(vec![1.0; D::N]);
+    let mut s = format!(
+        "seepdem {} start state\n\n{} atoms\n1 atom types\n\n",
+        sc.title,
+        p.len()
+    );
+    s += &format!("{} {} xlo xhi\n{} {} ylo yhi\n", lo[0], hi[0], lo[1], hi[1]);
+    if D::N == 3 {
+        s += &format!("{} {} zlo zhi\n", lo[2], hi[2]);
+    } else {
+        s += "-0.5e-3 0.5e-3 zlo zhi\n";
+    }
+    s += "\nAtoms\n\n";
+    for a in 0..p.len() {
+        let x = p.pos[a].to_vec();
+        let z = x.get(2).cloned().unwrap_or(0.0);
+        s += &format!(
+            "{} 1 {:.17e} {} {:.17e} {:.17e} {:.17e}\n",
+            a + 1,
+            2.0 * p.radius[a],
+            p.density[a],
+            x[0],
+            x[1],
+            z
+        );
+    }
+    std::fs::File::create(path)?.write_all(s.as_bytes())?;
+    Ok(())
+}
+
+pub fn run(name: &str, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
+    let sc = scenario(name)?;
+    match sc.dimension {
+        2 => run_dim::<D2>(name, &sc, threads, write_data_to),
+        _ => run_dim::<D3>(name, &sc, threads, write_data_to),
+    }
+}
+
+fn run_dim<D: Dim>(
+    name: &str,
+    sc: &Scenario,
+    threads: usize,
+    write_data_to: Option<&Path>,
+) -> Result<Option<BenchResult>> {
+    let file = format!("examples/{name}.toml");
+    let (mut w, mut expansion, _) = setup::build::<D>(sc, &file)?;
+    if let Some(path) = write_data_to {
+        write_data(&w, sc, path)?;
+        return Ok(None);
+    }
+    w.prime();
+    // All stages but the last prepare the case (untimed); the last is timed.
+    let (prep, timed) = sc.stages.split_at(sc.stages.len() - 1);
+    let mut fixes = crate::app::fixes::Fixes::of(sc, &mut w, expansion.take());
+    for k in 0..prep.len() {
+        crate::app::run::run_stage_plain(sc, &mut w, &mut fixes, k)?;
+    }
+    let st = &timed[0];
+    crate::app::run::apply_stage(sc, &mut w, st);
+    let (mut ke3, mut ke6) = (None, None);
+    w.profile = Some([0.0; 8]);
+    let t0 = std::time::Instant::now();
+    for k in 1..=st.cycles {
+        w.cycle();
+        if k == 3000 {
+            ke3 = Some(w.particles.kinetic_energy());
+        }
+        if k == 6000 {
+            ke6 = Some(w.particles.kinetic_energy());
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let prof = w.profile.unwrap();
+    let profile = crate::dem::world::STAGES
+        .iter()
+        .zip(prof)
+        .map(|(n, v)| (n.to_string(), v / wall))
+        .collect();
+    Ok(Some(BenchResult {
+        name: name.to_string(),
+        particles: w.particles.len(),
+        steps: st.cycles,
+        wall_s: wall,
+        particle_steps_per_s: w.particles.len() as f64 * st.cycles as f64 / wall,
+        peak_rss_mb: peak_rss_mb(),
+        bytes_per_particle: bytes_per_particle(&w),
+        threads,
+        height_m: height(&w),
+        ke_3000: ke3,
+        ke_6000: ke6,
+        ke_end: w.particles.kinetic_energy(),
+        contacts: w.contact_count(),
+        pairs: w.nlist.pairs.len(),
+        bonds: w.bond_count(),
+        cracks: w.broken[0] + w.broken[1],
+        profile,
+    }))
+}

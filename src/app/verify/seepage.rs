@@ -1,0 +1,274 @@
+//! `thiem`, `thiem-square`, `diffusion`: the embedded seepage solver (coupling crate) against closed forms.
+//! The problems and meshes live in `coupling::verify`; this file states the pass bars as checks.
+
+use super::{Check, Report};
+
+fn err(e: coupling::CouplingError) -> anyhow::Error {
+    anyhow::anyhow!("seepage solver: {e}")
+}
+
+/// Steady radial flow to a tunnel R0 = 1 m inside Re = 10 m, He = 25 m, H0 = 0, on 25², 50², 100² cells.
+pub fn thiem() -> anyhow::Result<Report> {
+    let s = coupling::verify::thiem_study().map_err(err)?;
+    let fin = s.runs.last().unwrap();
+    let mut c = vec![
+        Check::bound(
+            format!("max |H − Ha|/(He − H0) over all cell centres, {} cells", fin.cells),
+            fin.max_error,
+            1e-4,
+        ),
+        Check::bound(
+            format!("inflow relative error vs 2πK(He − H0)/ln(Re/R0), {} cells", fin.cells),
+            fin.inflow_error,
+            1e-3,
+        ),
+        Check::boolean(format!("at most 10,000 cells ({})", fin.cells), fin.cells <= 10_000),
+    ];
+    for (k, o) in s.orders.iter().enumerate() {
+        c.push(Check::at_least(
+            format!("observed order under refinement, grids {} → {}", k + 1, k + 2),
+            *o,
+            1.9,
+        ));
+    }
+    Ok(Report::new("thiem", c))
+}
+
+/// The study's square outer boundary, near the tunnel, against Thiem with the conformal Re = 1.0787·a.
+pub fn thiem_square() -> anyhow::Result<Report> {
+    let s = coupling::verify::thiem_square_study().map_err(err)?;
+    let fin = s.runs.last().unwrap();
+    let c = vec![
+        Check::bound(
+            format!(
+                "max |H − Ha|/(He − H0) for r ≤ 2R0 vs Thiem with Re = 1.0787a, {} cells",
+                fin.cells
+            ),
+            fin.near_error_conformal,
+            1e-4,
+        ),
+        Check::bound(
+            "max error over all cells vs the exact series solution".into(),
+            fin.max_error_exact,
+            3e-4,
+        ),
+        Check::bound("inflow relative error".into(), fin.inflow_error, 1e-3),
+        Check::relative(
+            "equivalent radius of the series solution / a".into(),
+            fin.equivalent_radius_over_a,
+            1.0787,
+            1e-3,
+        ),
+        Check::boolean("coupling's own pass bar (orders ≥ 1.6)".into(), s.pass),
+    ];
+    Ok(Report::new("thiem-square", c))
+}
+
+/// 1D transient diffusion against the erfc closed form, with time-step convergence.
+pub fn diffusion() -> anyhow::Result<Report> {
+    let s = coupling::verify::diffusion_study().map_err(err)?;
+    let fin = s.runs.last().unwrap();
+    let mut c = vec![Check::bound(
+        format!("max error vs erfc, {} cells, {} steps", fin.cells, fin.steps),
+        fin.max_error,
+        1e-3,
+    )];
+    for (k, o) in s.orders.iter().enumerate() {
+        c.push(Check::at_least(
+            format!("order in Δt, step counts {} → {}", k + 1, k + 2),
+            *o,
+            0.9,
+        ));
+    }
+    Ok(Report::new("diffusion", c))
+}
+
+/// `mapping`: particles → cells → forces on a regular packing (discs of radius r at spacing 2r, ε = 1 − π/4):
+/// the porosity recovered in every interior cell within 1 % by both void-fraction models; exp(βD) applied
+/// exactly; the summed seepage force equal to −∇p × (solid volume)/(1 − ε) = −∫∇p dV over the cells within 1 %.
+pub fn mapping() -> anyhow::Result<Report> {
+    use coupling::exchange::{
+        map_particles, particle_forces, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction,
+    };
+    use coupling::mesh::{rectangle, Vec2};
+    use std::f64::consts::PI;
+    let r = 0.5e-3;
+    let n = 100;
+    let (pos, rad) = coupling::exchange::square_packing(n, r);
+    let vel = vec![Vec2::zeros(); pos.len()];
+    let b0 = vec![4u32; pos.len()];
+    let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 2 == 0 { 3 } else { 4 }).collect();
+    let view = ParticleView {
+        pos: &pos,
+        radius: &rad,
+        vel: &vel,
+        bonds0: &b0,
+        bonds: &b1,
+    };
+    let mesh = rectangle(0.1, 0.1, 10, 10).map_err(err)?;
+    let loc = Locator::new(&mesh);
+    let want = 1.0 - PI / 4.0;
+    let mut checks = vec![];
+    // circles of 10 diameters (4 diameters sample the lattice unevenly: up to 3.6 % off)
+    for (name, model) in [
+        ("circle", VoidFraction::Circle { radius: 0.01 }),
+        ("divided", VoidFraction::Divided),
+    ] {
+        let f = map_particles(&mesh, &loc, &model, view, None);
+        let worst = (0..mesh.n_cells())
+            .filter(|&c| {
+                let x = mesh.cell_centres[c];
+                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
+            })
+            .map(|c| ((f.porosity[c] - want) / want).abs())
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell porosity error vs 1 − π/4"),
+            worst,
+            0.01,
+        ));
+        // every other particle lost one of its four bonds: D = 1/8 wherever whole pattern periods are counted
+        let dworst = (0..mesh.n_cells())
+            .filter(|&c| {
+                let x = mesh.cell_centres[c];
+                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
+            })
+            .map(|c| (f.damage[c] - 0.125).abs() / 0.125)
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell damage error vs 1/8"),
+            dworst,
+            0.02,
+        ));
+    }
+    // exp(βD): k(ε, D)/k(ε, 0) = exp(βD) exactly
+    let kc = coupling::KozenyCarman::new(4e-4).with_beta(5.0);
+    let ratio = kc.permeability(0.2, 0.3) / kc.permeability(0.2, 0.0);
+    checks.push(Check::relative(
+        "k(ε, D)/k(ε, 0) against exp(βD), β = 5, D = 0.3".into(),
+        ratio,
+        (1.5f64).exp(),
+        1e-14,
+    ));
+    let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view, None);
+    let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
+    let q = vec![Vec2::zeros(); mesh.n_cells()];
+    let fin = ForceInputs {
+        rho: 1000.0,
+        mu: 1e-3,
+        g: 9.81,
+        grad_h: &gh,
+        darcy: &q,
+        porosity: &cells.porosity,
+        eps_min: 0.05,
+        eps_max: 0.95,
+    };
+    let f = particle_forces(&mesh, &loc, &ForceModel::Seepage, view, fin);
+    let total: Vec2 = f.iter().sum();
+    let grad_p = Vec2::new(0.3, -0.1) * (1000.0 * 9.81);
+    let integral = -grad_p * (mesh.total_volume());
+    checks.push(Check::bound(
+        "|Σ F_seepage + ∫∇p dV| / |∫∇p dV| over the packed domain".into(),
+        (total - integral).norm() / integral.norm(),
+        0.01,
+    ));
+    Ok(Report::new("mapping", checks))
+}
+
+/// `subcycling`: the coupled quick tunnel (transient 25 m head) with an exchange every 100 and every 25 cycles:
+/// the monitor head and the summed seepage force at the end of a 3,000-cycle coupled stage differ by < 1 %.
+pub fn subcycling() -> anyhow::Result<Report> {
+    use crate::app::run::{run_file, Outcome, RunOptions};
+    let dir = tempfile::tempdir()?;
+    let spec_text = include_str!("../../../tests/data/specimen-small.toml");
+    let spec_file = dir.path().join("specimen.toml");
+    std::fs::write(&spec_file, spec_text)?;
+    let opts = |out: &str| RunOptions {
+        out: dir.path().join(out),
+        quiet: true,
+        stop_at: None,
+        stop_before_stage: None,
+        threads: rayon::current_num_threads(),
+    };
+    run_file(&spec_file, &opts("specimen"))?;
+    let tunnel = include_str!("../../../tests/data/tunnel-small.toml");
+    // the tunnel scenario's excavation and fluid tables, started from the specimen
+    let tail = &tunnel[tunnel.find("[[stage]]\nname = \"excavate\"").expect("excavate stage")..];
+    let head = &tunnel[..tunnel.find("[particles]").expect("particles table")];
+    let mut results = vec![];
+    for n in [100u64, 25] {
+        let text = format!(
+            "{}start_from = \"{}\"\n\n[contact]\nmodel = \"linear-pbond\"\nemod = 2e9\nkratio = 1.5\nfric = 0.5\npb_emod = 2e9\npb_kratio = 1.5\npb_ten = 6e6\npb_coh = 3e6\npb_fa = 40.0\n\n[damping]\nlocal = 0.7\n\n{}",
+            head.replace("\ntitle", "\n# subcycling\ntitle"),
+            dir.path().join("specimen/checkpoint.bin").display(),
+            tail.replace("cycles = 60000\nmin_cycles = 20000", "cycles = 3000").replace("n_cycle = 100", &format!("n_cycle = {n}"))
+        );
+        let file = dir.path().join(format!("n{n}.toml"));
+        std::fs::write(&file, text)?;
+        let Outcome::Finished(s) = run_file(&file, &opts(&format!("n{n}")))? else {
+            anyhow::bail!("run n_cycle = {n} did not finish");
+        };
+        let f = s.fluid.expect("fluid summary");
+        let col = |name: &str| -> f64 {
+            let k = f.columns.iter().position(|c| c == name).unwrap();
+            f.last[k].unwrap_or(f64::NAN)
+        };
+        results.push((
+            col("monitor1_head_m"),
+            col("fluid_force_x_N"),
+            col("fluid_force_y_N"),
+            col("tunnel_inflow_m3_per_s"),
+        ));
+    }
+    let (a, b) = (results[0], results[1]);
+    let fa = (a.1 * a.1 + a.2 * a.2).sqrt();
+    let fb = (b.1 * b.1 + b.2 * b.2).sqrt();
+    let df = ((a.1 - b.1).powi(2) + (a.2 - b.2).powi(2)).sqrt();
+    Ok(Report::new(
+        "subcycling",
+        vec![
+            Check::relative("monitor head, N_cycle = 25 vs 100".into(), b.0, a.0, 0.01),
+            Check::bound(
+                format!("|ΣF(25) − ΣF(100)| / |ΣF(100)| ({fb:.3e} vs {fa:.3e} N/m)"),
+                df / fa,
+                0.01,
+            ),
+            Check::relative("tunnel inflow, N_cycle = 25 vs 100".into(), b.3, a.3, 0.01),
+        ],
+    ))
+}
+
+/// `openfoam-thiem`, `-transient`, `-damage`: the embedded solver (laplacianFoam's schemes) against Debian's
+/// OpenFOAM (stock laplacianFoam per solve, the `restart` backend) on the same 9,600-cell mesh and problem.
+pub fn openfoam(problem: coupling::verify_openfoam::FoamProblem) -> anyhow::Result<Report> {
+    let c = coupling::verify_openfoam::compare_restart(problem).map_err(|e| {
+        anyhow::anyhow!("OpenFOAM comparison: {e} (OpenFOAM v1912 is needed: apt-get install openfoam)")
+    })?;
+    let mut checks = vec![
+        Check::bound(
+            format!(
+                "max |h_embedded − h_OpenFOAM|/(He − H0) over {} cells × {} step(s), K range {:.1e}",
+                c.cells, c.steps, c.k_range
+            ),
+            c.max_head_difference,
+            1e-6,
+        ),
+        Check::relative(
+            format!(
+                "tunnel inflow, OpenFOAM {:.6e} vs embedded {:.6e} m³/s per m",
+                c.inflow_openfoam, c.inflow_embedded
+            ),
+            c.inflow_openfoam,
+            c.inflow_embedded,
+            1e-6,
+        ),
+    ];
+    if let (Some(e), Some(f)) = (c.thiem_error_embedded, c.thiem_error_openfoam) {
+        checks.push(Check::bound(
+            format!("embedded max |H − Ha|/(He − H0) (OpenFOAM: {f:.3e})"),
+            e,
+            1e-3,
+        ));
+    }
+    Ok(Report::new(&c.problem, checks))
+}

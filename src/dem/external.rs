@@ -1,0 +1,116 @@
+//! The fixes' forces on the particles (`fix.rs`): one buffer per fix, summed by the world, in the order the fixes
+//! were registered, into `Particles::ext_force` before each cycle's force gather whenever one changed. The sum is
+//! formed afresh from the buffers (never by adding and subtracting changes), so a resumed run, which rebuilds the
+//! buffers from the fixes' checkpoint sections, applies the same forces to the bit.
+
+use crate::dem::math::{Dim, VecN};
+
+/// The fixes' force buffers: per fix, the forces it applies, by particle index (sorted), in the order the fixes
+/// were registered. Not in the checkpoint: each fix rebuilds its own from its section.
+#[derive(Clone, Debug)]
+pub struct ExternalForces<D: Dim> {
+    slots: Vec<(&'static str, Vec<(u32, D::V)>)>,
+    dirty: bool,
+}
+
+impl<D: Dim> Default for ExternalForces<D> {
+    fn default() -> Self {
+        Self {
+            slots: vec![],
+            dirty: false,
+        }
+    }
+}
+
+impl<D: Dim> ExternalForces<D> {
+    /// Register a buffer (its place in the sum is its place in the registration order); registering a name twice
+    /// keeps the first place.
+    pub fn register(&mut self, name: &'static str) {
+        if !self.slots.iter().any(|s| s.0 == name) {
+            self.slots.push((name, vec![]));
+        }
+    }
+
+    /// Replace a fix's forces (particle index, force); an unregistered name is registered last.
+    pub fn set(&mut self, name: &'static str, mut forces: Vec<(u32, D::V)>) {
+        forces.sort_by_key(|f| f.0);
+        self.register(name);
+        let slot = self.slots.iter_mut().find(|s| s.0 == name).expect("registered");
+        slot.1 = forces;
+        self.dirty = true;
+    }
+
+    /// A fix's forces now (empty if it applies none).
+    pub fn get(&self, name: &str) -> &[(u32, D::V)] {
+        self.slots.iter().find(|s| s.0 == name).map(|s| &s.1[..]).unwrap_or(&[])
+    }
+
+    /// The names in summation order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.slots.iter().map(|s| s.0).collect()
+    }
+
+    /// Follow a deletion of particles (old index → new, None for removed).
+    pub fn remap(&mut self, map: &[Option<usize>]) {
+        for (_, forces) in &mut self.slots {
+            forces.retain_mut(|(i, _)| match map.get(*i as usize).copied().flatten() {
+                Some(k) => {
+                    *i = k as u32;
+                    true
+                }
+                None => false,
+            });
+        }
+        self.dirty = true;
+    }
+
+    /// Write the sum of the buffers into `ext` if one changed since the last sum: zero, then each buffer in order.
+    pub fn sum_into(&mut self, ext: &mut [D::V]) {
+        if !self.dirty {
+            return;
+        }
+        ext.fill(D::V::zero());
+        for (_, forces) in &self.slots {
+            for (i, f) in forces {
+                if let Some(e) = ext.get_mut(*i as usize) {
+                    *e += *f;
+                }
+            }
+        }
+        self.dirty = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::math::D2;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn buffers_sum_in_registration_order_and_follow_a_deletion() {
+        let mut x = ExternalForces::<D2>::default();
+        x.register("a");
+        x.register("b");
+        x.set("b", vec![(2, Vector2::new(1.0, 0.0)), (0, Vector2::new(0.0, 2.0))]);
+        x.set("a", vec![(2, Vector2::new(1e-17, 0.0))]);
+        let mut ext = vec![Vector2::new(9.0, 9.0); 3];
+        x.sum_into(&mut ext);
+        // a first: (0 + 1e-17) + 1 rounds to 1; the buffers are summed afresh, the old values gone
+        assert_eq!(
+            ext,
+            vec![Vector2::new(0.0, 2.0), Vector2::zeros(), Vector2::new(1.0, 0.0)]
+        );
+        assert_eq!(x.names(), vec!["a", "b"]);
+        // particle 1 removed: index 2 becomes 1
+        x.remap(&[Some(0), None, Some(1)]);
+        let mut ext = vec![Vector2::zeros(); 2];
+        x.sum_into(&mut ext);
+        assert_eq!(ext, vec![Vector2::new(0.0, 2.0), Vector2::new(1.0, 0.0)]);
+        assert_eq!(x.get("a"), &[(1, Vector2::new(1e-17, 0.0))]);
+        // unchanged buffers are not summed again
+        let mut ext2 = vec![Vector2::new(5.0, 5.0); 2];
+        x.sum_into(&mut ext2);
+        assert_eq!(ext2[0], Vector2::new(5.0, 5.0));
+    }
+}

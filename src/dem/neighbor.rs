@@ -1,0 +1,296 @@
+//! Neighbour search: a cell grid builds a Verlet list of pairs closer than r_i + r_j + skin; the list is rebuilt
+//! when the largest displacement since the last build (plus wall travel) exceeds half the skin. Each pair carries
+//! its contact state (shear history, bond), which is carried over by a sorted merge on every rebuild; pairs whose
+//! state is live (an intact bond, an active contact) are never dropped.
+
+use crate::dem::contact::PairState;
+use crate::dem::math::{Dim, VecN};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Pair<D: Dim> {
+    pub i: u32,
+    pub j: u32,
+    pub state: PairState<D>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct NeighborList<D: Dim> {
+    pub skin: f64,
+    /// Sorted by (i, j), i < j.
+    pub pairs: Vec<Pair<D>>,
+    /// Positions at the last build.
+    pub ref_pos: Vec<D::V>,
+    pub builds: u64,
+    /// Pairs whose first particle is a: `i_start[a]..i_start[a + 1]` (the list is sorted by i).
+    pub i_start: Vec<u32>,
+    /// Pairs whose second particle is b: `j_adj[j_start[b]..j_start[b + 1]]`, in increasing pair order, so that
+    /// gathers sum in a fixed order for any thread count.
+    pub j_start: Vec<u32>,
+    pub j_adj: Vec<u32>,
+}
+
+impl<D: Dim> NeighborList<D> {
+    pub fn new(skin: f64) -> Self {
+        Self {
+            skin,
+            pairs: vec![],
+            ref_pos: vec![],
+            builds: 0,
+            i_start: vec![0],
+            j_start: vec![0],
+            j_adj: vec![],
+        }
+    }
+
+    /// Largest displacement since the last build.
+    pub fn max_displacement(&self, pos: &[D::V]) -> f64 {
+        if self.ref_pos.len() != pos.len() {
+            return f64::INFINITY;
+        }
+        pos.par_iter()
+            .zip(self.ref_pos.par_iter())
+            .with_min_len(4096)
+            .map(|(a, b)| (*a - *b).norm_sq())
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
+    }
+
+    /// Rebuild the list; `extra` widens the cut-off (bond installation with a positive bond gap).
+    pub fn build(&mut self, pos: &[D::V], radius: &[f64], extra: f64) {
+        let n = pos.len();
+        let cut_extra = self.skin + extra.max(0.0);
+        let mut new_pairs: Vec<(u32, u32)> = Vec::new();
+        if n > 1 {
+            let rmax = radius.iter().cloned().fold(0.0, f64::max);
+            let mut lo = pos[0];
+            let mut hi = pos[0];
+            for p in pos {
+                for k in 0..D::N {
+                    lo.set(k, lo.get(k).min(p.get(k)));
+                    hi.set(k, hi.get(k).max(p.get(k)));
+                }
+            }
+            let mut h = 2.0 * rmax + cut_extra;
+            // Keep the grid at most ~2 cells per particle (sparse or spread-out sets).
+            let cells_for =
+                |h: f64| -> f64 { (0..D::N).map(|k| ((hi.get(k) - lo.get(k)) / h).floor() + 1.0).product() };
+            while cells_for(h) > 2.0 * n as f64 + 64.0 {
+                h *= 1.5;
+            }
+            let dims: Vec<usize> = (0..D::N)
+                .map(|k| ((hi.get(k) - lo.get(k)) / h).floor() as usize + 1)
+                .collect();
+            let cell_of = |p: &D::V| -> [usize; 3] {
+                let mut c = [0usize; 3];
+                for k in 0..D::N {
+                    c[k] = (((p.get(k) - lo.get(k)) / h) as usize).min(dims[k] - 1);
+                }
+                c
+            };
+            let flat = |c: &[usize]| -> usize {
+                let mut f = 0;
+                for k in (0..D::N).rev() {
+                    f = f * dims[k] + c[k];
+                }
+                f
+            };
+            let ncell: usize = dims.iter().product();
+            let cell: Vec<usize> = pos.iter().map(|p| flat(&cell_of(p))).collect();
+            let mut start = vec![0u32; ncell + 1];
+            for &c in &cell {
+                start[c + 1] += 1;
+            }
+            for c in 0..ncell {
+                start[c + 1] += start[c];
+            }
+            let mut fill = start.clone();
+            let mut order = vec![0u32; n];
+            for (i, &c) in cell.iter().enumerate() {
+                order[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            }
+            let offsets: Vec<Vec<i64>> = {
+                let mut o = vec![vec![]];
+                for _ in 0..D::N {
+                    o = o
+                        .into_iter()
+                        .flat_map(|v| {
+                            (-1i64..=1).map(move |d| {
+                                let mut w = v.clone();
+                                w.push(d);
+                                w
+                            })
+                        })
+                        .collect();
+                }
+                o
+            };
+            let chunks: Vec<Vec<(u32, u32)>> = (0..n)
+                .into_par_iter()
+                .with_min_len(1024)
+                .fold(Vec::new, |mut acc: Vec<(u32, u32)>, i| {
+                    let ci = cell_of(&pos[i]);
+                    for off in &offsets {
+                        let mut c = [0usize; 3];
+                        let mut ok = true;
+                        for k in 0..D::N {
+                            let v = ci[k] as i64 + off[k];
+                            if v < 0 || v >= dims[k] as i64 {
+                                ok = false;
+                                break;
+                            }
+                            c[k] = v as usize;
+                        }
+                        if !ok {
+                            continue;
+                        }
+                        let f = flat(&c);
+                        for &j in &order[start[f] as usize..start[f + 1] as usize] {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let cut = radius[i] + radius[j] + cut_extra;
+                            if (pos[j] - pos[i]).norm_sq() < cut * cut {
+                                acc.push((i as u32, j as u32));
+                            }
+                        }
+                    }
+                    acc
+                })
+                .collect();
+            // Fold boundaries depend on scheduling, but each particle's pairs stay together and
+            // the global sort below fixes the order.
+            for c in chunks {
+                new_pairs.extend(c);
+            }
+            new_pairs.par_sort_unstable();
+        }
+        self.merge(new_pairs);
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(pos);
+        self.builds += 1;
+        self.build_adjacency(n);
+    }
+
+    /// Carry states from the old list into the new set of pairs; keep old live pairs not found again.
+    fn merge(&mut self, new_pairs: Vec<(u32, u32)>) {
+        let mut old = std::mem::take(&mut self.pairs).into_iter().peekable();
+        let mut out = Vec::with_capacity(new_pairs.len() + 16);
+        for (i, j) in new_pairs {
+            while let Some(o) = old.next_if(|o| (o.i, o.j) < (i, j)) {
+                if o.state.is_live() {
+                    out.push(o);
+                }
+            }
+            match old.next_if(|o| (o.i, o.j) == (i, j)) {
+                Some(o) => out.push(o),
+                None => out.push(Pair {
+                    i,
+                    j,
+                    state: PairState::default(),
+                }),
+            }
+        }
+        out.extend(old.filter(|p| p.state.is_live()));
+        self.pairs = out;
+    }
+
+    pub fn build_adjacency(&mut self, n: usize) {
+        for v in [&mut self.i_start, &mut self.j_start] {
+            v.clear();
+            v.resize(n + 1, 0);
+        }
+        for p in &self.pairs {
+            self.i_start[p.i as usize + 1] += 1;
+            self.j_start[p.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.i_start[k + 1] += self.i_start[k];
+            self.j_start[k + 1] += self.j_start[k];
+        }
+        let mut fill: Vec<u32> = self.j_start[..n].to_vec();
+        self.j_adj.clear();
+        self.j_adj.resize(self.pairs.len(), 0);
+        for (k, p) in self.pairs.iter().enumerate() {
+            let j = p.j as usize;
+            self.j_adj[fill[j] as usize] = k as u32;
+            fill[j] += 1;
+        }
+    }
+
+    /// Renumber after particles were deleted: pairs with a removed particle are dropped.
+    pub fn remap(&mut self, map: &[Option<usize>]) {
+        self.pairs
+            .retain(|p| map[p.i as usize].is_some() && map[p.j as usize].is_some());
+        for p in &mut self.pairs {
+            p.i = map[p.i as usize].unwrap() as u32;
+            p.j = map[p.j as usize].unwrap() as u32;
+        }
+        self.ref_pos.clear();
+        let n = map.iter().filter(|m| m.is_some()).count();
+        self.build_adjacency(n);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::math::{Vec2, D2};
+
+    fn brute(pos: &[Vec2], r: &[f64], skin: f64) -> Vec<(u32, u32)> {
+        let mut v = vec![];
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let c = r[i] + r[j] + skin;
+                if (pos[j] - pos[i]).norm_squared() < c * c {
+                    v.push((i as u32, j as u32));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn grid_finds_the_same_pairs_as_brute_force() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let pos: Vec<Vec2> = (0..800)
+            .map(|_| Vec2::new(rng.gen::<f64>(), rng.gen::<f64>() * 0.5))
+            .collect();
+        let r: Vec<f64> = (0..800).map(|_| 0.01 + 0.01 * rng.gen::<f64>()).collect();
+        let mut nl = NeighborList::<D2>::new(0.005);
+        nl.build(&pos, &r, 0.0);
+        let got: Vec<(u32, u32)> = nl.pairs.iter().map(|p| (p.i, p.j)).collect();
+        assert_eq!(got, brute(&pos, &r, 0.005));
+        // each pair is listed once under its first and once under its second particle
+        assert_eq!(nl.j_adj.len(), got.len());
+        assert_eq!(*nl.i_start.last().unwrap() as usize, got.len());
+        for (a, w) in nl.i_start.windows(2).enumerate() {
+            assert!(nl.pairs[w[0] as usize..w[1] as usize].iter().all(|p| p.i as usize == a));
+        }
+    }
+
+    #[test]
+    fn contact_state_survives_rebuild() {
+        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(0.019, 0.0), Vec2::new(0.5, 0.0)];
+        let r = vec![0.01; 3];
+        let mut nl = NeighborList::<D2>::new(0.002);
+        nl.build(&pos, &r, 0.0);
+        assert_eq!(nl.pairs.len(), 1);
+        nl.pairs[0].state.fs = Vec2::new(1.5, -2.0);
+        nl.pairs[0].state.active = true;
+        nl.build(&pos, &r, 0.0);
+        assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));
+        // a bonded pair pulled beyond the cut-off is kept
+        nl.pairs[0].state.bond = Some(Box::default());
+        let far = vec![Vec2::new(0.0, 0.0), Vec2::new(0.1, 0.0), Vec2::new(0.5, 0.0)];
+        nl.build(&far, &r, 0.0);
+        assert_eq!(nl.pairs.len(), 1);
+        assert_eq!(nl.pairs[0].state.fs, Vec2::new(1.5, -2.0));
+    }
+}

@@ -1,0 +1,1172 @@
+//! The DEM world and its cycle. One cycle is a pipeline of named stages, in this order:
+//!
+//! 1. `kick_drift`: v += F/m·Δt/2, x += v·Δt (velocity Verlet, as LIGGGHTS `nve/sphere`); walls move;
+//! 2. `update_neighbors`: rebuild the Verlet list when the travel since the last build exceeds skin/2;
+//! 3. `pair_forces`: each particle walks its own pairs (i < j) in parallel, updating their states, summing its own
+//!    share and leaving the second particle's share in the pair's slot;
+//! 4. `gather`: each particle adds its shares as second particle, in pair order (identical sums for any thread
+//!    count);
+//! 5. `wall_forces`: wall contacts, serially in particle order;
+//! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
+//! 7. `servo`: box walls towards their target stress; then the next critical timestep.
+
+use crate::dem::contact::{pbond, ContactModel, Geom, PairState, StyleOut};
+use crate::dem::external::ExternalForces;
+use crate::dem::math::{Dim, VecN};
+use crate::dem::neighbor::NeighborList;
+use crate::dem::particles::{MassConvention, Particles};
+use crate::dem::walls::{update_box_areas, Wall};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Timestep {
+    /// Δt = safety × min over particles of √(m/k_tran), √(I/k_rot), recomputed every cycle.
+    Auto {
+        safety: f64,
+    },
+    Fixed(f64),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Params<D: Dim> {
+    pub gravity: D::V,
+    /// PFC local damping α.
+    pub local_damping: f64,
+    pub mass_convention: MassConvention,
+    pub timestep: Timestep,
+}
+
+/// One broken bond.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Crack<D: Dim> {
+    pub cycle: u64,
+    pub time: f64,
+    pub pos: D::V,
+    pub normal: D::V,
+    pub tensile: bool,
+    /// Strain energy released by the bond (J; 2D: per metre of thickness).
+    pub energy: f64,
+    pub id_i: u32,
+    pub id_j: u32,
+    /// Peak normal stress (tension positive), peak shear stress and shear strength at the break (Pa).
+    pub sigma: f64,
+    pub tau: f64,
+    pub tau_c: f64,
+}
+
+/// Per-pair result of `pair_forces` (scratch, reused every cycle). Stiffnesses only bound the timestep and
+/// scale the servo gain: single precision is plenty and keeps the scratch small.
+#[derive(Copy, Clone, Debug)]
+pub struct PairOut<D: Dim> {
+    /// Force and moment on j (i's share is summed directly by the kernel).
+    pub f: D::V,
+    pub t_j: D::A,
+    pub k_tran: f32,
+    pub k_s: f32,
+    pub k_rot: f32,
+}
+
+impl<D: Dim> Default for PairOut<D> {
+    fn default() -> Self {
+        Self {
+            f: D::V::zero(),
+            t_j: D::A::zero(),
+            k_tran: 0.0,
+            k_s: 0.0,
+            k_rot: 0.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct EnergyBook {
+    /// Work done by local damping (J, dissipated, positive).
+    pub damping: f64,
+    /// Work done by walls on the particles (J).
+    pub boundary: f64,
+    /// Strain energy released by broken bonds (J).
+    pub cracks: f64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct World<D: Dim> {
+    pub particles: Particles<D>,
+    pub model: ContactModel,
+    /// Friction of particle–wall contacts (None: the contact model's own).
+    pub wall_friction: Option<f64>,
+    pub walls: Vec<Wall<D>>,
+    pub nlist: NeighborList<D>,
+    pub params: Params<D>,
+    pub cycle: u64,
+    pub time: f64,
+    pub dt: f64,
+    pub cracks: Vec<Crack<D>>,
+    pub rng: ChaCha8Rng,
+    pub energy: EnergyBook,
+    /// Bonds per particle when bonds were installed (for per-particle damage).
+    pub bonds0: Vec<u32>,
+    /// Force and moment applied in the last half kick (unbalanced + damping), kept for the next one.
+    pub applied_f: Vec<D::V>,
+    pub applied_t: Vec<D::A>,
+    /// Per-particle translational and rotational stiffness sums of the last cycle.
+    #[serde(skip)]
+    pub k_tran: Vec<f64>,
+    #[serde(skip)]
+    pub k_rot: Vec<f64>,
+    #[serde(skip)]
+    pub scratch: Vec<PairOut<D>>,
+    /// Whether each pair's `scratch` slot holds a force this cycle (most listed pairs do not touch; skipping
+    /// them spares writing and re-reading their slots).
+    #[serde(skip)]
+    pub touching: Vec<bool>,
+    #[serde(skip)]
+    damp_work: Vec<f64>,
+    /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
+    #[serde(skip)]
+    breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    /// Seconds spent per pipeline stage when profiling is on (`STAGES` names them).
+    #[serde(skip)]
+    pub profile: Option<[f64; 8]>,
+    /// Timestep bounds that depend only on radii and masses (refreshed when those change).
+    pub dt_floor: f64,
+    pub rayleigh: Option<f64>,
+    /// Bonds broken so far (tensile, shear).
+    pub broken: [u64; 2],
+    /// The fixes' force buffers, summed into `particles.ext_force` before each gather (`external.rs`).
+    #[serde(skip)]
+    pub external: ExternalForces<D>,
+}
+
+impl<D: Dim> World<D> {
+    pub fn new(particles: Particles<D>, mut model: ContactModel, params: Params<D>, seed: u64) -> Self {
+        model.prepare();
+        let skin = 0.2 * particles.min_radius().max(1e-300);
+        let n = particles.len();
+        let mut w = Self {
+            particles,
+            model,
+            wall_friction: None,
+            walls: vec![],
+            nlist: NeighborList::new(skin),
+            params,
+            cycle: 0,
+            time: 0.0,
+            dt: 0.0,
+            cracks: vec![],
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            energy: EnergyBook::default(),
+            bonds0: vec![0; n],
+            applied_f: vec![D::V::zero(); n],
+            applied_t: vec![D::A::zero(); n],
+            k_tran: vec![0.0; n],
+            k_rot: vec![0.0; n],
+            scratch: vec![],
+            touching: vec![],
+            damp_work: vec![0.0; n],
+            breaks: Default::default(),
+            profile: None,
+            dt_floor: 0.0,
+            rayleigh: None,
+            broken: [0, 0],
+            external: ExternalForces::default(),
+        };
+        w.refresh_bounds();
+        w.dt = w.initial_dt();
+        w
+    }
+
+    /// Recompute the timestep bounds that depend on radii and masses (after radius changes or deletions).
+    pub fn refresh_bounds(&mut self) {
+        self.dt_floor = self.single_contact_dt();
+        self.rayleigh = self.rayleigh_time();
+    }
+
+    pub fn set_skin(&mut self, skin: f64) {
+        self.nlist.skin = skin;
+        self.nlist.ref_pos.clear();
+    }
+
+    /// The timestep bound from one contact of the smallest particle with its twin (before contacts exist).
+    pub fn single_contact_dt(&self) -> f64 {
+        let p = &self.particles;
+        let mut best = f64::INFINITY;
+        // The smallest and the lightest particle bound it; checking all would cost nothing but is not needed.
+        for i in [argmin(&p.radius), argmin(&p.mass)].into_iter().flatten() {
+            let r = p.radius[i];
+            let m = p.mass[i];
+            let k = self.model.single_stiffness(D::N, 0.5 * r, 0.5 * m, r, 2.0 * r);
+            let kw = self.model.single_stiffness(D::N, r, m, r, r);
+            best = best.min((m / k.max(kw)).sqrt());
+            best = best.min((p.inertia[i] / (k.max(kw) * r * r)).sqrt());
+        }
+        best
+    }
+
+    fn initial_dt(&self) -> f64 {
+        match self.params.timestep {
+            Timestep::Fixed(dt) => dt,
+            Timestep::Auto { safety } => safety * self.single_contact_dt(),
+        }
+    }
+
+    /// Rayleigh time of the smallest particle (hertz/hooke), LIGGGHTS' reference for the timestep.
+    pub fn rayleigh_time(&self) -> Option<f64> {
+        let g = self.model.granular()?;
+        let p = &self.particles;
+        (0..p.len())
+            .map(|i| g.rayleigh_time(p.radius[i], p.density[i]))
+            .reduce(f64::min)
+    }
+
+    fn resize_scratch(&mut self) {
+        let n = self.particles.len();
+        self.k_tran.resize(n, 0.0);
+        self.k_rot.resize(n, 0.0);
+        self.applied_f.resize(n, D::V::zero());
+        self.applied_t.resize(n, D::A::zero());
+        self.bonds0.resize(n, 0);
+        self.damp_work.resize(n, 0.0);
+        self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
+        self.touching.resize(self.nlist.pairs.len(), false);
+    }
+
+    /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
+    /// A diagnosis when the model has become numerically unstable: a particle with a non-finite position or
+    /// velocity, or one that moves more than its radius in one step (a stable DEM step moves a particle a small
+    /// fraction of its size; LIGGGHTS' and PFC's timestep rules keep it there; a particle that jumps its own
+    /// radius passes through its neighbours), or a fixed Δt beyond the stability limit of the contact stiffness. Names the particle, the
+    /// cycle and the likely cause. O(N); the run loop calls it every `GUARD_EVERY` cycles.
+    pub fn blow_up(&self) -> Option<String> {
+        let p = &self.particles;
+        // A fixed Δt beyond 2√(m/k) of any particle's summed contact stiffness is unstable for central
+        // differences: the Rayleigh quotient of that particle's own displacement gives ω² ≥ k/m, so the
+        // assembly's highest mode has ω ≥ √(k/m) and Δt > 2/ω grows it without bound.
+        if let Timestep::Fixed(dt) = self.params.timestep {
+            let worst = (0..p.len())
+                .flat_map(|b| {
+                    [
+                        (b, self.k_tran[b], p.mass[b], "translational"),
+                        (b, self.k_rot[b], p.inertia[b], "rotational"),
+                    ]
+                })
+                .filter(|(_, k, _, _)| *k > 0.0)
+                .map(|(b, k, m, what)| (b, (m / k).sqrt(), what))
+                .min_by(|x, y| x.1.total_cmp(&y.1));
+            if let Some((b, crit, what)) = worst.filter(|w| dt > 2.0 * w.1) {
+                return Some(format!(
+                    "the fixed Δt = {dt:.3e} s exceeds the stability limit 2√(m/k) = {:.3e} s of particle {}'s \
+                     {what} contact stiffness ({:.2}× its critical √(m/k) = {crit:.3e} s); the motion grows without \
+                     bound from here. Use timestep.mode = \"auto\", or timestep.dt below {crit:.3e} s",
+                    2.0 * crit,
+                    p.id[b],
+                    dt / crit
+                ));
+            }
+        }
+        let finite = |v: &D::V| (0..D::N).all(|a| v.get(a).is_finite());
+        let mut worst = (0usize, 0.0f64);
+        for a in 0..p.len() {
+            let x = if finite(&p.pos[a]) && finite(&p.vel[a]) {
+                p.vel[a].norm() * self.dt / p.radius[a]
+            } else {
+                f64::INFINITY
+            };
+            if x > worst.1 {
+                worst = (a, x);
+            }
+        }
+        let (a, x) = worst;
+        if x <= 1.0 {
+            return None;
+        }
+        let what = if x.is_finite() {
+            format!(
+                "particle {} at {:?} moves {x:.3} of its radius per step (|v| = {:.3e} m/s, Δt = {:.3e} s)",
+                p.id[a],
+                p.pos[a],
+                p.vel[a].norm(),
+                self.dt
+            )
+        } else {
+            format!("particle {} has a position or velocity that is not finite", p.id[a])
+        };
+        let crit = (0..p.len())
+            .filter(|&b| self.k_tran[b] > 0.0)
+            .map(|b| (p.mass[b] / self.k_tran[b]).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let cause = match self.params.timestep {
+            Timestep::Fixed(dt) if crit.is_finite() && dt > crit => format!(
+                "the fixed Δt = {dt:.3e} s is {:.2}× the critical √(m/k) = {crit:.3e} s of the stiffest-loaded \
+                 particle: use timestep.mode = \"auto\" or a smaller timestep.dt",
+                dt / crit
+            ),
+            _ => "the forces are too large for the particles' stiffness and the timestep: check gravity, the servo \
+                  stresses and wall velocities, the fixes' forces and the contact stiffness"
+                .into(),
+        };
+        Some(format!("{what}; likely cause: {cause}"))
+    }
+
+    /// Whether a loaded state is self-consistent (every per-particle array of one length, every pair and wall
+    /// contact naming a particle that exists, the pair index covering the pairs, finite positive sizes): a
+    /// damaged checkpoint of the older format, which carries no checksum, is refused here instead of indexing
+    /// out of bounds in the first cycle.
+    pub fn check_loaded(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lens = [
+            ("pos", p.pos.len()),
+            ("vel", p.vel.len()),
+            ("omega", p.omega.len()),
+            ("orient", p.orient.len()),
+            ("radius", p.radius.len()),
+            ("density", p.density.len()),
+            ("mass", p.mass.len()),
+            ("inertia", p.inertia.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("ext_force", p.ext_force.len()),
+            ("fixity", p.fixity.len()),
+            ("pos0", p.pos0.len()),
+        ];
+        if let Some((name, len)) = lens.iter().find(|(_, l)| *l != n) {
+            return Err(format!("{n} particles but {len} entries of `{name}`"));
+        }
+        if let Some(k) = (0..n).find(|&k| !(p.radius[k] > 0.0 && p.mass[k] > 0.0 && p.radius[k].is_finite())) {
+            return Err(format!(
+                "particle {k} has radius {} and mass {}",
+                p.radius[k], p.mass[k]
+            ));
+        }
+        if let Some(k) =
+            (0..n).find(|&k| !(0..D::N).all(|a| p.pos[k].get(a).is_finite() && p.vel[k].get(a).is_finite()))
+        {
+            return Err(format!("particle {k} has a position or velocity that is not finite"));
+        }
+        let nl = &self.nlist;
+        if let Some((k, q)) = nl
+            .pairs
+            .iter()
+            .enumerate()
+            .find(|(_, q)| !(q.i < q.j && (q.j as usize) < n))
+        {
+            return Err(format!("pair {k} joins particles {} and {} of {n}", q.i, q.j));
+        }
+        let pairs = nl.pairs.len();
+        let index_ok = |start: &[u32]| {
+            start.first() == Some(&0) && start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(pairs as u32))
+        };
+        if !nl.pairs.is_empty() || nl.i_start.len() > 1 {
+            if nl.i_start.len() != n + 1
+                || !index_ok(&nl.i_start)
+                || nl.j_start.len() != n + 1
+                || !index_ok(&nl.j_start)
+            {
+                return Err("the neighbour list's pair index does not match its pairs".into());
+            }
+            if nl.j_adj.len() != pairs || nl.j_adj.iter().any(|&k| k as usize >= pairs) {
+                return Err("the neighbour list's second-particle index does not match its pairs".into());
+            }
+        }
+        for w in &self.walls {
+            if let Some(c) = w.contacts.iter().find(|c| c.p as usize >= n) {
+                return Err(format!("wall `{}` touches particle {} of {n}", w.name, c.p));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn after_load(&mut self) {
+        self.model.prepare();
+        self.resize_scratch();
+    }
+
+    /// Rebuild neighbour and wall lists now (`extra` widens the pair cut-off).
+    pub fn rebuild(&mut self, extra: f64) {
+        let p = &self.particles;
+        self.nlist.build(&p.pos, &p.radius, extra);
+        let skin = self.nlist.skin;
+        for w in &mut self.walls {
+            w.rebuild(&p.pos, &p.radius, skin);
+        }
+        self.resize_scratch();
+    }
+
+    fn update_neighbors(&mut self) {
+        let disp = self.nlist.max_displacement(&self.particles.pos);
+        let wall = self
+            .walls
+            .iter()
+            .map(|w| (w.point - w.ref_point).norm())
+            .fold(0.0, f64::max);
+        if disp + wall > 0.5 * self.nlist.skin {
+            self.rebuild(0.0);
+        }
+    }
+
+    /// Install parallel bonds between particles whose gap is at most `gap` (PFC `contact method bond gap`).
+    /// Returns the number of new bonds.
+    pub fn install_bonds(&mut self, gap: f64) -> usize {
+        if self.model.pbond().is_none() {
+            return 0;
+        }
+        self.rebuild(gap);
+        let p = &self.particles;
+        let mut count = 0;
+        for pair in &mut self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let g = (p.pos[j] - p.pos[i]).norm() - p.radius[i] - p.radius[j];
+            if g <= gap && pair.state.bond.is_none() {
+                pair.state.bond = Some(Box::default());
+                self.bonds0[i] += 1;
+                self.bonds0[j] += 1;
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// Number of intact bonds.
+    pub fn bond_count(&self) -> usize {
+        self.nlist.pairs.iter().filter(|p| p.state.bond.is_some()).count()
+    }
+
+    /// Intact bonds per particle.
+    pub fn bonds_per_particle(&self) -> Vec<u32> {
+        let mut c = vec![0u32; self.particles.len()];
+        for p in &self.nlist.pairs {
+            if p.state.bond.is_some() {
+                c[p.i as usize] += 1;
+                c[p.j as usize] += 1;
+            }
+        }
+        c
+    }
+
+    /// Damage per particle: broken over installed bonds (0 where none were installed).
+    pub fn damage_per_particle(&self) -> Vec<f64> {
+        let now = self.bonds_per_particle();
+        now.iter()
+            .zip(&self.bonds0)
+            .map(|(&b, &b0)| if b0 > 0 { 1.0 - b as f64 / b0 as f64 } else { 0.0 })
+            .collect()
+    }
+
+    /// Geometry of pair (i, j) from particle state.
+    #[inline]
+    fn pair_geom(p: &Kin<'_, D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
+        let d = p.pos[j] - p.pos[i];
+        let dist = d.norm();
+        let n = if dist > 0.0 { d * (1.0 / dist) } else { D::V::zero() };
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let overlap = ri + rj - dist;
+        let xc = p.pos[i] + n * (ri - 0.5 * overlap);
+        let arm_i = xc - p.pos[i];
+        let arm_j = xc - p.pos[j];
+        let vci = p.vel[i] + D::cross_av(&p.omega[i], &arm_i);
+        let vcj = p.vel[j] + D::cross_av(&p.omega[j], &arm_j);
+        let vrel = vcj - vci;
+        let vn = vrel.dot(&n);
+        let (mi, mj) = (p.mass[i], p.mass[j]);
+        let g = Geom {
+            n,
+            overlap,
+            r_eff: ri * rj / (ri + rj),
+            m_eff: mi * mj / (mi + mj),
+            r_min: ri.min(rj),
+            l: ri + rj,
+            vn,
+            vt: vrel - n * vn,
+            wrel: p.omega[j] - p.omega[i],
+            dt,
+        };
+        (g, xc, arm_i, arm_j)
+    }
+
+    /// Pair forces fused with the first particle's sum: each particle walks its own pairs (i < j), adds i's share
+    /// (and its body forces) directly, and leaves j's share in the pair's slot for `gather`.
+    fn pair_forces(&mut self) {
+        // the fixes' forces (summed afresh when one changed) start each particle's sum
+        self.external.sum_into(&mut self.particles.ext_force);
+        let Particles {
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+            id,
+            force,
+            torque,
+            ext_force,
+            ..
+        } = &mut self.particles;
+        let kin = Kin {
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+        };
+        let model = &self.model;
+        let dt = self.dt;
+        let g = self.params.gravity;
+        let breaks = &self.breaks;
+        let i_start = &self.nlist.i_start;
+        assert_eq!(self.scratch.len(), self.nlist.pairs.len());
+        assert_eq!(self.touching.len(), self.nlist.pairs.len());
+        assert_eq!(i_start.len(), force.len() + 1);
+        let pairs = Shared(self.nlist.pairs.as_mut_ptr());
+        let slots = Shared(self.scratch.as_mut_ptr());
+        let touch = Shared(self.touching.as_mut_ptr());
+        force
+            .par_iter_mut()
+            .zip(torque.par_iter_mut())
+            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(i, ((fi, ti), (kti, kri)))| {
+                let (pairs, slots, touch) = (pairs, slots, touch);
+                let mut fa = ext_force[i] + g * kin.mass[i];
+                let mut ta = D::A::zero();
+                let (mut k1, mut k2) = (0.0f64, 0.0f64);
+                let r2 = kin.radius[i] * kin.radius[i];
+                for k in i_start[i] as usize..i_start[i + 1] as usize {
+                    // SAFETY: pairs i_start[i]..i_start[i+1] belong to particle i alone (the list is sorted by i,
+                    // the three arrays have the list's length, checked above), and each i is visited by exactly
+                    // one call: no two threads touch the same slot.
+                    let (pair, out, touching) =
+                        unsafe { (&mut *pairs.0.add(k), &mut *slots.0.add(k), &mut *touch.0.add(k)) };
+                    let j = pair.j as usize;
+                    let reach = kin.radius[i] + kin.radius[j];
+                    let d: D::V = kin.pos[j] - kin.pos[i];
+                    if !pair.state.is_live() && d.norm_sq() >= reach * reach {
+                        *touching = false;
+                        continue;
+                    }
+                    *touching = true;
+                    let (geo, xc, arm_i, arm_j) = Self::pair_geom(&kin, i, j, dt);
+                    let (s, broke): (StyleOut<D>, _) = model.force(&geo, &mut pair.state);
+                    let f = geo.n * s.f_n + s.f_s;
+                    let kt = s.k_n.max(s.k_s);
+                    fa -= f;
+                    ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
+                    k1 += kt;
+                    k2 += s.k_s * r2 + s.k_rot;
+                    *out = PairOut {
+                        f,
+                        t_j: D::cross_vv(&arm_j, &f) + s.m_j,
+                        k_tran: kt as f32,
+                        k_s: s.k_s as f32,
+                        k_rot: s.k_rot as f32,
+                    };
+                    if let Some(b) = broke {
+                        breaks.lock().unwrap().push((k, b, xc));
+                    }
+                }
+                *fi = fa;
+                *ti = ta;
+                *kti = k1;
+                *kri = k2;
+            });
+        // Crack events, in pair order whatever the thread count.
+        let mut found = std::mem::take(&mut *self.breaks.lock().unwrap());
+        found.sort_unstable_by_key(|b| b.0);
+        for &(k, b, xc) in &found {
+            let pair = &self.nlist.pairs[k];
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let d = kin.pos[j] - kin.pos[i];
+            self.cracks.push(Crack {
+                cycle: self.cycle,
+                time: self.time,
+                pos: xc,
+                normal: d * (1.0 / d.norm()),
+                tensile: b.tensile,
+                energy: b.energy,
+                id_i: id[i],
+                id_j: id[j],
+                sigma: b.sigma,
+                tau: b.tau,
+                tau_c: b.tau_c,
+            });
+            self.broken[if b.tensile { 0 } else { 1 }] += 1;
+            self.energy.cracks += b.energy;
+        }
+        found.clear();
+        *self.breaks.lock().unwrap() = found;
+    }
+
+    /// Add each particle's share as the second particle of its pairs, in pair order.
+    fn gather(&mut self) {
+        let p = &mut self.particles;
+        let nl = &self.nlist;
+        let scratch = &self.scratch;
+        let touching = &self.touching;
+        let radius = &p.radius;
+        p.force
+            .par_iter_mut()
+            .zip(p.torque.par_iter_mut())
+            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(b, ((f, t), (kt, kr)))| {
+                let r2 = radius[b] * radius[b];
+                for &k in &nl.j_adj[nl.j_start[b] as usize..nl.j_start[b + 1] as usize] {
+                    if !touching[k as usize] {
+                        continue;
+                    }
+                    let o = &scratch[k as usize];
+                    *f += o.f;
+                    *t += o.t_j;
+                    *kt += o.k_tran as f64;
+                    *kr += o.k_s as f64 * r2 + o.k_rot as f64;
+                }
+            });
+    }
+
+    /// Geometry of particle `a` against a wall (the wall is body i, with infinite mass and radius).
+    #[inline]
+    fn wall_geom(p: &Particles<D>, w: (&D::V, &D::V, &D::V), a: usize, dt: f64) -> (Geom<D>, D::V) {
+        let (wp, wn, wv) = w;
+        let r = p.radius[a];
+        let overlap = r - (p.pos[a] - *wp).dot(wn);
+        let arm = *wn * (-(r - 0.5 * overlap));
+        let vrel = p.vel[a] + D::cross_av(&p.omega[a], &arm) - *wv;
+        let vn = vrel.dot(wn);
+        let g = Geom {
+            n: *wn,
+            overlap,
+            r_eff: r,
+            m_eff: p.mass[a],
+            r_min: r,
+            l: r,
+            vn,
+            vt: vrel - *wn * vn,
+            wrel: p.omega[a],
+            dt,
+        };
+        (g, arm)
+    }
+
+    fn wall_forces(&mut self) {
+        let p = &mut self.particles;
+        let dt = self.dt;
+        let mut wall_model;
+        let model = match self.wall_friction {
+            Some(mu) if mu != self.model.friction() => {
+                wall_model = self.model.clone();
+                wall_model.set_friction(mu);
+                &wall_model
+            }
+            _ => &self.model,
+        };
+        for w in &mut self.walls {
+            let mut total = D::V::zero();
+            let mut ksum = 0.0;
+            let (wp, wn, wv) = (w.point, w.normal, w.vel);
+            for c in &mut w.contacts {
+                let a = c.p as usize;
+                let (g, arm) = Self::wall_geom(p, (&wp, &wn, &wv), a, dt);
+                if g.overlap <= 0.0 && !c.state.is_live() {
+                    continue;
+                }
+                let r = p.radius[a];
+                // Walls carry no bonds.
+                let (s, _) = model.force(&g, &mut c.state);
+                let f = wn * s.f_n + s.f_s;
+                p.force[a] += f;
+                p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;
+                self.k_tran[a] += s.k_n.max(s.k_s);
+                self.k_rot[a] += s.k_s * r * r + s.k_rot;
+                total -= f;
+                ksum += s.k_n;
+            }
+            w.force = total;
+            w.k_sum = ksum;
+        }
+    }
+
+    fn kick_drift(&mut self) {
+        let dt = self.dt;
+        let p = &mut self.particles;
+        let (af, at) = (&self.applied_f, &self.applied_t);
+        let (mass, inertia, fix) = (&p.mass, &p.inertia, &p.fixity);
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.omega.par_iter_mut().zip(p.orient.par_iter_mut()))
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(a, ((x, v), (w, q)))| {
+                if !fix[a].translation {
+                    *v += af[a] * (0.5 * dt / mass[a]);
+                }
+                *x += *v * dt;
+                if !fix[a].rotation {
+                    *w += at[a] * (0.5 * dt / inertia[a]);
+                }
+                *q = D::integrate_q(q, w, dt);
+            });
+        for w in &mut self.walls {
+            w.point += w.vel * dt;
+        }
+        update_box_areas(&mut self.walls);
+    }
+
+    fn damp_and_kick(&mut self) {
+        let dt = self.dt;
+        let alpha = self.params.local_damping;
+        let p = &mut self.particles;
+        let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
+        p.vel
+            .par_iter_mut()
+            .zip(p.omega.par_iter_mut())
+            .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
+            .zip(self.damp_work.par_iter_mut())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(a, (((v, w), (af, at)), dw))| {
+                let mut work = 0.0;
+                let f = force[a];
+                let t = torque[a];
+                if !fix[a].translation {
+                    let fd = f.map_c(|k, fk| fk - alpha * fk.abs() * sgn(v.get(k)));
+                    work += alpha * (0..D::N).map(|k| (f.get(k) * v.get(k)).abs()).sum::<f64>();
+                    *af = fd;
+                    *v += fd * (0.5 * dt / mass[a]);
+                } else {
+                    *af = D::V::zero();
+                }
+                if !fix[a].rotation {
+                    let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
+                    work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
+                    *at = td;
+                    *w += td * (0.5 * dt / inertia[a]);
+                } else {
+                    *at = D::A::zero();
+                }
+                *dw = work * dt;
+            });
+        // A serial sum: the same bits for any thread count.
+        self.energy.damping += self.damp_work.iter().sum::<f64>();
+    }
+
+    fn servo(&mut self) {
+        let dt = self.dt;
+        for w in &mut self.walls {
+            if let Some(v) = w.servo_velocity(dt) {
+                w.vel = w.normal * v;
+            }
+            self.energy.boundary += -(w.force.dot(&w.vel)) * dt;
+        }
+    }
+
+    fn next_dt(&mut self) {
+        if let Timestep::Auto { safety } = self.params.timestep {
+            let p = &self.particles;
+            let (kt, kr) = (&self.k_tran, &self.k_rot);
+            let t = (0..p.len())
+                .into_par_iter()
+                .with_min_len(4096)
+                .map(|a| {
+                    let t1 = if kt[a] > 0.0 {
+                        (p.mass[a] / kt[a]).sqrt()
+                    } else {
+                        f64::INFINITY
+                    };
+                    let t2 = if kr[a] > 0.0 {
+                        (p.inertia[a] / kr[a]).sqrt()
+                    } else {
+                        f64::INFINITY
+                    };
+                    t1.min(t2)
+                })
+                .reduce(|| f64::INFINITY, f64::min);
+            let mut dt = safety * t.min(self.dt_floor);
+            if let Some(tr) = self.rayleigh {
+                dt = dt.min(0.2 * tr);
+            }
+            self.dt = dt;
+        }
+    }
+
+    /// One DEM cycle.
+    pub fn cycle(&mut self) {
+        if self.profile.is_some() {
+            return self.cycle_profiled();
+        }
+        self.kick_drift();
+        self.time += self.dt;
+        self.cycle += 1;
+        self.update_neighbors();
+        self.pair_forces();
+        self.gather();
+        self.wall_forces();
+        self.damp_and_kick();
+        self.servo();
+        self.next_dt();
+    }
+
+    fn cycle_profiled(&mut self) {
+        let mut t = std::time::Instant::now();
+        let mut lap = |w: &mut Self, k: usize| {
+            let now = std::time::Instant::now();
+            w.profile.as_mut().unwrap()[k] += (now - t).as_secs_f64();
+            t = now;
+        };
+        self.kick_drift();
+        self.time += self.dt;
+        self.cycle += 1;
+        lap(self, 0);
+        self.update_neighbors();
+        lap(self, 1);
+        self.pair_forces();
+        lap(self, 2);
+        self.gather();
+        lap(self, 3);
+        self.wall_forces();
+        lap(self, 4);
+        self.damp_and_kick();
+        lap(self, 5);
+        self.servo();
+        self.next_dt();
+        lap(self, 6);
+    }
+
+    /// Compute forces at the current state without moving (used once before the first cycle so the first
+    /// half kick has the right force).
+    pub fn prime(&mut self) {
+        self.update_neighbors();
+        let saved: Vec<PairState<D>> = self.nlist.pairs.iter().map(|p| p.state.clone()).collect();
+        let dt = self.dt;
+        let ncracks = self.cracks.len();
+        let broken = self.broken;
+        self.dt = 0.0;
+        self.pair_forces();
+        self.dt = dt;
+        self.cracks.truncate(ncracks);
+        self.broken = broken;
+        for (p, s) in self.nlist.pairs.iter_mut().zip(saved) {
+            p.state = s;
+        }
+        self.gather();
+        let wall_states: Vec<Vec<PairState<D>>> = self
+            .walls
+            .iter()
+            .map(|w| w.contacts.iter().map(|c| c.state.clone()).collect())
+            .collect();
+        self.wall_forces();
+        for (w, s) in self.walls.iter_mut().zip(wall_states) {
+            for (c, st) in w.contacts.iter_mut().zip(s) {
+                c.state = st;
+            }
+        }
+        self.applied_f.clone_from(&self.particles.force);
+        self.applied_t.clone_from(&self.particles.torque);
+        self.next_dt();
+    }
+
+    /// Elastic energy in contacts, bonds and wall contacts, from the current states, summed serially.
+    pub fn strain_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = 0.0;
+        for pair in &self.nlist.pairs {
+            let (g, ..) = Self::pair_geom(&Kin::of(p), pair.i as usize, pair.j as usize, 0.0);
+            if g.overlap > 0.0 || pair.state.is_live() {
+                e += self.model.energy(&g, &pair.state);
+            }
+        }
+        for w in &self.walls {
+            for c in &w.contacts {
+                let (g, _) = Self::wall_geom(p, (&w.point, &w.normal, &w.vel), c.p as usize, 0.0);
+                if g.overlap > 0.0 || c.state.is_live() {
+                    e += self.model.energy(&g, &c.state);
+                }
+            }
+        }
+        e
+    }
+
+    /// PFC's mechanical ratio: mean unbalanced force over mean contact force.
+    pub fn unbalanced_ratio(&self) -> f64 {
+        let p = &self.particles;
+        let n = p.len().max(1) as f64;
+        let mean_unbal = p
+            .force
+            .iter()
+            .zip(&p.fixity)
+            .filter(|(_, f)| !f.translation)
+            .map(|(f, _)| f.norm())
+            .sum::<f64>()
+            / n;
+        let (sum, cnt) = self
+            .scratch
+            .iter()
+            .zip(&self.touching)
+            .filter(|(o, &t)| t && o.k_tran > 0.0)
+            .fold((0.0, 0usize), |(s, c), (o, _)| (s + o.f.norm(), c + 1));
+        if cnt == 0 || sum == 0.0 {
+            return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        mean_unbal / (sum / cnt as f64)
+    }
+
+    /// Contacts currently carrying force (touching or bonded).
+    pub fn contact_count(&self) -> usize {
+        self.scratch
+            .iter()
+            .zip(&self.touching)
+            .filter(|(o, &t)| t && o.k_tran > 0.0)
+            .count()
+    }
+
+    /// A hash of the full mechanical state (positions, velocities, spins, contact states), bit-exact.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = Fnv::new();
+        let p = &self.particles;
+        for a in 0..p.len() {
+            for k in 0..D::N {
+                h.f(p.pos[a].get(k));
+                h.f(p.vel[a].get(k));
+            }
+            for k in 0..D::A::LEN {
+                h.f(p.omega[a].get(k));
+            }
+        }
+        for pair in &self.nlist.pairs {
+            h.u(pair.i as u64);
+            h.u(pair.j as u64);
+            let s = &pair.state;
+            for k in 0..D::N {
+                h.f(s.fs.get(k));
+            }
+            h.f(s.fn_lin);
+            if let Some(b) = &s.bond {
+                for k in 0..D::N {
+                    h.f(b.f_s.get(k));
+                }
+                for k in 0..D::A::LEN {
+                    h.f(b.m_b.get(k));
+                }
+                h.f(b.f_n);
+                h.f(b.m_t);
+            }
+        }
+        for w in &self.walls {
+            for k in 0..D::N {
+                h.f(w.point.get(k));
+            }
+        }
+        h.f(self.time);
+        h.u(self.cycle);
+        h.0
+    }
+
+    /// A particle's distance from a point in the x–y plane (from an axis along z in 3D).
+    pub fn plane_distance(&self, a: usize, c: [f64; 2]) -> f64 {
+        let x = &self.particles.pos[a];
+        ((x.get(0) - c[0]).powi(2) + (x.get(1) - c[1]).powi(2)).sqrt()
+    }
+
+    /// Which particles have their centres inside the circle (in the x–y plane).
+    pub fn inside(&self, center: [f64; 2], r0: f64) -> Vec<bool> {
+        (0..self.particles.len())
+            .map(|a| self.plane_distance(a, center) < r0)
+            .collect()
+    }
+
+    /// Carve: keep only the particles whose centres lie inside the circle (in the x–y plane), as a Brazilian disc
+    /// is cut from a compacted box. Returns the number removed.
+    pub fn carve(&mut self, center: [f64; 2], radius: f64) -> usize {
+        let remove: Vec<bool> = (0..self.particles.len())
+            .map(|a| self.plane_distance(a, center) > radius)
+            .collect();
+        self.delete(&remove).particles
+    }
+
+    /// Touching contacts of the last cycle as (contact point, force on j, branch vector i→j), in the x–y plane.
+    pub fn contacts_xy(&self) -> Vec<([f64; 2], [f64; 2], [f64; 2])> {
+        let p = &self.particles;
+        let kin = Kin::of(p);
+        self.nlist
+            .pairs
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| self.touching[*k])
+            .map(|(k, pair)| {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                let (_, xc, _, _) = Self::pair_geom(&kin, i, j, 0.0);
+                let f = self.scratch[k].f;
+                let l = p.pos[j] - p.pos[i];
+                ([xc.get(0), xc.get(1)], [f.get(0), f.get(1)], [l.get(0), l.get(1)])
+            })
+            .collect()
+    }
+
+    /// Delete particles (excavation); their pairs and wall contacts go with them. An intact bond between a
+    /// deleted and a kept particle is cut, not broken: it leaves the kept particle's installed count (`bonds0`),
+    /// so the damage D = 1 − b/b0 of the rock that remains counts only cracks (the design's "bonds removed with
+    /// excavated particles are neither broken nor counted").
+    pub fn delete(&mut self, remove: &[bool]) -> Deleted {
+        let mut bonds_cut = 0;
+        for pair in &self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            if pair.state.bond.is_some() && remove[i] != remove[j] {
+                let kept = if remove[i] { j } else { i };
+                self.bonds0[kept] = self.bonds0[kept].saturating_sub(1);
+                bonds_cut += 1;
+            }
+        }
+        let map = self.particles.retain(remove);
+        self.external.remap(&map);
+        self.nlist.remap(&map);
+        for w in &mut self.walls {
+            w.remap(&map);
+        }
+        let keep = |v: &mut Vec<_>| {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                !remove[k - 1]
+            })
+        };
+        keep(&mut self.bonds0);
+        let mut k = 0;
+        self.applied_f.retain(|_| {
+            k += 1;
+            !remove[k - 1]
+        });
+        let mut k = 0;
+        self.applied_t.retain(|_| {
+            k += 1;
+            !remove[k - 1]
+        });
+        self.scratch.clear();
+        self.resize_scratch();
+        self.refresh_bounds();
+        Deleted {
+            particles: remove.iter().filter(|&&r| r).count(),
+            bonds_cut,
+        }
+    }
+
+    /// The contact and bond forces that the particles marked in `remove` exert on the others, from the current
+    /// state (each pair evaluated with a copy of its state and Δt = 0, so nothing changes): (id of the kept
+    /// particle, summed force), in index order. Moments about the kept particles' centres are left out.
+    pub fn forces_of_removed(&self, remove: &[bool]) -> Vec<(u32, D::V)> {
+        let p = &self.particles;
+        let kin = Kin::of(p);
+        let mut acc: std::collections::BTreeMap<usize, D::V> = Default::default();
+        for pair in &self.nlist.pairs {
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            if remove[i] == remove[j] {
+                continue;
+            }
+            let reach = p.radius[i] + p.radius[j];
+            if !pair.state.is_live() && (p.pos[j] - p.pos[i]).norm_sq() >= reach * reach {
+                continue;
+            }
+            let (geo, _, _, _) = Self::pair_geom(&kin, i, j, 0.0);
+            let mut state = pair.state.clone();
+            let (s, _) = self.model.force(&geo, &mut state);
+            let f = geo.n * s.f_n + s.f_s; // the force on j
+            let (kept, on_kept) = if remove[i] { (j, f) } else { (i, -f) };
+            let e = acc.entry(kept).or_insert(D::V::zero());
+            *e += on_kept;
+        }
+        acc.into_iter().map(|(a, f)| (p.id[a], f)).collect()
+    }
+}
+
+/// What a deletion removed: particles, and the intact bonds it cut between a removed and a kept particle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Deleted {
+    pub particles: usize,
+    pub bonds_cut: usize,
+}
+
+/// The particle arrays the pair kernel reads.
+struct Kin<'a, D: Dim> {
+    pos: &'a [D::V],
+    vel: &'a [D::V],
+    omega: &'a [D::A],
+    radius: &'a [f64],
+    mass: &'a [f64],
+}
+
+impl<'a, D: Dim> Kin<'a, D> {
+    fn of(p: &'a Particles<D>) -> Self {
+        Kin {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+            mass: &p.mass,
+        }
+    }
+}
+
+/// A raw pointer shared across the pair kernel's threads, each touching a disjoint range.
+struct Shared<T>(*mut T);
+impl<T> Clone for Shared<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Shared<T> {}
+unsafe impl<T> Send for Shared<T> {}
+unsafe impl<T> Sync for Shared<T> {}
+
+/// Names of the profiled pipeline stages.
+pub const STAGES: [&str; 8] = [
+    "kick_drift",
+    "update_neighbors",
+    "pair_forces",
+    "gather",
+    "wall_forces",
+    "damp_and_kick",
+    "servo_and_timestep",
+    "other",
+];
+
+#[inline]
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+fn argmin(v: &[f64]) -> Option<usize> {
+    (0..v.len()).min_by(|&a, &b| v[a].total_cmp(&v[b]))
+}
+
+/// FNV-1a, 64 bit, over the bits of f64s and integers.
+pub struct Fnv(pub u64);
+impl Fnv {
+    pub fn new() -> Self {
+        Fnv(0xcbf29ce484222325)
+    }
+    pub fn u(&mut self, x: u64) {
+        for b in x.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x100000001b3);
+        }
+    }
+    pub fn f(&mut self, x: f64) {
+        self.u(x.to_bits())
+    }
+}
+impl Default for Fnv {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,147 @@
+//! The coupler of a `[fluid]` table: its mesh (built in, or a polyMesh or Gmsh file), one condition per patch,
+//! the Kozeny–Carman law and the backend (embedded, or OpenFOAM restarted per interval or kept running).
+
+use super::interval::{FluidRun, FluidState};
+use super::spec::{Backend, FluidSpec, Schemes};
+use crate::dem::math::Dim;
+use crate::dem::world::World;
+use anyhow::Result;
+use coupling::coupler::{Coupler, Settings};
+use coupling::mesh::Vec2;
+use coupling::permeability::{Fluid, KozenyCarman};
+
+/// The mean diameter of discs of these radii (m).
+pub(crate) fn mean_diameter(radii: &[f64]) -> f64 {
+    2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64
+}
+
+/// The scenario's Kozeny–Carman law for particles of mean diameter `d` (`fluid.diameter` where given).
+pub(crate) fn kozeny_carman(spec: &FluidSpec, d: f64) -> KozenyCarman {
+    let mut kc = KozenyCarman::new(spec.diameter.unwrap_or(d)).with_beta(spec.beta);
+    kc.k0 = spec.k0;
+    kc.eps_min = spec.porosity_range[0];
+    kc.eps_max = spec.porosity_range[1];
+    kc
+}
+
+/// The scenario's fluid properties.
+pub(crate) fn fluid_of(spec: &FluidSpec) -> Fluid {
+    Fluid {
+        density: spec.density,
+        viscosity: spec.viscosity,
+        gravity: spec.gravity,
+    }
+}
+
+/// The coupled run's fluid mesh (`[fluid.mesh]`, paths from the working folder); else the key at fault and why.
+pub(crate) fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh, (String, String)> {
+    spec.mesh
+        .build(std::path::Path::new(""))
+        .map(|(mesh, _)| mesh)
+        .map_err(|(k, m)| {
+            (
+                if k.is_empty() {
+                    "fluid.mesh".into()
+                } else {
+                    format!("fluid.mesh.{k}")
+                },
+                m,
+            )
+        })
+}
+
+/// One condition per mesh patch at fluid time `t`, in the mesh's patch order; else the key at fault and why (a
+/// patch without a condition, a condition for a patch the mesh does not have).
+pub(crate) fn boundary_conditions(
+    spec: &FluidSpec,
+    mesh: &coupling::mesh::Mesh,
+    t: f64,
+) -> Result<Vec<(String, coupling::darcy::BoundaryCondition)>, (String, String)> {
+    let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
+    let mut bcs = vec![];
+    for p in &names {
+        let b = spec.boundary.get(*p).ok_or_else(|| {
+            (
+                format!("fluid.boundary.{p}"),
+                format!("is missing: the mesh patches are {}", names.join(", ")),
+            )
+        })?;
+        bcs.push((p.to_string(), b.condition_at(t)));
+    }
+    if let Some(name) = spec.boundary.keys().find(|n| !names.contains(&n.as_str())) {
+        return Err((
+            format!("fluid.boundary.{name}"),
+            format!("the mesh has no patch `{name}` (its patches: {})", names.join(", ")),
+        ));
+    }
+    Ok(bcs)
+}
+
+/// Build the coupler for a world (at the start of the coupling, or on resume with the saved head).
+pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Result<FluidRun> {
+    let mesh = mesh_of(spec).map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
+    // a head that varies in time at the fluid time reached (0 at the start, the saved time on resume)
+    let bcs = boundary_conditions(spec, &mesh, state.fluid_time).map_err(|(key, m)| anyhow::anyhow!("{key} {m}"))?;
+    let settings = Settings {
+        void_fraction: spec.void_fraction.clone(),
+        force: spec.force.clone(),
+        permeability: kozeny_carman(spec, mean_diameter(&w.particles.radius)),
+        fluid: fluid_of(spec),
+        mode: spec.mode,
+        porosity_source: spec.porosity_source,
+    };
+    let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
+    let timeout = std::time::Duration::try_from_secs_f64(spec.foam_timeout).unwrap_or(std::time::Duration::MAX);
+    let mut coupler = match spec.backend {
+        mode @ (Backend::Files | Backend::Socket) => {
+            // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
+            use coupling::coupler::SeepageBackend;
+            use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
+            let n = mesh.n_cells();
+            let mut opts = PersistentOptions::new(if mode == Backend::Files {
+                ExchangeMode::Files
+            } else {
+                ExchangeMode::Socket
+            });
+            opts.program.clone_from(&spec.foam_solver);
+            opts.foam.timeout = timeout;
+            let mut foam = FoamPersistent::new(mesh, &bcs, opts)
+                .map_err(|e| anyhow::anyhow!("OpenFOAM {mode} backend (seepdemFoam): {e}"))?;
+            foam.set_storage(&vec![spec.storage; n])?;
+            foam.set_head(&vec![spec.initial_head; n])?;
+            Coupler::new(Box::new(foam), settings, monitors)
+        }
+        Backend::Restart => {
+            // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
+            let n = mesh.n_cells();
+            let opts = coupling::openfoam::FoamOptions {
+                timeout,
+                processes: spec.foam_processes,
+                ..Default::default()
+            };
+            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &bcs, opts)
+                .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
+            foam.set_storage(&vec![spec.storage; n])?;
+            use coupling::coupler::SeepageBackend;
+            foam.set_head(&vec![spec.initial_head; n])?;
+            Coupler::new(Box::new(foam), settings, monitors)
+        }
+        Backend::Embedded => {
+            let options = match spec.schemes {
+                // the discretisation laplacianFoam uses (`Gauss linear corrected`, 3 correctors), for comparisons
+                Schemes::Openfoam => coupling::openfoam::FoamOptions::default().darcy_options(),
+                Schemes::Accurate => Default::default(),
+            };
+            Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors, options)?
+        }
+    };
+    if !state.head.is_empty() {
+        coupler.backend.set_head(&state.head)?;
+    }
+    coupler.prev_porosity.clone_from(&state.prev_porosity);
+    Ok(FluidRun {
+        coupler,
+        last: None,
+        particle_force: None,
+    })
+}

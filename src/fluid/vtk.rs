@@ -1,0 +1,178 @@
+//! The fluid's VTK frames (`fluid_<cycle>.vtu`: the mesh's cells and their fields) and the per-particle fluid
+//! force of the particles' frames; the one VTU writer every frame goes through.
+
+use super::interval::FluidRun;
+use crate::dem::math::Dim;
+use crate::dem::world::World;
+use anyhow::{Context, Result};
+use coupling::mesh::Vec2;
+use std::path::Path;
+
+/// The per-particle fluid force of the last exchange for the particles' VTK frame (`fluid_force_N`, x y z per
+/// particle, matched by id: particles removed since have none), or nothing before the first exchange.
+pub fn particle_force_field<D: Dim>(run: &FluidRun, w: &World<D>) -> Vec<(&'static str, Vec<f64>)> {
+    let Some((ids, forces)) = &run.particle_force else {
+        return vec![];
+    };
+    let mut v = Vec::with_capacity(3 * w.particles.len());
+    if ids == &w.particles.id {
+        for f in forces {
+            v.extend([f.x, f.y, 0.0]);
+        }
+    } else {
+        let by_id: std::collections::HashMap<u32, Vec2> = ids.iter().copied().zip(forces.iter().copied()).collect();
+        for id in &w.particles.id {
+            let f = by_id.get(id).copied().unwrap_or_else(Vec2::zeros);
+            v.extend([f.x, f.y, 0.0]);
+        }
+    }
+    vec![("fluid_force_N", v)]
+}
+
+/// CFDEM's momentum-exchange coefficient per cell, Ksl = ε ρ g / K (kg/(m³·s)): the drag per unit bulk volume
+/// over the fluid's speed relative to the skeleton, Darcy's μ ε / k with k = K μ/(ρg); 0 where K is not set.
+pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
+    let n = run.coupler.backend.mesh().n_cells();
+    let (eps, k) = (&run.coupler.fields.porosity, &run.coupler.conductivity);
+    if eps.len() != n || k.len() != n {
+        return vec![0.0; n];
+    }
+    let rho_g = run.coupler.settings.fluid.density * run.coupler.settings.fluid.gravity;
+    eps.iter()
+        .zip(k)
+        .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
+        .collect()
+}
+
+/// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
+/// damage, the momentum-exchange coefficient Ksl, Darcy velocity, head gradient, particle velocity.
+pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()> {
+    let mesh = run.coupler.backend.mesh();
+    let n = mesh.n_cells();
+    let f = &run.coupler.fields;
+    let or_zero = |v: &Vec<f64>| if v.len() == n { v.clone() } else { vec![0.0; n] };
+    let scalars = vec![
+        ("head_m", run.coupler.backend.head()),
+        ("K_m_per_s", or_zero(&run.coupler.conductivity)),
+        ("voidfraction", or_zero(&f.porosity)),
+        ("damage", or_zero(&f.damage)),
+        ("Ksl_kg_per_m3_s", momentum_exchange(run)),
+    ];
+    let grad = run.coupler.backend.gradient();
+    let fl = &run.coupler.settings.fluid;
+    let vectors = vec![
+        ("U_darcy_m_per_s", run.coupler.backend.darcy_velocity()),
+        // the seepage force on the skeleton per unit bulk volume, −∇p = −ρg∇h (N/m³)
+        (
+            "seepage_force_N_per_m3",
+            grad.iter().map(|g| -g * (fl.density * fl.gravity)).collect(),
+        ),
+        ("grad_h", grad.clone()),
+        (
+            "Us_m_per_s",
+            if f.us.len() == n {
+                f.us.clone()
+            } else {
+                vec![Vec2::zeros(); n]
+            },
+        ),
+    ];
+    std::fs::create_dir_all(dir)?;
+    write_mesh_vtk(mesh, &scalars, &vectors, &dir.join(format!("fluid_{cycle:09}.vtu")))
+}
+
+/// A 2D fluid mesh as VTK polygons with cell fields.
+pub fn write_mesh_vtk(
+    mesh: &coupling::mesh::Mesh,
+    scalars: &[(&str, Vec<f64>)],
+    vectors: &[(&str, Vec<Vec2>)],
+    path: &std::path::Path,
+) -> Result<()> {
+    use vtkio::model::*;
+    let mut pts = Vec::with_capacity(3 * mesh.points.len());
+    for p in &mesh.points {
+        pts.extend([p.x, p.y, 0.0]);
+    }
+    let mut conn = vec![];
+    let mut offsets = vec![];
+    for c in &mesh.cell_vertices {
+        conn.extend(c.iter().map(|&v| v as u64));
+        offsets.push(conn.len() as u64);
+    }
+    let mut cell = vec![];
+    for (name, v) in scalars {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data: IOBuffer::F64(v.clone()),
+        }));
+    }
+    for (name, v) in vectors {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
+            elem: ElementType::Vectors,
+            data: IOBuffer::F64(v.iter().flat_map(|q| [q.x, q.y, 0.0]).collect()),
+        }));
+    }
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        byte_order: ByteOrder::LittleEndian,
+        title: "seepdem fluid".into(),
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(pts),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: conn,
+                    offsets,
+                },
+                // triangles and quadrilaterals by their own types (as OpenFOAM's foamToVTK writes them),
+                // other cells as polygons
+                types: mesh
+                    .cell_vertices
+                    .iter()
+                    .map(|c| match c.len() {
+                        3 => CellType::Triangle,
+                        4 => CellType::Quad,
+                        _ => CellType::Polygon,
+                    })
+                    .collect(),
+            },
+            data: Attributes { point: vec![], cell },
+        }),
+    };
+    export_vtu(vtk, path)
+}
+
+/// Write a VTK XML unstructured grid atomically, in the form every reader takes: vtkio's XML is amended where
+/// VTK's own writer differs — `NumberOfCells="0"` on a piece without cells (vtkio leaves the attribute out, and
+/// VTK's reader, ParaView's, then refuses the file), and the connectivity and offsets declared `Int64` as VTK
+/// writes them (vtkio declares `UInt64`, on which meshio's polygon reader fails; the bytes are the same for
+/// every index below 2⁶³).
+pub fn export_vtu(vtk: vtkio::model::Vtk, path: &Path) -> Result<()> {
+    let mut xml = Vec::new();
+    vtk.write_xml(&mut xml)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
+    let mut text = String::from_utf8(xml).context("vtkio wrote XML that is not UTF-8")?;
+    for name in ["connectivity", "offsets"] {
+        text = text.replace(
+            &format!("<DataArray type=\"UInt64\" Name=\"{name}\""),
+            &format!("<DataArray type=\"Int64\" Name=\"{name}\""),
+        );
+    }
+    let mut out = String::with_capacity(text.len() + 64);
+    let mut rest = text.as_str();
+    while let Some(k) = rest.find("<Piece ") {
+        let end = k + rest[k..].find('>').unwrap_or(rest.len() - k);
+        out.push_str(&rest[..end]);
+        if !rest[k..end].contains("NumberOfCells=") {
+            out.push_str(" NumberOfCells=\"0\"");
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    coupling::write_atomic_durable(path, out.as_bytes()).with_context(|| format!("writing {}", path.display()))
+}
