@@ -38,13 +38,13 @@
 
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcySolver};
-use crate::foam::{write_atomic, Format, Location, ReadError, VolScalarField, VolVectorField};
+use crate::mesh::openfoam_format::{Format, Location, ReadError, VolScalarField, VolVectorField};
 use crate::mesh::{Mesh, Vec2};
 use crate::openfoam::{
     cell_field, check_solve, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
     write_system_dict, CaseDir, FoamError, FoamOptions, EMPTY_PATCH, LOG_TAIL_LINES,
 };
-use crate::CouplingError;
+use crate::{write_atomic, CouplingError};
 use std::io::{ErrorKind, Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};

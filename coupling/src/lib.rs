@@ -17,12 +17,9 @@ pub mod cholesky;
 pub mod coupler;
 pub mod darcy;
 pub mod exchange;
-pub mod foam;
 #[cfg(unix)]
 pub mod foam_persistent;
-pub mod gmsh;
 pub mod mesh;
-pub mod mesh_file;
 pub mod openfoam;
 pub mod permeability;
 pub mod special;

@@ -51,7 +51,7 @@
 
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme};
-use crate::foam::{Format, PatchField, PolyMesh, ReadError, Values, VolScalarField};
+use crate::mesh::openfoam_format::{Format, PatchField, PolyMesh, ReadError, Values, VolScalarField};
 use crate::mesh::{Mesh, Vec2};
 use crate::CouplingError;
 use std::path::{Path, PathBuf};
@@ -449,7 +449,7 @@ impl FoamRestart {
         if h.len() != n {
             return Err(ReadError::new(
                 tpath.display().to_string(),
-                crate::foam::Location::Whole,
+                crate::mesh::openfoam_format::Location::Whole,
                 format!("internalField has {} values for {n} cells", h.len()),
             )
             .into());
@@ -457,7 +457,7 @@ impl FoamRestart {
         if let Some(c) = h.iter().position(|v| !v.is_finite()) {
             return Err(ReadError::new(
                 tpath.display().to_string(),
-                crate::foam::Location::Whole,
+                crate::mesh::openfoam_format::Location::Whole,
                 format!("head of cell {c} is not finite ({})", h[c]),
             )
             .into());

@@ -377,7 +377,10 @@ fn malformed_output_field_names_file_and_line() {
     assert!(matches!(e, FoamError::Read(_)), "{msg}");
     assert!(msg.contains("/1/T:"), "{msg}");
     let FoamError::Read(r) = e else { unreachable!() };
-    assert!(matches!(r.location, coupling::foam::Location::Line(_)), "{r:?}");
+    assert!(
+        matches!(r.location, coupling::mesh::openfoam_format::Location::Line(_)),
+        "{r:?}"
+    );
 }
 
 #[cfg(unix)]

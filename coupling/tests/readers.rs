@@ -3,10 +3,10 @@
 //! geometry, write-then-read round trips, error locations, proptest fuzzing (never a panic), and
 //! a comparison with OpenFOAM's own `writeCellCentres` / `writeCellVolumes` when it is installed.
 
-use coupling::foam::{
+use coupling::mesh::gmsh::{parse_msh, read_msh};
+use coupling::mesh::openfoam_format::{
     Format, Location, PatchField, PolyMesh, PolyMeshFiles, ReadError, Values, VolScalarField, VolVectorField,
 };
-use coupling::gmsh::{parse_msh, read_msh};
 use coupling::mesh::{square_with_tunnel, Mesh, RingPlacement};
 use coupling::Vec2;
 use proptest::prelude::*;
@@ -123,7 +123,7 @@ fn check_cavity(pm: &PolyMesh) {
 fn polymesh_ascii_2x2() {
     let pm = PolyMesh::read_case(&data("cavity2x2")).unwrap();
     check_cavity(&pm);
-    let m = coupling::foam::read_polymesh_2d(&data("cavity2x2")).unwrap();
+    let m = coupling::mesh::openfoam_format::read_polymesh_2d(&data("cavity2x2")).unwrap();
     assert_eq!(m.n_cells(), 4);
 }
 
@@ -149,7 +149,7 @@ fn polymesh_binary_written_and_read_back() {
                 &3.0f64.to_le_bytes()
             );
         }
-        let h = coupling::foam::parse_header(&faces, "faces").unwrap();
+        let h = coupling::mesh::openfoam_format::parse_header(&faces, "faces").unwrap();
         assert_eq!(h.format, format);
         assert_eq!(
             h.class,
@@ -1178,7 +1178,7 @@ fn read_case_from_written_directory() {
     PolyMesh::extrude(&m, 0.0, "frontAndBack")
         .write(&dir.path().join("constant/polyMesh"), Format::Binary)
         .unwrap();
-    let back = coupling::foam::read_polymesh_2d(dir.path()).unwrap();
+    let back = coupling::mesh::openfoam_format::read_polymesh_2d(dir.path()).unwrap();
     assert_eq!(back.n_cells(), 48);
     assert_eq!(back.points, m.points);
     for (a, b) in back.cell_centres.iter().zip(&m.cell_centres) {

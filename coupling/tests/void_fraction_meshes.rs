@@ -5,9 +5,9 @@
 //! mesh added their solid to circles measured only inside it: ε down to −0.49 where the rock's is 0.14).
 
 use coupling::exchange::{map_particles, CellFields, Locator, ParticleView, VoidFraction};
-use coupling::foam::{Format, PolyMesh};
+use coupling::mesh::file::read_mesh_file;
+use coupling::mesh::openfoam_format::{Format, PolyMesh};
 use coupling::mesh::{annulus, square_with_tunnel, Mesh, RingPlacement};
-use coupling::mesh_file::read_mesh_file;
 use coupling::{coupler::translated, exchange::circle_domain_areas, Vec2};
 use std::fmt::Write as _;
 

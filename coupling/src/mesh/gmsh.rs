@@ -31,12 +31,12 @@
 //!   physical side face go to `defaultFaces`, listed last. The front and back faces (triangles and
 //!   quadrilaterals lying in one level) are the `empty` pair of the 2D case and make no patch;
 //!   line elements (physical curves) are not used.
-//! * Thickness: as for a one-layer polyMesh ([`crate::foam::PolyMesh::to_mesh_2d`]), the
+//! * Thickness: as for a one-layer polyMesh ([`crate::mesh::openfoam_format::PolyMesh::to_mesh_2d`]), the
 //!   distance between the two levels. **The `thickness` argument of [`read_msh`] / [`parse_msh`]
 //!   is not used for an extruded mesh** (it must still be positive and finite); it is the
 //!   thickness of plane meshes only. Read [`Mesh::thickness`] for the depth a file gave.
 //!
-//! Compared with gmshToFoam (v1912) on the same 2.2 files, then [`crate::foam`]'s reader: the
+//! Compared with gmshToFoam (v1912) on the same 2.2 files, then [`crate::mesh::openfoam_format`]'s reader: the
 //! same cells, centres, volumes and patches (`tests/readers.rs`).
 //!
 //! Not supported (an error says so): second-order elements, tetrahedra and pyramids (only
@@ -47,8 +47,8 @@
 //!
 //! Malformed input gives a [`ReadError`] with the file and line (ASCII) or byte offset (binary).
 
-pub use crate::foam::ReadError;
-use crate::foam::{read_file, Location};
+pub use crate::mesh::openfoam_format::ReadError;
+use crate::mesh::openfoam_format::{read_file, Location};
 use crate::mesh::{polygon_area_centroid, Mesh, Vec2};
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;

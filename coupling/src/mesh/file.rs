@@ -1,8 +1,8 @@
 //! A mesh from a file a user names, whichever its format: an OpenFOAM case directory (its one-layer
-//! `constant/polyMesh`, `foam.rs`) or a Gmsh `.msh` file (`gmsh.rs`). Above both readers, so that neither imports
-//! the other.
+//! `constant/polyMesh`, `openfoam_format/`) or a Gmsh `.msh` file (`gmsh.rs`). Above both readers, so that neither
+//! imports the other.
 
-use crate::foam::{read_polymesh_2d, Location, ReadError};
+use crate::mesh::openfoam_format::{read_polymesh_2d, Location, ReadError};
 use crate::mesh::Mesh;
 use std::path::Path;
 
@@ -12,7 +12,7 @@ pub fn read_mesh_file(path: &Path) -> Result<Mesh, ReadError> {
     if path.is_dir() {
         read_polymesh_2d(path)
     } else if path.extension().is_some_and(|e| e == "msh") {
-        crate::gmsh::read_msh(path, 1.0)
+        crate::mesh::gmsh::read_msh(path, 1.0)
     } else {
         Err(ReadError::new(
             path.display().to_string(),

@@ -13,6 +13,17 @@
 //! [`Mesh::from_polygons`] builds everything (faces, centres, areas, normals) from vertex loops
 //! and a boundary-edge classifier; the builders [`annulus`] and [`square_with_tunnel`] make the
 //! verification and study meshes without any external tool.
+//!
+//! The mesh files a user names are read by
+//!
+//! * [`openfoam_format`]: OpenFOAM's file formats (a one-layer `constant/polyMesh`, and the
+//!   volScalarField / volVectorField files the OpenFOAM backends exchange), reading and writing;
+//! * [`gmsh`]: Gmsh `.msh` files (2.2 and 4.1);
+//! * [`file`]: [`file::read_mesh_file`], the one entry that picks the reader by the path.
+
+pub mod file;
+pub mod gmsh;
+pub mod openfoam_format;
 
 use crate::CouplingError;
 use nalgebra::Vector2;

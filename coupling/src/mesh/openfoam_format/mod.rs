@@ -16,7 +16,7 @@
 //! Not supported: compressed (`.gz`) files, `#include` / `$macro` expansion, big-endian binary.
 
 use crate::mesh::{Mesh, Vec2};
-use crate::CouplingError;
+use crate::{write_atomic, CouplingError};
 use std::collections::HashMap;
 use std::fmt;
 use std::fmt::Write as _;
@@ -1566,8 +1566,6 @@ fn edge_key(p: Vec2, q: Vec2) -> [u64; 4] {
         [b[0], b[1], a[0], a[1]]
     }
 }
-
-pub(crate) use crate::write_atomic;
 
 /// The `FoamFile` header of a file (format, class, arch, object…); defaults (ASCII, no class)
 /// when the file has none.
