@@ -2,8 +2,8 @@
 //! numeric refactorisation and one pair of triangular solves, seepdem's `SparseCholesky` against
 //! nalgebra-sparse's `CscCholesky` on the same matrix (the reason the project carries its own):
 //!     cargo run --release -p coupling --example cholesky_bench [-- N_THETA]
-use coupling::cholesky::SparseCholesky;
 use coupling::darcy::cell_order;
+use coupling::darcy::cholesky::SparseCholesky;
 use coupling::mesh::{square_with_tunnel, RingPlacement};
 use nalgebra_sparse::factorization::CscCholesky;
 use nalgebra_sparse::{CooMatrix, CscMatrix};

@@ -13,7 +13,6 @@
 //!   `diffusion`) as functions that return their metrics, for `cargo test` and
 //!   `seepdem verify`.
 
-pub mod cholesky;
 pub mod coupler;
 pub mod darcy;
 pub mod exchange;

@@ -42,7 +42,7 @@
 //! The matrix pattern is fixed by the mesh. Cells are renumbered once by approximate minimum
 //! degree (AMD, Amestoy–Davis–Duff) to keep the fill of the Cholesky factor small (on the
 //! 20,480-cell square tunnel: 0.56 M non-zeros against 2.6 M with a banded reverse
-//! Cuthill–McKee order); the symbolic factorisation ([`crate::cholesky`]) is computed on the
+//! Cuthill–McKee order); the symbolic factorisation ([`cholesky`]) is computed on the
 //! first solve and kept;
 //! when K, S_s, Δt or a boundary type change only the numeric factorisation is redone, and
 //! when only the right-hand side changes (boundary values, sources, the previous time level,
@@ -60,9 +60,11 @@
 //! step's sweeps also stop when they change the head by less than [`DarcyOptions::step_tolerance`]
 //! of the step's first change (its predictor–corrector difference, the scale of its time error).
 
-use crate::cholesky::SparseCholesky;
+pub mod cholesky;
+
 use crate::mesh::{Mesh, Vec2};
 use crate::CouplingError;
+use cholesky::SparseCholesky;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
