@@ -19,7 +19,7 @@
 //! * [`openfoam_format`]: OpenFOAM's file formats (a one-layer `constant/polyMesh`, and the
 //!   volScalarField / volVectorField files the OpenFOAM backends exchange), reading and writing;
 //! * [`gmsh`]: Gmsh `.msh` files (2.2 and 4.1);
-//! * [`file`]: [`file::read_mesh_file`], the one entry that picks the reader by the path.
+//! * [`file`](mod@file): [`file::read_mesh_file`], the one entry that picks the reader by the path.
 
 pub mod file;
 pub mod gmsh;

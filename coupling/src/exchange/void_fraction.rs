@@ -1,0 +1,365 @@
+//! Particles to cells: the void-fraction models ([`VoidFraction`], CFDEM's `voidFractionModel`), chosen by
+//! name, and [`map_particles`], which gives porosity, damage and the particle velocity per cell ([`CellFields`]).
+//!
+//! * `circle` ([`VoidFraction::Circle`]): the study's measurement circles; the candidate discs of each circle
+//!   are kept between exchanges ([`CircleLists`]), the areas come from `geometry.rs`;
+//! * `divided` ([`VoidFraction::Divided`]): CFDEM's `divided`, 19 equal-area parts per disc.
+
+use super::geometry::circle_intersection;
+use super::locator::{Bins, Locator};
+use super::ParticleView;
+use crate::mesh::{Mesh, Vec2};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// How particles become cell porosity (CFDEM `voidFractionModel`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum VoidFraction {
+    /// The study's measurement circles: a circle of the given radius centred on each cell; ε = 1 − (solid area
+    /// inside the circle, disc–circle lens areas to 2.5e-8·(R² + r²))/(circle area), where both count only the
+    /// seepage domain: the area is the part of the circle inside the mesh, the solid that of the discs centred in
+    /// the mesh (so a mesh smaller than the assembly, or its hole, reads the porosity of the rock it covers). Damage
+    /// and Us over the same circle.
+    Circle { radius: f64 },
+    /// CFDEM's `divided`: each disc split into 19 equal-area parts (centre, rings of 6 and 12) located in the
+    /// cells that contain their centroids; ε = 1 − solid/cell area.
+    Divided,
+}
+
+/// Cell fields from the particles.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CellFields {
+    pub porosity: Vec<f64>,
+    /// Broken over installed bonds of the particles counted in the cell (0 where none).
+    pub damage: Vec<f64>,
+    /// Solid-area-weighted particle velocity.
+    pub us: Vec<Vec2>,
+}
+
+/// Offsets (radius fraction, angle) and weights of the 19 equal-area parts of a disc (`divided`).
+fn divided_parts() -> Vec<(f64, f64)> {
+    let mut parts = vec![(0.0, 0.0)];
+    // equal-area rings: centre disc holds 1/19, ring 1 holds 6/19 (radii √(1/19)…√(7/19)), ring 2 12/19
+    let r1 = (4.0f64 / 19.0).sqrt();
+    let r2 = (13.0f64 / 19.0).sqrt();
+    for k in 0..6 {
+        parts.push((r1, k as f64 * PI / 3.0));
+    }
+    for k in 0..12 {
+        parts.push((r2, (k as f64 + 0.5) * PI / 6.0));
+    }
+    parts
+}
+
+/// The particles that may overlap each cell's measurement circle, kept between exchanges as a Verlet list is
+/// kept between DEM cycles: built with a margin, it stays valid until some particle has moved more than the
+/// margin since the build (or the particle set or radii change). Each entry is a particle index, flagged when the
+/// disc lies wholly inside the circle for any move within the margin (its area is then πr² with no distance
+/// computed). Entries are in particle order, so the sums are the same whenever the lists were built.
+#[derive(Clone, Debug, Default)]
+pub struct CircleLists {
+    ref_pos: Vec<Vec2>,
+    radius: Vec<f64>,
+    circle: f64,
+    margin: f64,
+    start: Vec<usize>,
+    items: Vec<u32>,
+    /// How many times the lists were (re)built.
+    pub builds: u64,
+}
+
+const WHOLLY_INSIDE: u32 = 1 << 31;
+
+impl CircleLists {
+    fn valid(&self, p: &ParticleView<'_>, circle: f64) -> bool {
+        self.circle == circle
+            && self.ref_pos.len() == p.pos.len()
+            && self.radius.as_slice() == p.radius
+            && self.start.len() > 1
+            && p.pos
+                .par_iter()
+                .zip(self.ref_pos.par_iter())
+                .with_min_len(4096)
+                .all(|(a, b)| (a - b).norm_squared() <= self.margin * self.margin)
+    }
+
+    fn build(&mut self, mesh: &Mesh, locator: &Locator, p: &ParticleView<'_>, circle: f64) {
+        assert!(
+            p.pos.len() < WHOLLY_INSIDE as usize,
+            "more particles than the circle lists can index"
+        );
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        // a third of the largest radius: the lists outlive many exchanges of a quasi-static rock model, and a
+        // wider margin would only add candidates
+        let margin = rmax / 3.0;
+        let reach = circle + rmax + margin;
+        let bins = Bins::new(p.pos, 0.5 * reach);
+        // only the particles centred in the seepage domain: the denominator is the part of the circle inside the
+        // domain, so the discs outside it (an O-grid inside the square assembly, the tunnel's hole) must not add
+        // their solid to it
+        let in_domain: Vec<bool> = p.pos.par_iter().map(|&x| locator.locate(x).is_some()).collect();
+        let per_cell: Vec<Vec<u32>> = (0..mesh.n_cells())
+            .into_par_iter()
+            .map(|c| {
+                let centre = mesh.cell_centres[c];
+                let mut v = vec![];
+                bins.near(centre, reach, |k| {
+                    if !in_domain[k] {
+                        return;
+                    }
+                    let d = (p.pos[k] - centre).norm();
+                    let r = p.radius[k];
+                    if d + margin <= circle - r {
+                        v.push(k as u32 | WHOLLY_INSIDE);
+                    } else if d - margin < circle + r {
+                        v.push(k as u32);
+                    }
+                });
+                v.sort_unstable_by_key(|e| e & !WHOLLY_INSIDE);
+                v
+            })
+            .collect();
+        self.start.clear();
+        self.start.push(0);
+        self.items.clear();
+        for v in per_cell {
+            self.items.extend_from_slice(&v);
+            self.start.push(self.items.len());
+        }
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(p.pos);
+        self.radius.clear();
+        self.radius.extend_from_slice(p.radius);
+        self.circle = circle;
+        self.margin = margin;
+        self.builds += 1;
+    }
+
+    /// Solid area, area-weighted velocity and installed/intact bonds of the particles centred in the circle,
+    /// per cell; particles centred outside the seepage domain count in no circle.
+    fn sums(
+        &mut self,
+        mesh: &Mesh,
+        locator: &Locator,
+        p: &ParticleView<'_>,
+        circle: f64,
+    ) -> Vec<(f64, Vec2, f64, f64)> {
+        if !self.valid(p, circle) {
+            self.build(mesh, locator, p, circle);
+        }
+        (0..mesh.n_cells())
+            .into_par_iter()
+            .map(|c| {
+                let centre = mesh.cell_centres[c];
+                let (mut s, mut u, mut n0, mut n1) = (0.0, Vec2::zeros(), 0.0, 0.0);
+                for &e in &self.items[self.start[c]..self.start[c + 1]] {
+                    let k = (e & !WHOLLY_INSIDE) as usize;
+                    let r = p.radius[k];
+                    let centred = if e & WHOLLY_INSIDE != 0 {
+                        // the value circle_intersection returns for a disc inside the circle
+                        let a = PI * r * r;
+                        s += a;
+                        u += p.vel[k] * a;
+                        true
+                    } else {
+                        let d2 = (p.pos[k] - centre).norm_squared();
+                        let reach = circle + r;
+                        if d2 >= reach * reach {
+                            continue;
+                        }
+                        let d = d2.sqrt();
+                        let a = circle_intersection(circle, r, d);
+                        if a > 0.0 {
+                            s += a;
+                            u += p.vel[k] * a;
+                        }
+                        d <= circle
+                    };
+                    if centred {
+                        n0 += p.bonds0[k] as f64;
+                        n1 += p.bonds[k] as f64;
+                    }
+                }
+                (s, u, n0, n1)
+            })
+            .collect()
+    }
+}
+
+/// Map the particles to cell fields. `circle_areas`: for the circle model, the part of each circle inside the
+/// domain ([`circle_domain_areas`](super::circle_domain_areas)); None counts the whole circle.
+pub fn map_particles(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &VoidFraction,
+    p: ParticleView<'_>,
+    circle_areas: Option<&[f64]>,
+) -> CellFields {
+    map_particles_with(mesh, locator, model, p, circle_areas, &mut CircleLists::default())
+}
+
+/// [`map_particles`] with circle lists kept by the caller between calls (a coupler keeps them between exchanges).
+pub fn map_particles_with(
+    mesh: &Mesh,
+    locator: &Locator,
+    model: &VoidFraction,
+    p: ParticleView<'_>,
+    circle_areas: Option<&[f64]>,
+    lists: &mut CircleLists,
+) -> CellFields {
+    let nc = mesh.n_cells();
+    let mut solid = vec![0.0f64; nc];
+    let mut b0 = vec![0.0f64; nc];
+    let mut b1 = vec![0.0f64; nc];
+    let mut us = vec![Vec2::zeros(); nc];
+    let area_of = |k: usize| -> f64 { PI * p.radius[k] * p.radius[k] };
+    let denom: Vec<f64>;
+    match model {
+        VoidFraction::Circle { radius } => {
+            for (c, (s, u, n0, n1)) in lists.sums(mesh, locator, &p, *radius).into_iter().enumerate() {
+                solid[c] = s;
+                us[c] = u;
+                b0[c] = n0;
+                b1[c] = n1;
+            }
+            denom = match circle_areas {
+                Some(a) => a.to_vec(),
+                None => vec![PI * radius * radius; nc],
+            };
+        }
+        VoidFraction::Divided => {
+            let parts = divided_parts();
+            for k in 0..p.pos.len() {
+                let w = area_of(k) / parts.len() as f64;
+                let mut home = None;
+                for (m, &(f, ang)) in parts.iter().enumerate() {
+                    let q = p.pos[k] + Vec2::new(ang.cos(), ang.sin()) * (f * p.radius[k]);
+                    if let Some(c) = locator.locate(q) {
+                        solid[c] += w;
+                        us[c] += p.vel[k] * w;
+                        if m == 0 {
+                            home = Some(c);
+                        }
+                    }
+                }
+                if let Some(c) = home {
+                    b0[c] += p.bonds0[k] as f64;
+                    b1[c] += p.bonds[k] as f64;
+                }
+            }
+            denom = (0..nc).map(|c| mesh.cell_volumes[c] / mesh.thickness).collect();
+        }
+    }
+    let porosity = (0..nc).map(|c| 1.0 - solid[c] / denom[c]).collect();
+    let damage = (0..nc)
+        .map(|c| if b0[c] > 0.0 { 1.0 - b1[c] / b0[c] } else { 0.0 })
+        .collect();
+    let us = (0..nc)
+        .map(|c| {
+            if solid[c] > 0.0 {
+                us[c] / solid[c]
+            } else {
+                Vec2::zeros()
+            }
+        })
+        .collect();
+    CellFields { porosity, damage, us }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exchange::square_packing;
+    use crate::mesh::rectangle;
+
+    #[test]
+    fn porosity_of_a_regular_packing_within_one_percent() {
+        let r = 0.5e-3;
+        let (pos, rad) = square_packing(100, r); // 0.1 m square
+        let vel = vec![Vec2::new(1.0, -2.0); pos.len()];
+        let b0 = vec![4u32; pos.len()];
+        let b1: Vec<u32> = (0..pos.len()).map(|k| if k % 2 == 0 { 3 } else { 4 }).collect();
+        let view = ParticleView {
+            pos: &pos,
+            radius: &rad,
+            vel: &vel,
+            bonds0: &b0,
+            bonds: &b1,
+        };
+        let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
+        let loc = Locator::new(&mesh);
+        let want = 1.0 - PI / 4.0;
+        // circles of 10 particle diameters: a smaller circle samples the lattice unevenly (a 4-diameter circle is
+        // off by up to 3.6 % depending on where it sits, 8 diameters by 1 %)
+        for model in [VoidFraction::Circle { radius: 0.01 }, VoidFraction::Divided] {
+            let f = map_particles(&mesh, &loc, &model, view, None);
+            for c in 0..mesh.n_cells() {
+                let centre = mesh.cell_centres[c];
+                let interior = centre.x > 0.01 && centre.x < 0.09 && centre.y > 0.01 && centre.y < 0.09;
+                if interior || model == VoidFraction::Divided {
+                    assert!(
+                        ((f.porosity[c] - want) / want).abs() < 0.01,
+                        "{model:?} cell {c}: {}",
+                        f.porosity[c]
+                    );
+                }
+                assert!((f.us[c] - Vec2::new(1.0, -2.0)).norm() < 1e-9);
+                // damage: every other particle lost one of its four bonds → D = 1/8 (2 %)
+                if interior {
+                    assert!((f.damage[c] - 0.125).abs() < 0.02 * 0.125, "{}", f.damage[c]);
+                }
+            }
+        }
+    }
+
+    /// Kept circle lists give bit for bit what a fresh mapping gives, through small moves (no rebuild), a move
+    /// past the margin (rebuild) and a deletion (rebuild).
+    #[test]
+    fn kept_circle_lists_map_as_a_fresh_mapping() {
+        let (mut pos, mut rad) = square_packing(60, 0.8e-3);
+        for (k, r) in rad.iter_mut().enumerate() {
+            *r *= 0.8 + 0.2 * ((k * 7919) % 101) as f64 / 100.0;
+        }
+        let vel: Vec<Vec2> = (0..pos.len()).map(|k| Vec2::new(k as f64, 1.0)).collect();
+        let b0 = vec![4u32; pos.len()];
+        let b1: Vec<u32> = (0..pos.len()).map(|k| (k % 5) as u32).collect();
+        let mesh = rectangle(0.096, 0.096, 12, 12).unwrap();
+        let loc = Locator::new(&mesh);
+        let model = VoidFraction::Circle { radius: 0.006 };
+        let mut lists = CircleLists::default();
+        let check = |pos: &[Vec2], rad: &[f64], vel: &[Vec2], b0: &[u32], b1: &[u32], lists: &mut CircleLists| {
+            let view = ParticleView {
+                pos,
+                radius: rad,
+                vel,
+                bonds0: b0,
+                bonds: b1,
+            };
+            let kept = map_particles_with(&mesh, &loc, &model, view, None, lists);
+            let fresh = map_particles(&mesh, &loc, &model, view, None);
+            assert_eq!(kept.porosity, fresh.porosity);
+            assert_eq!(kept.damage, fresh.damage);
+            assert_eq!(kept.us, fresh.us);
+        };
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 1);
+        // every particle moves a tenth of the smallest radius: the lists stay
+        for (k, p) in pos.iter_mut().enumerate() {
+            let a = k as f64;
+            *p += Vec2::new(a.cos(), a.sin()) * 0.064e-3;
+        }
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 1);
+        // one particle jumps two diameters: rebuilt
+        pos[1830] += Vec2::new(3.2e-3, -1.0e-3);
+        check(&pos, &rad, &vel, &b0, &b1, &mut lists);
+        assert_eq!(lists.builds, 2);
+        // a deletion (excavation) renumbers the particles: rebuilt
+        pos.remove(5);
+        rad.remove(5);
+        check(&pos, &rad, &vel[1..], &b0[1..], &b1[1..], &mut lists);
+        assert_eq!(lists.builds, 3);
+    }
+}
