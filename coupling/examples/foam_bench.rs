@@ -11,10 +11,10 @@
 //! [--tolerance 1e-13] (OpenFOAM's absolute linear-solver tolerance; a backend name with `+gamg`,
 //! e.g. `socket+gamg`, uses GAMG in place of PCG/DIC)
 
+use coupling::backends::openfoam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
+use coupling::backends::openfoam_restart::{FoamOptions, FoamRestart, LinearSolver};
 use coupling::coupler::{Embedded, SeepageBackend};
-use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
 use coupling::mesh::square_with_tunnel;
-use coupling::openfoam::{FoamOptions, FoamRestart, LinearSolver};
 use coupling::{BoundaryCondition, DarcyOptions, DarcySolver, Mesh, RingPlacement};
 use std::time::Instant;
 

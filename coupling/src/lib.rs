@@ -13,13 +13,11 @@
 //!   `diffusion`) as functions that return their metrics, for `cargo test` and
 //!   `seepdem verify`.
 
+pub mod backends;
 pub mod coupler;
 pub mod darcy;
 pub mod exchange;
-#[cfg(unix)]
-pub mod foam_persistent;
 pub mod mesh;
-pub mod openfoam;
 pub mod permeability;
 pub mod special;
 pub mod verify;

@@ -13,10 +13,10 @@
 //! The metric is max |h_embedded − h_OpenFOAM| / (He − H0) over all cells (pass ≤ 1e-6); the tunnel
 //! inflows and the Thiem error of each solver are reported beside it.
 
+use crate::backends::openfoam_restart::{FoamOptions, FoamRestart};
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::mesh::{annulus, Mesh, RingPlacement};
-use crate::openfoam::{FoamOptions, FoamRestart};
 use crate::verify::thiem_head;
 use crate::CouplingError;
 use serde::Serialize;

@@ -6,10 +6,10 @@
 //! The fault tests that use small shell scripts in place of the solver always run (on Unix).
 #![cfg(unix)]
 
+use coupling::backends::openfoam_persistent::{default_solver, ExchangeMode, FoamPersistent, PersistentOptions};
+use coupling::backends::openfoam_restart::FoamError;
 use coupling::coupler::SeepageBackend;
-use coupling::foam_persistent::{default_solver, ExchangeMode, FoamPersistent, PersistentOptions};
 use coupling::mesh::{annulus, square_with_tunnel, Mesh};
-use coupling::openfoam::FoamError;
 use coupling::{BoundaryCondition, DarcyOptions, DarcySolver, RingPlacement};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -3,9 +3,9 @@
 //! `laplacianFoam` is not on PATH, unless `SEEPDEM_SKIP_OPENFOAM=1` says to skip; the fault tests use small
 //! shell scripts in place of the solver and always run (on Unix).
 
+use coupling::backends::openfoam_restart::{find_program, FoamError, FoamOptions, FoamRestart};
 use coupling::coupler::SeepageBackend;
 use coupling::mesh::{annulus, Mesh};
-use coupling::openfoam::{find_program, FoamError, FoamOptions, FoamRestart};
 use coupling::{BoundaryCondition, DarcyOptions, DarcySolver, RingPlacement};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! `seepdemFoam` (C++ source and build script in `openfoam-case/`) is started once and kept
 //! running for the whole coupled run; each coupling interval is one request to it.
 //!
-//! [`FoamPersistent`] writes the same case as the `restart` backend ([`crate::openfoam`]: the
+//! [`FoamPersistent`] writes the same case as the `restart` backend ([`crate::backends::openfoam_restart`]: the
 //! extruded `constant/polyMesh`, `system/fvSchemes` with `Gauss linear corrected` (or
 //! `harmonic`) and `Gauss linear` gradients, `system/fvSolution` with PCG/DIC to 1e-13 and
 //! `nNonOrthogonalCorrectors 3`), launches `seepdemFoam -case <dir> -exchange files|socket`, and
@@ -36,14 +36,14 @@
 //! `socket`) and what is wrong. On drop the solver is asked to shut down (and killed if it does
 //! not within 3 s).
 
+use crate::backends::openfoam_restart::{
+    cell_field, check_solve, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
+    write_system_dict, CaseDir, FoamError, FoamOptions, EMPTY_PATCH, LOG_TAIL_LINES,
+};
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::mesh::openfoam_format::{Format, Location, ReadError, VolScalarField, VolVectorField};
 use crate::mesh::{Mesh, Vec2};
-use crate::openfoam::{
-    cell_field, check_solve, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
-    write_system_dict, CaseDir, FoamError, FoamOptions, EMPTY_PATCH, LOG_TAIL_LINES,
-};
 use crate::{write_atomic, CouplingError};
 use std::io::{ErrorKind, Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -429,7 +429,7 @@ impl FoamPersistent {
         }
         // the child and whatever it started; the waiter thread reaps the child, so its id is not reused before
         // we have seen `Exited`
-        crate::openfoam::kill_tree(self.pid);
+        crate::backends::openfoam_restart::kill_tree(self.pid);
         self.wait_exit(Duration::from_secs(5));
     }
 

@@ -572,7 +572,7 @@ impl FoamRestart {
 }
 
 // ------------------------------------------------------------------------------------------------
-// pieces shared with the persistent backend (`foam_persistent`)
+// pieces shared with the persistent backend (`openfoam_persistent.rs`)
 // ------------------------------------------------------------------------------------------------
 
 /// A case directory: a given path (kept), or a fresh one under the temporary directory that is
