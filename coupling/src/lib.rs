@@ -19,9 +19,7 @@ pub mod darcy;
 pub mod exchange;
 pub mod mesh;
 pub mod permeability;
-pub mod special;
 pub mod verify;
-pub mod verify_openfoam;
 
 pub use darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme, SolveReport};
 pub use mesh::{Face, Mesh, Patch, RingPlacement, Vec2};

@@ -5,13 +5,19 @@
 //! * [`thiem_square`]: the study's square domain, against the conformal-radius Thiem solution
 //!   near the tunnel and against an exact series solution everywhere;
 //! * [`diffusion`]: transient 1D diffusion from a suddenly raised head (erfc solution).
+//!
+//! [`openfoam`] holds the comparisons with an OpenFOAM backend (`openfoam-thiem`, `openfoam-transient`,
+//! `openfoam-damage`), [`special`] the special functions the closed forms need.
+
+pub mod openfoam;
+pub mod special;
 
 use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver};
 use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement, Vec2};
-use crate::special::{erfc, square_conformal_integral};
 use crate::CouplingError;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use special::{erfc, square_conformal_integral};
 use std::f64::consts::PI;
 
 /// The tunnel problem of the issue: R0 = 1 m, Re = 10 m, He = 25 m, H0 = 0, K = 1e-6 m/s.
