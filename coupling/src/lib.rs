@@ -4,14 +4,28 @@
 //! nothing of the DEM: it never imports the `seepdem` package (see `shared/design.md`).
 //!
 //! * [`mesh`]: unstructured 2D finite-volume meshes (one cell layer, unit thickness) in
-//!   OpenFOAM's face layout, with tool-free builders for the tunnel geometries;
+//!   OpenFOAM's face layout, with tool-free builders for the tunnel geometries, and the mesh
+//!   files: [`mesh::openfoam_format`] (OpenFOAM's polyMesh and field file formats, read and
+//!   written), [`mesh::gmsh`] (Gmsh `.msh`), [`mesh::file`] (the one entry above both readers);
 //! * [`darcy`]: the embedded seepage solver (steady and transient Darcy flow, OpenFOAM-style
 //!   `Gauss linear corrected` discretisation, fixed-head / fixed-flux / no-flux patches, a
-//!   reused sparse Cholesky factorisation);
+//!   reused sparse Cholesky factorisation, [`darcy::cholesky`]);
 //! * [`permeability`]: Kozeny–Carman with the damage factor exp(βD), K = kρg/μ;
+//! * [`exchange`]: particles and cells, in CFDEMcoupling's terms: the cell locator, the
+//!   void-fraction models (particles → porosity, damage, velocity per cell) and the force models
+//!   (cells → one force per particle), each chosen by name;
+//! * [`coupler`]: one exchange per coupling interval, the [`coupler::SeepageBackend`] trait every
+//!   seepage solver implements, and the embedded solver behind it ([`coupler::Embedded`]);
+//! * [`backends`]: the OpenFOAM solvers behind it: [`backends::openfoam_restart`] (stock
+//!   laplacianFoam per interval) and `backends::openfoam_persistent` (Unix: the project's
+//!   seepdemFoam kept running, driven by files or a socket);
 //! * [`verify`]: the closed-form verification problems (`thiem`, `thiem-square`,
 //!   `diffusion`) as functions that return their metrics, for `cargo test` and
-//!   `seepdem verify`.
+//!   `seepdem verify`, and the comparisons with OpenFOAM ([`verify::openfoam`]).
+//!
+//! At the root: [`write_atomic`] and [`write_atomic_durable`] (every file written whole),
+//! [`outln!`] and [`out!`] (standard output that survives a closed pipe), [`CouplingError`], and
+//! the most used types of [`darcy`], [`mesh`] and [`permeability`].
 
 pub mod backends;
 pub mod coupler;
