@@ -361,7 +361,7 @@ fn openfoam_or_skip() -> bool {
     if !common::tool_or_skip("laplacianFoam", "openfoam", "SEEPDEM_SKIP_OPENFOAM") {
         return false;
     }
-    if let Err(e) = coupling::foam_persistent::default_solver() {
+    if let Err(e) = coupling::backends::openfoam_persistent::default_solver() {
         if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
             println!("SKIPPED: {e} (SEEPDEM_SKIP_OPENFOAM=1)");
             return false;

@@ -95,8 +95,8 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
     let mut coupler = match spec.backend {
         mode @ (Backend::Files | Backend::Socket) => {
             // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
+            use coupling::backends::openfoam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
             use coupling::coupler::SeepageBackend;
-            use coupling::foam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
             let n = mesh.n_cells();
             let mut opts = PersistentOptions::new(if mode == Backend::Files {
                 ExchangeMode::Files
@@ -114,12 +114,12 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
         Backend::Restart => {
             // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
             let n = mesh.n_cells();
-            let opts = coupling::openfoam::FoamOptions {
+            let opts = coupling::backends::openfoam_restart::FoamOptions {
                 timeout,
                 processes: spec.foam_processes,
                 ..Default::default()
             };
-            let mut foam = coupling::openfoam::FoamRestart::new(mesh, &bcs, opts)
+            let mut foam = coupling::backends::openfoam_restart::FoamRestart::new(mesh, &bcs, opts)
                 .map_err(|e| anyhow::anyhow!("OpenFOAM restart backend: {e}"))?;
             foam.set_storage(&vec![spec.storage; n])?;
             use coupling::coupler::SeepageBackend;
@@ -129,7 +129,7 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
         Backend::Embedded => {
             let options = match spec.schemes {
                 // the discretisation laplacianFoam uses (`Gauss linear corrected`, 3 correctors), for comparisons
-                Schemes::Openfoam => coupling::openfoam::FoamOptions::default().darcy_options(),
+                Schemes::Openfoam => coupling::backends::openfoam_restart::FoamOptions::default().darcy_options(),
                 Schemes::Accurate => Default::default(),
             };
             Coupler::embedded(mesh, &bcs, spec.storage, spec.initial_head, settings, monitors, options)?

@@ -21,7 +21,9 @@ fn key_err(key: &str, message: impl Into<String>) -> KeyError {
 pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
     // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
     match spec.backend {
-        Backend::Restart if coupling::openfoam::find_program(std::path::Path::new("laplacianFoam")).is_none() => {
+        Backend::Restart
+            if coupling::backends::openfoam_restart::find_program(std::path::Path::new("laplacianFoam")).is_none() =>
+        {
             return Err(key_err(
                 "fluid.backend",
                 "\"restart\" runs laplacianFoam, which is not on PATH: install OpenFOAM (apt-get install openfoam)",
@@ -29,16 +31,18 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
         }
         Backend::Files | Backend::Socket => {
             let found = match &spec.foam_solver {
-                Some(p) => coupling::openfoam::find_program(p).map(|_| ()).ok_or_else(|| {
-                    key_err(
-                        "fluid.foam_solver",
-                        format!(
-                            "{} is not an executable file (build it: openfoam-case/build.sh)",
-                            p.display()
-                        ),
-                    )
-                }),
-                None => coupling::foam_persistent::default_solver()
+                Some(p) => coupling::backends::openfoam_restart::find_program(p)
+                    .map(|_| ())
+                    .ok_or_else(|| {
+                        key_err(
+                            "fluid.foam_solver",
+                            format!(
+                                "{} is not an executable file (build it: openfoam-case/build.sh)",
+                                p.display()
+                            ),
+                        )
+                    }),
+                None => coupling::backends::openfoam_persistent::default_solver()
                     .map(|_| ())
                     .map_err(|e| key_err("fluid.backend", e.to_string())),
             };

@@ -224,7 +224,7 @@ impl MeshSpec {
                     .path
                     .as_ref()
                     .ok_or_else(|| ("path".to_string(), format!("is required with kind = \"{}\"", self.kind)))?;
-                let mesh = coupling::mesh_file::read_mesh_file(&base.join(p))
+                let mesh = coupling::mesh::file::read_mesh_file(&base.join(p))
                     .map_err(|e| ("path".to_string(), format!("{e:#}")))?;
                 // the user's own mesh, in the particles' coordinates as it is
                 return Ok((mesh, centre));

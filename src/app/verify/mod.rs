@@ -152,9 +152,9 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "diffusion" => seepage::diffusion()?,
         "mapping" => seepage::mapping()?,
         "subcycling" => seepage::subcycling()?,
-        "openfoam-thiem" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Thiem)?,
-        "openfoam-transient" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Transient)?,
-        "openfoam-damage" => seepage::openfoam(coupling::verify_openfoam::FoamProblem::Damage)?,
+        "openfoam-thiem" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Thiem)?,
+        "openfoam-transient" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Transient)?,
+        "openfoam-damage" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Damage)?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -240,8 +240,8 @@ pub fn subcycling() -> anyhow::Result<Report> {
 
 /// `openfoam-thiem`, `-transient`, `-damage`: the embedded solver (laplacianFoam's schemes) against Debian's
 /// OpenFOAM (stock laplacianFoam per solve, the `restart` backend) on the same 9,600-cell mesh and problem.
-pub fn openfoam(problem: coupling::verify_openfoam::FoamProblem) -> anyhow::Result<Report> {
-    let c = coupling::verify_openfoam::compare_restart(problem).map_err(|e| {
+pub fn openfoam(problem: coupling::verify::openfoam::FoamProblem) -> anyhow::Result<Report> {
+    let c = coupling::verify::openfoam::compare_restart(problem).map_err(|e| {
         anyhow::anyhow!("OpenFOAM comparison: {e} (OpenFOAM v1912 is needed: apt-get install openfoam)")
     })?;
     let mut checks = vec![
