@@ -583,8 +583,6 @@ pub fn fluid_maps<D: Dim>(
     Ok(())
 }
 
-/// A curve of a figure: points, colour, legend.
-
 /// One panel of the history figure: its title, y label, whether the axis is logarithmic, and its curves as
 /// (column name, legend) pairs; a panel whose columns are all absent or empty is left out.
 type Panel = (&'static str, &'static str, bool, Vec<(String, String)>);

@@ -153,6 +153,75 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map(|x| format!("{x:.digits$}")).unwrap_or_else(|| "–".into())
 }
 
+/// The fifteen runs, as `seepdem` command lines: the nine excavation schemes from the quick specimen at `ckpt`
+/// (their scenarios rewritten into `scen` to start from it) and the six coupled ones, each with `per_job` threads.
+fn scheme_runs(out: &Path, scen: &Path, per_job: &str, ckpt: &Path) -> Result<Vec<(String, Vec<String>)>> {
+    let s = |x: &str| x.to_string();
+    let path = |p: &Path| p.display().to_string();
+    let per_job = per_job.to_string();
+    let mut list = Vec::new();
+    for (name, _, _) in EXCAVATION {
+        let text = std::fs::read_to_string(format!("examples/{name}.toml"))?;
+        if !text.contains("runs/specimen/checkpoint.bin") {
+            bail!("examples/{name}.toml no longer starts from runs/specimen/checkpoint.bin");
+        }
+        let file = scen.join(format!("{name}.toml"));
+        std::fs::write(&file, text.replace("runs/specimen/checkpoint.bin", &path(ckpt)))?;
+        list.push((
+            s(name),
+            vec![
+                s("run"),
+                path(&file),
+                s("--quiet"),
+                s("--threads"),
+                per_job.clone(),
+                s("--out"),
+                path(&out.join(name)),
+            ],
+        ));
+    }
+    for (name, _, _) in COUPLED {
+        list.push((
+            s(name),
+            vec![
+                s("run"),
+                format!("examples/{name}.toml"),
+                s("--quiet"),
+                s("--threads"),
+                per_job.clone(),
+                s("--out"),
+                path(&out.join(name)),
+            ],
+        ));
+    }
+    Ok(list)
+}
+
+/// Only the figures study.md shows, made small (every run's full set stays in its folder).
+fn thumbnails(out: &Path, figs: &Path) -> Result<()> {
+    for name in ["excavation-1to1-3", "excavation-1to2-1.5", "excavation-1to3-1"] {
+        thumbnail(
+            &out.join(name).join("figures/crack_map.png"),
+            &figs.join(format!("{name}-cracks.png")),
+        )?;
+    }
+    for name in ["coupled-transient-3-3"] {
+        for f in ["crack_map", "conductivity_map", "seepage_force_map"] {
+            let src = out.join(name).join(format!("figures/{f}.png"));
+            if src.exists() {
+                thumbnail(&src, &figs.join(format!("{name}-{f}.png")))?;
+            }
+        }
+    }
+    for f in ["head_vs_cycles.png", "cracks_vs_cycles.png", "crack_maps.png"] {
+        let src = out.join("support-timing").join("figures").join(f);
+        if src.exists() {
+            thumbnail(&src, &figs.join(format!("support-{f}")))?;
+        }
+    }
+    Ok(())
+}
+
 pub fn paper(opts: &PaperOptions) -> Result<()> {
     let t0 = Instant::now();
     if !Path::new("examples/specimen-quick.toml").exists() {
@@ -190,42 +259,12 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     let specimen_s = t.elapsed().as_secs_f64();
 
     // 2. the nine excavation schemes and the six coupled ones, side by side
-    let ckpt = std::fs::canonicalize(spec.join("checkpoint.bin"))?;
-    let mut list = Vec::new();
-    for (name, _, _) in EXCAVATION {
-        let text = std::fs::read_to_string(format!("examples/{name}.toml"))?;
-        if !text.contains("runs/specimen/checkpoint.bin") {
-            bail!("examples/{name}.toml no longer starts from runs/specimen/checkpoint.bin");
-        }
-        let file = scen.join(format!("{name}.toml"));
-        std::fs::write(&file, text.replace("runs/specimen/checkpoint.bin", &path(&ckpt)))?;
-        list.push((
-            s(name),
-            vec![
-                s("run"),
-                path(&file),
-                s("--quiet"),
-                s("--threads"),
-                per_job.clone(),
-                s("--out"),
-                path(&out.join(name)),
-            ],
-        ));
-    }
-    for (name, _, _) in COUPLED {
-        list.push((
-            s(name),
-            vec![
-                s("run"),
-                format!("examples/{name}.toml"),
-                s("--quiet"),
-                s("--threads"),
-                per_job.clone(),
-                s("--out"),
-                path(&out.join(name)),
-            ],
-        ));
-    }
+    let list = scheme_runs(
+        out,
+        &scen,
+        &per_job,
+        &std::fs::canonicalize(spec.join("checkpoint.bin"))?,
+    )?;
     if !opts.quiet {
         coupling::outln!("study paper: {} runs, {} at a time", list.len(), opts.jobs);
     }
@@ -263,27 +302,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     for (name, sx, sy) in COUPLED {
         co.push((name, sx, sy, measures(&out.join(name))?));
     }
-    // only the figures study.md shows (every run's full set stays in its folder)
-    for name in ["excavation-1to1-3", "excavation-1to2-1.5", "excavation-1to3-1"] {
-        thumbnail(
-            &out.join(name).join("figures/crack_map.png"),
-            &figs.join(format!("{name}-cracks.png")),
-        )?;
-    }
-    for name in ["coupled-transient-3-3"] {
-        for f in ["crack_map", "conductivity_map", "seepage_force_map"] {
-            let src = out.join(name).join(format!("figures/{f}.png"));
-            if src.exists() {
-                thumbnail(&src, &figs.join(format!("{name}-{f}.png")))?;
-            }
-        }
-    }
-    for f in ["head_vs_cycles.png", "cracks_vs_cycles.png", "crack_maps.png"] {
-        let src = out.join("support-timing").join("figures").join(f);
-        if src.exists() {
-            thumbnail(&src, &figs.join(format!("support-{f}")))?;
-        }
-    }
+    thumbnails(out, &figs)?;
     let md = render(
         &ex,
         &co,

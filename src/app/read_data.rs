@@ -59,13 +59,41 @@ pub fn read(path: &Path) -> Result<DataFile, String> {
 
 /// Parse a data file's text (`name` is used in the messages).
 pub fn parse(text: &str, name: &str) -> Result<DataFile, String> {
-    let at = |line: usize, m: String| format!("{name}:{line}: {m}");
     let lines: Vec<&str> = text.lines().collect();
-    let content = |l: &str| l.split('#').next().unwrap_or("").trim().to_string();
+    let (n_atoms, lo, hi, k) = header(&lines, name)?;
+    let (mut atoms, velocities) = sections(&lines, k, name)?;
+    if atoms.len() != n_atoms {
+        return Err(format!(
+            "{name}: the header says {n_atoms} atoms, the Atoms section has {}",
+            atoms.len()
+        ));
+    }
+    for (id, (v, w)) in velocities {
+        let (a, _) = atoms
+            .get_mut(&id)
+            .ok_or_else(|| format!("{name}: Velocities names atom {id}, which the Atoms section does not have"))?;
+        a.vel = v;
+        a.omega = w;
+    }
+    Ok(DataFile {
+        atoms: atoms.into_values().map(|(a, _)| a).collect(),
+        lo,
+        hi,
+    })
+}
+
+/// A line's content: its words before any comment.
+fn content(l: &str) -> String {
+    l.split('#').next().unwrap_or("").trim().to_string()
+}
+
+/// The header, from the second line (the first is a comment) to the first section keyword: the atom count, the
+/// box (z from −0.5 to 0.5 where a 2D file gives none) and the index of the first line after it.
+fn header(lines: &[&str], name: &str) -> Result<(usize, [f64; 3], [f64; 3], usize), String> {
+    let at = |line: usize, m: String| format!("{name}:{line}: {m}");
     let mut n_atoms: Option<usize> = None;
     let (mut lo, mut hi) = ([0.0; 3], [0.0; 3]);
     let mut have_box = [false; 3];
-    // the header: from the second line (the first is a comment) to the first section keyword
     let mut k = 1;
     while k < lines.len() {
         let c = content(lines[k]);
@@ -124,9 +152,19 @@ pub fn parse(text: &str, name: &str) -> Result<DataFile, String> {
     if !have_box[2] {
         (lo[2], hi[2]) = (-0.5, 0.5);
     }
-    let mut atoms: BTreeMap<u64, (DataAtom, usize)> = BTreeMap::new();
-    let mut velocities: BTreeMap<u64, ([f64; 3], [f64; 3])> = BTreeMap::new();
-    // the sections: a keyword line, a blank line, then its lines up to the next keyword
+    Ok((n_atoms, lo, hi, k))
+}
+
+type Atoms = BTreeMap<u64, (DataAtom, usize)>;
+type Velocities = BTreeMap<u64, ([f64; 3], [f64; 3])>;
+
+/// The sections from line `k` on: a keyword line, a blank line, then its lines up to the next keyword. The atoms
+/// (with their line) and the velocities by id; sections a sphere does not need are skipped, those of molecules
+/// and bodies refused.
+fn sections(lines: &[&str], mut k: usize, name: &str) -> Result<(Atoms, Velocities), String> {
+    let at = |line: usize, m: String| format!("{name}:{line}: {m}");
+    let mut atoms = Atoms::new();
+    let mut velocities = Velocities::new();
     while k < lines.len() {
         let c = content(lines[k]);
         if c.is_empty() {
@@ -167,72 +205,23 @@ pub fn parse(text: &str, name: &str) -> Result<DataFile, String> {
                 k += 1;
                 continue;
             }
-            let line = k + 1;
-            let words: Vec<&str> = c.split_whitespace().collect();
-            let num = |i: usize| -> Result<f64, String> {
-                words[i]
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| at(line, format!("column {}: `{}` is not a number", i + 1, words[i])))
-            };
-            let id = || -> Result<u64, String> {
-                words[0]
-                    .parse::<u64>()
-                    .ok()
-                    .filter(|&i| i > 0)
-                    .ok_or_else(|| at(line, format!("`{}` is not an atom id (a positive integer)", words[0])))
+            let l = Line {
+                words: c.split_whitespace().collect(),
+                line: k + 1,
+                name,
             };
             match section {
                 "Atoms" => {
-                    if words.len() != 7 && words.len() != 10 {
-                        return Err(at(
-                            line,
-                            format!(
-                                "{} columns: an atom_style sphere line is `id type diameter density x y z` (and \
-                                 optionally ix iy iz)",
-                                words.len()
-                            ),
-                        ));
-                    }
-                    let a = DataAtom {
-                        id: id()?,
-                        diameter: num(2)?,
-                        density: num(3)?,
-                        pos: [num(4)?, num(5)?, num(6)?],
-                        vel: [0.0; 3],
-                        omega: [0.0; 3],
-                    };
-                    if a.diameter <= 0.0 {
-                        return Err(at(
-                            line,
-                            format!("diameter {}: a sphere needs a positive one", a.diameter),
-                        ));
-                    }
-                    if a.density <= 0.0 {
-                        return Err(at(line, format!("density {}: must be positive", a.density)));
-                    }
+                    let a = l.atom()?;
                     if let Some((_, first)) = atoms.get(&a.id) {
-                        return Err(at(line, format!("atom {} is already on line {first}", a.id)));
+                        return Err(l.err(format!("atom {} is already on line {first}", a.id)));
                     }
-                    atoms.insert(a.id, (a, line));
+                    atoms.insert(a.id, (a, l.line));
                 }
                 "Velocities" => {
-                    if words.len() != 7 {
-                        return Err(at(
-                            line,
-                            format!(
-                                "{} columns: a sphere's velocity line is `id vx vy vz wx wy wz`",
-                                words.len()
-                            ),
-                        ));
-                    }
-                    let id = id()?;
-                    if velocities
-                        .insert(id, ([num(1)?, num(2)?, num(3)?], [num(4)?, num(5)?, num(6)?]))
-                        .is_some()
-                    {
-                        return Err(at(line, format!("atom {id}'s velocity is given twice")));
+                    let (id, v, w) = l.velocity()?;
+                    if velocities.insert(id, (v, w)).is_some() {
+                        return Err(l.err(format!("atom {id}'s velocity is given twice")));
                     }
                 }
                 _ => {} // a skipped section
@@ -240,24 +229,79 @@ pub fn parse(text: &str, name: &str) -> Result<DataFile, String> {
             k += 1;
         }
     }
-    if atoms.len() != n_atoms {
-        return Err(format!(
-            "{name}: the header says {n_atoms} atoms, the Atoms section has {}",
-            atoms.len()
-        ));
+    Ok((atoms, velocities))
+}
+
+/// One line of a section: its words, its number (from 1) and the file's name, for the messages.
+struct Line<'a> {
+    words: Vec<&'a str>,
+    line: usize,
+    name: &'a str,
+}
+
+impl Line<'_> {
+    fn err(&self, m: String) -> String {
+        format!("{}:{}: {m}", self.name, self.line)
     }
-    for (id, (v, w)) in velocities {
-        let (a, _) = atoms
-            .get_mut(&id)
-            .ok_or_else(|| format!("{name}: Velocities names atom {id}, which the Atoms section does not have"))?;
-        a.vel = v;
-        a.omega = w;
+
+    /// Column `i` as a finite number.
+    fn num(&self, i: usize) -> Result<f64, String> {
+        self.words[i]
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| self.err(format!("column {}: `{}` is not a number", i + 1, self.words[i])))
     }
-    Ok(DataFile {
-        atoms: atoms.into_values().map(|(a, _)| a).collect(),
-        lo,
-        hi,
-    })
+
+    /// The first column as an atom id (a positive integer).
+    fn id(&self) -> Result<u64, String> {
+        self.words[0]
+            .parse::<u64>()
+            .ok()
+            .filter(|&i| i > 0)
+            .ok_or_else(|| self.err(format!("`{}` is not an atom id (a positive integer)", self.words[0])))
+    }
+
+    /// An `atom_style sphere` line: `id type diameter density x y z` (and optionally the image flags).
+    fn atom(&self) -> Result<DataAtom, String> {
+        let words = &self.words;
+        if words.len() != 7 && words.len() != 10 {
+            return Err(self.err(format!(
+                "{} columns: an atom_style sphere line is `id type diameter density x y z` (and optionally ix iy iz)",
+                words.len()
+            )));
+        }
+        let a = DataAtom {
+            id: self.id()?,
+            diameter: self.num(2)?,
+            density: self.num(3)?,
+            pos: [self.num(4)?, self.num(5)?, self.num(6)?],
+            vel: [0.0; 3],
+            omega: [0.0; 3],
+        };
+        if a.diameter <= 0.0 {
+            return Err(self.err(format!("diameter {}: a sphere needs a positive one", a.diameter)));
+        }
+        if a.density <= 0.0 {
+            return Err(self.err(format!("density {}: must be positive", a.density)));
+        }
+        Ok(a)
+    }
+
+    /// A sphere's velocity line: `id vx vy vz wx wy wz`.
+    fn velocity(&self) -> Result<(u64, [f64; 3], [f64; 3]), String> {
+        if self.words.len() != 7 {
+            return Err(self.err(format!(
+                "{} columns: a sphere's velocity line is `id vx vy vz wx wy wz`",
+                self.words.len()
+            )));
+        }
+        Ok((
+            self.id()?,
+            [self.num(1)?, self.num(2)?, self.num(3)?],
+            [self.num(4)?, self.num(5)?, self.num(6)?],
+        ))
+    }
 }
 
 /// The section a keyword line opens (its words before any comment), if it is one.

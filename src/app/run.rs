@@ -519,7 +519,6 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
         cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
         write_checkpoint(cp, out)
     };
-    let every = sc.output.every;
     while cp.state.stage < sc.stages.len() {
         let k = cp.state.stage;
         let stage = &sc.stages[k];
@@ -573,39 +572,10 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
                 if let Some(why) = cp.world.blow_up() {
                     ts.flush()?;
                     bar.finish_and_clear();
-                    let kept = if out.join(CHECKPOINT).is_file() {
-                        format!("{} holds the last good state", out.join(CHECKPOINT).display())
-                    } else {
-                        "no checkpoint had been written yet".into()
-                    };
-                    bail!(
-                        "the model became unstable at cycle {c} (stage {}): {why}. The run stopped there; {kept}, and \
-                         timeseries.csv holds its rows up to then",
-                        stage.name
-                    );
+                    return Err(unstable(out, c, &stage.name, &why));
                 }
             }
-            if c.is_multiple_of(every) {
-                write_row(&mut ts, series_row(cp, &stage.name))?;
-                if !quiet && !terminal && (c / every).is_multiple_of(STATUS_EVERY) {
-                    coupling::outln!(
-                        "stage {} {}/{} cycles: {}",
-                        stage.name,
-                        cp.state.stage_cycle,
-                        stage.cycles,
-                        status(cp)
-                    );
-                }
-            }
-            // the status string (and its unbalanced-ratio reduction) only for a bar that shows
-            if c.is_multiple_of(500) && !bar.is_hidden() {
-                bar.set_position(cp.state.stage_cycle);
-                bar.set_message(status(cp));
-            }
-            if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
-                write_frames(&cp.world, &cp.fixes, &vtk_dir)?;
-                cp.state.vtk_frames.push((c, cp.world.time));
-            }
+            cycle_outputs(sc, cp, &mut ts, &bar, &vtk_dir, stage, !quiet && !terminal)?;
             if let Some(why) = stop_reason(&cp.world, &cp.fixes, cp.state.stage_cycle, stage) {
                 ended_by = why;
                 break;
@@ -629,6 +599,56 @@ fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Re
     bar.finish_and_clear();
     ts.flush()?;
     finish(sc, cp, out, opts.threads, elapsed0 + t0.elapsed().as_secs_f64())
+}
+
+/// The error of a model that became unstable at cycle `c`, saying what is kept.
+fn unstable(out: &Path, c: u64, stage: &str, why: &str) -> anyhow::Error {
+    let kept = if out.join(CHECKPOINT).is_file() {
+        format!("{} holds the last good state", out.join(CHECKPOINT).display())
+    } else {
+        "no checkpoint had been written yet".into()
+    };
+    anyhow::anyhow!(
+        "the model became unstable at cycle {c} (stage {stage}): {why}. The run stopped there; {kept}, and \
+         timeseries.csv holds its rows up to then"
+    )
+}
+
+/// After a cycle: the time-series row every `output.every` cycles (with a status line every `STATUS_EVERY` rows
+/// when `status_lines`: no bar shows), the bar's status every 500 cycles, the VTK frames every `vtk_every`.
+fn cycle_outputs<D: Dim>(
+    sc: &Scenario,
+    cp: &mut Checkpoint<D>,
+    ts: &mut impl Write,
+    bar: &ProgressBar,
+    vtk_dir: &Path,
+    stage: &StageSpec,
+    status_lines: bool,
+) -> Result<()> {
+    let c = cp.world.cycle;
+    let every = sc.output.every;
+    if c.is_multiple_of(every) {
+        write_row(ts, series_row(cp, &stage.name))?;
+        if status_lines && (c / every).is_multiple_of(STATUS_EVERY) {
+            coupling::outln!(
+                "stage {} {}/{} cycles: {}",
+                stage.name,
+                cp.state.stage_cycle,
+                stage.cycles,
+                status(cp)
+            );
+        }
+    }
+    // the status string (and its unbalanced-ratio reduction) only for a bar that shows
+    if c.is_multiple_of(500) && !bar.is_hidden() {
+        bar.set_position(cp.state.stage_cycle);
+        bar.set_message(status(cp));
+    }
+    if sc.output.vtk_every > 0 && c.is_multiple_of(sc.output.vtk_every) {
+        write_frames(&cp.world, &cp.fixes, vtk_dir)?;
+        cp.state.vtk_frames.push((c, cp.world.time));
+    }
+    Ok(())
 }
 
 /// A stage's end: its last row and frames, its log line and record; the next stage is due.

@@ -93,56 +93,6 @@ pub const UNITS: &[(&str, &str)] = &[
     ("calibration.test", "\"uniaxial\" or \"brazilian\""),
     ("calibration.stage", "a stage name"),
     ("calibration.post_peak", "a fraction in (0, 1)"),
-    ("fluid.backend", "\"embedded\", \"restart\", \"files\" or \"socket\""),
-    ("fluid.foam_solver", "a path to the seepdemFoam binary"),
-    ("fluid.foam_timeout", "s of wall clock per coupling interval"),
-    (
-        "fluid.foam_processes",
-        "an integer ≥ 1 (MPI processes, backend = \"restart\")",
-    ),
-    ("fluid.schemes", "\"accurate\" or \"openfoam\""),
-    ("fluid.start_stage", "a stage name"),
-    (
-        "fluid.mesh.kind",
-        "\"square-tunnel\", \"annulus\", \"rectangle\", \"polymesh\" or \"gmsh\"",
-    ),
-    ("fluid.mesh.path", "a path: an OpenFOAM case directory or a .msh file"),
-    ("fluid.mesh.center", "m, [x, y]"),
-    ("fluid.mesh.half_width", "m"),
-    ("fluid.mesh.r0", "m"),
-    ("fluid.mesh.n_r", "cells"),
-    ("fluid.mesh.n_theta", "cells, a multiple of 8"),
-    ("fluid.mesh.re", "m"),
-    ("fluid.mesh.lx", "m"),
-    ("fluid.mesh.ly", "m"),
-    ("fluid.mesh.nx", "cells"),
-    ("fluid.mesh.ny", "cells"),
-    ("fluid.mode", "\"steady\" or \"transient\""),
-    ("fluid.n_cycle", "cycles"),
-    ("fluid.time_scale", "fluid seconds per DEM second"),
-    ("fluid.storage", "1/m"),
-    ("fluid.initial_head", "m"),
-    (
-        "fluid.boundary",
-        "per patch: { head = m } or { head_table = [[s, m], …] } or { flux = m/s } or { no_flux = true }",
-    ),
-    ("fluid.beta", "dimensionless"),
-    ("fluid.diameter", "m"),
-    ("fluid.k0", "dimensionless (Kozeny constant)"),
-    ("fluid.porosity_range", "[min, max] fractions"),
-    ("fluid.density", "kg/m³"),
-    ("fluid.viscosity", "Pa·s"),
-    ("fluid.gravity", "m/s²"),
-    (
-        "fluid.void_fraction",
-        "{ model = \"circle\", radius = m } or { model = \"divided\" }",
-    ),
-    (
-        "fluid.force",
-        "{ model = \"seepage\" }, \"di-felice\", \"ergun-wen-yu\" or \"koch-hill\"",
-    ),
-    ("fluid.monitor", "points [[x, y], ...] in m"),
-    ("fluid.porosity_source", "true or false"),
     (
         "support.trigger_cracks",
         "a crack count since excavation ≥ 0, or \"never\"",
@@ -158,9 +108,12 @@ pub const UNITS: &[(&str, &str)] = &[
 
 /// Every documented key with its unit: `UNITS` and the contact styles' own keys (`contact.<key>`).
 pub fn all_units() -> Vec<(String, &'static str)> {
-    UNITS
-        .iter()
-        .map(|(k, u)| (k.to_string(), *u))
+    let own = |prefix: &'static str, t: &'static [(&'static str, &'static str)]| {
+        t.iter().map(move |(k, u)| (format!("{prefix}{k}"), *u))
+    };
+    own("", UNITS)
+        .chain(own("fluid.", crate::fluid::spec::UNITS))
+        .chain(own("fluid.mesh.", crate::fluid::spec::MESH_UNITS))
         .chain(crate::dem::contact::spec::all_keys().map(|k| (format!("contact.{}", k.name), k.unit)))
         .collect()
 }
@@ -178,16 +131,24 @@ pub fn unit_of(path: &str) -> &'static str {
         }
     }
     let p = p.trim_end_matches('.');
-    // a contact style's keys carry their units beside the style (`dem::contact::spec`)
+    // a contact style's keys carry their units beside the style (`dem::contact::spec`), the fluid's beside its
+    // table (`fluid::spec`)
     if let Some(u) = p.strip_prefix("contact.").and_then(crate::dem::contact::spec::unit_of) {
         return u;
     }
-    UNITS
-        .iter()
-        .filter(|(k, _)| p == *k || p.starts_with(&format!("{k}.")))
-        .max_by_key(|(k, _)| k.len())
-        .map(|(_, u)| *u)
-        .unwrap_or("")
+    let longest = |t: &[(&'static str, &'static str)], p: &str| {
+        t.iter()
+            .filter(|(k, _)| p == *k || p.starts_with(&format!("{k}.")))
+            .max_by_key(|(k, _)| k.len())
+            .map(|(_, u)| *u)
+    };
+    if let Some(m) = p.strip_prefix("fluid.mesh.") {
+        return longest(crate::fluid::spec::MESH_UNITS, m).unwrap_or("");
+    }
+    if let Some(f) = p.strip_prefix("fluid.") {
+        return longest(crate::fluid::spec::UNITS, f).unwrap_or("");
+    }
+    longest(UNITS, p).unwrap_or("")
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -68,8 +68,11 @@ fn unit_of_seepage(path: &str) -> &'static str {
         "storage" => "1/m",
         "dt" => "s",
         "steps" => "an integer ≥ 1",
-        p if p.starts_with("mesh.n") => "cells",
-        p if p.starts_with("mesh.") => "m",
+        p if p.starts_with("mesh.") => crate::fluid::spec::MESH_UNITS
+            .iter()
+            .find(|(k, _)| p == format!("mesh.{k}"))
+            .map(|(_, u)| *u)
+            .unwrap_or("m"),
         p if p.starts_with("boundary") => {
             "per patch: { head = m } or { head_table = [[s, m], …] } or { flux = m/s } or { no_flux = true }"
         }
@@ -225,21 +228,18 @@ pub struct SeepageSummary {
     pub units: &'static str,
 }
 
-/// Run a seepage scenario file into `out`. Also returns the seconds spent in the solver per step.
-pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
-    let name = file.display().to_string();
-    let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
-    let sc = SeepageScenario::parse(&text, &name)?;
-    // relative paths (mesh.path, conductivity.file) are read from the working folder, the one rule of every
-    // seepdem command (`run`'s start_from and fluid.mesh.path, the sweep's schemes)
-    let base = Path::new("");
-    let (mesh, centre) = sc.build_mesh(&name, base)?;
-    let k = conductivity(&sc, &name, &mesh, centre, base)?;
+/// One condition per mesh patch (each patch's condition must be one kind; a condition for a patch the mesh does
+/// not have is an error).
+fn conditions(
+    sc: &SeepageScenario,
+    name: &str,
+    mesh: &Mesh,
+) -> Result<Vec<(String, coupling::darcy::BoundaryCondition)>> {
     let mut bcs = vec![];
     for p in &mesh.patches {
         let b = sc.boundary.get(&p.name).ok_or_else(|| {
             err(
-                &name,
+                name,
                 &format!("boundary.{}", p.name),
                 format!(
                     "is missing (mesh patches: {})",
@@ -252,29 +252,89 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
             )
         })?;
         if let Some(m) = b.problem() {
-            return Err(err(&name, &format!("boundary.{}", p.name), m).into());
+            return Err(err(name, &format!("boundary.{}", p.name), m).into());
         }
         bcs.push((p.name.clone(), b.condition()));
     }
     for key in sc.boundary.keys() {
         if !mesh.patches.iter().any(|p| &p.name == key) {
-            return Err(err(&name, &format!("boundary.{key}"), "the mesh has no such patch").into());
+            return Err(err(name, &format!("boundary.{key}"), "the mesh has no such patch").into());
         }
     }
-    let (steps, dt) = match sc.mode {
+    Ok(bcs)
+}
+
+/// The steps and Δt: one steady solve, or `steps` transient steps of `dt`.
+fn schedule(sc: &SeepageScenario, name: &str) -> Result<(u64, Option<f64>)> {
+    Ok(match sc.mode {
         coupling::coupler::Mode::Steady => (1, None),
         coupling::coupler::Mode::Transient => {
             let dt = sc
                 .dt
                 .filter(|d| *d > 0.0)
-                .ok_or_else(|| err(&name, "dt", "a transient run needs dt > 0"))?;
+                .ok_or_else(|| err(name, "dt", "a transient run needs dt > 0"))?;
             let steps = sc
                 .steps
                 .filter(|s| *s > 0)
-                .ok_or_else(|| err(&name, "steps", "a transient run needs steps ≥ 1"))?;
+                .ok_or_else(|| err(name, "steps", "a transient run needs steps ≥ 1"))?;
             (steps, Some(dt))
         }
-    };
+    })
+}
+
+/// The fields of the end state: `fluid.vtu` (head, K, Darcy velocity, head gradient), `cells.csv` and the mesh
+/// itself as `mesh.json` (for other codes run on the same cells: the FiPy benchmark reads it).
+fn write_fields(out: &Path, mesh: &Mesh, solver: &DarcySolver, k: &[f64]) -> Result<()> {
+    let n = mesh.n_cells();
+    let q = solver.darcy_velocity();
+    crate::fluid::write_mesh_vtk(
+        mesh,
+        &[("head_m", solver.head().to_vec()), ("K_m_per_s", k.to_vec())],
+        &[("U_darcy_m_per_s", q.clone()), ("grad_h", solver.gradient().to_vec())],
+        &out.join("fluid.vtu"),
+    )?;
+    let mut cells = String::from("cell,x_m,y_m,head_m,K_m_per_s,qx_m_per_s,qy_m_per_s\n");
+    for c in 0..n {
+        let x = mesh.cell_centres[c];
+        cells += &format!(
+            "{c},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.6e}\n",
+            x.x,
+            x.y,
+            solver.head()[c],
+            k[c],
+            q[c].x,
+            q[c].y
+        );
+    }
+    crate::app::output::write_atomic(&out.join("cells.csv"), cells.as_bytes())?;
+    // the mesh itself, for other codes run on the same cells (the FiPy benchmark reads it)
+    let patches: BTreeMap<String, Vec<[usize; 2]>> = mesh
+        .patches
+        .iter()
+        .map(|p| (p.name.clone(), p.faces().map(|f| mesh.faces[f].vertices).collect()))
+        .collect();
+    let mesh_json = serde_json::json!({
+        "points": mesh.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+        "cells": mesh.cell_vertices,
+        "patches": patches,
+        "thickness": mesh.thickness,
+    });
+    crate::app::output::write_atomic(&out.join("mesh.json"), serde_json::to_string(&mesh_json)?.as_bytes())?;
+    Ok(())
+}
+
+/// Run a seepage scenario file into `out`. Also returns the seconds spent in the solver per step.
+pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
+    let name = file.display().to_string();
+    let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
+    let sc = SeepageScenario::parse(&text, &name)?;
+    // relative paths (mesh.path, conductivity.file) are read from the working folder, the one rule of every
+    // seepdem command (`run`'s start_from and fluid.mesh.path, the sweep's schemes)
+    let base = Path::new("");
+    let (mesh, centre) = sc.build_mesh(&name, base)?;
+    let k = conductivity(&sc, &name, &mesh, centre, base)?;
+    let bcs = conditions(&sc, &name, &mesh)?;
+    let (steps, dt) = schedule(&sc, &name)?;
     let n = mesh.n_cells();
     let mut solver = DarcySolver::new(mesh.clone(), &bcs, Default::default())?;
     solver.set_conductivity(&k)?;
@@ -328,40 +388,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         writeln!(series, "{}", row.join(","))?;
     }
     series.flush()?;
-    let q = solver.darcy_velocity();
-    crate::fluid::write_mesh_vtk(
-        &mesh,
-        &[("head_m", solver.head().to_vec()), ("K_m_per_s", k.clone())],
-        &[("U_darcy_m_per_s", q.clone()), ("grad_h", solver.gradient().to_vec())],
-        &out.join("fluid.vtu"),
-    )?;
-    let mut cells = String::from("cell,x_m,y_m,head_m,K_m_per_s,qx_m_per_s,qy_m_per_s\n");
-    for c in 0..n {
-        let x = mesh.cell_centres[c];
-        cells += &format!(
-            "{c},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.6e}\n",
-            x.x,
-            x.y,
-            solver.head()[c],
-            k[c],
-            q[c].x,
-            q[c].y
-        );
-    }
-    crate::app::output::write_atomic(&out.join("cells.csv"), cells.as_bytes())?;
-    // the mesh itself, for other codes run on the same cells (the FiPy benchmark reads it)
-    let patches: BTreeMap<String, Vec<[usize; 2]>> = mesh
-        .patches
-        .iter()
-        .map(|p| (p.name.clone(), p.faces().map(|f| mesh.faces[f].vertices).collect()))
-        .collect();
-    let mesh_json = serde_json::json!({
-        "points": mesh.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-        "cells": mesh.cell_vertices,
-        "patches": patches,
-        "thickness": mesh.thickness,
-    });
-    crate::app::output::write_atomic(&out.join("mesh.json"), serde_json::to_string(&mesh_json)?.as_bytes())?;
+    write_fields(out, &mesh, &solver, &k)?;
     let head = solver.head();
     let summary = SeepageSummary {
         title: sc.title.clone(),

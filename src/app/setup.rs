@@ -150,13 +150,16 @@ fn generate<D: Dim>(
     Ok((world, expansion))
 }
 
+/// Generated particles and the box they fill (lower and upper corners).
+type Generated<D> = (Particles<D>, Vec<f64>, Vec<f64>);
+
 /// A LAMMPS/LIGGGHTS start state (`particles.read_data`), in the order of its atom ids, and its box.
 fn from_data_file<D: Dim>(
     sc: &Scenario,
     file: &str,
     path: &str,
     conv: MassConvention,
-) -> Result<(Particles<D>, Vec<f64>, Vec<f64>), ScenarioError> {
+) -> Result<Generated<D>, ScenarioError> {
     let n = D::N;
     let mut p = Particles::<D>::default();
     // a LAMMPS/LIGGGHTS start state, in the order of its atom ids
@@ -193,7 +196,7 @@ fn lattice<D: Dim>(
     density: f64,
     conv: MassConvention,
     rng: &mut ChaCha8Rng,
-) -> (Particles<D>, Vec<f64>, Vec<f64>) {
+) -> Generated<D> {
     let n = D::N;
     let mut p = Particles::<D>::default();
     let origin = l.origin.clone().unwrap_or(vec![0.0; n]);

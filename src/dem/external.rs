@@ -5,11 +5,14 @@
 
 use crate::dem::math::{Dim, VecN};
 
+/// A fix's forces: (particle index, force), sorted by index.
+pub type ParticleForces<D> = Vec<(u32, <D as Dim>::V)>;
+
 /// The fixes' force buffers: per fix, the forces it applies, by particle index (sorted), in the order the fixes
 /// were registered. Not in the checkpoint: each fix rebuilds its own from its section.
 #[derive(Clone, Debug)]
 pub struct ExternalForces<D: Dim> {
-    slots: Vec<(&'static str, Vec<(u32, D::V)>)>,
+    slots: Vec<(&'static str, ParticleForces<D>)>,
     dirty: bool,
 }
 
@@ -32,7 +35,7 @@ impl<D: Dim> ExternalForces<D> {
     }
 
     /// Replace a fix's forces (particle index, force); an unregistered name is registered last.
-    pub fn set(&mut self, name: &'static str, mut forces: Vec<(u32, D::V)>) {
+    pub fn set(&mut self, name: &'static str, mut forces: ParticleForces<D>) {
         forces.sort_by_key(|f| f.0);
         self.register(name);
         let slot = self.slots.iter_mut().find(|s| s.0 == name).expect("registered");

@@ -2,6 +2,7 @@
 //! checkpoint keeps and the time-series cells.
 
 use super::spec::FluidSpec;
+use crate::dem::external::ParticleForces;
 use crate::dem::math::{Dim, VecN};
 use crate::dem::world::World;
 use anyhow::{Context, Result};
@@ -74,7 +75,7 @@ pub(crate) fn maybe_exchange<D: Dim>(
     run: &mut FluidRun,
     st: &mut FluidState,
     w: &World<D>,
-) -> Result<Option<Vec<(u32, D::V)>>> {
+) -> Result<Option<ParticleForces<D>>> {
     if !(w.cycle - st.start_cycle).is_multiple_of(spec.n_cycle) {
         return Ok(None);
     }

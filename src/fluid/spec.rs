@@ -1,8 +1,67 @@
 //! The `[fluid]` table: the seepage backend, the mesh, the patches' conditions, the exchange's sub-models, the
-//! fluid and the Kozeny–Carman law, each key with its default and doc beside it (the units: `scenario::UNITS`).
+//! fluid and the Kozeny–Carman law, each key with its default, doc and unit beside it.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// Each `[fluid]` key's unit (or the values it takes), for the error messages and the README's key table; the
+/// mesh's keys are [`MESH_UNITS`].
+pub const UNITS: &[(&str, &str)] = &[
+    ("backend", "\"embedded\", \"restart\", \"files\" or \"socket\""),
+    ("foam_solver", "a path to the seepdemFoam binary"),
+    ("foam_timeout", "s of wall clock per coupling interval"),
+    (
+        "foam_processes",
+        "an integer ≥ 1 (MPI processes, backend = \"restart\")",
+    ),
+    ("schemes", "\"accurate\" or \"openfoam\""),
+    ("start_stage", "a stage name"),
+    ("mode", "\"steady\" or \"transient\""),
+    ("n_cycle", "cycles"),
+    ("time_scale", "fluid seconds per DEM second"),
+    ("storage", "1/m"),
+    ("initial_head", "m"),
+    (
+        "boundary",
+        "per patch: { head = m } or { head_table = [[s, m], …] } or { flux = m/s } or { no_flux = true }",
+    ),
+    ("beta", "dimensionless"),
+    ("diameter", "m"),
+    ("k0", "dimensionless (Kozeny constant)"),
+    ("porosity_range", "[min, max] fractions"),
+    ("density", "kg/m³"),
+    ("viscosity", "Pa·s"),
+    ("gravity", "m/s²"),
+    (
+        "void_fraction",
+        "{ model = \"circle\", radius = m } or { model = \"divided\" }",
+    ),
+    (
+        "force",
+        "{ model = \"seepage\" }, \"di-felice\", \"ergun-wen-yu\" or \"koch-hill\"",
+    ),
+    ("monitor", "points [[x, y], ...] in m"),
+    ("porosity_source", "true or false"),
+];
+
+/// Each mesh key's unit (`[fluid.mesh]` of a run, `[mesh]` of `seepdem seepage`).
+pub const MESH_UNITS: &[(&str, &str)] = &[
+    (
+        "kind",
+        "\"square-tunnel\", \"annulus\", \"rectangle\", \"polymesh\" or \"gmsh\"",
+    ),
+    ("path", "a path: an OpenFOAM case directory or a .msh file"),
+    ("center", "m, [x, y]"),
+    ("half_width", "m"),
+    ("r0", "m"),
+    ("n_r", "cells"),
+    ("n_theta", "cells, a multiple of 8"),
+    ("re", "m"),
+    ("lx", "m"),
+    ("ly", "m"),
+    ("nx", "cells"),
+    ("ny", "cells"),
+];
 
 named_choice! {
     /// The seepage backend (`fluid.backend`).

@@ -112,6 +112,190 @@ pub fn polygon_area_centroid(pts: &[Vec2]) -> (f64, Vec2) {
     (area, o + c / (3.0 * a2))
 }
 
+/// An edge of the mesh as it is collected: its two vertices in the owner's counter-clockwise order, the owner
+/// and (for an internal edge) the neighbour.
+struct RawEdge {
+    v: [usize; 2],
+    owner: usize,
+    neighbour: Option<usize>,
+}
+
+/// Each cell's centroid and volume (area × thickness), its vertex loop turned counter-clockwise; a loop of fewer
+/// than three vertices, a vertex out of range or a zero area is an error.
+fn cell_geometry(
+    cells: &mut [Vec<usize>],
+    points: &[Vec2],
+    thickness: f64,
+) -> Result<(Vec<Vec2>, Vec<f64>), CouplingError> {
+    let mut cell_centres = Vec::with_capacity(cells.len());
+    let mut cell_volumes = Vec::with_capacity(cells.len());
+    for (c, loop_) in cells.iter_mut().enumerate() {
+        if loop_.len() < 3 || loop_.iter().any(|&v| v >= points.len()) {
+            return Err(CouplingError::Mesh(format!("cell {c}: bad vertex loop")));
+        }
+        let pts: Vec<Vec2> = loop_.iter().map(|&v| points[v]).collect();
+        let (mut a, cen) = polygon_area_centroid(&pts);
+        if a < 0.0 {
+            loop_.reverse();
+            a = -a;
+        }
+        if a <= 0.0 {
+            return Err(CouplingError::Mesh(format!("cell {c}: zero area")));
+        }
+        cell_centres.push(cen);
+        cell_volumes.push(a * thickness);
+    }
+    Ok((cell_centres, cell_volumes))
+}
+
+/// Every edge once, in the order the cells first meet it; an edge of more than two cells is an error.
+fn edges(cells: &[Vec<usize>]) -> Result<Vec<RawEdge>, CouplingError> {
+    let mut edge_map: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut raw: Vec<RawEdge> = Vec::new();
+    for (c, loop_) in cells.iter().enumerate() {
+        let n = loop_.len();
+        for i in 0..n {
+            let (a, b) = (loop_[i], loop_[(i + 1) % n]);
+            let key = (a.min(b), a.max(b));
+            match edge_map.get(&key) {
+                None => {
+                    edge_map.insert(key, raw.len());
+                    raw.push(RawEdge {
+                        v: [a, b],
+                        owner: c,
+                        neighbour: None,
+                    });
+                }
+                Some(&f) => {
+                    if raw[f].neighbour.is_some() || raw[f].owner == c {
+                        return Err(CouplingError::Mesh(format!(
+                            "edge ({a},{b}) shared by more than two cells"
+                        )));
+                    }
+                    raw[f].neighbour = Some(c);
+                }
+            }
+        }
+    }
+    Ok(raw)
+}
+
+/// The internal edges in OpenFOAM's order (owner < neighbour, sorted by owner then neighbour) and the boundary
+/// edges per patch (`classify` names each one's patch; sorted by owner); an unclassified edge is an error.
+fn classify_edges(
+    raw: Vec<RawEdge>,
+    points: &[Vec2],
+    n_patches: usize,
+    mut classify: impl FnMut(Vec2, Vec2) -> Option<usize>,
+) -> Result<(Vec<RawEdge>, Vec<Vec<RawEdge>>), CouplingError> {
+    let mut internal: Vec<RawEdge> = Vec::new();
+    let mut boundary: Vec<Vec<RawEdge>> = (0..n_patches).map(|_| Vec::new()).collect();
+    for r in raw {
+        match r.neighbour {
+            Some(_) => internal.push(r),
+            None => {
+                let p = classify(points[r.v[0]], points[r.v[1]]).ok_or_else(|| {
+                    CouplingError::Mesh(format!(
+                        "boundary edge ({}, {}) at {:?} belongs to no patch",
+                        r.v[0],
+                        r.v[1],
+                        (points[r.v[0]] + points[r.v[1]]) * 0.5
+                    ))
+                })?;
+                if p >= n_patches {
+                    return Err(CouplingError::Mesh(format!("patch index {p} out of range")));
+                }
+                boundary[p].push(r);
+            }
+        }
+    }
+    for r in internal.iter_mut() {
+        let n = r.neighbour.expect("an internal edge");
+        if n < r.owner {
+            r.neighbour = Some(r.owner);
+            r.owner = n;
+            r.v.swap(0, 1);
+        }
+    }
+    internal.sort_by_key(|r| (r.owner, r.neighbour));
+    for b in boundary.iter_mut() {
+        b.sort_by_key(|r| r.owner);
+    }
+    Ok((internal, boundary))
+}
+
+/// The faces (internal first, then each patch's) with their centres, areas and outward normals, and the
+/// patches; a zero-length face is an error.
+fn faces_of(
+    internal: &[RawEdge],
+    boundary: &[Vec<RawEdge>],
+    points: &[Vec2],
+    patch_names: &[&str],
+    thickness: f64,
+) -> Result<(Vec<Face>, Vec<Patch>), CouplingError> {
+    let mut faces = Vec::new();
+    let mut patches = Vec::new();
+    let make_face = |r: &RawEdge, patch: Option<usize>| {
+        let (pa, pb) = (points[r.v[0]], points[r.v[1]]);
+        let e = pb - pa;
+        let len = e.norm();
+        // outward normal of a counter-clockwise loop: the edge turned clockwise
+        let normal = Vec2::new(e.y, -e.x) / len;
+        Face {
+            vertices: r.v,
+            owner: r.owner,
+            neighbour: r.neighbour,
+            centre: (pa + pb) * 0.5,
+            area: len * thickness,
+            normal,
+            patch,
+        }
+    };
+    for r in internal {
+        faces.push(make_face(r, None));
+    }
+    for (p, b) in boundary.iter().enumerate() {
+        patches.push(Patch {
+            name: patch_names[p].to_string(),
+            start: faces.len(),
+            size: b.len(),
+        });
+        for r in b {
+            faces.push(make_face(r, Some(p)));
+        }
+    }
+    if faces.iter().any(|f| f.area <= 0.0) {
+        return Err(CouplingError::Mesh("zero-length face".into()));
+    }
+    Ok((faces, patches))
+}
+
+/// Each cell's faces (CSR: offsets and the list), in face order.
+fn cell_faces(faces: &[Face], n_cells: usize) -> (Vec<usize>, Vec<usize>) {
+    let mut counts = vec![0usize; n_cells + 1];
+    for f in faces {
+        counts[f.owner + 1] += 1;
+        if let Some(n) = f.neighbour {
+            counts[n + 1] += 1;
+        }
+    }
+    for c in 0..n_cells {
+        counts[c + 1] += counts[c];
+    }
+    let cell_face_offsets = counts.clone();
+    let mut fill = counts;
+    let mut cell_face_list = vec![0usize; cell_face_offsets[n_cells]];
+    for (fi, f) in faces.iter().enumerate() {
+        cell_face_list[fill[f.owner]] = fi;
+        fill[f.owner] += 1;
+        if let Some(n) = f.neighbour {
+            cell_face_list[fill[n]] = fi;
+            fill[n] += 1;
+        }
+    }
+    (cell_face_offsets, cell_face_list)
+}
+
 impl Mesh {
     /// Build a mesh from polygonal cells.
     ///
@@ -127,155 +311,16 @@ impl Mesh {
         cells: Vec<Vec<usize>>,
         patch_names: &[&str],
         thickness: f64,
-        mut classify: impl FnMut(Vec2, Vec2) -> Option<usize>,
+        classify: impl FnMut(Vec2, Vec2) -> Option<usize>,
     ) -> Result<Mesh, CouplingError> {
         let n_cells = cells.len();
         let mut cell_vertices = cells;
-        let mut cell_centres = Vec::with_capacity(n_cells);
-        let mut cell_volumes = Vec::with_capacity(n_cells);
-        for (c, loop_) in cell_vertices.iter_mut().enumerate() {
-            if loop_.len() < 3 || loop_.iter().any(|&v| v >= points.len()) {
-                return Err(CouplingError::Mesh(format!("cell {c}: bad vertex loop")));
-            }
-            let pts: Vec<Vec2> = loop_.iter().map(|&v| points[v]).collect();
-            let (mut a, cen) = polygon_area_centroid(&pts);
-            if a < 0.0 {
-                loop_.reverse();
-                a = -a;
-            }
-            if a <= 0.0 {
-                return Err(CouplingError::Mesh(format!("cell {c}: zero area")));
-            }
-            cell_centres.push(cen);
-            cell_volumes.push(a * thickness);
-        }
-
-        // edges -> (owner, owner's ccw vertex order, neighbour)
-        let mut edge_map: HashMap<(usize, usize), usize> = HashMap::new();
-        struct Raw {
-            v: [usize; 2],
-            owner: usize,
-            neighbour: Option<usize>,
-        }
-        let mut raw: Vec<Raw> = Vec::new();
-        for (c, loop_) in cell_vertices.iter().enumerate() {
-            let n = loop_.len();
-            for i in 0..n {
-                let (a, b) = (loop_[i], loop_[(i + 1) % n]);
-                let key = (a.min(b), a.max(b));
-                match edge_map.get(&key) {
-                    None => {
-                        edge_map.insert(key, raw.len());
-                        raw.push(Raw {
-                            v: [a, b],
-                            owner: c,
-                            neighbour: None,
-                        });
-                    }
-                    Some(&f) => {
-                        if raw[f].neighbour.is_some() || raw[f].owner == c {
-                            return Err(CouplingError::Mesh(format!(
-                                "edge ({a},{b}) shared by more than two cells"
-                            )));
-                        }
-                        raw[f].neighbour = Some(c);
-                    }
-                }
-            }
-        }
-        let mut internal: Vec<Raw> = Vec::new();
-        let mut boundary: Vec<Vec<Raw>> = (0..patch_names.len()).map(|_| Vec::new()).collect();
-        for r in raw {
-            match r.neighbour {
-                Some(_) => internal.push(r),
-                None => {
-                    let p = classify(points[r.v[0]], points[r.v[1]]).ok_or_else(|| {
-                        CouplingError::Mesh(format!(
-                            "boundary edge ({}, {}) at {:?} belongs to no patch",
-                            r.v[0],
-                            r.v[1],
-                            (points[r.v[0]] + points[r.v[1]]) * 0.5
-                        ))
-                    })?;
-                    if p >= patch_names.len() {
-                        return Err(CouplingError::Mesh(format!("patch index {p} out of range")));
-                    }
-                    boundary[p].push(r);
-                }
-            }
-        }
-        // OpenFOAM order: owner < neighbour, internal faces sorted by owner then neighbour
-        for r in internal.iter_mut() {
-            let n = r.neighbour.unwrap();
-            if n < r.owner {
-                r.neighbour = Some(r.owner);
-                r.owner = n;
-                r.v.swap(0, 1);
-            }
-        }
-        internal.sort_by_key(|r| (r.owner, r.neighbour));
-        for b in boundary.iter_mut() {
-            b.sort_by_key(|r| r.owner);
-        }
-
+        let (cell_centres, cell_volumes) = cell_geometry(&mut cell_vertices, &points, thickness)?;
+        let raw = edges(&cell_vertices)?;
+        let (internal, boundary) = classify_edges(raw, &points, patch_names.len(), classify)?;
         let n_internal_faces = internal.len();
-        let mut faces = Vec::new();
-        let mut patches = Vec::new();
-        let make_face = |r: &Raw, patch: Option<usize>| {
-            let (pa, pb) = (points[r.v[0]], points[r.v[1]]);
-            let e = pb - pa;
-            let len = e.norm();
-            // outward normal of a counter-clockwise loop: the edge turned clockwise
-            let normal = Vec2::new(e.y, -e.x) / len;
-            Face {
-                vertices: r.v,
-                owner: r.owner,
-                neighbour: r.neighbour,
-                centre: (pa + pb) * 0.5,
-                area: len * thickness,
-                normal,
-                patch,
-            }
-        };
-        for r in &internal {
-            faces.push(make_face(r, None));
-        }
-        for (p, b) in boundary.iter().enumerate() {
-            patches.push(Patch {
-                name: patch_names[p].to_string(),
-                start: faces.len(),
-                size: b.len(),
-            });
-            for r in b {
-                faces.push(make_face(r, Some(p)));
-            }
-        }
-        if faces.iter().any(|f| f.area <= 0.0) {
-            return Err(CouplingError::Mesh("zero-length face".into()));
-        }
-
-        let mut counts = vec![0usize; n_cells + 1];
-        for f in &faces {
-            counts[f.owner + 1] += 1;
-            if let Some(n) = f.neighbour {
-                counts[n + 1] += 1;
-            }
-        }
-        for c in 0..n_cells {
-            counts[c + 1] += counts[c];
-        }
-        let cell_face_offsets = counts.clone();
-        let mut fill = counts;
-        let mut cell_face_list = vec![0usize; cell_face_offsets[n_cells]];
-        for (fi, f) in faces.iter().enumerate() {
-            cell_face_list[fill[f.owner]] = fi;
-            fill[f.owner] += 1;
-            if let Some(n) = f.neighbour {
-                cell_face_list[fill[n]] = fi;
-                fill[n] += 1;
-            }
-        }
-
+        let (faces, patches) = faces_of(&internal, &boundary, &points, patch_names, thickness)?;
+        let (cell_face_offsets, cell_face_list) = cell_faces(&faces, n_cells);
         Ok(Mesh {
             points,
             cell_vertices,

@@ -156,8 +156,10 @@ impl ContactModel {
         }
     }
 
-    /// One pair, one cycle. Returns the force parts and, if a bond broke this cycle, the break.
-    #[inline]
+    /// One pair, one cycle. Returns the force parts and, if a bond broke this cycle, the break. Always inlined into
+    /// the pair loop (a dispatch on the style: LLVM's own choice moved with the code around it and cost up to 9 %
+    /// on the quick tunnel; the styles' kernels stay calls of their own).
+    #[inline(always)]
     pub fn force<D: Dim>(&self, g: &Geom<D>, st: &mut PairState<D>) -> (StyleOut<D>, Option<pbond::Break>) {
         let mut out = StyleOut::default();
         let mut broke = None;
