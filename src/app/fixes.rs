@@ -50,15 +50,14 @@ impl<D: Dim> Fixes<D> {
         Self { list }
     }
 
-    /// Call `hook` on each fix in order, each seeing the ones before it.
-    fn each<R>(
+    /// Call `hook` on each fix in order, each seeing the ones before it (nothing allocated: it runs every cycle).
+    fn each(
         &mut self,
         world: &mut World<D>,
         stage: StageClock,
         log: &dyn Fn(String),
-        mut hook: impl FnMut(&mut dyn Fix<D>, &mut FixCtx<D>) -> Result<R>,
-    ) -> Result<Vec<R>> {
-        let mut out = Vec::with_capacity(self.list.len());
+        mut hook: impl FnMut(&mut dyn Fix<D>, &mut FixCtx<D>) -> Result<()>,
+    ) -> Result<()> {
         for k in 0..self.list.len() {
             let (earlier, rest) = self.list.split_at_mut(k);
             let fix = &mut rest[0];
@@ -69,27 +68,31 @@ impl<D: Dim> Fixes<D> {
                 log,
             };
             let name = fix.name();
-            out.push(hook(fix.as_mut(), &mut ctx).with_context(|| format!("fix `{name}`"))?);
+            hook(fix.as_mut(), &mut ctx).with_context(|| format!("fix `{name}`"))?;
         }
-        Ok(out)
+        Ok(())
     }
 
     /// A stage starts (after its own settings).
     pub fn start_stage(&mut self, w: &mut World<D>, stage: StageClock, log: &dyn Fn(String)) -> Result<()> {
-        self.each(w, stage, log, |f, c| f.start_stage(c)).map(|_| ())
+        self.each(w, stage, log, |f, c| f.start_stage(c))
     }
 
     /// Before a cycle.
     pub fn pre_cycle(&mut self, w: &mut World<D>, stage: StageClock, log: &dyn Fn(String)) -> Result<()> {
-        self.each(w, stage, log, |f, c| f.pre_cycle(c)).map(|_| ())
+        self.each(w, stage, log, |f, c| f.pre_cycle(c))
     }
 
     /// After a cycle: the first fix's reason to end the stage (every fix is called).
     pub fn post_cycle(&mut self, w: &mut World<D>, stage: StageClock, log: &dyn Fn(String)) -> Option<String> {
-        let reasons = self
-            .each(w, stage, log, |f, c| Ok(f.post_cycle(c)))
-            .expect("post_cycle cannot fail");
-        reasons.into_iter().flatten().next()
+        let mut first = None;
+        // every fix is called; the first reason wins (`each` fails only when a hook does, and these cannot)
+        let _ = self.each(w, stage, log, |f, c| {
+            let why = f.post_cycle(c);
+            first = first.take().or(why);
+            Ok(())
+        });
+        first
     }
 
     /// Whether a fix holds the stage from ending by its ratio.

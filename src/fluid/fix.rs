@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 pub struct FluidSection {
     pub state: FluidState,
     /// What the seepage solver's kept factorisation was built from (K per cell, Δt): a resume rebuilds it, so
-    /// the solves after it are the same to the bit.
+    /// the solves after it are the same to the bit. This and `particle_force` are taken from the coupler when
+    /// the section is written, not kept beside it.
     pub factor: Option<(Vec<f64>, Option<f64>)>,
     /// The monitor-head drop, per monitor point.
     pub monitors: Vec<DropTracker>,
@@ -60,7 +61,7 @@ impl FluidCoupling {
 
     /// The particles' forces of the last exchange by index, matched by id (particles removed since have none).
     fn set_forces<D: Dim>(&self, w: &mut World<D>) {
-        let Some((ids, forces)) = &self.section.particle_force else {
+        let Some((ids, forces)) = self.run.as_ref().and_then(|r| r.particle_force.as_ref()) else {
             return;
         };
         let f = ids
@@ -69,7 +70,7 @@ impl FluidCoupling {
             .filter_map(|(id, f)| {
                 // ids increase with index and deletions keep the order
                 let a = w.particles.id.binary_search(id).ok()?;
-                Some((a as u32, D::V::from_slice(&f[..])))
+                Some((a as u32, D::V::from_slice(&[f.x, f.y])))
             })
             .collect();
         w.external.set(Self::NAME, f);
@@ -108,11 +109,6 @@ impl<D: Dim> Fix<D> for FluidCoupling {
         let Some(forces) = maybe_exchange(&self.spec, run, &mut sec.state, ctx.world)? else {
             return Ok(());
         };
-        sec.factor = run.coupler.backend.kept_factor();
-        sec.particle_force = run
-            .particle_force
-            .as_ref()
-            .map(|(ids, f)| (ids.clone(), f.iter().map(|v| [v.x, v.y]).collect()));
         ctx.world.external.set(Self::NAME, forces);
         if let Some(ex) = &run.last {
             let m = &mut sec.monitors;
@@ -165,7 +161,16 @@ impl<D: Dim> Fix<D> for FluidCoupling {
     }
 
     fn write_restart(&self) -> Result<Vec<u8>> {
-        Ok(bincode::serialize(&self.section)?)
+        // the solver's kept factorisation and the last forces are the coupler's own: taken from it when saved
+        let mut sec = self.section.clone();
+        if let Some(run) = &self.run {
+            sec.factor = run.coupler.backend.kept_factor();
+            sec.particle_force = run
+                .particle_force
+                .as_ref()
+                .map(|(ids, f)| (ids.clone(), f.iter().map(|v| [v.x, v.y]).collect()));
+        }
+        Ok(bincode::serialize(&sec)?)
     }
 
     /// The coupler is rebuilt from the saved head (and its kept factorisation, so the solves are the same to the
@@ -183,8 +188,8 @@ impl<D: Dim> Fix<D> for FluidCoupling {
             run.particle_force = self
                 .section
                 .particle_force
-                .as_ref()
-                .map(|(ids, f)| (ids.clone(), f.iter().map(|v| Vec2::new(v[0], v[1])).collect()));
+                .take()
+                .map(|(ids, f)| (ids, f.iter().map(|v| Vec2::new(v[0], v[1])).collect()));
             self.run = Some(run);
         }
         self.set_forces(w);
