@@ -568,12 +568,7 @@ impl<D: Dim> crate::dem::fix::Fix<D> for Calibration {
         row(&self.spec, &self.state, w)
     }
 
-    fn write_figures(
-        &self,
-        _w: &World<D>,
-        _earlier: &[Box<dyn crate::dem::fix::Fix<D>>],
-        dir: &std::path::Path,
-    ) -> anyhow::Result<()> {
+    fn write_figures(&self, _w: &World<D>, dir: &std::path::Path) -> anyhow::Result<()> {
         calibration_curve(&self.spec, &self.state, dir)
     }
 

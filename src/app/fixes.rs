@@ -121,7 +121,7 @@ impl<D: Dim> Fixes<D> {
     }
 
     pub fn write_figures(&self, w: &World<D>, dir: &std::path::Path) -> Result<()> {
-        (0..self.list.len()).try_for_each(|k| self.list[k].write_figures(w, &self.list[..k], dir))
+        self.list.iter().try_for_each(|f| f.write_figures(w, dir))
     }
 
     /// The fix of type `T`, if the run has one.

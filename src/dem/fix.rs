@@ -81,8 +81,8 @@ pub trait Fix<D: Dim>: Any {
     fn write_frames(&self, _w: &World<D>, _dir: &std::path::Path) -> Result<()> {
         Ok(())
     }
-    /// Its figures at the end of a run, into `dir` (`earlier`: the fixes before it, as in [`FixCtx`]).
-    fn write_figures(&self, _w: &World<D>, _earlier: &[Box<dyn Fix<D>>], _dir: &std::path::Path) -> Result<()> {
+    /// Its figures at the end of a run, into `dir`.
+    fn write_figures(&self, _w: &World<D>, _dir: &std::path::Path) -> Result<()> {
         Ok(())
     }
     /// Its checkpoint section, and the state read back from one (with its force buffer set again).
