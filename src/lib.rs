@@ -41,6 +41,47 @@ macro_rules! named_choice {
     };
 }
 
+/// A table whose `tag` key picks the struct that reads the rest (`fluid.mesh.kind`, `timestep.mode`): the choice
+/// (`default` where the key is left out) and the other keys. serde's internally tagged enums would lose the line
+/// and the key path of an error inside the table; this keeps both (the error names the table, the choice and the
+/// key).
+pub(crate) fn tagged_table<'de, D, K>(d: D, tag: &'static str, default: Option<K>) -> Result<(K, toml::Table), D::Error>
+where
+    D: serde::Deserializer<'de>,
+    K: serde::de::DeserializeOwned,
+{
+    use serde::de::Error;
+    use serde::Deserialize;
+    let mut table = toml::Table::deserialize(d)?;
+    let kind = match table.remove(tag) {
+        Some(v) => K::deserialize(v).map_err(|e| D::Error::custom(format!("{tag}: {}", e.message())))?,
+        None => default.ok_or_else(|| D::Error::missing_field(tag))?,
+    };
+    Ok((kind, table))
+}
+
+/// The rest of a [`tagged_table`] read as the choice's own struct; an error says which choice (`what`) it is, and
+/// the key inside the table with its unit (`unit` of the key, "" where none is known).
+pub(crate) fn table_as<'de, D, T>(table: toml::Table, what: &str, unit: fn(&str) -> &'static str) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    use serde::de::Error;
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let key = e.path().to_string();
+        let message = e.into_inner().message().to_string();
+        // an unknown key's error names it already
+        let at = match (key.as_str(), unit(key.split('[').next().unwrap_or(""))) {
+            (".", _) => String::new(),
+            (k, _) if message.contains(&format!("`{k}`")) => String::new(),
+            (k, "") => format!("{k}: "),
+            (k, u) => format!("{k} ({u}): "),
+        };
+        D::Error::custom(format!("{what}: {at}{message}"))
+    })
+}
+
 pub mod app;
 pub mod dem;
 pub mod fluid;

@@ -547,5 +547,9 @@ fn a_coupled_scenario_takes_its_own_mesh_file() {
     std::fs::write(&file, base.replace(line, "mesh = { kind = \"gmsh\" }")).unwrap();
     let o = seepdem().arg("check").arg(&file).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("fluid.mesh.path"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("`fluid.mesh`") && err.contains("kind = \"gmsh\": missing field `path`"),
+        "{err}"
+    );
 }

@@ -257,26 +257,57 @@ pub struct DampingSpec {
     pub local: f64,
 }
 
+/// The `[timestep]` table: `mode` (default "auto") picks the struct that reads its other keys.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "mode")]
+pub enum TimestepSpec {
+    #[serde(rename = "auto")]
+    Auto(AutoTimestep),
+    #[serde(rename = "fixed")]
+    Fixed(FixedTimestep),
+}
+
+/// `mode = "auto"`: Δt from the stiffest contact each cycle (PFC's automatic timestep), times a safety factor.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TimestepSpec {
-    #[serde(default)]
-    pub mode: TimestepMode,
+pub struct AutoTimestep {
+    /// The factor on the critical Δt, in (0, 1] (default 0.8).
     #[serde(default = "default_safety")]
     pub safety: f64,
-    #[serde(default)]
-    pub dt: Option<f64>,
 }
+
+/// `mode = "fixed"`: one Δt for the whole run (LIGGGHTS' `timestep`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedTimestep {
+    /// Δt (s).
+    pub dt: f64,
+}
+
 fn default_safety() -> f64 {
     0.8
 }
+
 impl Default for TimestepSpec {
     fn default() -> Self {
-        Self {
-            mode: TimestepMode::Auto,
+        TimestepSpec::Auto(AutoTimestep {
             safety: default_safety(),
-            dt: None,
-        }
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for TimestepSpec {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        let (mode, rest) = crate::tagged_table::<De, TimestepMode>(d, "mode", Some(TimestepMode::Auto))?;
+        let what = format!("mode = \"{mode}\"");
+        Ok(match mode {
+            TimestepMode::Auto => TimestepSpec::Auto(crate::table_as::<De, _>(rest, &what, |k| {
+                unit_of(&format!("timestep.{k}"))
+            })?),
+            TimestepMode::Fixed => TimestepSpec::Fixed(crate::table_as::<De, _>(rest, &what, |k| {
+                unit_of(&format!("timestep.{k}"))
+            })?),
+        })
     }
 }
 
@@ -790,16 +821,13 @@ impl Scenario {
         if !(0.0..1.0).contains(&self.damping.local) {
             return e("damping.local", format!("got {}", self.damping.local));
         }
-        match self.timestep.mode {
-            TimestepMode::Auto => {
-                if !(self.timestep.safety > 0.0 && self.timestep.safety <= 1.0) {
-                    return e("timestep.safety", format!("got {}", self.timestep.safety));
+        match &self.timestep {
+            TimestepSpec::Auto(a) => {
+                if !(a.safety > 0.0 && a.safety <= 1.0) {
+                    return e("timestep.safety", format!("got {}", a.safety));
                 }
             }
-            TimestepMode::Fixed => match self.timestep.dt {
-                Some(dt) => positive("timestep.dt", dt)?,
-                None => return e("timestep.dt", "is required with mode = \"fixed\"".into()),
-            },
+            TimestepSpec::Fixed(f) => positive("timestep.dt", f.dt)?,
         }
         if let Some(w) = &self.walls {
             if let Some(v) = &w.box_min {
@@ -1021,18 +1049,8 @@ impl Scenario {
             if n != 2 {
                 return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
             }
-            positive("fluid.foam_timeout", f.foam_timeout)?;
-            if f.foam_processes == 0 {
-                return e("fluid.foam_processes", "must be at least 1".into());
-            }
-            if f.foam_processes > 1 && f.backend != Backend::Restart {
-                return e(
-                    "fluid.foam_processes",
-                    format!(
-                        "{} processes need backend = \"restart\" (the persistent seepdemFoam runs serially; got \"{}\")",
-                        f.foam_processes, f.backend
-                    ),
-                );
+            if let Err((k, m)) = f.backend_spec() {
+                return e(&k, m);
             }
             if !self.stages.iter().any(|s| s.name == f.start_stage) {
                 return e("fluid.start_stage", format!("no stage is named \"{}\"", f.start_stage));
@@ -1045,10 +1063,10 @@ impl Scenario {
                 .mesh
                 .centre()
                 .map_err(|(k, m)| self.err(file, &format!("fluid.mesh.{k}"), m))?;
-            if f.mesh.kind == MeshKind::SquareTunnel {
+            if let crate::fluid::MeshSpec::SquareTunnel(m) = &f.mesh {
                 // the mesh's drained hole must be the excavated one: elsewhere the wall would drain inside the rock
                 // and the opening would hold no water boundary
-                let r0 = f.mesh.r0.unwrap_or(0.0);
+                let r0 = m.r0;
                 if let Some((k, x)) = self
                     .stages
                     .iter()
@@ -1210,6 +1228,34 @@ cycles = 10
         let t = OK.replace("fric = 0.5", "fric = 0.5\nyoungsModulus = 1e7");
         let e = Scenario::parse(&t, "t.toml").unwrap_err();
         assert_eq!(e.path, "contact.youngsModulus");
+    }
+
+    #[test]
+    fn a_timestep_key_of_the_other_mode_is_refused() {
+        // each mode reads its own keys: a safety factor means nothing to a fixed Δt, a Δt nothing to auto
+        for (table, want) in [
+            (
+                "[timestep]\nmode = \"fixed\"\ndt = 1e-6\nsafety = 0.5",
+                "mode = \"fixed\": unknown field `safety`",
+            ),
+            ("[timestep]\ndt = 1e-6", "mode = \"auto\": unknown field `dt`"),
+            ("[timestep]\nmode = \"fixed\"", "mode = \"fixed\": missing field `dt`"),
+            (
+                "[timestep]\nmode = \"fixed\"\ndt = \"small\"",
+                "mode = \"fixed\": dt (s): invalid type",
+            ),
+            ("[timestep]\nmode = \"fast\"", "mode: unknown variant `fast`"),
+        ] {
+            let e = Scenario::parse(&format!("{OK}{table}\n"), "t.toml").unwrap_err();
+            assert_eq!(e.path, "timestep", "{e}");
+            assert!(e.message.contains(want) && e.message.contains("(line "), "{e}");
+        }
+        let fixed = Scenario::parse(&format!("{OK}[timestep]\nmode = \"fixed\"\ndt = 1e-6\n"), "t.toml").unwrap();
+        assert!(matches!(fixed.timestep, TimestepSpec::Fixed(FixedTimestep { dt }) if dt == 1e-6));
+        let auto = Scenario::parse(&format!("{OK}[timestep]\nsafety = 0.5\n"), "t.toml").unwrap();
+        assert!(matches!(auto.timestep, TimestepSpec::Auto(AutoTimestep { safety }) if safety == 0.5));
+        let e = Scenario::parse(&format!("{OK}[timestep]\nsafety = 1.5\n"), "t.toml").unwrap_err();
+        assert_eq!(e.path, "timestep.safety");
     }
 
     #[test]

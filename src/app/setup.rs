@@ -99,12 +99,9 @@ fn load_specimen<D: Dim>(sc: &Scenario, file: &str, path: &str) -> Result<World<
 }
 
 fn timestep_of(sc: &Scenario) -> Timestep {
-    match sc.timestep.mode {
-        // validated: a fixed timestep has its dt
-        crate::app::scenario::TimestepMode::Fixed => Timestep::Fixed(sc.timestep.dt.unwrap_or(0.0)),
-        crate::app::scenario::TimestepMode::Auto => Timestep::Auto {
-            safety: sc.timestep.safety,
-        },
+    match &sc.timestep {
+        crate::app::scenario::TimestepSpec::Fixed(f) => Timestep::Fixed(f.dt),
+        crate::app::scenario::TimestepSpec::Auto(a) => Timestep::Auto { safety: a.safety },
     }
 }
 

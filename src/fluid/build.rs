@@ -2,7 +2,7 @@
 //! the Kozeny–Carman law and the backend (embedded, or OpenFOAM restarted per interval or kept running).
 
 use super::interval::{FluidRun, FluidState};
-use super::spec::{Backend, FluidSpec, Schemes};
+use super::spec::{BackendSpec, FluidSpec, Schemes};
 use crate::dem::math::Dim;
 use crate::dem::world::World;
 use anyhow::Result;
@@ -91,32 +91,37 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
         porosity_source: spec.porosity_source,
     };
     let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
-    let timeout = std::time::Duration::try_from_secs_f64(spec.foam_timeout).unwrap_or(std::time::Duration::MAX);
-    let mut coupler = match spec.backend {
-        mode @ (Backend::Files | Backend::Socket) => {
+    let backend = spec.backend_spec().map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
+    let limit = |t: f64| std::time::Duration::try_from_secs_f64(t).unwrap_or(std::time::Duration::MAX);
+    let mut coupler = match backend {
+        BackendSpec::Persistent {
+            socket,
+            solver,
+            timeout,
+        } => {
             // the project's persistent seepdemFoam (openfoam-case/), started once and kept for the run
             use coupling::backends::openfoam_persistent::{ExchangeMode, FoamPersistent, PersistentOptions};
             use coupling::coupler::SeepageBackend;
             let n = mesh.n_cells();
-            let mut opts = PersistentOptions::new(if mode == Backend::Files {
-                ExchangeMode::Files
-            } else {
+            let mut opts = PersistentOptions::new(if socket {
                 ExchangeMode::Socket
+            } else {
+                ExchangeMode::Files
             });
-            opts.program.clone_from(&spec.foam_solver);
-            opts.foam.timeout = timeout;
+            opts.program = solver;
+            opts.foam.timeout = limit(timeout);
             let mut foam = FoamPersistent::new(mesh, &bcs, opts)
-                .map_err(|e| anyhow::anyhow!("OpenFOAM {mode} backend (seepdemFoam): {e}"))?;
+                .map_err(|e| anyhow::anyhow!("OpenFOAM {} backend (seepdemFoam): {e}", spec.backend))?;
             foam.set_storage(&vec![spec.storage; n])?;
             foam.set_head(&vec![spec.initial_head; n])?;
             Coupler::new(Box::new(foam), settings, monitors)
         }
-        Backend::Restart => {
+        BackendSpec::Restart { timeout, processes } => {
             // Debian's stock laplacianFoam, started for each coupling interval (DT = K/S_s in the time directory)
             let n = mesh.n_cells();
             let opts = coupling::backends::openfoam_restart::FoamOptions {
-                timeout,
-                processes: spec.foam_processes,
+                timeout: limit(timeout),
+                processes,
                 ..Default::default()
             };
             let mut foam = coupling::backends::openfoam_restart::FoamRestart::new(mesh, &bcs, opts)
@@ -126,8 +131,8 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
             foam.set_head(&vec![spec.initial_head; n])?;
             Coupler::new(Box::new(foam), settings, monitors)
         }
-        Backend::Embedded => {
-            let options = match spec.schemes {
+        BackendSpec::Embedded { schemes } => {
+            let options = match schemes {
                 // the discretisation laplacianFoam uses (`Gauss linear corrected`, 3 correctors), for comparisons
                 Schemes::Openfoam => coupling::backends::openfoam_restart::FoamOptions::default().darcy_options(),
                 Schemes::Accurate => Default::default(),

@@ -3,7 +3,7 @@
 //! and what `seepdem check` says of the fluid side. A refusal names the key at fault and why.
 
 use super::build::{boundary_conditions, fluid_of, kozeny_carman, mean_diameter, mesh_of};
-use super::spec::{Backend, FluidSpec};
+use super::spec::{BackendSpec, FluidSpec};
 use crate::dem::math::{Dim, VecN};
 use crate::dem::world::World;
 use anyhow::Result;
@@ -20,8 +20,8 @@ fn key_err(key: &str, message: impl Into<String>) -> KeyError {
 /// one boundary condition.
 pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
     // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
-    match spec.backend {
-        Backend::Restart
+    match spec.backend_spec().map_err(|(k, m)| key_err(&k, m))? {
+        BackendSpec::Restart { .. }
             if coupling::backends::openfoam_restart::find_program(std::path::Path::new("laplacianFoam")).is_none() =>
         {
             return Err(key_err(
@@ -29,8 +29,8 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
                 "\"restart\" runs laplacianFoam, which is not on PATH: install OpenFOAM (apt-get install openfoam)",
             ));
         }
-        Backend::Files | Backend::Socket => {
-            let found = match &spec.foam_solver {
+        BackendSpec::Persistent { solver, .. } => {
+            let found = match &solver {
                 Some(p) => coupling::backends::openfoam_restart::find_program(p)
                     .map(|_| ())
                     .ok_or_else(|| {
@@ -48,7 +48,7 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
             };
             found?;
         }
-        Backend::Restart | Backend::Embedded => {}
+        BackendSpec::Restart { .. } | BackendSpec::Embedded { .. } => {}
     }
     let mesh = mesh_of(spec)?;
     boundary_conditions(spec, &mesh, 0.0)?;
@@ -149,7 +149,7 @@ pub fn describe<D: Dim>(
         "fluid: backend {}, {:?}, mesh {} with {} cells ({:.4e} m² in the plane), starts at stage {}",
         spec.backend,
         spec.mode,
-        spec.mesh.kind,
+        spec.mesh.kind(),
         mesh.n_cells(),
         area,
         spec.start_stage

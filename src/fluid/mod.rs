@@ -16,5 +16,5 @@ pub use checks::{check_spec, check_void_fraction, describe, KeyError};
 pub use fix::{FluidCoupling, FluidSection};
 pub use interval::{header, row, FluidRun, FluidState};
 pub use monitor::{head_drop_cycle, DropTracker};
-pub use spec::{Backend, BoundarySpec, FluidSpec, MeshKind, MeshSpec, Schemes};
+pub use spec::{Backend, BackendSpec, BoundarySpec, FluidSpec, MeshKind, MeshSpec, Schemes};
 pub use vtk::{export_vtu, momentum_exchange, particle_force_field, write_mesh_vtk, write_vtk};

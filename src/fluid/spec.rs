@@ -112,21 +112,24 @@ pub struct FluidSpec {
     /// Unix domain socket).
     #[serde(default)]
     pub backend: Backend,
-    /// The seepdemFoam binary of the persistent backends (default: `$SEEPDEM_FOAM_BIN/seepdemFoam`, then
-    /// `openfoam-case/bin/seepdemFoam` of the source tree, then `seepdemFoam` on PATH).
+    /// The seepdemFoam binary of the persistent backends (`files`, `socket`; default:
+    /// `$SEEPDEM_FOAM_BIN/seepdemFoam`, then `openfoam-case/bin/seepdemFoam` of the source tree, then `seepdemFoam`
+    /// on PATH).
     #[serde(default)]
     pub foam_solver: Option<std::path::PathBuf>,
-    /// Wall-clock limit of one OpenFOAM solve (one coupling interval), s.
-    #[serde(default = "default_foam_timeout")]
-    pub foam_timeout: f64,
-    /// MPI processes of each OpenFOAM solve (`restart` backend): decomposePar, mpirun -np N, reconstructPar.
-    #[serde(default = "default_foam_processes")]
-    pub foam_processes: usize,
-    /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
-    /// correction; second order on the study's skewed square mesh) or "openfoam" (laplacianFoam's
-    /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends).
+    /// Wall-clock limit of one OpenFOAM solve (one coupling interval), s (the OpenFOAM backends; default 600).
     #[serde(default)]
-    pub schemes: Schemes,
+    pub foam_timeout: Option<f64>,
+    /// MPI processes of each OpenFOAM solve (`restart` backend; default 1): decomposePar, mpirun -np N,
+    /// reconstructPar.
+    #[serde(default)]
+    pub foam_processes: Option<usize>,
+    /// The embedded solver's schemes: "accurate" (harmonic K, least-squares gradients, converged non-orthogonal
+    /// correction; second order on the study's skewed square mesh; the default) or "openfoam" (laplacianFoam's
+    /// `Gauss linear corrected` with 3 correctors, to compare with the OpenFOAM backends, which take "openfoam"
+    /// only: the schemes they run).
+    #[serde(default)]
+    pub schemes: Option<Schemes>,
     /// The coupling starts with this stage (after its excavation, if any).
     pub start_stage: String,
     pub mesh: MeshSpec,
@@ -171,13 +174,93 @@ pub struct FluidSpec {
     #[serde(default)]
     pub monitor: Vec<Vec<f64>>,
 }
-fn default_foam_processes() -> usize {
-    1
+/// A backend with its own keys, read from the flat `[fluid]` keys of the scenarios (`FluidSpec::backend_spec`):
+/// each backend takes only the keys it reads.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BackendSpec {
+    /// The embedded finite-volume solver and its schemes.
+    Embedded { schemes: Schemes },
+    /// laplacianFoam per interval: the wall-clock limit of a solve and its MPI processes.
+    Restart { timeout: f64, processes: usize },
+    /// The kept seepdemFoam, fed by files (`socket` false) or a Unix socket: its binary and a solve's limit.
+    Persistent {
+        socket: bool,
+        solver: Option<std::path::PathBuf>,
+        timeout: f64,
+    },
 }
 
-fn default_foam_timeout() -> f64 {
-    600.0
+/// A `[fluid]` key that does not belong to the chosen backend, or a backend key out of range: the key and why.
+pub type BackendKeyError = (String, String);
+
+impl FluidSpec {
+    /// The chosen backend with its keys (defaults where left out); else the first key that the backend does not
+    /// take, or one out of range, and why.
+    pub fn backend_spec(&self) -> Result<BackendSpec, BackendKeyError> {
+        let b = self.backend;
+        let foreign = |key: &str, takes: &str| {
+            Err((
+                format!("fluid.{key}"),
+                format!("is not a key of backend = \"{b}\" (it is one of {takes})"),
+            ))
+        };
+        let timeout = match self.foam_timeout {
+            Some(t) if !(t > 0.0) => return Err(("fluid.foam_timeout".into(), format!("must be positive, got {t}"))),
+            Some(t) => t,
+            None => 600.0,
+        };
+        let processes = self.foam_processes.unwrap_or(1);
+        if processes == 0 {
+            return Err(("fluid.foam_processes".into(), "must be at least 1".into()));
+        }
+        match b {
+            Backend::Embedded => {
+                if self.foam_solver.is_some() {
+                    return foreign("foam_solver", "the persistent backends \"files\" and \"socket\"");
+                }
+                if self.foam_timeout.is_some() {
+                    return foreign("foam_timeout", "the OpenFOAM backends");
+                }
+                if self.foam_processes.is_some() {
+                    return foreign("foam_processes", "backend = \"restart\"");
+                }
+                return Ok(BackendSpec::Embedded {
+                    schemes: self.schemes.unwrap_or_default(),
+                });
+            }
+            _ if self.schemes == Some(Schemes::Accurate) => {
+                return Err((
+                    "fluid.schemes".into(),
+                    format!(
+                        "backend = \"{b}\" runs OpenFOAM's own schemes: give schemes = \"openfoam\" or leave it out \
+                         (\"accurate\" is the embedded solver's)"
+                    ),
+                ))
+            }
+            _ => {}
+        }
+        if b == Backend::Restart {
+            if self.foam_solver.is_some() {
+                return foreign("foam_solver", "the persistent backends \"files\" and \"socket\"");
+            }
+            return Ok(BackendSpec::Restart { timeout, processes });
+        }
+        if processes > 1 {
+            return Err((
+                "fluid.foam_processes".into(),
+                format!(
+                    "{processes} processes need backend = \"restart\" (the persistent seepdemFoam runs serially; got \"{b}\")"
+                ),
+            ));
+        }
+        Ok(BackendSpec::Persistent {
+            socket: b == Backend::Socket,
+            solver: self.foam_solver.clone(),
+            timeout,
+        })
+    }
 }
+
 fn one() -> f64 {
     1.0
 }
@@ -204,48 +287,127 @@ fn default_force() -> coupling::exchange::ForceModel {
 }
 
 /// A seepage mesh: built in (square-tunnel, annulus, rectangle) or read from a file (polymesh, gmsh), the same
-/// table for a coupled run's `[fluid.mesh]` and for `seepdem seepage`'s `[mesh]`. Each kind reads its own keys;
-/// `center` (m, [x, y]; default the origin) places the built-in hole and is the centre of a seepage run's K
-/// expression.
+/// table for a coupled run's `[fluid.mesh]` and for `seepdem seepage`'s `[mesh]`. `kind` picks the struct that
+/// reads the table's other keys (each kind's keys, defaults and docs beside it; a key of another kind is an
+/// error that lists this kind's keys). `center` (m, [x, y]; default the origin) places the built-in hole and is
+/// the centre of a seepage run's K expression.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "kind")]
+pub enum MeshSpec {
+    #[serde(rename = "square-tunnel")]
+    SquareTunnel(SquareTunnelMesh),
+    #[serde(rename = "annulus")]
+    Annulus(AnnulusMesh),
+    #[serde(rename = "rectangle")]
+    Rectangle(RectangleMesh),
+    #[serde(rename = "polymesh")]
+    Polymesh(MeshFile),
+    #[serde(rename = "gmsh")]
+    Gmsh(MeshFile),
+}
+
+/// `kind = "square-tunnel"`: the study's square with a central tunnel, an O-grid blended into the square.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct MeshSpec {
-    pub kind: MeshKind,
-    /// The mesh file of `polymesh` (an OpenFOAM case directory) or `gmsh` (a `.msh` file); relative to the working
-    /// folder.
-    #[serde(default)]
-    pub path: Option<std::path::PathBuf>,
+pub struct SquareTunnelMesh {
+    /// The hole's centre (m, [x, y]; default the origin).
     #[serde(default)]
     pub center: Option<Vec<f64>>,
     /// The square's half side (m).
-    #[serde(default)]
-    pub half_width: Option<f64>,
+    pub half_width: f64,
     /// The hole's radius (m).
+    pub r0: f64,
+    /// Cells across the ring.
+    pub n_r: usize,
+    /// Cells around it, a multiple of 8.
+    pub n_theta: usize,
+}
+
+/// `kind = "annulus"`: a ring between two circles.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnulusMesh {
+    /// The circles' centre (m, [x, y]; default the origin).
     #[serde(default)]
-    pub r0: Option<f64>,
-    /// The annulus' outer radius (m).
+    pub center: Option<Vec<f64>>,
+    /// The inner radius (m).
+    pub r0: f64,
+    /// The outer radius (m).
+    pub re: f64,
+    /// Cells across the ring.
+    pub n_r: usize,
+    /// Cells around it.
+    pub n_theta: usize,
+}
+
+/// `kind = "rectangle"`: a rectangle from the origin.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RectangleMesh {
+    /// The centre of a seepage run's K expression (m, [x, y]; default the origin); the rectangle stays at the
+    /// origin.
     #[serde(default)]
-    pub re: Option<f64>,
-    /// Cells across the ring and around it (n_theta a multiple of 8 for the square).
+    pub center: Option<Vec<f64>>,
+    /// The sides (m).
+    pub lx: f64,
+    pub ly: f64,
+    /// Cells along them.
+    pub nx: usize,
+    pub ny: usize,
+}
+
+/// `kind = "polymesh"` (an OpenFOAM case directory's one-layer polyMesh) or `kind = "gmsh"` (a `.msh` file): the
+/// user's own mesh, in the particles' coordinates as it is.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshFile {
+    /// The mesh file, relative to the working folder.
+    pub path: std::path::PathBuf,
+    /// The centre of a seepage run's K expression (m, [x, y]; default the origin).
     #[serde(default)]
-    pub n_r: Option<usize>,
-    #[serde(default)]
-    pub n_theta: Option<usize>,
-    /// The rectangle's sides (m) and cells along them.
-    #[serde(default)]
-    pub lx: Option<f64>,
-    #[serde(default)]
-    pub ly: Option<f64>,
-    #[serde(default)]
-    pub nx: Option<usize>,
-    #[serde(default)]
-    pub ny: Option<usize>,
+    pub center: Option<Vec<f64>>,
+}
+
+impl<'de> Deserialize<'de> for MeshSpec {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        let (kind, rest) = crate::tagged_table::<De, MeshKind>(d, "kind", None)?;
+        let what = format!("kind = \"{kind}\"");
+        Ok(match kind {
+            MeshKind::SquareTunnel => MeshSpec::SquareTunnel(crate::table_as::<De, _>(rest, &what, mesh_unit)?),
+            MeshKind::Annulus => MeshSpec::Annulus(crate::table_as::<De, _>(rest, &what, mesh_unit)?),
+            MeshKind::Rectangle => MeshSpec::Rectangle(crate::table_as::<De, _>(rest, &what, mesh_unit)?),
+            MeshKind::Polymesh => MeshSpec::Polymesh(crate::table_as::<De, _>(rest, &what, mesh_unit)?),
+            MeshKind::Gmsh => MeshSpec::Gmsh(crate::table_as::<De, _>(rest, &what, mesh_unit)?),
+        })
+    }
+}
+
+/// A mesh key's unit ("" for a key that is not one).
+pub fn mesh_unit(key: &str) -> &'static str {
+    MESH_UNITS.iter().find(|(k, _)| *k == key).map_or("", |(_, u)| *u)
 }
 
 impl MeshSpec {
+    /// Which kind it is.
+    pub fn kind(&self) -> MeshKind {
+        match self {
+            MeshSpec::SquareTunnel(_) => MeshKind::SquareTunnel,
+            MeshSpec::Annulus(_) => MeshKind::Annulus,
+            MeshSpec::Rectangle(_) => MeshKind::Rectangle,
+            MeshSpec::Polymesh(_) => MeshKind::Polymesh,
+            MeshSpec::Gmsh(_) => MeshKind::Gmsh,
+        }
+    }
+
     /// The centre: the one given, else the origin; the key and why where it is not [x, y].
     pub fn centre(&self) -> Result<coupling::mesh::Vec2, (String, String)> {
-        match &self.center {
+        let given = match self {
+            MeshSpec::SquareTunnel(m) => &m.center,
+            MeshSpec::Annulus(m) => &m.center,
+            MeshSpec::Rectangle(m) => &m.center,
+            MeshSpec::Polymesh(m) | MeshSpec::Gmsh(m) => &m.center,
+        };
+        match given {
             Some(c) if c.len() == 2 => Ok(coupling::mesh::Vec2::new(c[0], c[1])),
             Some(_) => Err(("center".into(), "needs [x, y]".into())),
             None => Ok(coupling::mesh::Vec2::zeros()),
@@ -254,12 +416,11 @@ impl MeshSpec {
 
     /// The cells a built-in kind will have, and the key that sets them (for the memory check before building).
     pub fn cells(&self) -> (f64, &'static str) {
-        match self.kind {
-            MeshKind::Rectangle => (self.nx.unwrap_or(0) as f64 * self.ny.unwrap_or(0) as f64, "nx"),
-            MeshKind::SquareTunnel | MeshKind::Annulus => {
-                (self.n_r.unwrap_or(0) as f64 * self.n_theta.unwrap_or(0) as f64, "n_r")
-            }
-            MeshKind::Polymesh | MeshKind::Gmsh => (0.0, "path"),
+        match self {
+            MeshSpec::Rectangle(m) => (m.nx as f64 * m.ny as f64, "nx"),
+            MeshSpec::SquareTunnel(SquareTunnelMesh { n_r, n_theta, .. })
+            | MeshSpec::Annulus(AnnulusMesh { n_r, n_theta, .. }) => (*n_r as f64 * *n_theta as f64, "n_r"),
+            MeshSpec::Polymesh(_) | MeshSpec::Gmsh(_) => (0.0, "path"),
         }
     }
 
@@ -268,49 +429,51 @@ impl MeshSpec {
     pub fn build(&self, base: &std::path::Path) -> Result<(coupling::Mesh, coupling::mesh::Vec2), (String, String)> {
         use coupling::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement};
         let centre = self.centre()?;
-        let need = |v: Option<f64>, k: &str| {
-            v.filter(|x| *x > 0.0)
-                .ok_or_else(|| (k.to_string(), "is required and must be positive".to_string()))
+        let pos = |v: f64, k: &str| {
+            if v > 0.0 {
+                Ok(v)
+            } else {
+                Err((k.to_string(), format!("must be positive, got {v}")))
+            }
         };
-        let needn = |v: Option<usize>, k: &str| {
-            v.filter(|x| *x > 0)
-                .ok_or_else(|| (k.to_string(), "is required".into()))
+        let count = |v: usize, k: &str| {
+            if v > 0 {
+                Ok(v)
+            } else {
+                Err((k.to_string(), "must be at least 1".to_string()))
+            }
         };
         let ring = RingPlacement::FaceCentresOnCircle;
-        let built = match self.kind {
-            MeshKind::Polymesh | MeshKind::Gmsh => {
-                let p = self
-                    .path
-                    .as_ref()
-                    .ok_or_else(|| ("path".to_string(), format!("is required with kind = \"{}\"", self.kind)))?;
-                let mesh = coupling::mesh::file::read_mesh_file(&base.join(p))
+        let built = match self {
+            MeshSpec::Polymesh(m) | MeshSpec::Gmsh(m) => {
+                let mesh = coupling::mesh::file::read_mesh_file(&base.join(&m.path))
                     .map_err(|e| ("path".to_string(), format!("{e:#}")))?;
                 // the user's own mesh, in the particles' coordinates as it is
                 return Ok((mesh, centre));
             }
-            MeshKind::SquareTunnel => square_with_tunnel(
-                need(self.half_width, "half_width")?,
-                need(self.r0, "r0")?,
-                needn(self.n_r, "n_r")?,
-                needn(self.n_theta, "n_theta")?,
+            MeshSpec::SquareTunnel(m) => square_with_tunnel(
+                pos(m.half_width, "half_width")?,
+                pos(m.r0, "r0")?,
+                count(m.n_r, "n_r")?,
+                count(m.n_theta, "n_theta")?,
                 ring,
             ),
-            MeshKind::Annulus => annulus(
-                need(self.r0, "r0")?,
-                need(self.re, "re")?,
-                needn(self.n_r, "n_r")?,
-                needn(self.n_theta, "n_theta")?,
+            MeshSpec::Annulus(m) => annulus(
+                pos(m.r0, "r0")?,
+                pos(m.re, "re")?,
+                count(m.n_r, "n_r")?,
+                count(m.n_theta, "n_theta")?,
                 ring,
             ),
-            MeshKind::Rectangle => rectangle(
-                need(self.lx, "lx")?,
-                need(self.ly, "ly")?,
-                needn(self.nx, "nx")?,
-                needn(self.ny, "ny")?,
+            MeshSpec::Rectangle(m) => rectangle(
+                pos(m.lx, "lx")?,
+                pos(m.ly, "ly")?,
+                count(m.nx, "nx")?,
+                count(m.ny, "ny")?,
             ),
         }
         .map_err(|e| (String::new(), e.to_string()))?;
-        let mesh = if self.kind == MeshKind::Rectangle {
+        let mesh = if self.kind() == MeshKind::Rectangle {
             built
         } else {
             coupling::coupler::translated(built, centre)
@@ -406,4 +569,136 @@ fn table_value(rows: &[Vec<f64>], t: f64) -> f64 {
     }
     let (a, b) = (&rows[k - 1], &rows[k]);
     a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FLUID: &str = r#"
+start_stage = "s"
+mode = "steady"
+n_cycle = 10
+void_fraction = { model = "divided" }
+boundary = { tunnel = { head = 0.0 } }
+mesh = { kind = "square-tunnel", half_width = 0.05, r0 = 0.01, n_r = 4, n_theta = 16 }
+"#;
+
+    fn parse(text: &str) -> Result<FluidSpec, String> {
+        toml::from_str::<FluidSpec>(text).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn a_mesh_key_of_another_kind_is_named_with_the_kinds_keys() {
+        let e = parse(&FLUID.replace("n_theta = 16", "n_theta = 16, nx = 3")).unwrap_err();
+        assert!(
+            e.contains("kind = \"square-tunnel\": unknown field `nx`, expected one of `center`, `half_width`"),
+            "{e}"
+        );
+        let e = parse(&FLUID.replace("r0 = 0.01, ", "")).unwrap_err();
+        assert!(e.contains("kind = \"square-tunnel\": missing field `r0`"), "{e}");
+        let e = parse(&FLUID.replace("r0 = 0.01", "r0 = \"wide\"")).unwrap_err();
+        assert!(e.contains("r0 (m): invalid type: string \"wide\""), "{e}");
+        let e = parse(&FLUID.replace("square-tunnel", "squares")).unwrap_err();
+        assert!(e.contains("kind: unknown variant `squares`"), "{e}");
+        let e = parse(&FLUID.replace("kind = \"square-tunnel\", ", "")).unwrap_err();
+        assert!(e.contains("missing field `kind`"), "{e}");
+        let e = parse(&FLUID.replace(
+            "kind = \"square-tunnel\", half_width = 0.05, r0 = 0.01, n_r = 4, n_theta = 16",
+            "kind = \"gmsh\"",
+        ))
+        .unwrap_err();
+        assert!(e.contains("kind = \"gmsh\": missing field `path`"), "{e}");
+    }
+
+    #[test]
+    fn each_mesh_kind_reads_its_own_struct() {
+        let f = parse(FLUID).unwrap();
+        assert!(matches!(&f.mesh, MeshSpec::SquareTunnel(m) if m.r0 == 0.01 && m.n_theta == 16));
+        assert_eq!(f.mesh.kind(), MeshKind::SquareTunnel);
+        assert_eq!(f.mesh.cells(), (64.0, "n_r"));
+        let r = parse(&FLUID.replace(
+            "kind = \"square-tunnel\", half_width = 0.05, r0 = 0.01, n_r = 4, n_theta = 16",
+            "kind = \"rectangle\", lx = 1.0, ly = 0.5, nx = 10, ny = 5",
+        ))
+        .unwrap();
+        assert!(matches!(&r.mesh, MeshSpec::Rectangle(m) if m.nx == 10 && m.ly == 0.5));
+        let (mesh, _) = r.mesh.build(std::path::Path::new("")).unwrap();
+        assert_eq!(mesh.n_cells(), 50);
+        // written back (a sweep's scenario), the kind is the tag again
+        let back = parse(&toml::to_string(&r).unwrap()).unwrap();
+        assert!(matches!(&back.mesh, MeshSpec::Rectangle(m) if m.nx == 10));
+    }
+
+    #[test]
+    fn a_key_the_backend_does_not_take_is_refused() {
+        let spec = |extra: &str| parse(&format!("{extra}\n{FLUID}")).unwrap().backend_spec();
+        assert_eq!(
+            spec("").unwrap(),
+            BackendSpec::Embedded {
+                schemes: Schemes::Accurate
+            }
+        );
+        for (extra, key, want) in [
+            (
+                "foam_timeout = 60.0",
+                "fluid.foam_timeout",
+                "not a key of backend = \"embedded\"",
+            ),
+            (
+                "foam_processes = 2",
+                "fluid.foam_processes",
+                "not a key of backend = \"embedded\"",
+            ),
+            (
+                "foam_solver = \"x\"",
+                "fluid.foam_solver",
+                "not a key of backend = \"embedded\"",
+            ),
+            (
+                "backend = \"restart\"\nfoam_solver = \"x\"",
+                "fluid.foam_solver",
+                "not a key of backend = \"restart\"",
+            ),
+            (
+                "backend = \"socket\"\nfoam_processes = 2",
+                "fluid.foam_processes",
+                "need backend = \"restart\"",
+            ),
+            (
+                "backend = \"files\"\nschemes = \"accurate\"",
+                "fluid.schemes",
+                "OpenFOAM's own schemes",
+            ),
+            (
+                "backend = \"restart\"\nfoam_timeout = 0.0",
+                "fluid.foam_timeout",
+                "must be positive",
+            ),
+            (
+                "backend = \"restart\"\nfoam_processes = 0",
+                "fluid.foam_processes",
+                "at least 1",
+            ),
+        ] {
+            let (k, m) = spec(extra).unwrap_err();
+            assert_eq!(k, key, "{extra}: {m}");
+            assert!(m.contains(want), "{extra}: {m}");
+        }
+        assert_eq!(
+            spec("backend = \"restart\"\nfoam_processes = 4\nschemes = \"openfoam\"").unwrap(),
+            BackendSpec::Restart {
+                timeout: 600.0,
+                processes: 4
+            }
+        );
+        assert_eq!(
+            spec("backend = \"socket\"\nfoam_timeout = 30.0").unwrap(),
+            BackendSpec::Persistent {
+                socket: true,
+                solver: None,
+                timeout: 30.0
+            }
+        );
+    }
 }
