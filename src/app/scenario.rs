@@ -686,8 +686,6 @@ impl Scenario {
 
     fn validate_particles(&self, file: &str, ps: &ParticlesSpec) -> Result<(), ScenarioError> {
         let e = |p: &str, m: String| Err(self.err(file, p, m));
-        let n = self.dimension as usize;
-        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
         let positive = |p: &str, v: f64| self.check_positive(file, p, v);
         if let Some(s) = ps.skin {
             positive("particles.skin", s)?;
@@ -718,86 +716,100 @@ impl Scenario {
                     "give exactly one generator: [particles.lattice] or [particles.random], or read_data".into(),
                 )
             }
-            (Some(l), None) => {
-                if l.counts.len() != n {
-                    return e(
-                        "particles.lattice.counts",
-                        format!("has {} entries, the scenario is {n}D", l.counts.len()),
-                    );
-                }
-                if l.counts.contains(&0) {
-                    return e(
-                        "particles.lattice.counts",
-                        format!("{:?} makes no particles: every count must be at least 1", l.counts),
-                    );
-                }
-                let total: f64 = l.counts.iter().map(|c| *c as f64).product();
-                if let Err(m) = fits("particles", total, MAX_PARTICLES, BYTES_PER_PARTICLE) {
-                    return e("particles.lattice.counts", m);
-                }
-                positive("particles.lattice.spacing", l.spacing)?;
-                positive("particles.lattice.radius", l.radius)?;
-                if let Some(o) = &l.origin {
-                    len("particles.lattice.origin", o)?;
-                }
-                if l.jitter < 0.0 || 2.0 * (l.radius + l.jitter) > l.spacing {
-                    return e(
-                        "particles.lattice.jitter",
-                        format!(
-                            "particles overlap at start: 2(radius + jitter) = {} > spacing",
-                            2.0 * (l.radius + l.jitter)
-                        ),
-                    );
-                }
-            }
-            (None, Some(r)) => {
-                len("particles.random.box_min", &r.box_min)?;
-                len("particles.random.box_max", &r.box_max)?;
-                if r.box_min.iter().zip(&r.box_max).any(|(a, b)| b <= a) {
-                    return e(
-                        "particles.random.box_max",
-                        "must exceed box_min in every component".into(),
-                    );
-                }
-                if r.diameter.len() != 2 || r.diameter[0] <= 0.0 || r.diameter[1] < r.diameter[0] {
-                    return e(
-                        "particles.random.diameter",
-                        format!("must be [min, max] with 0 < min ≤ max, got {:?}", r.diameter),
-                    );
-                }
-                if !(r.porosity > 0.0 && r.porosity < 1.0) {
-                    return e("particles.random.porosity", format!("got {}", r.porosity));
-                }
-                if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
-                    return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
-                }
-                let side = r
-                    .box_min
-                    .iter()
-                    .zip(&r.box_max)
-                    .map(|(a, b)| b - a)
-                    .fold(f64::INFINITY, f64::min);
-                if r.diameter[1] >= side {
-                    return e(
-                        "particles.random.diameter",
-                        format!(
-                            "a particle of diameter {} m does not fit in the box (its smallest side is {side} m)",
-                            r.diameter[1]
-                        ),
-                    );
-                }
-                let volume: f64 = r.box_min.iter().zip(&r.box_max).map(|(a, b)| b - a).product();
-                let d = 0.5 * (r.diameter[0] + r.diameter[1]);
-                let each = if n == 2 {
-                    std::f64::consts::PI * d * d / 4.0
-                } else {
-                    std::f64::consts::PI * d * d * d / 6.0
-                };
-                let count = volume * (1.0 - r.porosity) / each;
-                if let Err(m) = fits("particles", count, MAX_PARTICLES, BYTES_PER_PARTICLE) {
-                    return e("particles.random", m);
-                }
-            }
+            (Some(l), None) => self.validate_lattice(file, l),
+            (None, Some(r)) => self.validate_random(file, r),
+        }
+    }
+
+    /// `[particles.lattice]`: counts for every axis, a size that fits, no overlap at the start.
+    fn validate_lattice(&self, file: &str, l: &LatticeSpec) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
+        let positive = |p: &str, v: f64| self.check_positive(file, p, v);
+        if l.counts.len() != n {
+            return e(
+                "particles.lattice.counts",
+                format!("has {} entries, the scenario is {n}D", l.counts.len()),
+            );
+        }
+        if l.counts.contains(&0) {
+            return e(
+                "particles.lattice.counts",
+                format!("{:?} makes no particles: every count must be at least 1", l.counts),
+            );
+        }
+        let total: f64 = l.counts.iter().map(|c| *c as f64).product();
+        if let Err(m) = fits("particles", total, MAX_PARTICLES, BYTES_PER_PARTICLE) {
+            return e("particles.lattice.counts", m);
+        }
+        positive("particles.lattice.spacing", l.spacing)?;
+        positive("particles.lattice.radius", l.radius)?;
+        if let Some(o) = &l.origin {
+            len("particles.lattice.origin", o)?;
+        }
+        if l.jitter < 0.0 || 2.0 * (l.radius + l.jitter) > l.spacing {
+            return e(
+                "particles.lattice.jitter",
+                format!(
+                    "particles overlap at start: 2(radius + jitter) = {} > spacing",
+                    2.0 * (l.radius + l.jitter)
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// `[particles.random]`: a box, a diameter range that fits in it, a porosity, a size that fits.
+    fn validate_random(&self, file: &str, r: &RandomSpec) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
+        len("particles.random.box_min", &r.box_min)?;
+        len("particles.random.box_max", &r.box_max)?;
+        if r.box_min.iter().zip(&r.box_max).any(|(a, b)| b <= a) {
+            return e(
+                "particles.random.box_max",
+                "must exceed box_min in every component".into(),
+            );
+        }
+        if r.diameter.len() != 2 || r.diameter[0] <= 0.0 || r.diameter[1] < r.diameter[0] {
+            return e(
+                "particles.random.diameter",
+                format!("must be [min, max] with 0 < min ≤ max, got {:?}", r.diameter),
+            );
+        }
+        if !(r.porosity > 0.0 && r.porosity < 1.0) {
+            return e("particles.random.porosity", format!("got {}", r.porosity));
+        }
+        if !(r.initial_scale > 0.0 && r.initial_scale <= 1.0) {
+            return e("particles.random.initial_scale", format!("got {}", r.initial_scale));
+        }
+        let side = r
+            .box_min
+            .iter()
+            .zip(&r.box_max)
+            .map(|(a, b)| b - a)
+            .fold(f64::INFINITY, f64::min);
+        if r.diameter[1] >= side {
+            return e(
+                "particles.random.diameter",
+                format!(
+                    "a particle of diameter {} m does not fit in the box (its smallest side is {side} m)",
+                    r.diameter[1]
+                ),
+            );
+        }
+        let volume: f64 = r.box_min.iter().zip(&r.box_max).map(|(a, b)| b - a).product();
+        let d = 0.5 * (r.diameter[0] + r.diameter[1]);
+        let each = if n == 2 {
+            std::f64::consts::PI * d * d / 4.0
+        } else {
+            std::f64::consts::PI * d * d * d / 6.0
+        };
+        let count = volume * (1.0 - r.porosity) / each;
+        if let Err(m) = fits("particles", count, MAX_PARTICLES, BYTES_PER_PARTICLE) {
+            return e("particles.random", m);
         }
         Ok(())
     }

@@ -63,113 +63,11 @@ impl<D: Dim> NeighborList<D> {
     pub fn build(&mut self, pos: &[D::V], radius: &[f64], extra: f64) {
         let n = pos.len();
         let cut_extra = self.skin + extra.max(0.0);
-        let mut new_pairs: Vec<(u32, u32)> = Vec::new();
-        if n > 1 {
-            let rmax = radius.iter().cloned().fold(0.0, f64::max);
-            let mut lo = pos[0];
-            let mut hi = pos[0];
-            for p in pos {
-                for k in 0..D::N {
-                    lo.set(k, lo.get(k).min(p.get(k)));
-                    hi.set(k, hi.get(k).max(p.get(k)));
-                }
-            }
-            let mut h = 2.0 * rmax + cut_extra;
-            // Keep the grid at most ~2 cells per particle (sparse or spread-out sets).
-            let cells_for =
-                |h: f64| -> f64 { (0..D::N).map(|k| ((hi.get(k) - lo.get(k)) / h).floor() + 1.0).product() };
-            while cells_for(h) > 2.0 * n as f64 + 64.0 {
-                h *= 1.5;
-            }
-            let dims: Vec<usize> = (0..D::N)
-                .map(|k| ((hi.get(k) - lo.get(k)) / h).floor() as usize + 1)
-                .collect();
-            let cell_of = |p: &D::V| -> [usize; 3] {
-                let mut c = [0usize; 3];
-                for k in 0..D::N {
-                    c[k] = (((p.get(k) - lo.get(k)) / h) as usize).min(dims[k] - 1);
-                }
-                c
-            };
-            let flat = |c: &[usize]| -> usize {
-                let mut f = 0;
-                for k in (0..D::N).rev() {
-                    f = f * dims[k] + c[k];
-                }
-                f
-            };
-            let ncell: usize = dims.iter().product();
-            let cell: Vec<usize> = pos.iter().map(|p| flat(&cell_of(p))).collect();
-            let mut start = vec![0u32; ncell + 1];
-            for &c in &cell {
-                start[c + 1] += 1;
-            }
-            for c in 0..ncell {
-                start[c + 1] += start[c];
-            }
-            let mut fill = start.clone();
-            let mut order = vec![0u32; n];
-            for (i, &c) in cell.iter().enumerate() {
-                order[fill[c] as usize] = i as u32;
-                fill[c] += 1;
-            }
-            let offsets: Vec<Vec<i64>> = {
-                let mut o = vec![vec![]];
-                for _ in 0..D::N {
-                    o = o
-                        .into_iter()
-                        .flat_map(|v| {
-                            (-1i64..=1).map(move |d| {
-                                let mut w = v.clone();
-                                w.push(d);
-                                w
-                            })
-                        })
-                        .collect();
-                }
-                o
-            };
-            let chunks: Vec<Vec<(u32, u32)>> = (0..n)
-                .into_par_iter()
-                .with_min_len(1024)
-                .fold(Vec::new, |mut acc: Vec<(u32, u32)>, i| {
-                    let ci = cell_of(&pos[i]);
-                    for off in &offsets {
-                        let mut c = [0usize; 3];
-                        let mut ok = true;
-                        for k in 0..D::N {
-                            let v = ci[k] as i64 + off[k];
-                            if v < 0 || v >= dims[k] as i64 {
-                                ok = false;
-                                break;
-                            }
-                            c[k] = v as usize;
-                        }
-                        if !ok {
-                            continue;
-                        }
-                        let f = flat(&c);
-                        for &j in &order[start[f] as usize..start[f + 1] as usize] {
-                            let j = j as usize;
-                            if j <= i {
-                                continue;
-                            }
-                            let cut = radius[i] + radius[j] + cut_extra;
-                            if (pos[j] - pos[i]).norm_sq() < cut * cut {
-                                acc.push((i as u32, j as u32));
-                            }
-                        }
-                    }
-                    acc
-                })
-                .collect();
-            // Fold boundaries depend on scheduling, but each particle's pairs stay together and
-            // the global sort below fixes the order.
-            for c in chunks {
-                new_pairs.extend(c);
-            }
-            new_pairs.par_sort_unstable();
-        }
+        let new_pairs = if n > 1 {
+            candidate_pairs::<D>(pos, radius, cut_extra)
+        } else {
+            Vec::new()
+        };
         self.merge(new_pairs);
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
@@ -235,6 +133,145 @@ impl<D: Dim> NeighborList<D> {
         let n = map.iter().filter(|m| m.is_some()).count();
         self.build_adjacency(n);
     }
+}
+
+/// The cell grid of one build: cells of side `h` (at least the largest cut-off) from the particles' lower corner,
+/// `dims` cells along each axis (1 along the axes a 2D run lacks).
+struct Grid<D: Dim> {
+    lo: D::V,
+    h: f64,
+    dims: [usize; 3],
+}
+
+impl<D: Dim> Grid<D> {
+    /// The grid over `pos` with cells of side `h`, widened until there are at most ~2 cells per particle (sparse
+    /// or spread-out sets).
+    fn new(pos: &[D::V], mut h: f64) -> Self {
+        let mut lo = pos[0];
+        let mut hi = pos[0];
+        for p in pos {
+            for k in 0..D::N {
+                lo.set(k, lo.get(k).min(p.get(k)));
+                hi.set(k, hi.get(k).max(p.get(k)));
+            }
+        }
+        let cells_for = |h: f64| -> f64 { (0..D::N).map(|k| ((hi.get(k) - lo.get(k)) / h).floor() + 1.0).product() };
+        while cells_for(h) > 2.0 * pos.len() as f64 + 64.0 {
+            h *= 1.5;
+        }
+        let mut dims = [1usize; 3];
+        for (k, d) in dims.iter_mut().enumerate().take(D::N) {
+            *d = ((hi.get(k) - lo.get(k)) / h).floor() as usize + 1;
+        }
+        Grid { lo, h, dims }
+    }
+
+    /// The cell (per axis) holding point p.
+    #[inline]
+    fn cell_of(&self, p: &D::V) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..D::N {
+            c[k] = (((p.get(k) - self.lo.get(k)) / self.h) as usize).min(self.dims[k] - 1);
+        }
+        c
+    }
+
+    /// A cell's flat index (the first axis fastest).
+    #[inline]
+    fn flat(&self, c: &[usize; 3]) -> usize {
+        let mut f = 0;
+        for k in (0..D::N).rev() {
+            f = f * self.dims[k] + c[k];
+        }
+        f
+    }
+
+    /// The particles binned by cell (a counting sort): cell c holds `order[start[c]..start[c + 1]]`, in index
+    /// order.
+    fn bin(&self, pos: &[D::V]) -> (Vec<u32>, Vec<u32>) {
+        let ncell: usize = self.dims[..D::N].iter().product();
+        let cell: Vec<usize> = pos.iter().map(|p| self.flat(&self.cell_of(p))).collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cell {
+            start[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; pos.len()];
+        for (i, &c) in cell.iter().enumerate() {
+            order[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+        (start, order)
+    }
+
+    /// The neighbour cell of `c` at offset `off`, if inside the grid.
+    #[inline]
+    fn shifted(&self, c: &[usize; 3], off: &[i64]) -> Option<[usize; 3]> {
+        let mut out = [0usize; 3];
+        for k in 0..D::N {
+            let v = c[k] as i64 + off[k];
+            if v < 0 || v >= self.dims[k] as i64 {
+                return None;
+            }
+            out[k] = v as usize;
+        }
+        Some(out)
+    }
+}
+
+/// The 3^N cell offsets of a stencil (the cell itself and its neighbours), the last axis slowest.
+fn stencil(n: usize) -> Vec<Vec<i64>> {
+    let mut o = vec![vec![]];
+    for _ in 0..n {
+        o = o
+            .into_iter()
+            .flat_map(|v| {
+                (-1i64..=1).map(move |d| {
+                    let mut w = v.clone();
+                    w.push(d);
+                    w
+                })
+            })
+            .collect();
+    }
+    o
+}
+
+/// Every pair (i < j) closer than r_i + r_j + `cut_extra`, sorted by (i, j).
+fn candidate_pairs<D: Dim>(pos: &[D::V], radius: &[f64], cut_extra: f64) -> Vec<(u32, u32)> {
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let grid = Grid::<D>::new(pos, 2.0 * rmax + cut_extra);
+    let (start, order) = grid.bin(pos);
+    let offsets = stencil(D::N);
+    let chunks: Vec<Vec<(u32, u32)>> = (0..pos.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .fold(Vec::new, |mut acc: Vec<(u32, u32)>, i| {
+            let ci = grid.cell_of(&pos[i]);
+            for c in offsets.iter().filter_map(|off| grid.shifted(&ci, off)) {
+                let f = grid.flat(&c);
+                for &j in &order[start[f] as usize..start[f + 1] as usize] {
+                    let j = j as usize;
+                    if j <= i {
+                        continue;
+                    }
+                    let cut = radius[i] + radius[j] + cut_extra;
+                    if (pos[j] - pos[i]).norm_sq() < cut * cut {
+                        acc.push((i as u32, j as u32));
+                    }
+                }
+            }
+            acc
+        })
+        .collect();
+    // Fold boundaries depend on scheduling, but each particle's pairs stay together and the global sort below
+    // fixes the order.
+    let mut pairs: Vec<(u32, u32)> = chunks.into_iter().flatten().collect();
+    pairs.par_sort_unstable();
+    pairs
 }
 
 #[cfg(test)]

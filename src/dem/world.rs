@@ -521,58 +521,39 @@ impl<D: Dim> World<D> {
         assert_eq!(self.scratch.len(), self.nlist.pairs.len());
         assert_eq!(self.touching.len(), self.nlist.pairs.len());
         assert_eq!(i_start.len(), force.len() + 1);
-        let pairs = Shared(self.nlist.pairs.as_mut_ptr());
-        let slots = Shared(self.scratch.as_mut_ptr());
-        let touch = Shared(self.touching.as_mut_ptr());
+        let ctx = PairCtx {
+            kin,
+            model,
+            dt,
+            g,
+            ext_force,
+            i_start,
+            breaks,
+            pairs: Shared(self.nlist.pairs.as_mut_ptr()),
+            slots: Shared(self.scratch.as_mut_ptr()),
+            touch: Shared(self.touching.as_mut_ptr()),
+        };
+        // One task per chunk of particles, the per-particle loop inside it (the loop is the kernel's own code, not
+        // a closure called per particle by rayon's consumer, which LLVM may or may not inline).
         force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .zip(torque.par_chunks_mut(PARTICLE_CHUNK))
+            .zip(
+                self.k_tran
+                    .par_chunks_mut(PARTICLE_CHUNK)
+                    .zip(self.k_rot.par_chunks_mut(PARTICLE_CHUNK)),
+            )
             .enumerate()
-            .with_min_len(1024)
-            .for_each(|(i, ((fi, ti), (kti, kri)))| {
-                let (pairs, slots, touch) = (pairs, slots, touch);
-                let mut fa = ext_force[i] + g * kin.mass[i];
-                let mut ta = D::A::zero();
-                let (mut k1, mut k2) = (0.0f64, 0.0f64);
-                let r2 = kin.radius[i] * kin.radius[i];
-                for k in i_start[i] as usize..i_start[i + 1] as usize {
-                    // SAFETY: pairs i_start[i]..i_start[i+1] belong to particle i alone (the list is sorted by i,
-                    // the three arrays have the list's length, checked above), and each i is visited by exactly
-                    // one call: no two threads touch the same slot.
-                    let (pair, out, touching) =
-                        unsafe { (&mut *pairs.0.add(k), &mut *slots.0.add(k), &mut *touch.0.add(k)) };
-                    let j = pair.j as usize;
-                    let reach = kin.radius[i] + kin.radius[j];
-                    let d: D::V = kin.pos[j] - kin.pos[i];
-                    if !pair.state.is_live() && d.norm_sq() >= reach * reach {
-                        *touching = false;
-                        continue;
-                    }
-                    *touching = true;
-                    let (geo, xc, arm_i, arm_j) = Self::pair_geom(&kin, i, j, dt);
-                    let (s, broke): (StyleOut<D>, _) = model.force(&geo, &mut pair.state);
-                    let f = geo.n * s.f_n + s.f_s;
-                    let kt = s.k_n.max(s.k_s);
-                    fa -= f;
-                    ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
-                    k1 += kt;
-                    k2 += s.k_s * r2 + s.k_rot;
-                    *out = PairOut {
-                        f,
-                        t_j: D::cross_vv(&arm_j, &f) + s.m_j,
-                        k_tran: kt as f32,
-                        k_s: s.k_s as f32,
-                        k_rot: s.k_rot as f32,
-                    };
-                    if let Some(b) = broke {
-                        breaks.lock().unwrap().push((k, b, xc));
-                    }
+            .for_each(|(c, ((fs, ts), (kts, krs)))| {
+                let base = c * PARTICLE_CHUNK;
+                for o in 0..fs.len() {
+                    // SAFETY: see `PairCtx::particle`: particle base + o is this task's alone.
+                    let (f, t, k1, k2) = unsafe { ctx.particle(base + o) };
+                    fs[o] = f;
+                    ts[o] = t;
+                    kts[o] = k1;
+                    krs[o] = k2;
                 }
-                *fi = fa;
-                *ti = ta;
-                *kti = k1;
-                *kri = k2;
             });
         // Crack events, in pair order whatever the thread count.
         let mut found = std::mem::take(&mut *self.breaks.lock().unwrap());
@@ -580,7 +561,7 @@ impl<D: Dim> World<D> {
         for &(k, b, xc) in &found {
             let pair = &self.nlist.pairs[k];
             let (i, j) = (pair.i as usize, pair.j as usize);
-            let d = kin.pos[j] - kin.pos[i];
+            let d = ctx.kin.pos[j] - ctx.kin.pos[i];
             self.cracks.push(Crack {
                 cycle: self.cycle,
                 time: self.time,
@@ -609,22 +590,34 @@ impl<D: Dim> World<D> {
         let touching = &self.touching;
         let radius = &p.radius;
         p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
-            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .zip(p.torque.par_chunks_mut(PARTICLE_CHUNK))
+            .zip(
+                self.k_tran
+                    .par_chunks_mut(PARTICLE_CHUNK)
+                    .zip(self.k_rot.par_chunks_mut(PARTICLE_CHUNK)),
+            )
             .enumerate()
-            .with_min_len(2048)
-            .for_each(|(b, ((f, t), (kt, kr)))| {
-                let r2 = radius[b] * radius[b];
-                for &k in &nl.j_adj[nl.j_start[b] as usize..nl.j_start[b + 1] as usize] {
-                    if !touching[k as usize] {
-                        continue;
+            .for_each(|(c, ((fs, ts), (kts, krs)))| {
+                let base = c * PARTICLE_CHUNK;
+                for o in 0..fs.len() {
+                    let b = base + o;
+                    let r2 = radius[b] * radius[b];
+                    let (mut f, mut t, mut kt, mut kr) = (fs[o], ts[o], kts[o], krs[o]);
+                    for &k in &nl.j_adj[nl.j_start[b] as usize..nl.j_start[b + 1] as usize] {
+                        if !touching[k as usize] {
+                            continue;
+                        }
+                        let s = &scratch[k as usize];
+                        f += s.f;
+                        t += s.t_j;
+                        kt += s.k_tran as f64;
+                        kr += s.k_s as f64 * r2 + s.k_rot as f64;
                     }
-                    let o = &scratch[k as usize];
-                    *f += o.f;
-                    *t += o.t_j;
-                    *kt += o.k_tran as f64;
-                    *kr += o.k_s as f64 * r2 + o.k_rot as f64;
+                    fs[o] = f;
+                    ts[o] = t;
+                    kts[o] = kt;
+                    krs[o] = kr;
                 }
             });
     }
@@ -1108,6 +1101,78 @@ impl<'a, D: Dim> Kin<'a, D> {
             radius: &p.radius,
             mass: &p.mass,
         }
+    }
+}
+
+/// Particles per task of the per-particle kernels (`pair_forces`, `gather`): large enough that a task's loop
+/// dwarfs rayon's scheduling, small enough that two threads share 20,000 particles evenly.
+const PARTICLE_CHUNK: usize = 1024;
+
+/// What the pair kernel reads, and the pair arrays it writes by particle (each particle's pairs are its own).
+struct PairCtx<'a, D: Dim> {
+    kin: Kin<'a, D>,
+    model: &'a ContactModel,
+    dt: f64,
+    g: D::V,
+    ext_force: &'a [D::V],
+    i_start: &'a [u32],
+    breaks: &'a std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    pairs: Shared<crate::dem::neighbor::Pair<D>>,
+    slots: Shared<PairOut<D>>,
+    touch: Shared<bool>,
+}
+
+impl<D: Dim> PairCtx<'_, D> {
+    /// Particle i's pairs (i < j): its force, torque and stiffness sums (from its external force and gravity),
+    /// j's share left in each pair's slot for `gather`, bonds that break recorded.
+    ///
+    /// # Safety
+    /// Pairs `i_start[i]..i_start[i+1]` belong to particle i alone (the list is sorted by i, the three pair arrays
+    /// have the list's length, checked by the caller), and each i is visited by exactly one task: no two threads
+    /// touch the same slot.
+    #[inline(always)]
+    unsafe fn particle(&self, i: usize) -> (D::V, D::A, f64, f64) {
+        let kin = &self.kin;
+        let mut fa = self.ext_force[i] + self.g * kin.mass[i];
+        let mut ta = D::A::zero();
+        let (mut k1, mut k2) = (0.0f64, 0.0f64);
+        let r2 = kin.radius[i] * kin.radius[i];
+        for k in self.i_start[i] as usize..self.i_start[i + 1] as usize {
+            let (pair, out, touching) = unsafe {
+                (
+                    &mut *self.pairs.0.add(k),
+                    &mut *self.slots.0.add(k),
+                    &mut *self.touch.0.add(k),
+                )
+            };
+            let j = pair.j as usize;
+            let reach = kin.radius[i] + kin.radius[j];
+            let d: D::V = kin.pos[j] - kin.pos[i];
+            if !pair.state.is_live() && d.norm_sq() >= reach * reach {
+                *touching = false;
+                continue;
+            }
+            *touching = true;
+            let (geo, xc, arm_i, arm_j) = World::<D>::pair_geom(kin, i, j, self.dt);
+            let (s, broke): (StyleOut<D>, _) = self.model.force(&geo, &mut pair.state);
+            let f = geo.n * s.f_n + s.f_s;
+            let kt = s.k_n.max(s.k_s);
+            fa -= f;
+            ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
+            k1 += kt;
+            k2 += s.k_s * r2 + s.k_rot;
+            *out = PairOut {
+                f,
+                t_j: D::cross_vv(&arm_j, &f) + s.m_j,
+                k_tran: kt as f32,
+                k_s: s.k_s as f32,
+                k_rot: s.k_rot as f32,
+            };
+            if let Some(b) = broke {
+                self.breaks.lock().unwrap().push((k, b, xc));
+            }
+        }
+        (fa, ta, k1, k2)
     }
 }
 
