@@ -4,7 +4,7 @@
 
 use super::lexer::{read_file, show, Format, Lexer, Location, ReadError, Tok, R};
 use super::write::{fmt_f64, footer, write_header, write_labels, write_name};
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{Face, Mesh, Vec2};
 use crate::write_atomic;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -422,24 +422,32 @@ impl PolyMesh {
                 p.name
             )));
         }
-        let n_faces = self.faces.len();
-        let mut face_patch = vec![usize::MAX; n_faces];
-        for (i, p) in self.patches.iter().enumerate() {
-            for f in p.faces() {
-                face_patch[f] = i;
-            }
-        }
-        let is_empty = |f: usize| face_patch[f] != usize::MAX && self.patches[face_patch[f]].kind == "empty";
-        let empties: Vec<usize> = (0..n_faces).filter(|&f| is_empty(f)).collect();
+        let patches = LayerPatches::new(self);
+        let empties: Vec<usize> = (0..self.faces.len()).filter(|&f| patches.is_empty(f)).collect();
         if empties.is_empty() {
             return Err(self.err("no `empty` patch: not a 2D (one cell layer) case"));
         }
-        // the axis of the empty planes
+        let planes = self.empty_planes(&empties)?;
+        let front = self.front_faces(&empties, &planes)?;
+        let plane = self.front_plane(&front, planes.axis);
+        let sides = self.side_faces(&patches, &planes, &plane)?;
+        let names: Vec<&str> = patches.kept.iter().map(|&i| self.patches[i].name.as_str()).collect();
+        let mesh = Mesh::from_polygons(plane.points, plane.cells, &names, planes.thickness, |p, q| {
+            sides.classes.get(&edge_key(p, q)).copied()
+        })
+        .map_err(|e| self.err(e.to_string()))?;
+        let face_map = self.match_faces(&mesh, &patches, &sides.by_edge)?;
+        Ok((mesh, face_map))
+    }
+
+    /// The axis the empty faces are normal to and the two planes they span, checked: every
+    /// empty face normal to that axis, the planes apart.
+    fn empty_planes(&self, empties: &[usize]) -> Result<EmptyPlanes, ReadError> {
         let n0 = newell(&self.points, &self.faces[empties[0]]);
         let axis = (0..3).max_by(|&a, &b| n0[a].abs().total_cmp(&n0[b].abs())).unwrap_or(2);
         let mut s_min = f64::INFINITY;
         let mut s_max = f64::NEG_INFINITY;
-        for &f in &empties {
+        for &f in empties {
             let n = newell(&self.points, &self.faces[f]);
             let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
             if norm.is_nan() || norm <= 0.0 || (0..3).any(|k| k != axis && n[k].abs() > 1e-6 * norm) {
@@ -458,16 +466,26 @@ impl PolyMesh {
         if !(thickness > 0.0 && thickness.is_finite()) {
             return Err(self.err("the empty faces all lie in one plane: zero thickness"));
         }
-        let tol = 1e-6 * thickness;
-        let on = |p: usize, s: f64| (self.points[p][axis] - s).abs() <= tol;
-        // front / back face of each cell
+        Ok(EmptyPlanes {
+            axis,
+            s_min,
+            s_max,
+            thickness,
+            tol: 1e-6 * thickness,
+        })
+    }
+
+    /// Each cell's empty face on the front plane, checked: every empty face on one of the two
+    /// planes, every cell with exactly one on each.
+    fn front_faces(&self, empties: &[usize], planes: &EmptyPlanes) -> Result<Vec<usize>, ReadError> {
+        let on = |p: usize, s: f64| planes.on(&self.points[p], s);
         let mut front = vec![usize::MAX; self.n_cells];
         let mut back = vec![usize::MAX; self.n_cells];
-        for &f in &empties {
+        for &f in empties {
             let c = self.owner[f];
-            let slot = if self.faces[f].iter().all(|&p| on(p, s_max)) {
+            let slot = if self.faces[f].iter().all(|&p| on(p, planes.s_max)) {
                 &mut front[c]
-            } else if self.faces[f].iter().all(|&p| on(p, s_min)) {
+            } else if self.faces[f].iter().all(|&p| on(p, planes.s_min)) {
                 &mut back[c]
             } else {
                 return Err(self.err(format!("empty face {f} lies on neither of the two planes")));
@@ -482,41 +500,55 @@ impl PolyMesh {
         if let Some(c) = (0..self.n_cells).find(|&c| front[c] == usize::MAX || back[c] == usize::MAX) {
             return Err(self.err(format!("cell {c} lacks a front or back empty face: not one cell layer")));
         }
-        // plane points, numbered in the polyMesh's order
+        Ok(front)
+    }
+
+    /// The points of the `front` faces, numbered in the polyMesh's order, in the plane
+    /// coordinates of the planes normal to `axis`, and the cells' polygons in them.
+    fn front_plane(&self, front: &[usize], axis: usize) -> FrontPlane {
         let (i0, i1) = match axis {
             0 => (1, 2),
             1 => (0, 2),
             _ => (0, 1),
         };
         let mut map = vec![usize::MAX; self.points.len()];
-        for &f in &front {
+        for &f in front {
             for &p in &self.faces[f] {
                 map[p] = 0;
             }
         }
-        let mut points2 = Vec::new();
+        let mut points = Vec::new();
         for (p, m) in map.iter_mut().enumerate() {
             if *m == 0 {
-                *m = points2.len();
-                points2.push(Vec2::new(self.points[p][i0], self.points[p][i1]));
+                *m = points.len();
+                points.push(Vec2::new(self.points[p][i0], self.points[p][i1]));
             }
         }
         let cells: Vec<Vec<usize>> = front
             .iter()
             .map(|&f| self.faces[f].iter().map(|&p| map[p]).collect())
             .collect();
-        // side faces: their edge on the front plane
-        let kept: Vec<usize> = (0..self.patches.len())
-            .filter(|&i| self.patches[i].kind != "empty")
-            .collect();
-        let mut kept_index = vec![usize::MAX; self.patches.len()];
-        for (k, &i) in kept.iter().enumerate() {
-            kept_index[i] = k;
-        }
+        FrontPlane { map, points, cells }
+    }
+
+    /// The side (non-empty) faces by their edge on the front plane, and the kept patch of each
+    /// boundary edge, checked: two front-plane points per face, one face per edge, one patch per
+    /// place.
+    fn side_faces(
+        &self,
+        patches: &LayerPatches,
+        planes: &EmptyPlanes,
+        plane: &FrontPlane,
+    ) -> Result<SideFaces, ReadError> {
+        let map = &plane.map;
         let mut side: HashMap<(usize, usize), usize> = HashMap::new();
         let mut classes: HashMap<[u64; 4], usize> = HashMap::new();
-        for f in (0..n_faces).filter(|&f| !is_empty(f)) {
-            let fp: Vec<usize> = self.faces[f].iter().copied().filter(|&p| on(p, s_max)).collect();
+        for f in (0..self.faces.len()).filter(|&f| !patches.is_empty(f)) {
+            let fp: Vec<usize> = self.faces[f]
+                .iter()
+                .copied()
+                .filter(|&p| planes.on(&self.points[p], planes.s_max))
+                .collect();
             if fp.len() != 2 || fp.iter().any(|&p| map[p] == usize::MAX) {
                 return Err(self.err(format!(
                     "face {f} has {} points on the front plane (2 expected for a side face of a one-layer mesh)",
@@ -528,8 +560,8 @@ impl PolyMesh {
                 return Err(self.err(format!("two faces share the front-plane edge of face {f}")));
             }
             if f >= self.n_internal_faces() {
-                let k = kept_index[face_patch[f]];
-                let key = edge_key(points2[a], points2[b]);
+                let k = patches.kept_patch(f);
+                let key = edge_key(plane.points[a], plane.points[b]);
                 if let Some(old) = classes.insert(key, k) {
                     if old != k {
                         return Err(self.err(format!("face {f}: two boundary faces at the same place")));
@@ -537,31 +569,24 @@ impl PolyMesh {
                 }
             }
         }
-        let names: Vec<&str> = kept.iter().map(|&i| self.patches[i].name.as_str()).collect();
-        let mesh = Mesh::from_polygons(points2, cells, &names, thickness, |p, q| {
-            classes.get(&edge_key(p, q)).copied()
-        })
-        .map_err(|e| self.err(e.to_string()))?;
+        Ok(SideFaces { by_edge: side, classes })
+    }
+
+    /// The polyMesh face of each face of `mesh` (built from the front plane), found by its edge
+    /// in `side`, checked: the same owner, neighbour and patch, and every side face used.
+    fn match_faces(
+        &self,
+        mesh: &Mesh,
+        patches: &LayerPatches,
+        side: &HashMap<(usize, usize), usize>,
+    ) -> Result<Vec<usize>, ReadError> {
         let mut face_map = Vec::with_capacity(mesh.n_faces());
         for (i, mf) in mesh.faces.iter().enumerate() {
             let [a, b] = mf.vertices;
             let pf = *side
                 .get(&(a.min(b), a.max(b)))
                 .ok_or_else(|| self.err(format!("2D face {i} has no polyMesh face")))?;
-            let ok = match mf.neighbour {
-                Some(n) => {
-                    pf < self.n_internal_faces() && {
-                        let (o2, n2) = (self.owner[pf], self.neighbour[pf]);
-                        (o2 == mf.owner && n2 == n) || (o2 == n && n2 == mf.owner)
-                    }
-                }
-                None => {
-                    pf >= self.n_internal_faces()
-                        && self.owner[pf] == mf.owner
-                        && mf.patch == Some(kept_index[face_patch[pf]])
-                }
-            };
-            if !ok {
+            if !self.same_face(mf, pf, patches) {
                 return Err(self.err(format!(
                     "2D face {i} and polyMesh face {pf} disagree on owner, neighbour or patch"
                 )));
@@ -575,7 +600,23 @@ impl PolyMesh {
                 mesh.n_faces()
             )));
         }
-        Ok((mesh, face_map))
+        Ok(face_map)
+    }
+
+    /// The 2D face `mf` and polyMesh face `pf` are both internal between the same two cells, or
+    /// both boundary faces of the same cell in the same (kept) patch.
+    fn same_face(&self, mf: &Face, pf: usize, patches: &LayerPatches) -> bool {
+        match mf.neighbour {
+            Some(n) => {
+                pf < self.n_internal_faces() && {
+                    let (o2, n2) = (self.owner[pf], self.neighbour[pf]);
+                    (o2 == mf.owner && n2 == n) || (o2 == n && n2 == mf.owner)
+                }
+            }
+            None => {
+                pf >= self.n_internal_faces() && self.owner[pf] == mf.owner && mf.patch == Some(patches.kept_patch(pf))
+            }
+        }
     }
 
     /// One cell layer from a 2D mesh: back plane at `z0`, front plane at `z0 + mesh.thickness`,
@@ -795,6 +836,89 @@ impl PolyMesh {
         }
         Ok(())
     }
+}
+
+/// The patches of a polyMesh read as one cell layer ([`PolyMesh::to_mesh_2d_with_map`]): the
+/// patch of each face, and the patches the 2D mesh keeps (all but the `empty` ones, in order).
+struct LayerPatches<'a> {
+    patches: &'a [PolyPatch],
+    /// the patch of each face (`usize::MAX` for an internal face)
+    face_patch: Vec<usize>,
+    /// the kept patches, as polyMesh patch indices
+    kept: Vec<usize>,
+    /// each polyMesh patch's index among the kept ones (`usize::MAX` for an empty patch)
+    kept_index: Vec<usize>,
+}
+
+impl<'a> LayerPatches<'a> {
+    fn new(poly: &'a PolyMesh) -> Self {
+        let mut face_patch = vec![usize::MAX; poly.faces.len()];
+        for (i, p) in poly.patches.iter().enumerate() {
+            for f in p.faces() {
+                face_patch[f] = i;
+            }
+        }
+        let kept: Vec<usize> = (0..poly.patches.len())
+            .filter(|&i| poly.patches[i].kind != "empty")
+            .collect();
+        let mut kept_index = vec![usize::MAX; poly.patches.len()];
+        for (k, &i) in kept.iter().enumerate() {
+            kept_index[i] = k;
+        }
+        LayerPatches {
+            patches: &poly.patches,
+            face_patch,
+            kept,
+            kept_index,
+        }
+    }
+
+    /// Face `f` is in an `empty` patch.
+    fn is_empty(&self, f: usize) -> bool {
+        self.face_patch[f] != usize::MAX && self.patches[self.face_patch[f]].kind == "empty"
+    }
+
+    /// The kept patch (its index in the 2D mesh) of boundary face `f`.
+    fn kept_patch(&self, f: usize) -> usize {
+        self.kept_index[self.face_patch[f]]
+    }
+}
+
+/// The two planes of the empty faces of a one-cell-layer case.
+struct EmptyPlanes {
+    /// the coordinate axis they are normal to
+    axis: usize,
+    /// their coordinates along it: the back plane, the front plane
+    s_min: f64,
+    s_max: f64,
+    /// `s_max - s_min`
+    thickness: f64,
+    /// how far from a plane a point on it may be
+    tol: f64,
+}
+
+impl EmptyPlanes {
+    /// `point` lies on the plane at `s` along the axis.
+    fn on(&self, point: &[f64; 3], s: f64) -> bool {
+        (point[self.axis] - s).abs() <= self.tol
+    }
+}
+
+/// The front plane of a one-cell-layer case as the points and polygons of a 2D mesh.
+struct FrontPlane {
+    /// polyMesh point → 2D point (`usize::MAX` for a point on no front face)
+    map: Vec<usize>,
+    points: Vec<Vec2>,
+    /// each cell's front face, in 2D points
+    cells: Vec<Vec<usize>>,
+}
+
+/// The side faces of a one-cell-layer case ([`PolyMesh::to_mesh_2d_with_map`]).
+struct SideFaces {
+    /// the polyMesh face of each front-plane edge (2D points, the smaller first)
+    by_edge: HashMap<(usize, usize), usize>,
+    /// the kept patch of each boundary edge, by [`edge_key`]
+    classes: HashMap<[u64; 4], usize>,
 }
 
 /// Order-independent key of an edge from the bit patterns of its end points.
