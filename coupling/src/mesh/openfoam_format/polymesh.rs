@@ -679,14 +679,7 @@ impl PolyMesh {
 
     /// The five files in `format` (binary: `faceCompactList` faces, as v1912 writes them).
     pub fn to_files(&self, format: Format) -> PolyMeshFiles {
-        let max_label = self
-            .faces
-            .iter()
-            .map(|f| f.len())
-            .sum::<usize>()
-            .max(self.points.len())
-            .max(self.n_cells);
-        let l64 = max_label > i32::MAX as usize;
+        let l64 = self.needs_64bit_labels();
         let note = format!(
             "nPoints:{}  nCells:{}  nFaces:{}  nInternalFaces:{}",
             self.points.len(),
@@ -694,9 +687,32 @@ impl PolyMesh {
             self.faces.len(),
             self.neighbour.len()
         );
-        let mut files = PolyMeshFiles::default();
-        // points
-        let out = &mut files.points;
+        PolyMeshFiles {
+            points: self.points_file(format, l64),
+            faces: self.faces_file(format, l64),
+            owner: labels_file(format, l64, "owner", &self.owner, &note),
+            neighbour: labels_file(format, l64, "neighbour", &self.neighbour, &note),
+            boundary: self.boundary_file(format, l64),
+        }
+    }
+
+    /// Some label of the files (a face's offset in a `faceCompactList`, a point or cell label)
+    /// does not fit in 32 bits.
+    fn needs_64bit_labels(&self) -> bool {
+        let max_label = self
+            .faces
+            .iter()
+            .map(|f| f.len())
+            .sum::<usize>()
+            .max(self.points.len())
+            .max(self.n_cells);
+        max_label > i32::MAX as usize
+    }
+
+    /// `points`: a `vectorField`.
+    fn points_file(&self, format: Format, l64: bool) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        let out = &mut bytes;
         write_header(
             out,
             format,
@@ -729,8 +745,13 @@ impl PolyMesh {
             }
         }
         footer(out);
-        // faces
-        let out = &mut files.faces;
+        bytes
+    }
+
+    /// `faces`: a `faceList` in ASCII, a `faceCompactList` (offsets, then point labels) in binary.
+    fn faces_file(&self, format: Format, l64: bool) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        let out = &mut bytes;
         match format {
             Format::Ascii => {
                 write_header(out, format, l64, "faceList", Some("constant/polyMesh"), "faces", None);
@@ -766,27 +787,13 @@ impl PolyMesh {
             }
         }
         footer(out);
-        for (out, what, v) in [
-            (&mut files.owner, "owner", &self.owner),
-            (&mut files.neighbour, "neighbour", &self.neighbour),
-        ] {
-            write_header(
-                out,
-                format,
-                l64,
-                "labelList",
-                Some("constant/polyMesh"),
-                what,
-                Some(&note),
-            );
-            if format == Format::Ascii {
-                out.push(b'\n');
-            }
-            write_labels(out, v, format, l64);
-            footer(out);
-        }
-        // boundary (always ASCII content)
-        let out = &mut files.boundary;
+        bytes
+    }
+
+    /// `boundary`: the patch list (always ASCII content).
+    fn boundary_file(&self, format: Format, l64: bool) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        let out = &mut bytes;
         write_header(
             out,
             format,
@@ -818,7 +825,7 @@ impl PolyMesh {
         s.push_str(")\n");
         out.extend_from_slice(s.as_bytes());
         footer(out);
-        files
+        bytes
     }
 
     /// Write `dir/{points,faces,owner,neighbour,boundary}` (creating `dir`).
@@ -836,6 +843,26 @@ impl PolyMesh {
         }
         Ok(())
     }
+}
+
+/// `owner` or `neighbour` (`what`): a `labelList` with the mesh sizes in its `note`.
+fn labels_file(format: Format, l64: bool, what: &str, v: &[usize], note: &str) -> Vec<u8> {
+    let mut out = Vec::new();
+    write_header(
+        &mut out,
+        format,
+        l64,
+        "labelList",
+        Some("constant/polyMesh"),
+        what,
+        Some(note),
+    );
+    if format == Format::Ascii {
+        out.push(b'\n');
+    }
+    write_labels(&mut out, v, format, l64);
+    footer(&mut out);
+    out
 }
 
 /// The patches of a polyMesh read as one cell layer ([`PolyMesh::to_mesh_2d_with_map`]): the
