@@ -712,59 +712,123 @@ fn build_extruded(cur: &Cur, raw: Raw) -> R<Mesh> {
             solids.push((idx, *at));
         }
     }
-    // the two z levels: the lowest and the highest node of the prisms and hexahedra
-    let (mut z_lo, mut z_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &v in solids.iter().flat_map(|(s, _)| s) {
-        z_lo = z_lo.min(raw.coords[v][2]);
-        z_hi = z_hi.max(raw.coords[v][2]);
-    }
-    let depth = z_hi - z_lo;
-    let tol = 1e-9 * extent(&raw, solids.iter().flat_map(|(s, _)| s.iter().copied())).max(depth);
-    if !(depth > tol && depth.is_finite()) {
-        return Err(cur.err(
-            solids[0].1,
-            format!("the 3D elements are flat (all nodes at z = {z_lo})"),
-        ));
-    }
+    let levels = Levels::of(cur, &raw, &solids)?;
     // every node of a 3D element or of a boundary face lies on one of the two levels
     let mut faces: Vec<(Vec<usize>, Option<i64>, usize)> = Vec::new();
     for (tags, phys, at) in &raw.faces {
         let idx = tags.iter().map(|&t| raw.node(cur, t, *at)).collect::<R<Vec<usize>>>()?;
         faces.push((idx, *phys, *at));
     }
-    let mut used = vec![false; raw.coords.len()];
-    for &v in solids
-        .iter()
-        .flat_map(|(s, _)| s)
-        .chain(faces.iter().flat_map(|(f, _, _)| f))
-    {
-        used[v] = true;
+    levels.check_nodes(cur, &solids, &faces)?;
+    // the cells: each element's face on the lower level
+    let mut cells: Vec<Vec<usize>> = Vec::with_capacity(solids.len());
+    for (s, at) in &solids {
+        cells.push(levels.lower_face(cur, s, *at)?);
     }
-    let level = |v: usize| -> Option<bool> {
-        let z = raw.coords[v][2];
-        if (z - z_lo).abs() <= tol {
+    let mut on_cells = vec![false; raw.coords.len()];
+    for &v in cells.iter().flatten() {
+        on_cells[v] = true;
+    }
+    let (map, points) = plane_points(&raw, &on_cells);
+    for c in cells.iter_mut() {
+        for v in c.iter_mut() {
+            *v = map[*v];
+        }
+    }
+    let edge_phys = levels.side_edges(cur, &faces, &map)?;
+    finish(cur, &raw, points, cells, &edge_phys, 2, levels.depth)
+}
+
+/// The two z levels of a one-layer extrusion ([`build_extruded`]).
+struct Levels<'r> {
+    raw: &'r Raw,
+    /// the lowest and the highest z of the prisms and hexahedra
+    z_lo: f64,
+    z_hi: f64,
+    /// `z_hi - z_lo`
+    depth: f64,
+    /// how far from a level a node on it may be (1e-9 of the mesh size)
+    tol: f64,
+}
+
+impl<'r> Levels<'r> {
+    /// The levels of the prisms and hexahedra `solids` (node indices, where read), checked: apart.
+    fn of(cur: &Cur, raw: &'r Raw, solids: &[(Vec<usize>, usize)]) -> R<Levels<'r>> {
+        let (mut z_lo, mut z_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &v in solids.iter().flat_map(|(s, _)| s) {
+            z_lo = z_lo.min(raw.coords[v][2]);
+            z_hi = z_hi.max(raw.coords[v][2]);
+        }
+        let depth = z_hi - z_lo;
+        let tol = 1e-9 * extent(raw, solids.iter().flat_map(|(s, _)| s.iter().copied())).max(depth);
+        if !(depth > tol && depth.is_finite()) {
+            return Err(cur.err(
+                solids[0].1,
+                format!("the 3D elements are flat (all nodes at z = {z_lo})"),
+            ));
+        }
+        Ok(Levels {
+            raw,
+            z_lo,
+            z_hi,
+            depth,
+            tol,
+        })
+    }
+
+    /// The level of node `v`: `Some(false)` the lower, `Some(true)` the upper, `None` neither.
+    fn level(&self, v: usize) -> Option<bool> {
+        let z = self.raw.coords[v][2];
+        if (z - self.z_lo).abs() <= self.tol {
             Some(false)
-        } else if (z - z_hi).abs() <= tol {
+        } else if (z - self.z_hi).abs() <= self.tol {
             Some(true)
         } else {
             None
         }
-    };
-    if let Some(v) = (0..used.len()).find(|&v| used[v] && level(v).is_none()) {
-        return Err(cur.err(
-            raw.node_at[v],
-            format!(
-                "node {} at z = {} lies on neither z level of the extrusion (z = {z_lo}, z = {z_hi}): only \
-                 one-layer extrusions along z are read (not several layers, nor a surface tilted out of the \
-                 (x, y) plane)",
-                raw.node_tags[v], raw.coords[v][2]
-            ),
-        ));
     }
-    let upper = |v: usize| level(v) == Some(true);
-    let xy = |v: usize| Vec2::new(raw.coords[v][0], raw.coords[v][1]);
-    let above = |a: usize, b: usize, at: usize| -> R<()> {
-        if (xy(a) - xy(b)).norm() <= tol {
+
+    fn upper(&self, v: usize) -> bool {
+        self.level(v) == Some(true)
+    }
+
+    /// Every node of the `solids` and `faces` lies on one of the two levels.
+    fn check_nodes(
+        &self,
+        cur: &Cur,
+        solids: &[(Vec<usize>, usize)],
+        faces: &[(Vec<usize>, Option<i64>, usize)],
+    ) -> R<()> {
+        let raw = self.raw;
+        let (z_lo, z_hi) = (self.z_lo, self.z_hi);
+        let mut used = vec![false; raw.coords.len()];
+        for &v in solids
+            .iter()
+            .flat_map(|(s, _)| s)
+            .chain(faces.iter().flat_map(|(f, _, _)| f))
+        {
+            used[v] = true;
+        }
+        if let Some(v) = (0..used.len()).find(|&v| used[v] && self.level(v).is_none()) {
+            return Err(cur.err(
+                raw.node_at[v],
+                format!(
+                    "node {} at z = {} lies on neither z level of the extrusion (z = {z_lo}, z = {z_hi}): only \
+                     one-layer extrusions along z are read (not several layers, nor a surface tilted out of the \
+                     (x, y) plane)",
+                    raw.node_tags[v], raw.coords[v][2]
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Nodes `a` and `b`, on the two levels and joined by an edge of the element read at `at`,
+    /// have the same (x, y).
+    fn above(&self, cur: &Cur, a: usize, b: usize, at: usize) -> R<()> {
+        let raw = self.raw;
+        let xy = |v: usize| Vec2::new(raw.coords[v][0], raw.coords[v][1]);
+        if (xy(a) - xy(b)).norm() <= self.tol {
             return Ok(());
         }
         Err(cur.err(
@@ -780,10 +844,12 @@ fn build_extruded(cur: &Cur, raw: Raw) -> R<Mesh> {
                 raw.coords[b][1]
             ),
         ))
-    };
-    // the cells: each element's face on the lower level
-    let mut cells: Vec<Vec<usize>> = Vec::with_capacity(solids.len());
-    for (s, at) in &solids {
+    }
+
+    /// The face on the lower level of the prism or hexahedron `s` (node indices) read at `at`,
+    /// checked: one face on each level, joined by edges along z, a non-zero area.
+    fn lower_face(&self, cur: &Cur, s: &[usize], at: usize) -> R<Vec<usize>> {
+        let (z_lo, z_hi) = (self.z_lo, self.z_hi);
         let (table, edges) = if s.len() == 6 {
             (PRISM_FACES, PRISM_EDGES)
         } else {
@@ -792,11 +858,11 @@ fn build_extruded(cur: &Cur, raw: Raw) -> R<Mesh> {
         let half = s.len() / 2;
         let lower = table
             .iter()
-            .find(|f| f.len() == half && f.iter().all(|&i| !upper(s[i])))
-            .filter(|_| s.iter().filter(|&&v| upper(v)).count() == half)
+            .find(|f| f.len() == half && f.iter().all(|&i| !self.upper(s[i])))
+            .filter(|_| s.iter().filter(|&&v| self.upper(v)).count() == half)
             .ok_or_else(|| {
                 cur.err(
-                    *at,
+                    at,
                     format!(
                         "the element does not have one face on each z level (z = {z_lo}, z = {z_hi}): not a \
                          one-layer extrusion along z"
@@ -804,59 +870,62 @@ fn build_extruded(cur: &Cur, raw: Raw) -> R<Mesh> {
                 )
             })?;
         for &[i, j] in edges {
-            if upper(s[i]) != upper(s[j]) {
-                above(s[i], s[j], *at)?;
+            if self.upper(s[i]) != self.upper(s[j]) {
+                self.above(cur, s[i], s[j], at)?;
             }
         }
         let loop_: Vec<usize> = lower.iter().map(|&i| s[i]).collect();
-        check_area(cur, &raw, &loop_, *at)?;
-        cells.push(loop_);
+        check_area(cur, self.raw, &loop_, at)?;
+        Ok(loop_)
     }
-    let mut on_cells = vec![false; raw.coords.len()];
-    for &v in cells.iter().flatten() {
-        on_cells[v] = true;
-    }
-    let (map, points) = plane_points(&raw, &on_cells);
-    for c in cells.iter_mut() {
-        for v in c.iter_mut() {
-            *v = map[*v];
+
+    /// The physical surface of each cell edge (`map`: node index → point index) that a side face
+    /// of one covers: quadrilaterals with two nodes on each level; the faces lying in one level
+    /// (front and back) make no patch.
+    fn side_edges(
+        &self,
+        cur: &Cur,
+        faces: &[(Vec<usize>, Option<i64>, usize)],
+        map: &[usize],
+    ) -> R<HashMap<(usize, usize), i64>> {
+        let mut edge_phys: HashMap<(usize, usize), i64> = HashMap::new();
+        for (f, phys, at) in faces {
+            let Some(p) = phys else { continue };
+            let n_up = f.iter().filter(|&&v| self.upper(v)).count();
+            if n_up == 0 || n_up == f.len() {
+                continue;
+            }
+            let (a, b) = self.side_edge(cur, f, n_up, *at)?;
+            let (a, b) = (map[a], map[b]);
+            if a != usize::MAX && b != usize::MAX {
+                edge_phys.entry((a.min(b), a.max(b))).or_insert(*p);
+            }
         }
+        Ok(edge_phys)
     }
-    // the side faces of the physical surfaces: quadrilaterals with two nodes on each level; the
-    // faces lying in one level (front and back) make no patch
-    let mut edge_phys: HashMap<(usize, usize), i64> = HashMap::new();
-    for (f, phys, at) in &faces {
-        let Some(p) = phys else { continue };
-        let n_up = f.iter().filter(|&&v| upper(v)).count();
-        if n_up == 0 || n_up == f.len() {
-            continue;
-        }
+
+    /// The lower edge (node indices) of the face `f` read at `at`, with `n_up` of its nodes on the
+    /// upper level and some on the lower, checked: a quadrilateral extruded straight along z.
+    fn side_edge(&self, cur: &Cur, f: &[usize], n_up: usize, at: usize) -> R<(usize, usize)> {
         let n = f.len();
-        let first = (0..n).find(|&i| !upper(f[i]) && !upper(f[(i + 1) % n]));
-        let (a, b) = match first {
+        let first = (0..n).find(|&i| !self.upper(f[i]) && !self.upper(f[(i + 1) % n]));
+        match first {
             Some(i) if n == 4 && n_up == 2 => {
                 let (a, b) = (f[i], f[(i + 1) % 4]);
-                above(a, f[(i + 3) % 4], *at)?;
-                above(b, f[(i + 2) % 4], *at)?;
-                (a, b)
+                self.above(cur, a, f[(i + 3) % 4], at)?;
+                self.above(cur, b, f[(i + 2) % 4], at)?;
+                Ok((a, b))
             }
-            _ => {
-                return Err(cur.err(
-                    *at,
-                    format!(
-                        "a {} with {n_up} of its {n} nodes on the upper z level: neither a side face (a \
-                         quadrilateral with an edge on each level) nor a front or back face",
-                        if n == 3 { "triangle" } else { "quadrilateral" }
-                    ),
-                ))
-            }
-        };
-        let (a, b) = (map[a], map[b]);
-        if a != usize::MAX && b != usize::MAX {
-            edge_phys.entry((a.min(b), a.max(b))).or_insert(*p);
+            _ => Err(cur.err(
+                at,
+                format!(
+                    "a {} with {n_up} of its {n} nodes on the upper z level: neither a side face (a \
+                     quadrilateral with an edge on each level) nor a front or back face",
+                    if n == 3 { "triangle" } else { "quadrilateral" }
+                ),
+            )),
         }
     }
-    finish(cur, &raw, points, cells, &edge_phys, 2, depth)
 }
 
 /// The patches and the [`Mesh`]: a boundary edge goes to the patch of its physical group
