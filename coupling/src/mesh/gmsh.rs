@@ -335,47 +335,8 @@ pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadEr
     let mut have_nodes = false;
     while let Some((w, at)) = cur.word_opt()? {
         match w {
-            "$MeshFormat" => {
-                let (v, vat) = cur.word("the format version")?;
-                let file_type: i64 = cur.parse_word("the file type")?;
-                let size: usize = cur.parse_word("the data size")?;
-                version = Some(match v {
-                    "2" | "2.0" | "2.1" | "2.2" => 2,
-                    "4.1" => 4,
-                    _ => {
-                        let v: String = v.chars().take(20).collect();
-                        return Err(cur.err(vat, format!("msh version {v} not supported (2.2 or 4.1)")));
-                    }
-                });
-                if file_type == 1 {
-                    if version == Some(2) {
-                        return Err(cur.err(vat, "binary msh 2.2 is not supported (use ASCII, or 4.1)"));
-                    }
-                    if size != 8 && size != 4 {
-                        return Err(cur.err(vat, format!("data size {size} not supported")));
-                    }
-                    cur.binary_file = true;
-                    cur.size_bytes = size;
-                    cur.begin_raw()?;
-                    let one = cur.int("the endianness check")?;
-                    if one != 1 {
-                        return Err(cur.err(vat, "big-endian binary msh is not supported"));
-                    }
-                } else if file_type != 0 {
-                    return Err(cur.err(vat, format!("file type {file_type} (0 or 1 expected)")));
-                }
-                cur.end("MeshFormat")?;
-            }
-            "$PhysicalNames" => {
-                let n: usize = cur.parse_word("the number of physical names")?;
-                for _ in 0..n {
-                    let dim: i64 = cur.parse_word("a physical dimension")?;
-                    let tag: i64 = cur.parse_word("a physical tag")?;
-                    let name = cur.quoted()?;
-                    raw.names.insert((dim, tag), name);
-                }
-                cur.end("PhysicalNames")?;
-            }
+            "$MeshFormat" => version = Some(mesh_format(&mut cur)?),
+            "$PhysicalNames" => physical_names(&mut cur, &mut raw)?,
             "$Entities" => {
                 if version != Some(4) {
                     return Err(cur.err(at, "$Entities before a 4.1 $MeshFormat"));
@@ -409,15 +370,7 @@ pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadEr
                 }
                 cur.end("Elements")?;
             }
-            _ if w.starts_with('$') => {
-                // an unknown section: skip to its end marker
-                let marker = format!("$End{}", &w[1..]);
-                let from = cur.pos;
-                match data[from..].windows(marker.len()).position(|x| x == marker.as_bytes()) {
-                    Some(i) => cur.pos = from + i + marker.len(),
-                    None => return Err(cur.err(at, format!("section {w} has no {marker}"))),
-                }
-            }
+            _ if w.starts_with('$') => skip_section(&mut cur, w, at)?,
             _ => {
                 let w: String = w.chars().take(40).collect();
                 return Err(cur.err(at, format!("expected a `$Section`, found `{w}`")));
@@ -428,6 +381,67 @@ pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadEr
         return Err(cur.err(0, "no $MeshFormat section: not a Gmsh mesh"));
     }
     build(&cur, raw, thickness)
+}
+
+/// The `$MeshFormat` section after its keyword: the version (2 for 2.x, 4 for 4.1), and for a
+/// binary file the data size and the endianness check.
+fn mesh_format(cur: &mut Cur) -> R<u32> {
+    let (v, vat) = cur.word("the format version")?;
+    let file_type: i64 = cur.parse_word("the file type")?;
+    let size: usize = cur.parse_word("the data size")?;
+    let version = match v {
+        "2" | "2.0" | "2.1" | "2.2" => 2,
+        "4.1" => 4,
+        _ => {
+            let v: String = v.chars().take(20).collect();
+            return Err(cur.err(vat, format!("msh version {v} not supported (2.2 or 4.1)")));
+        }
+    };
+    if file_type == 1 {
+        if version == 2 {
+            return Err(cur.err(vat, "binary msh 2.2 is not supported (use ASCII, or 4.1)"));
+        }
+        if size != 8 && size != 4 {
+            return Err(cur.err(vat, format!("data size {size} not supported")));
+        }
+        cur.binary_file = true;
+        cur.size_bytes = size;
+        cur.begin_raw()?;
+        let one = cur.int("the endianness check")?;
+        if one != 1 {
+            return Err(cur.err(vat, "big-endian binary msh is not supported"));
+        }
+    } else if file_type != 0 {
+        return Err(cur.err(vat, format!("file type {file_type} (0 or 1 expected)")));
+    }
+    cur.end("MeshFormat")?;
+    Ok(version)
+}
+
+/// The `$PhysicalNames` section after its keyword, into `raw.names`.
+fn physical_names(cur: &mut Cur, raw: &mut Raw) -> R<()> {
+    let n: usize = cur.parse_word("the number of physical names")?;
+    for _ in 0..n {
+        let dim: i64 = cur.parse_word("a physical dimension")?;
+        let tag: i64 = cur.parse_word("a physical tag")?;
+        let name = cur.quoted()?;
+        raw.names.insert((dim, tag), name);
+    }
+    cur.end("PhysicalNames")
+}
+
+/// An unknown section `w` (its keyword read at `at`): skipped to its end marker.
+fn skip_section(cur: &mut Cur, w: &str, at: usize) -> R<()> {
+    let marker = format!("$End{}", &w[1..]);
+    let from = cur.pos;
+    match cur.data[from..]
+        .windows(marker.len())
+        .position(|x| x == marker.as_bytes())
+    {
+        Some(i) => cur.pos = from + i + marker.len(),
+        None => return Err(cur.err(at, format!("section {w} has no {marker}"))),
+    }
+    Ok(())
 }
 
 fn nodes2(cur: &mut Cur, raw: &mut Raw) -> R<()> {
