@@ -48,7 +48,8 @@ use crate::{write_atomic, CouplingError};
 use std::io::{ErrorKind, Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::process::Command;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
 /// File name of the persistent solver.
@@ -203,84 +204,27 @@ impl FoamPersistent {
             ))
             .into());
         }
-        let program = match &opts.program {
-            Some(p) => find_program(p).ok_or_else(|| FoamError::NotBuilt {
-                looked: p.display().to_string(),
-            })?,
-            None => default_solver()?,
-        };
+        let program = solver_program(&opts)?;
         let n = mesh.n_cells();
         let np = mesh.patches.len();
         let shadow = DarcySolver::new(mesh, bcs, opts.foam.darcy_options())?;
         let case = CaseDir::new(opts.foam.case_dir.as_deref(), opts.foam.keep_case, "seepdem-foamp");
         let c = case.path.clone();
-        write_mesh_case(&c, shadow.mesh(), opts.foam.format)?;
-        write_system_dict(&c, "fvSolution", &fv_solution("h", &opts.foam))?;
-        write_system_dict(&c, "fvSchemes", &fv_schemes(opts.foam.face_conductivity, false))?;
-        write_system_dict(&c, "controlDict", &control_dict(opts.foam.format))?;
-        for d in ["exchange", "reply"] {
-            let p = c.join(d);
-            if p.exists() {
-                std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
-            }
-        }
-        for d in ["exchange", "reply"] {
-            let p = c.join(d);
-            std::fs::create_dir_all(&p).map_err(io_err(&p))?;
-        }
+        write_case(&c, shadow.mesh(), &opts.foam)?;
         let (tx, rx) = mpsc::channel::<Msg>();
         let mut watcher = None;
         let sock_path = c.join("seepdem.sock");
         let mut cmd = foam_command(&program, &c);
         cmd.arg("-exchange").arg(opts.mode.name());
         match opts.mode {
-            ExchangeMode::Files => {
-                use notify::Watcher;
-                let txw = tx.clone();
-                let mut w = notify::recommended_watcher(move |_res: notify::Result<notify::Event>| {
-                    let _ = txw.send(Msg::Fs);
-                })
-                .map_err(|e| FoamError::Reply {
-                    file: c.join("reply").display().to_string(),
-                    message: format!("cannot watch for file changes: {e}"),
-                })?;
-                w.watch(&c.join("reply"), notify::RecursiveMode::NonRecursive)
-                    .map_err(|e| FoamError::Reply {
-                        file: c.join("reply").display().to_string(),
-                        message: format!("cannot watch for file changes: {e}"),
-                    })?;
-                watcher = Some(w);
-            }
+            ExchangeMode::Files => watcher = Some(watch_replies(&c, tx.clone())?),
             ExchangeMode::Socket => {
-                if sock_path.exists() {
-                    std::fs::remove_file(&sock_path).map_err(io_err(&sock_path))?;
-                }
-                let listener = UnixListener::bind(&sock_path).map_err(io_err(&sock_path))?;
-                let txa = tx.clone();
-                std::thread::spawn(move || {
-                    let r = listener.accept().map(|(s, _)| s);
-                    let _ = txa.send(Msg::Accepted(r));
-                });
+                accept_in_background(&sock_path, tx.clone())?;
                 cmd.arg("-socket").arg(&sock_path);
             }
         }
         let log = c.join("log.seepdemFoam");
-        let out = std::fs::File::create(&log).map_err(io_err(&log))?;
-        let err = out.try_clone().map_err(io_err(&log))?;
-        cmd.stdout(out).stderr(err);
-        let prog = program.display().to_string();
-        let mut child = cmd.spawn().map_err(|source| FoamError::Launch {
-            program: prog.clone(),
-            source,
-        })?;
-        let pid = child.id();
-        std::thread::spawn(move || {
-            let s = match child.wait() {
-                Ok(s) => s.to_string(),
-                Err(e) => format!("wait failed: {e}"),
-            };
-            let _ = tx.send(Msg::Exited(s));
-        });
+        let pid = spawn_solver(&mut cmd, &program, &log, tx)?;
         let mut me = FoamPersistent {
             program,
             shadow,
@@ -788,6 +732,91 @@ fn check_len(path: &Path, got: usize, n: usize) -> Result<(), FoamError> {
         .into());
     }
     Ok(())
+}
+
+/// The solver binary of `opts` (a bare name looked up on `PATH`), or [`default_solver`].
+fn solver_program(opts: &PersistentOptions) -> Result<PathBuf, FoamError> {
+    Ok(match &opts.program {
+        Some(p) => find_program(p).ok_or_else(|| FoamError::NotBuilt {
+            looked: p.display().to_string(),
+        })?,
+        None => default_solver()?,
+    })
+}
+
+/// Writes the case in `c` (mesh, `system/` dictionaries) and empty `exchange/` and `reply/`
+/// directories (removing earlier ones).
+fn write_case(c: &Path, mesh: &Mesh, foam: &FoamOptions) -> Result<(), FoamError> {
+    write_mesh_case(c, mesh, foam.format)?;
+    write_system_dict(c, "fvSolution", &fv_solution("h", foam))?;
+    write_system_dict(c, "fvSchemes", &fv_schemes(foam.face_conductivity, false))?;
+    write_system_dict(c, "controlDict", &control_dict(foam.format))?;
+    for d in ["exchange", "reply"] {
+        let p = c.join(d);
+        if p.exists() {
+            std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
+        }
+    }
+    for d in ["exchange", "reply"] {
+        let p = c.join(d);
+        std::fs::create_dir_all(&p).map_err(io_err(&p))?;
+    }
+    Ok(())
+}
+
+/// `files` mode: a watcher that sends [`Msg::Fs`] on `tx` whenever something changes in
+/// `c/reply`.
+fn watch_replies(c: &Path, tx: Sender<Msg>) -> Result<notify::RecommendedWatcher, FoamError> {
+    use notify::Watcher;
+    let mut w = notify::recommended_watcher(move |_res: notify::Result<notify::Event>| {
+        let _ = tx.send(Msg::Fs);
+    })
+    .map_err(|e| FoamError::Reply {
+        file: c.join("reply").display().to_string(),
+        message: format!("cannot watch for file changes: {e}"),
+    })?;
+    w.watch(&c.join("reply"), notify::RecursiveMode::NonRecursive)
+        .map_err(|e| FoamError::Reply {
+            file: c.join("reply").display().to_string(),
+            message: format!("cannot watch for file changes: {e}"),
+        })?;
+    Ok(w)
+}
+
+/// `socket` mode: listens on `sock_path` (removing an old socket there); a thread accepts the
+/// solver's connection and sends it on `tx` as [`Msg::Accepted`].
+fn accept_in_background(sock_path: &Path, tx: Sender<Msg>) -> Result<(), FoamError> {
+    if sock_path.exists() {
+        std::fs::remove_file(sock_path).map_err(io_err(sock_path))?;
+    }
+    let listener = UnixListener::bind(sock_path).map_err(io_err(sock_path))?;
+    std::thread::spawn(move || {
+        let r = listener.accept().map(|(s, _)| s);
+        let _ = tx.send(Msg::Accepted(r));
+    });
+    Ok(())
+}
+
+/// Starts `cmd` (the solver `program`) with its output in `log`; a thread waits for it and
+/// sends its exit status on `tx` as [`Msg::Exited`]. The process id.
+fn spawn_solver(cmd: &mut Command, program: &Path, log: &Path, tx: Sender<Msg>) -> Result<u32, FoamError> {
+    let out = std::fs::File::create(log).map_err(io_err(log))?;
+    let err = out.try_clone().map_err(io_err(log))?;
+    cmd.stdout(out).stderr(err);
+    let prog = program.display().to_string();
+    let mut child = cmd.spawn().map_err(|source| FoamError::Launch {
+        program: prog.clone(),
+        source,
+    })?;
+    let pid = child.id();
+    std::thread::spawn(move || {
+        let s = match child.wait() {
+            Ok(s) => s.to_string(),
+            Err(e) => format!("wait failed: {e}"),
+        };
+        let _ = tx.send(Msg::Exited(s));
+    });
+    Ok(pid)
 }
 
 fn control_dict(format: Format) -> String {
