@@ -58,95 +58,11 @@ impl SparseCholesky {
     /// The symbolic factorisation of the pattern `(col_offsets, rows)` (n × n, both triangles,
     /// the diagonal present, rows sorted and unique within a column).
     pub fn symbolic(n: usize, col_offsets: &[usize], rows: &[usize]) -> Result<SparseCholesky, CouplingError> {
-        let bad = |what: String| CouplingError::Mesh(format!("matrix pattern: {what}"));
-        if col_offsets.len() != n + 1 || col_offsets[n] != rows.len() || n >= u32::MAX as usize {
-            return Err(bad(format!(
-                "{} column offsets and {} rows for {n} columns",
-                col_offsets.len(),
-                rows.len()
-            )));
-        }
-        if rows.len() >= u32::MAX as usize {
-            return Err(bad(format!("{} non-zeros (at most 2³² supported)", rows.len())));
-        }
-        for k in 0..n {
-            let col = &rows[col_offsets[k]..col_offsets[k + 1]];
-            if col.windows(2).any(|w| w[0] >= w[1]) || col.iter().any(|&r| r >= n) {
-                return Err(bad(format!("column {k}: rows not sorted, repeated or out of range")));
-            }
-            if col.binary_search(&k).is_err() {
-                return Err(bad(format!("column {k} has no diagonal entry")));
-            }
-        }
-        // the entries with row ≥ k of each column, for the scatter of A's values
-        let mut lower_ptr = Vec::with_capacity(n + 1);
-        let mut lower_rows = Vec::new();
-        let mut lower_pos = Vec::new();
-        lower_ptr.push(0);
-        for k in 0..n {
-            for (p, &r) in rows.iter().enumerate().take(col_offsets[k + 1]).skip(col_offsets[k]) {
-                if r >= k {
-                    lower_rows.push(r as u32);
-                    lower_pos.push(p as u32);
-                }
-            }
-            lower_ptr.push(lower_rows.len());
-        }
-        // elimination tree (Liu), from the upper triangle column by column
-        let mut parent = vec![NONE; n];
-        let mut ancestor = vec![NONE; n];
-        for k in 0..n {
-            for &i0 in &rows[col_offsets[k]..col_offsets[k + 1]] {
-                let mut i = i0;
-                while i != NONE && i < k {
-                    let up = ancestor[i];
-                    ancestor[i] = k;
-                    if up == NONE {
-                        parent[i] = k;
-                    }
-                    i = up;
-                }
-            }
-        }
-        // row patterns of L: the row subtree of k reached from A's entries in row k (= column k)
-        let mut mark = vec![NONE; n];
-        let mut r_ptr = Vec::with_capacity(n + 1);
-        let mut r_cols: Vec<u32> = Vec::new();
-        let mut counts = vec![1usize; n];
-        r_ptr.push(0);
-        for k in 0..n {
-            mark[k] = k;
-            let start = r_cols.len();
-            for &i0 in &rows[col_offsets[k]..col_offsets[k + 1]] {
-                let mut i = i0;
-                while i < k && mark[i] != k {
-                    mark[i] = k;
-                    r_cols.push(i as u32);
-                    counts[i] += 1;
-                    i = parent[i];
-                }
-            }
-            r_cols[start..].sort_unstable();
-            r_ptr.push(r_cols.len());
-        }
-        // columns of L from the rows (row k visits its columns after every smaller row: sorted)
-        let mut l_ptr = Vec::with_capacity(n + 1);
-        l_ptr.push(0);
-        for c in &counts {
-            l_ptr.push(l_ptr.last().unwrap() + c);
-        }
-        let mut fill: Vec<usize> = l_ptr[..n].to_vec();
-        let mut l_rows = vec![0u32; l_ptr[n]];
-        let mut r_pos = vec![0u32; r_cols.len()];
-        for k in 0..n {
-            l_rows[fill[k]] = k as u32;
-            fill[k] += 1;
-            for (q, &j) in r_cols.iter().enumerate().take(r_ptr[k + 1]).skip(r_ptr[k]) {
-                l_rows[fill[j as usize]] = k as u32;
-                r_pos[q] = fill[j as usize] as u32;
-                fill[j as usize] += 1;
-            }
-        }
+        check_pattern(n, col_offsets, rows)?;
+        let (lower_ptr, lower_rows, lower_pos) = lower_entries(n, col_offsets, rows);
+        let parent = elimination_tree(n, col_offsets, rows);
+        let (r_ptr, r_cols, counts) = row_patterns(n, col_offsets, rows, &parent);
+        let (l_ptr, l_rows, r_pos) = columns_from_rows(n, &r_ptr, &r_cols, &counts);
         Ok(SparseCholesky {
             n,
             lower_ptr,
@@ -254,6 +170,127 @@ impl SparseCholesky {
             x[k] = (x[k] - gather(&rows[s + 1..e], &vals[s + 1..e], x)) * self.inv_diag[k];
         }
     }
+}
+
+/// [`SparseCholesky::symbolic`]'s pattern is n × n with `u32` row indices, sorted, unique rows
+/// within each column, and the diagonal present.
+fn check_pattern(n: usize, col_offsets: &[usize], rows: &[usize]) -> Result<(), CouplingError> {
+    let bad = |what: String| CouplingError::Mesh(format!("matrix pattern: {what}"));
+    if col_offsets.len() != n + 1 || col_offsets[n] != rows.len() || n >= u32::MAX as usize {
+        return Err(bad(format!(
+            "{} column offsets and {} rows for {n} columns",
+            col_offsets.len(),
+            rows.len()
+        )));
+    }
+    if rows.len() >= u32::MAX as usize {
+        return Err(bad(format!("{} non-zeros (at most 2³² supported)", rows.len())));
+    }
+    for k in 0..n {
+        let col = &rows[col_offsets[k]..col_offsets[k + 1]];
+        if col.windows(2).any(|w| w[0] >= w[1]) || col.iter().any(|&r| r >= n) {
+            return Err(bad(format!("column {k}: rows not sorted, repeated or out of range")));
+        }
+        if col.binary_search(&k).is_err() {
+            return Err(bad(format!("column {k} has no diagonal entry")));
+        }
+    }
+    Ok(())
+}
+
+/// The entries with row ≥ k of each column k, for the scatter of A's values: `lower_ptr`,
+/// `lower_rows`, `lower_pos` of [`SparseCholesky`].
+fn lower_entries(n: usize, col_offsets: &[usize], rows: &[usize]) -> (Vec<usize>, Vec<u32>, Vec<u32>) {
+    let mut lower_ptr = Vec::with_capacity(n + 1);
+    let mut lower_rows = Vec::new();
+    let mut lower_pos = Vec::new();
+    lower_ptr.push(0);
+    for k in 0..n {
+        for (p, &r) in rows.iter().enumerate().take(col_offsets[k + 1]).skip(col_offsets[k]) {
+            if r >= k {
+                lower_rows.push(r as u32);
+                lower_pos.push(p as u32);
+            }
+        }
+        lower_ptr.push(lower_rows.len());
+    }
+    (lower_ptr, lower_rows, lower_pos)
+}
+
+/// The elimination tree (Liu, with path compression), from the upper triangle column by
+/// column: the parent of each column (`NONE` for a root).
+fn elimination_tree(n: usize, col_offsets: &[usize], rows: &[usize]) -> Vec<usize> {
+    let mut parent = vec![NONE; n];
+    let mut ancestor = vec![NONE; n];
+    for k in 0..n {
+        for &i0 in &rows[col_offsets[k]..col_offsets[k + 1]] {
+            let mut i = i0;
+            while i != NONE && i < k {
+                let up = ancestor[i];
+                ancestor[i] = k;
+                if up == NONE {
+                    parent[i] = k;
+                }
+                i = up;
+            }
+        }
+    }
+    parent
+}
+
+/// The row patterns of L strictly below the diagonal: the row subtree of k reached from A's
+/// entries in row k (= column k). `r_ptr` and `r_cols` of [`SparseCholesky`], and the number of
+/// non-zeros of each column of L (the diagonal included).
+fn row_patterns(
+    n: usize,
+    col_offsets: &[usize],
+    rows: &[usize],
+    parent: &[usize],
+) -> (Vec<usize>, Vec<u32>, Vec<usize>) {
+    let mut mark = vec![NONE; n];
+    let mut r_ptr = Vec::with_capacity(n + 1);
+    let mut r_cols: Vec<u32> = Vec::new();
+    let mut counts = vec![1usize; n];
+    r_ptr.push(0);
+    for k in 0..n {
+        mark[k] = k;
+        let start = r_cols.len();
+        for &i0 in &rows[col_offsets[k]..col_offsets[k + 1]] {
+            let mut i = i0;
+            while i < k && mark[i] != k {
+                mark[i] = k;
+                r_cols.push(i as u32);
+                counts[i] += 1;
+                i = parent[i];
+            }
+        }
+        r_cols[start..].sort_unstable();
+        r_ptr.push(r_cols.len());
+    }
+    (r_ptr, r_cols, counts)
+}
+
+/// The columns of L from its rows (row k visits its columns after every smaller row: the rows
+/// come out sorted): `l_ptr`, `l_rows` and `r_pos` of [`SparseCholesky`].
+fn columns_from_rows(n: usize, r_ptr: &[usize], r_cols: &[u32], counts: &[usize]) -> (Vec<usize>, Vec<u32>, Vec<u32>) {
+    let mut l_ptr = Vec::with_capacity(n + 1);
+    l_ptr.push(0);
+    for c in counts {
+        l_ptr.push(l_ptr.last().unwrap() + c);
+    }
+    let mut fill: Vec<usize> = l_ptr[..n].to_vec();
+    let mut l_rows = vec![0u32; l_ptr[n]];
+    let mut r_pos = vec![0u32; r_cols.len()];
+    for k in 0..n {
+        l_rows[fill[k]] = k as u32;
+        fill[k] += 1;
+        for (q, &j) in r_cols.iter().enumerate().take(r_ptr[k + 1]).skip(r_ptr[k]) {
+            l_rows[fill[j as usize]] = k as u32;
+            r_pos[q] = fill[j as usize] as u32;
+            fill[j as usize] += 1;
+        }
+    }
+    (l_ptr, l_rows, r_pos)
 }
 
 #[cfg(test)]
