@@ -693,7 +693,8 @@ pub(crate) fn write_system_dict(case: &Path, name: &str, body: &str) -> Result<(
     let p = case.join("system").join(name);
     let text = format!(
         "FoamFile\n{{\n    version     2.0;\n    format      ascii;\n    class       dictionary;\n    \
-         location    \"system\";\n    object      {name};\n}}\n// written by seepdem (coupling::openfoam)\n\n{body}"
+         location    \"system\";\n    object      {name};\n}}\n\
+         // written by seepdem (coupling::backends::openfoam_restart)\n\n{body}"
     );
     std::fs::write(&p, text).map_err(io_err(&p))
 }

@@ -17,7 +17,7 @@ pub(super) fn fmt_f64(x: f64) -> String {
 fn banner(out: &mut Vec<u8>) {
     out.extend_from_slice(
         b"/*--------------------------------*- C++ -*----------------------------------*\\\n\
-          |  written by seepdem (coupling::foam) in the format of OpenFOAM v1912        |\n\
+          |  written by seepdem (coupling::mesh::openfoam_format) for OpenFOAM v1912    |\n\
           \\*---------------------------------------------------------------------------*/\n",
     );
 }
