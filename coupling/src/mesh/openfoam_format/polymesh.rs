@@ -175,77 +175,98 @@ fn parse_neighbour(data: &[u8], file: &str, owner: &[usize]) -> R<Vec<usize>> {
 fn parse_boundary(data: &[u8], file: &str, n_faces: usize, n_internal: usize) -> R<Vec<PolyPatch>> {
     let mut lx = Lexer::new(data, file);
     lx.header()?;
-    let patch = |lx: &mut Lexer| -> R<(PolyPatch, usize)> {
-        let (name, at) = lx.word("a patch name")?;
-        lx.punct(b'{')?;
-        let mut p = PolyPatch {
-            name: name.to_string(),
-            kind: String::new(),
-            n_faces: usize::MAX,
-            start_face: usize::MAX,
-            in_groups: Vec::new(),
-        };
-        loop {
-            let (t, kat) = lx.tok("a patch entry or `}`")?;
-            let key = match t {
-                Tok::P(b'}') => break,
-                Tok::W(k) => k,
-                _ => return Err(lx.err(kat, format!("expected a patch entry, found {}", show(t)))),
-            };
-            if key.starts_with('#') || key.starts_with('$') {
-                return Err(lx.err(kat, format!("`{key}`: directives and macros are not supported")));
-            }
-            match key {
-                "type" => {
-                    p.kind = lx.word("the patch type")?.0.to_string();
-                    lx.punct(b';')?;
-                }
-                "nFaces" | "startFace" => {
-                    let vat = lx.here()?;
-                    let v = lx.label()?;
-                    let v = usize::try_from(v).map_err(|_| lx.err(vat, format!("{key} must be >= 0, found {v}")))?;
-                    if key == "nFaces" {
-                        p.n_faces = v;
-                    } else {
-                        p.start_face = v;
-                    }
-                    lx.punct(b';')?;
-                }
-                "inGroups" => {
-                    if let Some((Tok::W(w), _)) = lx.peek()? {
-                        if w.starts_with("List<") {
-                            lx.next()?;
-                        }
-                    }
-                    p.in_groups = lx.list(
-                        "the group list",
-                        false,
-                        0,
-                        |lx| lx.word("a group name").map(|(w, _)| w.to_string()),
-                        |_| String::new(),
-                        |_, _| Ok(()),
-                    )?;
-                    lx.punct(b';')?;
-                }
-                _ => lx.skip_value()?,
-            }
-        }
-        if p.kind.is_empty() || p.n_faces == usize::MAX || p.start_face == usize::MAX {
-            return Err(lx.err(at, format!("patch `{}` lacks type, nFaces or startFace", p.name)));
-        }
-        Ok((p, at))
-    };
     let entries = lx.list(
         "the patch list",
         false,
         0,
-        patch,
+        parse_patch,
         |_| (PolyPatch::default_empty(), 0),
         |_, _| Ok(()),
     )?;
     lx.expect_end()?;
+    check_patch_order(&lx, &entries, n_faces, n_internal, data.len())?;
+    Ok(entries.into_iter().map(|(p, _)| p).collect())
+}
+
+/// One entry of the boundary list, `name { type …; nFaces …; startFace …; }` (`inGroups` read,
+/// other entries skipped), and where it starts.
+fn parse_patch(lx: &mut Lexer) -> R<(PolyPatch, usize)> {
+    let (name, at) = lx.word("a patch name")?;
+    lx.punct(b'{')?;
+    let mut p = PolyPatch {
+        name: name.to_string(),
+        kind: String::new(),
+        n_faces: usize::MAX,
+        start_face: usize::MAX,
+        in_groups: Vec::new(),
+    };
+    loop {
+        let (t, kat) = lx.tok("a patch entry or `}`")?;
+        let key = match t {
+            Tok::P(b'}') => break,
+            Tok::W(k) => k,
+            _ => return Err(lx.err(kat, format!("expected a patch entry, found {}", show(t)))),
+        };
+        if key.starts_with('#') || key.starts_with('$') {
+            return Err(lx.err(kat, format!("`{key}`: directives and macros are not supported")));
+        }
+        match key {
+            "type" => {
+                p.kind = lx.word("the patch type")?.0.to_string();
+                lx.punct(b';')?;
+            }
+            "nFaces" | "startFace" => {
+                let vat = lx.here()?;
+                let v = lx.label()?;
+                let v = usize::try_from(v).map_err(|_| lx.err(vat, format!("{key} must be >= 0, found {v}")))?;
+                if key == "nFaces" {
+                    p.n_faces = v;
+                } else {
+                    p.start_face = v;
+                }
+                lx.punct(b';')?;
+            }
+            "inGroups" => {
+                p.in_groups = parse_groups(lx)?;
+                lx.punct(b';')?;
+            }
+            _ => lx.skip_value()?,
+        }
+    }
+    if p.kind.is_empty() || p.n_faces == usize::MAX || p.start_face == usize::MAX {
+        return Err(lx.err(at, format!("patch `{}` lacks type, nFaces or startFace", p.name)));
+    }
+    Ok((p, at))
+}
+
+/// A patch's `inGroups` list (a `List<word>` prefix allowed).
+fn parse_groups(lx: &mut Lexer) -> R<Vec<String>> {
+    if let Some((Tok::W(w), _)) = lx.peek()? {
+        if w.starts_with("List<") {
+            lx.next()?;
+        }
+    }
+    lx.list(
+        "the group list",
+        false,
+        0,
+        |lx| lx.word("a group name").map(|(w, _)| w.to_string()),
+        |_| String::new(),
+        |_, _| Ok(()),
+    )
+}
+
+/// The patches (each with where it was read) follow each other from the first boundary face
+/// `n_internal` to the last face; `end` (the file's length) places the error when they stop short.
+fn check_patch_order(
+    lx: &Lexer,
+    entries: &[(PolyPatch, usize)],
+    n_faces: usize,
+    n_internal: usize,
+    end: usize,
+) -> R<()> {
     let mut next = n_internal;
-    for (p, at) in &entries {
+    for (p, at) in entries {
         if p.start_face != next {
             return Err(lx.err(
                 *at,
@@ -262,11 +283,11 @@ fn parse_boundary(data: &[u8], file: &str, n_faces: usize, n_internal: usize) ->
     }
     if next != n_faces {
         return Err(lx.err(
-            data.len(),
+            end,
             format!("the patches cover faces {n_internal}..{next}, not all boundary faces up to {n_faces}"),
         ));
     }
-    Ok(entries.into_iter().map(|(p, _)| p).collect())
+    Ok(())
 }
 
 impl PolyPatch {
