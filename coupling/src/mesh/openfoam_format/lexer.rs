@@ -364,9 +364,9 @@ impl<'a> Lexer<'a> {
         what: &str,
         contiguous: bool,
         raw_size: usize,
-        mut ascii: impl FnMut(&mut Self) -> R<T>,
+        ascii: impl FnMut(&mut Self) -> R<T>,
         raw: impl Fn(&[u8]) -> T,
-        mut check: impl FnMut(usize, &T) -> Result<(), String>,
+        check: impl FnMut(usize, &T) -> Result<(), String>,
     ) -> R<Vec<T>> {
         let (t, at) = self.tok(what)?;
         let n = match t {
@@ -374,47 +374,83 @@ impl<'a> Lexer<'a> {
                 Some(n) => n,
                 None => return Err(self.err(at, format!("expected the size of {what}, found {}", show(t)))),
             },
-            Tok::P(b'(') if !(self.binary && contiguous) => {
-                let mut v = Vec::new();
-                loop {
-                    let p = self.here()?;
-                    match self.peek()? {
-                        Some((Tok::P(b')'), _)) => {
-                            self.next()?;
-                            return Ok(v);
-                        }
-                        None => return Err(self.err(p, format!("unexpected end of file in {what}"))),
-                        _ => {
-                            let x = ascii(self)?;
-                            check(v.len(), &x).map_err(|m| self.err(p, m))?;
-                            v.push(x);
-                        }
-                    }
-                }
-            }
+            Tok::P(b'(') if !(self.binary && contiguous) => return self.unsized_list(what, ascii, check),
             _ => return Err(self.err(at, format!("expected {what}, found {}", show(t)))),
         };
         if self.binary && contiguous {
-            if n == 0 {
-                // v1912 writes an empty binary list as a bare `0`; accept `0()` as well
-                if let Some((Tok::P(b'('), _)) = self.peek()? {
-                    self.punct(b'(')?;
-                    self.punct(b')')?;
-                }
-                return Ok(Vec::new());
-            }
-            let bytes = n
-                .checked_mul(raw_size)
-                .ok_or_else(|| self.err(at, format!("size {n} of {what} is too large")))?;
-            let (blob, start) = self.raw(bytes)?;
-            let mut v = Vec::with_capacity(n);
-            for (i, chunk) in blob.chunks_exact(raw_size).enumerate() {
-                let x = raw(chunk);
-                check(i, &x).map_err(|m| self.err(start + i * raw_size, m))?;
-                v.push(x);
-            }
-            return Ok(v);
+            return self.binary_list(what, n, at, raw_size, raw, check);
         }
+        self.sized_list(what, n, at, contiguous, ascii, check)
+    }
+
+    /// The entries and the `)` of a `(…)` list without a size, after its `(`.
+    fn unsized_list<T>(
+        &mut self,
+        what: &str,
+        mut ascii: impl FnMut(&mut Self) -> R<T>,
+        mut check: impl FnMut(usize, &T) -> Result<(), String>,
+    ) -> R<Vec<T>> {
+        let mut v = Vec::new();
+        loop {
+            let p = self.here()?;
+            match self.peek()? {
+                Some((Tok::P(b')'), _)) => {
+                    self.next()?;
+                    return Ok(v);
+                }
+                None => return Err(self.err(p, format!("unexpected end of file in {what}"))),
+                _ => {
+                    let x = ascii(self)?;
+                    check(v.len(), &x).map_err(|m| self.err(p, m))?;
+                    v.push(x);
+                }
+            }
+        }
+    }
+
+    /// The `n` entries (`raw_size` bytes each) of a binary list after its size (read at `at`): a
+    /// `(raw)` block, or nothing (or `()`) for an empty list.
+    fn binary_list<T>(
+        &mut self,
+        what: &str,
+        n: usize,
+        at: usize,
+        raw_size: usize,
+        raw: impl Fn(&[u8]) -> T,
+        mut check: impl FnMut(usize, &T) -> Result<(), String>,
+    ) -> R<Vec<T>> {
+        if n == 0 {
+            // v1912 writes an empty binary list as a bare `0`; accept `0()` as well
+            if let Some((Tok::P(b'('), _)) = self.peek()? {
+                self.punct(b'(')?;
+                self.punct(b')')?;
+            }
+            return Ok(Vec::new());
+        }
+        let bytes = n
+            .checked_mul(raw_size)
+            .ok_or_else(|| self.err(at, format!("size {n} of {what} is too large")))?;
+        let (blob, start) = self.raw(bytes)?;
+        let mut v = Vec::with_capacity(n);
+        for (i, chunk) in blob.chunks_exact(raw_size).enumerate() {
+            let x = raw(chunk);
+            check(i, &x).map_err(|m| self.err(start + i * raw_size, m))?;
+            v.push(x);
+        }
+        Ok(v)
+    }
+
+    /// The `n` entries of a text list after its size (read at `at`): `(…)`, or `{v}` for a
+    /// `contiguous` list.
+    fn sized_list<T: Clone>(
+        &mut self,
+        what: &str,
+        n: usize,
+        at: usize,
+        contiguous: bool,
+        mut ascii: impl FnMut(&mut Self) -> R<T>,
+        mut check: impl FnMut(usize, &T) -> Result<(), String>,
+    ) -> R<Vec<T>> {
         let (t, at2) = self.tok("`(` or `{`")?;
         match t {
             Tok::P(b'(') => {
