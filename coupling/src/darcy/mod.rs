@@ -265,48 +265,17 @@ impl DarcySolver {
         bcs: &[(S, BoundaryCondition)],
         opts: DarcyOptions,
     ) -> Result<DarcySolver, CouplingError> {
-        let mut patch_bc: Vec<Option<BoundaryCondition>> = vec![None; mesh.patches.len()];
-        for (name, bc) in bcs {
-            let name = name.as_ref();
-            let p = mesh
-                .patch_index(name)
-                .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;
-            validate_bc(name, bc)?;
-            patch_bc[p] = Some(*bc);
-        }
-        let mut bc_list = Vec::with_capacity(patch_bc.len());
-        for (p, bc) in patch_bc.into_iter().enumerate() {
-            bc_list.push(bc.ok_or_else(|| CouplingError::MissingBoundaryCondition(mesh.patches[p].name.clone()))?);
-        }
+        let bc_list = patch_conditions(&mesh, bcs)?;
         let n = mesh.n_cells();
         let geo = Geometry::new(&mesh, opts.gradient);
-
-        // graph, ordering, pattern
-        let (adj, perm, iperm) = cell_order(&mesh);
-        let mut pattern_offsets = Vec::with_capacity(n + 1);
-        let mut pattern_rows = Vec::new();
-        pattern_offsets.push(0);
-        for &old in &perm {
-            let mut rows: Vec<usize> = adj[old].iter().map(|&o| iperm[o]).collect();
-            rows.push(iperm[old]);
-            rows.sort_unstable();
-            rows.dedup();
-            pattern_rows.extend_from_slice(&rows);
-            pattern_offsets.push(pattern_rows.len());
-        }
-        let find = |col: usize, row: usize| -> usize {
-            let s = pattern_offsets[col];
-            let e = pattern_offsets[col + 1];
-            s + pattern_rows[s..e].binary_search(&row).unwrap()
-        };
-        let diag_pos: Vec<usize> = (0..n).map(|c| find(iperm[c], iperm[c])).collect();
-        let off_pos: Vec<[usize; 2]> = mesh.faces[..mesh.n_internal_faces]
-            .iter()
-            .map(|f| {
-                let (p, q) = (iperm[f.owner], iperm[f.neighbour.unwrap()]);
-                [find(p, q), find(q, p)]
-            })
-            .collect();
+        let MatrixPattern {
+            perm,
+            iperm,
+            offsets: pattern_offsets,
+            rows: pattern_rows,
+            diag_pos,
+            off_pos,
+        } = MatrixPattern::new(&mesh);
         let nnz = pattern_rows.len();
         let mut solver = DarcySolver {
             opts,
@@ -951,6 +920,83 @@ impl DarcySolver {
             .iter()
             .map(|p| (p.name.clone(), p.faces().map(|f| q[f]).sum()))
             .collect()
+    }
+}
+
+/// One boundary condition per patch of `mesh`, in patch order, from `bcs` by patch name (each
+/// checked; every patch needs one).
+fn patch_conditions<S: AsRef<str>>(
+    mesh: &Mesh,
+    bcs: &[(S, BoundaryCondition)],
+) -> Result<Vec<BoundaryCondition>, CouplingError> {
+    let mut patch_bc: Vec<Option<BoundaryCondition>> = vec![None; mesh.patches.len()];
+    for (name, bc) in bcs {
+        let name = name.as_ref();
+        let p = mesh
+            .patch_index(name)
+            .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;
+        validate_bc(name, bc)?;
+        patch_bc[p] = Some(*bc);
+    }
+    let mut bc_list = Vec::with_capacity(patch_bc.len());
+    for (p, bc) in patch_bc.into_iter().enumerate() {
+        bc_list.push(bc.ok_or_else(|| CouplingError::MissingBoundaryCondition(mesh.patches[p].name.clone()))?);
+    }
+    Ok(bc_list)
+}
+
+/// The system matrix's cell order and sparsity pattern (the fields of the same names, `pattern_`
+/// for `offsets` and `rows`, of [`DarcySolver`]).
+struct MatrixPattern {
+    /// the cells' fill-reducing order, `perm[new] = old`, and its inverse, `iperm[old] = new`
+    perm: Vec<usize>,
+    iperm: Vec<usize>,
+    /// compressed columns in the new order, both triangles and the diagonal
+    offsets: Vec<usize>,
+    rows: Vec<usize>,
+    /// where each cell's diagonal entry sits in the values
+    diag_pos: Vec<usize>,
+    /// per internal face: positions of (N,P) and (P,N) in the values
+    off_pos: Vec<[usize; 2]>,
+}
+
+impl MatrixPattern {
+    /// The cells' graph, its fill-reducing order ([`cell_order`]) and the pattern in that order.
+    fn new(mesh: &Mesh) -> MatrixPattern {
+        let n = mesh.n_cells();
+        let (adj, perm, iperm) = cell_order(mesh);
+        let mut pattern_offsets = Vec::with_capacity(n + 1);
+        let mut pattern_rows = Vec::new();
+        pattern_offsets.push(0);
+        for &old in &perm {
+            let mut rows: Vec<usize> = adj[old].iter().map(|&o| iperm[o]).collect();
+            rows.push(iperm[old]);
+            rows.sort_unstable();
+            rows.dedup();
+            pattern_rows.extend_from_slice(&rows);
+            pattern_offsets.push(pattern_rows.len());
+        }
+        let find = |col: usize, row: usize| -> usize {
+            let s = pattern_offsets[col];
+            let e = pattern_offsets[col + 1];
+            s + pattern_rows[s..e].binary_search(&row).unwrap()
+        };
+        let diag_pos: Vec<usize> = (0..n).map(|c| find(iperm[c], iperm[c])).collect();
+        let off_pos: Vec<[usize; 2]> = mesh.faces[..mesh.n_internal_faces]
+            .iter()
+            .map(|f| {
+                let (p, q) = (iperm[f.owner], iperm[f.neighbour.unwrap()]);
+                [find(p, q), find(q, p)]
+            })
+            .collect();
+        MatrixPattern {
+            perm,
+            iperm,
+            offsets: pattern_offsets,
+            rows: pattern_rows,
+            diag_pos,
+            off_pos,
+        }
     }
 }
 
