@@ -105,6 +105,44 @@ pub fn compare_with(
         emb.set_head(&vec![0.0; n])?;
         of.set_head(&vec![0.0; n])?;
     }
+    let (worst, foam_s) = solve_both(&mut emb, of.as_mut(), steps, dt)?;
+    let (te, tf) = if problem == FoamProblem::Thiem {
+        (Some(thiem_error(&m, emb.head())), Some(thiem_error(&m, &of.head())))
+    } else {
+        (None, None)
+    };
+    Ok(FoamComparison {
+        problem: problem_name(problem).to_string(),
+        backend: of.name().to_string(),
+        cells: n,
+        steps,
+        max_head_difference: worst,
+        inflow_embedded: emb.patch_outflow("tunnel")?,
+        inflow_openfoam: of.patch_outflow("tunnel")?,
+        k_range,
+        thiem_error_embedded: te,
+        thiem_error_openfoam: tf,
+        openfoam_seconds: foam_s,
+    })
+}
+
+/// The name of `problem` in the reports.
+fn problem_name(problem: FoamProblem) -> &'static str {
+    match problem {
+        FoamProblem::Thiem => "openfoam-thiem",
+        FoamProblem::Transient => "openfoam-transient",
+        FoamProblem::Damage => "openfoam-damage",
+    }
+}
+
+/// `steps` solves of both solvers (implicit-Euler steps of `dt`, or steady for `None`): the worst
+/// max |h_embedded − h_OpenFOAM| / He over them, and the wall-clock seconds of the OpenFOAM side.
+fn solve_both(
+    emb: &mut DarcySolver,
+    of: &mut dyn SeepageBackend,
+    steps: usize,
+    dt: Option<f64>,
+) -> Result<(f64, f64), CouplingError> {
     let mut worst = 0.0f64;
     let mut foam_s = 0.0;
     for _ in 0..steps {
@@ -129,36 +167,16 @@ pub fn compare_with(
             / HE;
         worst = worst.max(d);
     }
-    let thiem_err = |h: &[f64]| {
-        m.cell_centres
-            .iter()
-            .zip(h)
-            .map(|(c, h)| (h - thiem_head(c.norm(), R0, RE, 0.0, HE)).abs() / HE)
-            .fold(0.0, f64::max)
-    };
-    let (te, tf) = if problem == FoamProblem::Thiem {
-        (Some(thiem_err(emb.head())), Some(thiem_err(&of.head())))
-    } else {
-        (None, None)
-    };
-    Ok(FoamComparison {
-        problem: match problem {
-            FoamProblem::Thiem => "openfoam-thiem",
-            FoamProblem::Transient => "openfoam-transient",
-            FoamProblem::Damage => "openfoam-damage",
-        }
-        .to_string(),
-        backend: of.name().to_string(),
-        cells: n,
-        steps,
-        max_head_difference: worst,
-        inflow_embedded: emb.patch_outflow("tunnel")?,
-        inflow_openfoam: of.patch_outflow("tunnel")?,
-        k_range,
-        thiem_error_embedded: te,
-        thiem_error_openfoam: tf,
-        openfoam_seconds: foam_s,
-    })
+    Ok((worst, foam_s))
+}
+
+/// max |h − h_Thiem| / He over the cells of `m`.
+fn thiem_error(m: &Mesh, h: &[f64]) -> f64 {
+    m.cell_centres
+        .iter()
+        .zip(h)
+        .map(|(c, h)| (h - thiem_head(c.norm(), R0, RE, 0.0, HE)).abs() / HE)
+        .fold(0.0, f64::max)
 }
 
 /// The comparison with the `restart` backend (stock laplacianFoam started for every solve).
