@@ -346,29 +346,14 @@ pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadEr
                 cur.end("Entities")?;
             }
             "$Nodes" => {
-                match version {
-                    Some(2) => nodes2(&mut cur, &mut raw)?,
-                    Some(_) => {
-                        cur.begin_raw()?;
-                        nodes4(&mut cur, &mut raw)?;
-                    }
-                    None => return Err(cur.err(at, "$Nodes before $MeshFormat")),
-                }
+                nodes_section(&mut cur, &mut raw, version, at)?;
                 have_nodes = true;
-                cur.end("Nodes")?;
             }
             "$Elements" => {
                 if !have_nodes {
                     return Err(cur.err(at, "$Elements before $Nodes"));
                 }
-                match version {
-                    Some(2) => elements2(&mut cur, &mut raw)?,
-                    _ => {
-                        cur.begin_raw()?;
-                        elements4(&mut cur, &mut raw)?;
-                    }
-                }
-                cur.end("Elements")?;
+                elements_section(&mut cur, &mut raw, version)?;
             }
             _ if w.starts_with('$') => skip_section(&mut cur, w, at)?,
             _ => {
@@ -428,6 +413,32 @@ fn physical_names(cur: &mut Cur, raw: &mut Raw) -> R<()> {
         raw.names.insert((dim, tag), name);
     }
     cur.end("PhysicalNames")
+}
+
+/// The `$Nodes` section after its keyword (read at `at`), in the format of `version`.
+fn nodes_section(cur: &mut Cur, raw: &mut Raw, version: Option<u32>, at: usize) -> R<()> {
+    match version {
+        Some(2) => nodes2(cur, raw)?,
+        Some(_) => {
+            cur.begin_raw()?;
+            nodes4(cur, raw)?;
+        }
+        None => return Err(cur.err(at, "$Nodes before $MeshFormat")),
+    }
+    cur.end("Nodes")
+}
+
+/// The `$Elements` section after its keyword, in the format of `version` (known: the nodes came
+/// first).
+fn elements_section(cur: &mut Cur, raw: &mut Raw, version: Option<u32>) -> R<()> {
+    match version {
+        Some(2) => elements2(cur, raw)?,
+        _ => {
+            cur.begin_raw()?;
+            elements4(cur, raw)?;
+        }
+    }
+    cur.end("Elements")
 }
 
 /// An unknown section `w` (its keyword read at `at`): skipped to its end marker.
