@@ -879,7 +879,6 @@ impl Scenario {
     /// carving.
     fn validate_stage(&self, file: &str, k: usize, s: &StageSpec) -> Result<(), ScenarioError> {
         let e = |p: &str, m: String| Err(self.err(file, p, m));
-        let n = self.dimension as usize;
         let len = |p: &str, v: &[f64]| self.check_len(file, p, v);
         let positive = |p: &str, v: f64| self.check_positive(file, p, v);
         let p = |key: &str| format!("stage[{k}].{key}");
@@ -935,6 +934,15 @@ impl Scenario {
         if s.radius_expansion && !self.particles.as_ref().map(|p| p.random.is_some()).unwrap_or(false) {
             return e(&p("radius_expansion"), "needs a [particles.random] specimen".into());
         }
+        self.validate_openings(file, k, s)
+    }
+
+    /// Stage `k`'s `excavate` and `carve`: a centre [x, y], a positive radius, a damage zone beyond the wall.
+    fn validate_openings(&self, file: &str, k: usize, s: &StageSpec) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let n = self.dimension as usize;
+        let positive = |p: &str, v: f64| self.check_positive(file, p, v);
+        let p = |key: &str| format!("stage[{k}].{key}");
         if let Some(x) = &s.excavate {
             if x.center.len() != 2 {
                 return e(
@@ -1071,35 +1079,7 @@ impl Scenario {
             if let Err(m) = fits("cells", cells, MAX_CELLS, BYTES_PER_CELL) {
                 return e(&format!("fluid.mesh.{cell_key}"), m);
             }
-            let centre = f
-                .mesh
-                .centre()
-                .map_err(|(k, m)| self.err(file, &format!("fluid.mesh.{k}"), m))?;
-            if let crate::fluid::MeshSpec::SquareTunnel(m) = &f.mesh {
-                // the mesh's drained hole must be the excavated one: elsewhere the wall would drain inside the rock
-                // and the opening would hold no water boundary
-                let r0 = m.r0;
-                if let Some((k, x)) = self
-                    .stages
-                    .iter()
-                    .enumerate()
-                    .find_map(|(k, s)| s.excavate.as_ref().map(|x| (k, x)))
-                {
-                    let off = (centre.x - x.center[0]).hypot(centre.y - x.center[1]);
-                    let tol = 1e-6 * x.radius;
-                    if off > tol || (r0 - x.radius).abs() > tol {
-                        return e(
-                            "fluid.mesh.center",
-                            format!(
-                                "the square-tunnel mesh's hole (centre {:?}, r0 {r0}) is not the excavation of stage[{k}] \
-                                 (centre {:?}, radius {}): move both together (in a sweep, join the keys with +: \
-                                 stage.NAME.excavate.center+fluid.mesh.center=…)",
-                                [centre.x, centre.y], x.center, x.radius
-                            ),
-                        );
-                    }
-                }
-            }
+            self.validate_fluid_hole(file, f)?;
             if f.n_cycle == 0 {
                 return e("fluid.n_cycle", "must be ≥ 1".into());
             }
@@ -1130,6 +1110,42 @@ impl Scenario {
             for (k, m) in f.monitor.iter().enumerate() {
                 if m.len() != 2 {
                     return e(&format!("fluid.monitor[{k}]"), "needs [x, y]".into());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A square-tunnel mesh's drained hole must be the excavated one: elsewhere the wall would drain inside the
+    /// rock and the opening would hold no water boundary.
+    fn validate_fluid_hole(&self, file: &str, f: &FluidSpec) -> Result<(), ScenarioError> {
+        let e = |p: &str, m: String| Err(self.err(file, p, m));
+        let centre = f
+            .mesh
+            .centre()
+            .map_err(|(k, m)| self.err(file, &format!("fluid.mesh.{k}"), m))?;
+        if let crate::fluid::MeshSpec::SquareTunnel(m) = &f.mesh {
+            let r0 = m.r0;
+            if let Some((k, x)) = self
+                .stages
+                .iter()
+                .enumerate()
+                .find_map(|(k, s)| s.excavate.as_ref().map(|x| (k, x)))
+            {
+                let off = (centre.x - x.center[0]).hypot(centre.y - x.center[1]);
+                let tol = 1e-6 * x.radius;
+                if off > tol || (r0 - x.radius).abs() > tol {
+                    return e(
+                        "fluid.mesh.center",
+                        format!(
+                            "the square-tunnel mesh's hole (centre {:?}, r0 {r0}) is not the excavation of stage[{k}] \
+                             (centre {:?}, radius {}): move both together (in a sweep, join the keys with +: \
+                             stage.NAME.excavate.center+fluid.mesh.center=…)",
+                            [centre.x, centre.y],
+                            x.center,
+                            x.radius
+                        ),
+                    );
                 }
             }
         }

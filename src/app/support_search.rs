@@ -121,6 +121,40 @@ pub fn probes(a: u64, m: u64, b: u64, k: usize, tol: u64, seen: &BTreeMap<u64, f
     out
 }
 
+/// The first round's points: the range's ends not yet known (`first`), with the first probes placed as if the
+/// ends were known to be equal, as many as `max_runs` leaves after the `done` samples.
+fn first_round(o: &SearchOptions, seen: &BTreeMap<u64, f64>, first: Vec<u64>, done: usize, tol: u64) -> Vec<u64> {
+    let mut s = seen.clone();
+    for &x in &first {
+        s.insert(x, f64::NEG_INFINITY);
+    }
+    let inner: BTreeMap<u64, f64> = s.range(o.lo..=o.hi).map(|(&x, &v)| (x, v)).collect();
+    let (a, m, b) = bracket(&inner);
+    let left = o.max_runs - done - first.len();
+    let mut p = first;
+    p.extend(probes(a, m, b, o.probes.max(1), tol, &s).into_iter().take(left));
+    p
+}
+
+/// A later round's probes around the bracket of the samples `seen`; or why the search stops (the bracket within
+/// the tolerance, no new point left, `max_runs` spent after the `done` samples).
+fn next_round(o: &SearchOptions, seen: &BTreeMap<u64, f64>, done: usize, tol: u64) -> Result<Vec<u64>, Stop> {
+    let inner: BTreeMap<u64, f64> = seen.range(o.lo..=o.hi).map(|(&x, &v)| (x, v)).collect();
+    let (a, m, b) = bracket(&inner);
+    if m - a <= tol && b - m <= tol {
+        return Err(Stop::Converged);
+    }
+    let p = probes(a, m, b, o.probes.max(1), tol, seen);
+    if p.is_empty() {
+        return Err(Stop::Converged);
+    }
+    let left = o.max_runs.saturating_sub(done);
+    if left == 0 {
+        return Err(Stop::MaxRuns);
+    }
+    Ok(p.into_iter().take(left).collect())
+}
+
 /// Search [lo, hi] for the minimum of `eval`, which evaluates a round's points (in the order given) and returns
 /// their values. `known` are samples already made (reused, and counted against `max_runs`). The ends are always
 /// evaluated, in the first round with its first probes.
@@ -160,32 +194,12 @@ pub fn search(
     let mut first = ends;
     let stop = loop {
         let pts = if round == 0 && !first.is_empty() {
-            // the ends, with the first round's probes placed as if they were known to be equal
-            let mut s = seen.clone();
-            for &x in &first {
-                s.insert(x, f64::NEG_INFINITY);
-            }
-            let inner: BTreeMap<u64, f64> = s.range(o.lo..=o.hi).map(|(&x, &v)| (x, v)).collect();
-            let (a, m, b) = bracket(&inner);
-            let left = o.max_runs - samples.len() - first.len();
-            let mut p = std::mem::take(&mut first);
-            p.extend(probes(a, m, b, o.probes.max(1), tol, &s).into_iter().take(left));
-            p
+            first_round(o, &seen, std::mem::take(&mut first), samples.len(), tol)
         } else {
-            let inner: BTreeMap<u64, f64> = seen.range(o.lo..=o.hi).map(|(&x, &v)| (x, v)).collect();
-            let (a, m, b) = bracket(&inner);
-            if m - a <= tol && b - m <= tol {
-                break Stop::Converged;
+            match next_round(o, &seen, samples.len(), tol) {
+                Ok(p) => p,
+                Err(stop) => break stop,
             }
-            let p = probes(a, m, b, o.probes.max(1), tol, &seen);
-            if p.is_empty() {
-                break Stop::Converged;
-            }
-            let left = o.max_runs.saturating_sub(samples.len());
-            if left == 0 {
-                break Stop::MaxRuns;
-            }
-            p.into_iter().take(left).collect()
         };
         round += 1;
         let v = eval(&pts)?;

@@ -500,7 +500,6 @@ impl<D: Dim> World<D> {
             omega,
             radius,
             mass,
-            id,
             force,
             torque,
             ext_force,
@@ -555,13 +554,22 @@ impl<D: Dim> World<D> {
                     krs[o] = k2;
                 }
             });
-        // Crack events, in pair order whatever the thread count.
+        self.record_cracks();
+    }
+
+    /// The bonds that broke in this cycle's kernel become crack events, in pair order whatever the thread count.
+    fn record_cracks(&mut self) {
         let mut found = std::mem::take(&mut *self.breaks.lock().unwrap());
+        if found.is_empty() {
+            *self.breaks.lock().unwrap() = found;
+            return;
+        }
         found.sort_unstable_by_key(|b| b.0);
+        let p = &self.particles;
         for &(k, b, xc) in &found {
             let pair = &self.nlist.pairs[k];
             let (i, j) = (pair.i as usize, pair.j as usize);
-            let d = ctx.kin.pos[j] - ctx.kin.pos[i];
+            let d = p.pos[j] - p.pos[i];
             self.cracks.push(Crack {
                 cycle: self.cycle,
                 time: self.time,
@@ -569,8 +577,8 @@ impl<D: Dim> World<D> {
                 normal: d * (1.0 / d.norm()),
                 tensile: b.tensile,
                 energy: b.energy,
-                id_i: id[i],
-                id_j: id[j],
+                id_i: p.id[i],
+                id_j: p.id[j],
                 sigma: b.sigma,
                 tau: b.tau,
                 tau_c: b.tau_c,

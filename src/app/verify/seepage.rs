@@ -87,11 +87,8 @@ pub fn diffusion() -> anyhow::Result<Report> {
 /// the porosity recovered in every interior cell within 1 % by both void-fraction models; exp(βD) applied
 /// exactly; the summed seepage force equal to −∇p × (solid volume)/(1 − ε) = −∫∇p dV over the cells within 1 %.
 pub fn mapping() -> anyhow::Result<Report> {
-    use coupling::exchange::{
-        map_particles, particle_forces, ForceInputs, ForceModel, Locator, ParticleView, VoidFraction,
-    };
+    use coupling::exchange::{Locator, ParticleView};
     use coupling::mesh::{rectangle, Vec2};
-    use std::f64::consts::PI;
     let r = 0.5e-3;
     let n = 100;
     let (pos, rad) = coupling::exchange::square_packing(n, r);
@@ -107,40 +104,7 @@ pub fn mapping() -> anyhow::Result<Report> {
     };
     let mesh = rectangle(0.1, 0.1, 10, 10).map_err(err)?;
     let loc = Locator::new(&mesh);
-    let want = 1.0 - PI / 4.0;
-    let mut checks = vec![];
-    // circles of 10 diameters (4 diameters sample the lattice unevenly: up to 3.6 % off)
-    for (name, model) in [
-        ("circle", VoidFraction::Circle { radius: 0.01 }),
-        ("divided", VoidFraction::Divided),
-    ] {
-        let f = map_particles(&mesh, &loc, &model, view, None);
-        let worst = (0..mesh.n_cells())
-            .filter(|&c| {
-                let x = mesh.cell_centres[c];
-                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
-            })
-            .map(|c| ((f.porosity[c] - want) / want).abs())
-            .fold(0.0, f64::max);
-        checks.push(Check::bound(
-            format!("{name}: worst interior-cell porosity error vs 1 − π/4"),
-            worst,
-            0.01,
-        ));
-        // every other particle lost one of its four bonds: D = 1/8 wherever whole pattern periods are counted
-        let dworst = (0..mesh.n_cells())
-            .filter(|&c| {
-                let x = mesh.cell_centres[c];
-                x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
-            })
-            .map(|c| (f.damage[c] - 0.125).abs() / 0.125)
-            .fold(0.0, f64::max);
-        checks.push(Check::bound(
-            format!("{name}: worst interior-cell damage error vs 1/8"),
-            dworst,
-            0.02,
-        ));
-    }
+    let mut checks = porosity_and_damage_checks(&mesh, &loc, view);
     // exp(βD): k(ε, D)/k(ε, 0) = exp(βD) exactly
     let kc = coupling::KozenyCarman::new(4e-4).with_beta(5.0);
     let ratio = kc.permeability(0.2, 0.3) / kc.permeability(0.2, 0.0);
@@ -150,7 +114,61 @@ pub fn mapping() -> anyhow::Result<Report> {
         (1.5f64).exp(),
         1e-14,
     ));
-    let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view, None);
+    checks.push(seepage_force_check(&mesh, &loc, view));
+    Ok(Report::new("mapping", checks))
+}
+
+/// `mapping`'s porosity and damage per interior cell, by both void-fraction models, against 1 − π/4 and 1/8.
+fn porosity_and_damage_checks(
+    mesh: &coupling::Mesh,
+    loc: &coupling::exchange::Locator,
+    view: coupling::exchange::ParticleView<'_>,
+) -> Vec<Check> {
+    use coupling::exchange::{map_particles, VoidFraction};
+    let want = 1.0 - std::f64::consts::PI / 4.0;
+    let interior = |c: &usize| {
+        let x = mesh.cell_centres[*c];
+        x.x > 0.01 && x.x < 0.09 && x.y > 0.01 && x.y < 0.09
+    };
+    let mut checks = vec![];
+    // circles of 10 diameters (4 diameters sample the lattice unevenly: up to 3.6 % off)
+    for (name, model) in [
+        ("circle", VoidFraction::Circle { radius: 0.01 }),
+        ("divided", VoidFraction::Divided),
+    ] {
+        let f = map_particles(mesh, loc, &model, view, None);
+        let worst = (0..mesh.n_cells())
+            .filter(interior)
+            .map(|c| ((f.porosity[c] - want) / want).abs())
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell porosity error vs 1 − π/4"),
+            worst,
+            0.01,
+        ));
+        // every other particle lost one of its four bonds: D = 1/8 wherever whole pattern periods are counted
+        let dworst = (0..mesh.n_cells())
+            .filter(interior)
+            .map(|c| (f.damage[c] - 0.125).abs() / 0.125)
+            .fold(0.0, f64::max);
+        checks.push(Check::bound(
+            format!("{name}: worst interior-cell damage error vs 1/8"),
+            dworst,
+            0.02,
+        ));
+    }
+    checks
+}
+
+/// `mapping`'s summed seepage force under a uniform head gradient against −∫∇p dV over the packed domain.
+fn seepage_force_check(
+    mesh: &coupling::Mesh,
+    loc: &coupling::exchange::Locator,
+    view: coupling::exchange::ParticleView<'_>,
+) -> Check {
+    use coupling::exchange::{map_particles, particle_forces, ForceInputs, ForceModel, VoidFraction};
+    use coupling::mesh::Vec2;
+    let cells = map_particles(mesh, loc, &VoidFraction::Divided, view, None);
     let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
     let q = vec![Vec2::zeros(); mesh.n_cells()];
     let fin = ForceInputs {
@@ -163,16 +181,15 @@ pub fn mapping() -> anyhow::Result<Report> {
         eps_min: 0.05,
         eps_max: 0.95,
     };
-    let f = particle_forces(&mesh, &loc, &ForceModel::Seepage, view, fin);
+    let f = particle_forces(mesh, loc, &ForceModel::Seepage, view, fin);
     let total: Vec2 = f.iter().sum();
     let grad_p = Vec2::new(0.3, -0.1) * (1000.0 * 9.81);
     let integral = -grad_p * (mesh.total_volume());
-    checks.push(Check::bound(
+    Check::bound(
         "|Σ F_seepage + ∫∇p dV| / |∫∇p dV| over the packed domain".into(),
         (total - integral).norm() / integral.norm(),
         0.01,
-    ));
-    Ok(Report::new("mapping", checks))
+    )
 }
 
 /// `subcycling`: the coupled quick tunnel (transient 25 m head) with an exchange every 100 and every 25 cycles:
