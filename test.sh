@@ -21,7 +21,8 @@ command -v make >/dev/null 2>&1 || need+=(make)
 # VTK's reader (ParaView's) and meshio read every .vtu back in tests/vtk_readers.rs
 readers() { "$1" -c "import vtk, meshio" >/dev/null 2>&1; }
 readers python3 || readers /usr/bin/python3 || need+=(python3-vtk9 python3-meshio)
-command -v pvpython >/dev/null 2>&1 || need+=(paraview)
+# pvpython is in python3-paraview (paraview alone does not pull it in where apt installs no recommended packages)
+command -v pvpython >/dev/null 2>&1 || need+=(paraview python3-paraview)
 # a virtual X server: Debian's ParaView draws through X, and the test draws the script's view
 command -v xvfb-run >/dev/null 2>&1 || need+=(xvfb xauth)
 command -v gmsh >/dev/null 2>&1 || need+=(gmsh)

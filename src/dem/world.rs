@@ -459,7 +459,7 @@ impl<D: Dim> World<D> {
     }
 
     /// Geometry of pair (i, j) from particle state.
-    #[inline]
+    #[inline(always)]
     fn pair_geom(p: &Kin<'_, D>, i: usize, j: usize, dt: f64) -> (Geom<D>, D::V, D::V, D::V) {
         let d = p.pos[j] - p.pos[i];
         let dist = d.norm();
