@@ -122,6 +122,13 @@ enum Cmd {
         /// Write the start state as a LAMMPS/LIGGGHTS data file and exit (for the peers' side of the benchmark).
         #[arg(long)]
         write_data: Option<PathBuf>,
+        /// Grow the case to about this many times its particles at the same packing and height (settle3d 5: 100k
+        /// spheres, 25: 500k; bonded2d 4: 280k discs), to see the cost per particle-step as the work grows.
+        #[arg(long, default_value_t = 1.0)]
+        scale: f64,
+        /// Cycles of the timed stage (default: the case's own).
+        #[arg(long)]
+        steps: Option<u64>,
     },
 }
 
@@ -832,9 +839,15 @@ fn verify(name: &str, json: bool) -> Result<()> {
 }
 
 /// `seepdem bench NAME`: the case's figures as JSON (or its start state as a LAMMPS data file).
-fn bench(name: &str, json: bool, t: Option<usize>, write_data: Option<PathBuf>) -> Result<()> {
+fn bench(
+    name: &str,
+    size: seepdem::app::bench::Size,
+    json: bool,
+    t: Option<usize>,
+    write_data: Option<PathBuf>,
+) -> Result<()> {
     let n = threads(t);
-    match seepdem::app::bench::run(name, n, write_data.as_deref())? {
+    match seepdem::app::bench::run(name, size, n, write_data.as_deref())? {
         None => coupling::outln!("wrote {}", write_data.unwrap().display()),
         Some(r) => {
             if json {
@@ -880,7 +893,9 @@ fn main() -> ExitCode {
                 json,
                 threads: t,
                 write_data,
-            } => bench(&name, json, t, write_data)?,
+                scale,
+                steps,
+            } => bench(&name, seepdem::app::bench::Size { scale, steps }, json, t, write_data)?,
         }
         Ok(())
     })();

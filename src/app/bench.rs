@@ -20,6 +20,8 @@ pub const CASES: &[(&str, &str)] = &[
 #[derive(Debug, Serialize)]
 pub struct BenchResult {
     pub name: String,
+    /// The case's growth (`--scale`, 1: as in examples/).
+    pub scale: f64,
     pub particles: usize,
     pub steps: u64,
     pub wall_s: f64,
@@ -41,14 +43,115 @@ pub struct BenchResult {
     pub profile: std::collections::BTreeMap<String, f64>,
 }
 
+/// How a case is grown: `scale` times its particles (1 = as in examples/), and the timed stage's cycles (None:
+/// as in examples/).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Size {
+    pub scale: f64,
+    pub steps: Option<u64>,
+}
+
+impl Default for Size {
+    fn default() -> Self {
+        Size {
+            scale: 1.0,
+            steps: None,
+        }
+    }
+}
+
+/// The largest `--scale` accepted (settle3d's 20,000 spheres × 500 = 10 million).
+pub const MAX_SCALE: f64 = 500.0;
+
 pub fn scenario(name: &str) -> Result<Scenario> {
+    scenario_of_size(name, Size::default())
+}
+
+/// A case at a size: about `scale` times its particles at the same packing, height and loading — a lattice
+/// grows along its horizontal axes (counts and the walls' box; gravity acts along the last axis, so the bed's
+/// height and its settling stay those of the original case), a random specimen along every axis (its box and
+/// the walls', which follow it); `steps` replaces the timed (last) stage's cycles.
+pub fn scenario_of_size(name: &str, size: Size) -> Result<Scenario> {
     let Some((_, text)) = CASES.iter().find(|(n, _)| *n == name) else {
         bail!(
             "unknown benchmark '{name}'; known: {}",
             CASES.iter().map(|c| c.0).collect::<Vec<_>>().join(", ")
         );
     };
-    Ok(Scenario::parse(text, &format!("examples/{name}.toml"))?)
+    let file = format!("examples/{name}.toml");
+    let sc = Scenario::parse(text, &file)?;
+    if size == Size::default() {
+        return Ok(sc);
+    }
+    if !(size.scale > 0.0 && size.scale <= MAX_SCALE) {
+        bail!("--scale {} : give a factor in (0, {MAX_SCALE}]", size.scale);
+    }
+    let sets = size_settings(&sc, size)?;
+    let grown = crate::app::scenario::with_settings(text, &file, &sets)?;
+    Ok(Scenario::parse(&grown, &file)?)
+}
+
+/// The `--set` overrides that grow a case (`scenario_of_size`).
+fn size_settings(sc: &Scenario, size: Size) -> Result<Vec<crate::app::scenario::Setting>> {
+    use crate::app::scenario::Setting;
+    let floats = |v: Vec<f64>| toml::Value::Array(v.into_iter().map(toml::Value::Float).collect());
+    let set = |key: &str, value: toml::Value| Setting { key: key.into(), value };
+    let n = sc.dimension as usize;
+    let mut sets = vec![];
+    let ps = sc.particles.as_ref();
+    if let Some(l) = ps.and_then(|p| p.lattice.as_ref()) {
+        // the horizontal axes (all but the last) share the growth
+        let per_axis = size.scale.powf(1.0 / (n - 1).max(1) as f64);
+        let counts: Vec<usize> = l
+            .counts
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                if k + 1 < n {
+                    ((c as f64 * per_axis).round() as usize).max(1)
+                } else {
+                    c
+                }
+            })
+            .collect();
+        if let Some(w) = sc
+            .walls
+            .as_ref()
+            .and_then(|w| w.box_min.as_ref().zip(w.box_max.as_ref()))
+        {
+            let (lo, hi) = w;
+            let grown: Vec<f64> = (0..n)
+                .map(|k| {
+                    if k + 1 < n {
+                        lo[k] + (hi[k] - lo[k]) * counts[k] as f64 / l.counts[k] as f64
+                    } else {
+                        hi[k]
+                    }
+                })
+                .collect();
+            sets.push(set("walls.box_max", floats(grown)));
+        }
+        sets.push(set(
+            "particles.lattice.counts",
+            toml::Value::Array(counts.into_iter().map(|c| toml::Value::Integer(c as i64)).collect()),
+        ));
+    } else if let Some(r) = ps.and_then(|p| p.random.as_ref()) {
+        let per_axis = size.scale.powf(1.0 / n as f64);
+        let hi: Vec<f64> = (0..n)
+            .map(|k| r.box_min[k] + (r.box_max[k] - r.box_min[k]) * per_axis)
+            .collect();
+        if sc.walls.as_ref().is_some_and(|w| w.box_max.is_some()) {
+            bail!("--scale: this case sets its own wall box beside its random specimen; grow it by hand");
+        }
+        sets.push(set("particles.random.box_max", floats(hi)));
+    } else {
+        bail!("--scale needs a case made by a generator ([particles.lattice] or [particles.random])");
+    }
+    if let Some(steps) = size.steps {
+        let last = sc.stages.len() - 1;
+        sets.push(set(&format!("stage.{last}.cycles"), toml::Value::Integer(steps as i64)));
+    }
+    Ok(sets)
 }
 
 pub fn peak_rss_mb() -> f64 {
@@ -131,16 +234,17 @@ pub fn write_data<D: Dim>(w: &World<D>, sc: &Scenario, path: &Path) -> Result<()
     Ok(())
 }
 
-pub fn run(name: &str, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
-    let sc = scenario(name)?;
+pub fn run(name: &str, size: Size, threads: usize, write_data_to: Option<&Path>) -> Result<Option<BenchResult>> {
+    let sc = scenario_of_size(name, size)?;
     match sc.dimension {
-        2 => run_dim::<D2>(name, &sc, threads, write_data_to),
-        _ => run_dim::<D3>(name, &sc, threads, write_data_to),
+        2 => run_dim::<D2>(name, size, &sc, threads, write_data_to),
+        _ => run_dim::<D3>(name, size, &sc, threads, write_data_to),
     }
 }
 
 fn run_dim<D: Dim>(
     name: &str,
+    size: Size,
     sc: &Scenario,
     threads: usize,
     write_data_to: Option<&Path>,
@@ -181,6 +285,7 @@ fn run_dim<D: Dim>(
         .collect();
     Ok(Some(BenchResult {
         name: name.to_string(),
+        scale: size.scale,
         particles: w.particles.len(),
         steps: st.cycles,
         wall_s: wall,
@@ -198,4 +303,66 @@ fn run_dim<D: Dim>(
         cracks: w.broken[0] + w.broken[1],
         profile,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grown_lattice_keeps_its_spacing_and_height() {
+        let sc = scenario_of_size(
+            "settle3d",
+            Size {
+                scale: 5.0,
+                steps: Some(100),
+            },
+        )
+        .unwrap();
+        let l = sc.particles.as_ref().unwrap().lattice.as_ref().unwrap();
+        // √5 = 2.236 along x and y: 40 → 89, 25 → 56; the height's 20 layers stay
+        assert_eq!(l.counts, vec![89, 56, 20]);
+        assert_eq!(l.spacing, 2.5e-3);
+        let w = sc.walls.as_ref().unwrap();
+        let hi = w.box_max.as_ref().unwrap();
+        assert!((hi[0] - 0.1 * 89.0 / 40.0).abs() < 1e-15 && (hi[1] - 0.0625 * 56.0 / 25.0).abs() < 1e-15);
+        assert_eq!(hi[2], 0.06);
+        assert_eq!(sc.stages.last().unwrap().cycles, 100);
+        // 500k: five times along each horizontal axis
+        let big = scenario_of_size(
+            "settle3d",
+            Size {
+                scale: 25.0,
+                steps: None,
+            },
+        )
+        .unwrap();
+        assert_eq!(big.particles.unwrap().lattice.unwrap().counts, vec![200, 125, 20]);
+        assert_eq!(big.stages.last().unwrap().cycles, 15000);
+    }
+
+    #[test]
+    fn a_grown_random_specimen_grows_along_every_axis() {
+        let sc = scenario_of_size(
+            "bonded2d",
+            Size {
+                scale: 4.0,
+                steps: None,
+            },
+        )
+        .unwrap();
+        let r = sc.particles.as_ref().unwrap().random.as_ref().unwrap();
+        assert_eq!(r.box_max, vec![0.2, 0.2]);
+        assert_eq!(r.box_min, vec![0.0, 0.0]);
+        assert_eq!(r.diameter, vec![3.0e-4, 4.8e-4]);
+    }
+
+    #[test]
+    fn a_scale_out_of_range_is_refused() {
+        for scale in [0.0, -1.0, f64::NAN, 1e4] {
+            let e = scenario_of_size("settle2d", Size { scale, steps: None }).unwrap_err();
+            assert!(e.to_string().contains("--scale"), "{e}");
+        }
+        assert!(scenario_of_size("settle2d", Size::default()).is_ok());
+    }
 }
