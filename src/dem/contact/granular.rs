@@ -152,6 +152,7 @@ impl GranularParams {
 }
 
 /// Normal force of a spring–dashpot pair given k_n and γ_n; the optional clamp is LIGGGHTS' `limitForce`.
+#[inline(always)]
 pub fn normal(p: &GranularParams, kn: f64, gn: f64, g: &Geom<impl Dim>) -> f64 {
     let f = kn * g.overlap - gn * g.vn;
     if p.limit_force {
@@ -163,6 +164,7 @@ pub fn normal(p: &GranularParams, kn: f64, gn: f64, g: &Geom<impl Dim>) -> f64 {
 
 /// `tangential history`: ξ += v_t Δt, projected on the tangent plane; F_t = −k_t ξ, Coulomb-capped with ξ
 /// rescaled (no damping while sliding), else damped by −γ_t v_t. Returns the shear force on j.
+#[inline(always)]
 pub fn tangential_history<D: Dim>(
     p: &GranularParams,
     kt: f64,
@@ -191,6 +193,7 @@ pub fn tangential_history<D: Dim>(
 }
 
 /// `rolling_friction cdt`: M_r = μ_r k_n δ R* ω̂_r on j, ω_r = ω_i − ω_j without its torsion part.
+#[inline(always)]
 pub fn rolling_cdt<D: Dim>(p: &GranularParams, kn: f64, g: &Geom<D>, out: &mut StyleOut<D>) {
     if p.coefficientRollingFriction <= 0.0 {
         return;
@@ -204,6 +207,7 @@ pub fn rolling_cdt<D: Dim>(p: &GranularParams, kn: f64, g: &Geom<D>, out: &mut S
 
 /// Contact with given (k_n, k_t, γ_n, γ_t): the shared body of `hertz` and `hooke`.
 /// `k` = (k_n, k_t, γ_n, γ_t).
+#[inline(always)]
 pub fn spring_dashpot<D: Dim>(
     p: &GranularParams,
     [kn, kt, gn, gt]: [f64; 4],
@@ -223,6 +227,7 @@ pub fn spring_dashpot<D: Dim>(
 
 /// A granular style's whole contact: open contacts lose their history; touching ones get the spring–dashpot
 /// with the style's coefficients `k()` = (k_n, k_t, γ_n, γ_t).
+#[inline(always)]
 pub fn contact<D: Dim>(
     p: &GranularParams,
     g: &Geom<D>,

@@ -7,6 +7,7 @@ use super::{Geom, PairState, StyleOut};
 use crate::dem::math::Dim;
 
 /// (k_n, k_t, γ_n, γ_t) at overlap δ.
+#[inline(always)]
 pub fn coefficients(p: &GranularParams, r_eff: f64, m_eff: f64, overlap: f64) -> [f64; 4] {
     let [ys, gs, c] = if p.derived[0] > 0.0 {
         p.derived
@@ -25,6 +26,7 @@ pub fn contact_time(p: &GranularParams, r_eff: f64, m_eff: f64, v: f64) -> f64 {
     2.87 * (m_eff * m_eff / (r_eff * p.y_star().powi(2) * v)).powf(0.2)
 }
 
+#[inline(always)]
 pub fn force<D: Dim>(p: &GranularParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) {
     granular::contact(p, g, st, out, || coefficients(p, g.r_eff, g.m_eff, g.overlap));
 }
