@@ -732,9 +732,28 @@ impl<D: Dim> World<D> {
             .enumerate()
             .with_min_len(4096)
             .for_each(|(a, (((v, w), (af, at)), dw))| {
-                let mut work = 0.0;
                 let f = force[a];
                 let t = torque[a];
+                if alpha == 0.0 {
+                    // Undamped (LIGGGHTS' runs, the settling benchmarks): the plain half kick, the same bits as the
+                    // damped arithmetic with α = 0 (f − 0·|f|·sgn v is f, but for the sign of a zero component
+                    // when v < 0 — which leaves v, and through the next kick the state, unchanged).
+                    if !fix[a].translation {
+                        *af = f;
+                        *v += f * (0.5 * dt / mass[a]);
+                    } else {
+                        *af = D::V::zero();
+                    }
+                    if !fix[a].rotation {
+                        *at = t;
+                        *w += t * (0.5 * dt / inertia[a]);
+                    } else {
+                        *at = D::A::zero();
+                    }
+                    *dw = 0.0;
+                    return;
+                }
+                let mut work = 0.0;
                 if !fix[a].translation {
                     let fd = f.map_c(|k, fk| fk - alpha * fk.abs() * sgn(v.get(k)));
                     work += alpha * (0..D::N).map(|k| (f.get(k) * v.get(k)).abs()).sum::<f64>();
