@@ -599,19 +599,30 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    let col = |name: &str| header.iter().position(|h| *h == name);
-    let Some(cyc) = col("cycle") else {
+    let Some(cyc) = header.iter().position(|h| *h == "cycle") else {
         return Ok(());
     };
-    let series = |name: &str, scale: f64| -> Vec<(f64, f64)> {
-        let Some(k) = col(name) else { return vec![] };
-        rows.iter()
-            .filter_map(|r| Some((r.get(cyc)?.parse::<f64>().ok()?, r.get(k)?.parse::<f64>().ok()? * scale)))
-            // an unbalanced ratio of `inf` (no contact force yet) has no place on an axis: an infinite range made
-            // the axis' mesh lines endless
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .collect()
-    };
+    let drawn = history_drawn_panels(&header, &rows, cyc);
+    if drawn.is_empty() {
+        return Ok(());
+    }
+    let root = BitMapBackend::new(path, (SIZE, 260 * drawn.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let areas = root.split_evenly((drawn.len(), 1));
+    // one cycle axis for every panel, so that the panels line up as PFC's history plots do
+    let cycles = rows.iter().filter_map(|r| r.get(cyc)?.parse::<f64>().ok());
+    let (x0, x1) = cycles.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    for (area, panel) in areas.iter().zip(&drawn) {
+        draw_history_panel(area, (x0, x1), panel)?;
+    }
+    root.present().map_err(pe)?;
+    Ok(())
+}
+
+/// The history figure's panels, in order, from the CSV header: a wall's stress and a monitor's head for each such
+/// column.
+fn history_panels(header: &[&str]) -> Vec<Panel> {
     let walls: Vec<(String, String)> = header
         .iter()
         .filter_map(|h| h.strip_suffix("_stress_Pa"))
@@ -622,7 +633,7 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
         .filter(|h| h.starts_with("monitor") && h.ends_with("_head_m"))
         .map(|h| (h.to_string(), h.trim_end_matches("_head_m").to_string()))
         .collect();
-    let panels: Vec<Panel> = vec![
+    vec![
         (
             "Cracks",
             "count",
@@ -646,15 +657,34 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
             false,
             vec![("tunnel_inflow_m3_per_s".into(), "inflow".into())],
         ),
-    ];
+    ]
+}
+
+/// The column `name` against the cycle column `cyc`, times `scale`; unparsable cells and an absent column give no
+/// points.
+fn history_series(header: &[&str], rows: &[Vec<&str>], cyc: usize, name: &str, scale: f64) -> Vec<(f64, f64)> {
+    let Some(k) = header.iter().position(|h| *h == name) else {
+        return vec![];
+    };
+    rows.iter()
+        .filter_map(|r| Some((r.get(cyc)?.parse::<f64>().ok()?, r.get(k)?.parse::<f64>().ok()? * scale)))
+        // an unbalanced ratio of `inf` (no contact force yet) has no place on an axis: an infinite range made
+        // the axis' mesh lines endless
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect()
+}
+
+/// The panels with their curves' points (log10 of the positive values on a logarithmic panel), leaving out a panel
+/// with no point.
+fn history_drawn_panels(header: &[&str], rows: &[Vec<&str>], cyc: usize) -> Vec<DrawnPanel> {
     let scale_of = |title: &str| if title == "Wall stresses" { 1e-6 } else { 1.0 };
-    let drawn: Vec<DrawnPanel> = panels
+    history_panels(header)
         .into_iter()
         .map(|p| {
             let data: Vec<Vec<(f64, f64)>> =
                 p.3.iter()
                     .map(|(c, _)| {
-                        let s = series(c, scale_of(p.0));
+                        let s = history_series(header, rows, cyc, c, scale_of(p.0));
                         if p.2 {
                             s.into_iter()
                                 .filter(|v| v.1 > 0.0)
@@ -668,60 +698,55 @@ pub fn history(csv: &str, path: &Path) -> Result<()> {
             (p, data)
         })
         .filter(|(_, d)| d.iter().any(|s| !s.is_empty()))
-        .collect();
-    if drawn.is_empty() {
-        return Ok(());
-    }
-    let root = BitMapBackend::new(path, (SIZE, 260 * drawn.len() as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(pe)?;
-    let areas = root.split_evenly((drawn.len(), 1));
+        .collect()
+}
+
+/// One history panel on `area`: its curves against the shared cycle range `(x0, x1)`, with a legend.
+fn draw_history_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    (x0, x1): (f64, f64),
+    ((title, unit, _, curves), data): &DrawnPanel,
+) -> Result<()> {
     let palette = [
         RGBColor(200, 40, 40),
         RGBColor(40, 70, 200),
         RGBColor(30, 140, 60),
         RGBColor(150, 90, 20),
     ];
-    // one cycle axis for every panel, so that the panels line up as PFC's history plots do
-    let cycles = rows.iter().filter_map(|r| r.get(cyc)?.parse::<f64>().ok());
-    let (x0, x1) = cycles.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
-    for (area, ((title, unit, _, curves), data)) in areas.iter().zip(&drawn) {
-        let pts = data.iter().flatten();
-        let (y0, y1) = pts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        let pad = if y1 > y0 {
-            0.05 * (y1 - y0)
-        } else {
-            0.5 * y0.abs().max(1.0)
-        };
-        let mut c = ChartBuilder::on(area)
-            .caption(*title, ("sans-serif", 18))
-            .margin(8)
-            .x_label_area_size(35)
-            .y_label_area_size(75)
-            .build_cartesian_2d(x0..x1, y0 - pad..y1 + pad)
-            .map_err(pe)?;
-        c.configure_mesh()
-            .x_desc("cycle")
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_desc(*unit)
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(pe)?;
-        for (k, (s, (_, legend))) in data.iter().zip(curves).enumerate() {
-            let color = palette[k % palette.len()];
-            c.draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
-                .map_err(pe)?
-                .label(legend.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        }
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(pe)?;
+    let pts = data.iter().flatten();
+    let (y0, y1) = pts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let pad = if y1 > y0 {
+        0.05 * (y1 - y0)
+    } else {
+        0.5 * y0.abs().max(1.0)
+    };
+    let mut c = ChartBuilder::on(area)
+        .caption(*title, ("sans-serif", 18))
+        .margin(8)
+        .x_label_area_size(35)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x0..x1, y0 - pad..y1 + pad)
+        .map_err(pe)?;
+    c.configure_mesh()
+        .x_desc("cycle")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_desc(*unit)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(pe)?;
+    for (k, (s, (_, legend))) in data.iter().zip(curves).enumerate() {
+        let color = palette[k % palette.len()];
+        c.draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
+            .map_err(pe)?
+            .label(legend.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    root.present().map_err(pe)?;
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(pe)?;
     Ok(())
 }
 
