@@ -785,81 +785,91 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
                 ended_by: e.clone(),
             })
             .collect(),
-        tunnel: excavation.and_then(|x| {
-            let t = x.tunnel()?;
-            Some(TunnelSummary {
-                center_m: t.center,
-                r0_m: t.r0,
-                excavated_at_cycle: t.cycle,
-                particles_removed: t.removed,
-                surface_particles: t.surface_ids.len(),
-                convergence_m: t.convergence(w),
-                convergence: t.convergence_stats(w),
-                damage_zone: Some(t.damage_zone(w, zone_radius(sc))),
-                bonds_cut: x.state.bonds_cut,
-                release_cycles: x.state.release.cycles,
-            })
-        }),
-        fluid: fluid.map(|fl| {
-            let (f, st) = (fl.spec(), fl.state());
-            FluidSummary {
-                backend: f.backend.to_string(),
-                mode: f.mode,
-                n_cycle: f.n_cycle,
-                time_scale: f.time_scale,
-                exchanges: st.exchanges,
-                fluid_time_s: st.fluid_time,
-                monitor_points_m: f.monitor.clone(),
-                last: st.last_row.iter().map(|v| v.parse().ok()).collect(),
-                columns: crate::fluid::header(f),
-                max_clamped_cells: st.clamped_max,
-                exchange_seconds: st.exchange_s,
-                exchange_seconds_by_part: st.exchange_parts_s,
-                coupled_seconds: st.coupled_s,
-                coupling_overhead: st.exchange_s / st.coupled_s.max(1e-300),
-            }
-        }),
+        tunnel: excavation.and_then(|x| tunnel_summary(sc, x, w)),
+        fluid: fluid.map(fluid_summary),
         calibration: cp.fixes.get::<Calibration>().and_then(|c| c.summary()),
-        support: cp.fixes.get::<Support>().map(|sp| {
-            let (s, spec) = (&sp.state, sp.spec());
-            SupportSummary {
-                trigger_cracks: spec.trigger_cracks,
-                pressure_pa: spec.pressure,
-                force_n_per_m: spec.force,
-                switched_on_at_cycle: s.on_cycle,
-                cracks_at_switch: s.cracks_at_on,
-                cracks_total_at_switch: s.cracks_total_at_on,
-                supported_particles_at_switch: s.supported_at_on,
-                supported_particles: s.supported(),
-                support_force_total_n_per_m: s.total_force,
-                surface_left: s.departed.len(),
-                surface_joined: s.joined,
-                surface_members: s.members.len(),
-            }
-        }),
-        monitors: fluid
-            .map(|fl| {
-                fl.spec()
-                    .monitor
-                    .iter()
-                    .enumerate()
-                    .map(|(k, p)| {
-                        let t = fl.section.monitors.get(k).cloned().unwrap_or_default();
-                        MonitorSummary {
-                            point_m: p.clone(),
-                            max_head_m: t.max_head,
-                            max_head_cycle: t.max_cycle,
-                            head_drop_cycle: t.drop_cycle,
-                            drop_fraction: sc.monitor.drop_fraction,
-                            last_head_m: fl.state().monitor_head(k),
-                        }
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
+        support: cp.fixes.get::<Support>().map(support_summary),
+        monitors: fluid.map(|fl| monitor_summaries(sc, fl)).unwrap_or_default(),
         neighbor_builds: w.nlist.builds,
         threads,
         wall_clock_s: cp.state.elapsed_s,
         units: "SI; stresses positive in compression; 2D quantities per metre of thickness",
     }
+}
+
+/// The summary's tunnel section: none before the excavation.
+fn tunnel_summary<D: Dim>(sc: &Scenario, x: &Excavation, w: &World<D>) -> Option<TunnelSummary> {
+    let t = x.tunnel()?;
+    Some(TunnelSummary {
+        center_m: t.center,
+        r0_m: t.r0,
+        excavated_at_cycle: t.cycle,
+        particles_removed: t.removed,
+        surface_particles: t.surface_ids.len(),
+        convergence_m: t.convergence(w),
+        convergence: t.convergence_stats(w),
+        damage_zone: Some(t.damage_zone(w, zone_radius(sc))),
+        bonds_cut: x.state.bonds_cut,
+        release_cycles: x.state.release.cycles,
+    })
+}
+
+/// The summary's fluid section: the coupling's settings, its exchanges and their cost.
+fn fluid_summary(fl: &FluidCoupling) -> FluidSummary {
+    let (f, st) = (fl.spec(), fl.state());
+    FluidSummary {
+        backend: f.backend.to_string(),
+        mode: f.mode,
+        n_cycle: f.n_cycle,
+        time_scale: f.time_scale,
+        exchanges: st.exchanges,
+        fluid_time_s: st.fluid_time,
+        monitor_points_m: f.monitor.clone(),
+        last: st.last_row.iter().map(|v| v.parse().ok()).collect(),
+        columns: crate::fluid::header(f),
+        max_clamped_cells: st.clamped_max,
+        exchange_seconds: st.exchange_s,
+        exchange_seconds_by_part: st.exchange_parts_s,
+        coupled_seconds: st.coupled_s,
+        coupling_overhead: st.exchange_s / st.coupled_s.max(1e-300),
+    }
+}
+
+/// The summary's support section: the trigger, the switch-on and the supported surface.
+fn support_summary(sp: &Support) -> SupportSummary {
+    let (s, spec) = (&sp.state, sp.spec());
+    SupportSummary {
+        trigger_cracks: spec.trigger_cracks,
+        pressure_pa: spec.pressure,
+        force_n_per_m: spec.force,
+        switched_on_at_cycle: s.on_cycle,
+        cracks_at_switch: s.cracks_at_on,
+        cracks_total_at_switch: s.cracks_total_at_on,
+        supported_particles_at_switch: s.supported_at_on,
+        supported_particles: s.supported(),
+        support_force_total_n_per_m: s.total_force,
+        surface_left: s.departed.len(),
+        surface_joined: s.joined,
+        surface_members: s.members.len(),
+    }
+}
+
+/// The summary's monitor points: each one's head record.
+fn monitor_summaries(sc: &Scenario, fl: &FluidCoupling) -> Vec<MonitorSummary> {
+    fl.spec()
+        .monitor
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let t = fl.section.monitors.get(k).cloned().unwrap_or_default();
+            MonitorSummary {
+                point_m: p.clone(),
+                max_head_m: t.max_head,
+                max_head_cycle: t.max_cycle,
+                head_drop_cycle: t.drop_cycle,
+                drop_fraction: sc.monitor.drop_fraction,
+                last_head_m: fl.state().monitor_head(k),
+            }
+        })
+        .collect()
 }
