@@ -154,6 +154,36 @@ pub fn describe<D: Dim>(
         area,
         spec.start_stage
     ));
+    let heads = describe_patches(spec, &mesh, &mut lines);
+    let dt_cfd = spec.n_cycle as f64 * dt_dem * spec.time_scale;
+    lines.push(format!(
+        "  exchange every {} cycles: Δt_CFD = {} × Δt_DEM × time_scale {} ≈ {dt_cfd:.4e} s (at the first cycle's Δt)",
+        spec.n_cycle, spec.n_cycle, spec.time_scale
+    ));
+    // the intact rock: Kozeny–Carman at the specimen's porosity (solid area over the particles' bounding box)
+    let eps = specimen_porosity(w, radii);
+    let kc = kozeny_carman(spec, mean_diameter(radii));
+    let d = kc.diameter;
+    let k0 = fluid_of(spec).conductivity(kc.permeability(eps, 0.0));
+    lines.push(format!(
+        "  intact rock: porosity ≈ {eps:.3} (2D solid area over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
+         (Kozeny–Carman, k0 = {}); × exp(β) = {:.3e} where every bond is broken (β = {})",
+        spec.k0,
+        spec.beta.exp(),
+        spec.beta
+    ));
+    let drain = drainage_length(&mesh, &heads);
+    describe_diffusion(spec, drain, k0, dt_dem, coupled, &mut lines, &mut warn);
+    describe_flow(spec, &heads, drain, k0, d, &mut lines, &mut warn);
+    Ok((lines, warn))
+}
+
+/// One line per mesh patch with its condition; returns the patches that fix the head, each with its (last) head.
+fn describe_patches<'m>(
+    spec: &FluidSpec,
+    mesh: &'m coupling::mesh::Mesh,
+    lines: &mut Vec<String>,
+) -> Vec<(&'m coupling::mesh::Patch, f64)> {
     let mut heads = vec![];
     for p in &mesh.patches {
         let b = spec.boundary.get(&p.name);
@@ -180,12 +210,11 @@ pub fn describe<D: Dim>(
         };
         lines.push(format!("  patch {}: {} faces, {said}", p.name, p.size));
     }
-    let dt_cfd = spec.n_cycle as f64 * dt_dem * spec.time_scale;
-    lines.push(format!(
-        "  exchange every {} cycles: Δt_CFD = {} × Δt_DEM × time_scale {} ≈ {dt_cfd:.4e} s (at the first cycle's Δt)",
-        spec.n_cycle, spec.n_cycle, spec.time_scale
-    ));
-    // the intact rock: Kozeny–Carman at the specimen's porosity (solid area over the particles' bounding box)
+    heads
+}
+
+/// The specimen's 2D porosity: one less the particles' solid area (at `radii`) over their bounding box.
+fn specimen_porosity<D: Dim>(w: &World<D>, radii: &[f64]) -> f64 {
     let p = &w.particles;
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for (x, &r) in p.pos.iter().zip(radii) {
@@ -195,27 +224,32 @@ pub fn describe<D: Dim>(
         }
     }
     let solid: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
-    let eps = 1.0 - solid / ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(f64::MIN_POSITIVE);
-    let kc = kozeny_carman(spec, mean_diameter(radii));
-    let d = kc.diameter;
-    let k0 = fluid_of(spec).conductivity(kc.permeability(eps, 0.0));
-    lines.push(format!(
-        "  intact rock: porosity ≈ {eps:.3} (2D solid area over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
-         (Kozeny–Carman, k0 = {}); × exp(β) = {:.3e} where every bond is broken (β = {})",
-        spec.k0,
-        spec.beta.exp(),
-        spec.beta
-    ));
-    // the drainage length: the farthest any cell lies from a fixed-head face
+    1.0 - solid / ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(f64::MIN_POSITIVE)
+}
+
+/// The drainage length: the farthest any cell lies from a fixed-head face (infinite without one).
+fn drainage_length(mesh: &coupling::mesh::Mesh, heads: &[(&coupling::mesh::Patch, f64)]) -> f64 {
     let fixed: Vec<Vec2> = heads
         .iter()
         .flat_map(|(p, _)| p.faces().map(|f| mesh.faces[f].centre))
         .collect();
-    let drain = mesh
-        .cell_centres
+    mesh.cell_centres
         .iter()
         .map(|c| fixed.iter().map(|f| (c - f).norm()).fold(f64::INFINITY, f64::min))
-        .fold(0.0, f64::max);
+        .fold(0.0, f64::max)
+}
+
+/// The diffusion time over the drainage length against the coupled stages' fluid time, warning where a transient
+/// run's fluid time is under a tenth of it.
+fn describe_diffusion(
+    spec: &FluidSpec,
+    drain: f64,
+    k0: f64,
+    dt_dem: f64,
+    coupled: u64,
+    lines: &mut Vec<String>,
+    warn: &mut Vec<String>,
+) {
     let t_run = coupled as f64 * dt_dem * spec.time_scale;
     if drain.is_finite() && drain > 0.0 {
         let t_d = drain * drain * spec.storage / k0;
@@ -233,6 +267,19 @@ pub fn describe<D: Dim>(
             ));
         }
     }
+}
+
+/// The expected Darcy flow under the fixed heads' mean gradient and its particle Reynolds number, warning above
+/// Darcy's range.
+fn describe_flow(
+    spec: &FluidSpec,
+    heads: &[(&coupling::mesh::Patch, f64)],
+    drain: f64,
+    k0: f64,
+    d: f64,
+    lines: &mut Vec<String>,
+    warn: &mut Vec<String>,
+) {
     if let (Some(hmax), Some(hmin)) = (
         heads.iter().map(|(_, h)| *h).reduce(f64::max),
         heads.iter().map(|(_, h)| *h).reduce(f64::min),
@@ -253,5 +300,4 @@ pub fn describe<D: Dim>(
             }
         }
     }
-    Ok((lines, warn))
 }
