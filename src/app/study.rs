@@ -783,76 +783,17 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
         );
     }
     let t1 = Instant::now();
-    let rows = std::cell::RefCell::new(Vec::<SearchRow>::new());
-    let round = std::cell::Cell::new(0usize);
-    // evaluate a batch of triggers side by side; their values, in order
-    let evaluate = |ts: &[Trigger]| -> Result<Vec<f64>> {
-        let (j, per) = share(o.threads, Some(jobs), ts.len());
-        if !o.quiet {
-            coupling::outln!(
-                "  round {}: {}",
-                round.get(),
-                ts.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")
-            );
-        }
-        let got = sp.run_schemes(&o.out, ts, j, per, &o.exe, o.quiet)?;
-        let mut vals = vec![];
-        for r in got {
-            let v = o.objective.of(&r).with_context(|| {
-                format!(
-                    "scheme {}: its run reports no {} (inflow needs a [fluid] table, convergence and damage_radius an excavation)",
-                    r.scheme,
-                    o.objective.name()
-                )
-            })?;
-            let mut rs = rows.borrow_mut();
-            let order = rs.len() + 1;
-            rs.push(SearchRow {
-                order,
-                round: round.get(),
-                trigger: r.trigger_cracks,
-                scheme: r.scheme.clone(),
-                value: v,
-                cracks_total: r.cracks_total,
-                run_s: r.wall_clock_s,
-            });
-            vals.push(v);
-        }
-        Ok(vals)
+    let ev = SearchEvaluator {
+        sp: &sp,
+        o,
+        jobs,
+        rows: std::cell::RefCell::new(Vec::new()),
+        round: std::cell::Cell::new(0),
     };
-    // "never" is the reference, and the default range's end: without --range it runs first (round 0) with the
-    // range's start; with one, in the search's first round
-    let lo = o.range.map(|r| r.0).unwrap_or(0);
-    let (hi, known) = match o.range {
-        Some(r) => (r.1, vec![]),
-        None => {
-            let v = evaluate(&[Trigger::Never, Trigger::At(lo)])?;
-            (rows.borrow()[0].cracks_total, vec![(lo, v[1])])
-        }
-    };
-    let so = crate::app::support_search::SearchOptions {
-        lo,
-        hi: hi.max(lo),
-        tolerance: o.tolerance,
-        max_runs: o.max_runs - 1,
-        probes: jobs,
-    };
-    let res = crate::app::support_search::search(&so, &known, |xs| {
-        round.set(round.get() + 1);
-        let mut ts: Vec<Trigger> = xs.iter().map(|&x| Trigger::At(x)).collect();
-        let with_never = rows.borrow().is_empty();
-        if with_never {
-            ts.insert(0, Trigger::Never);
-        }
-        let mut v = evaluate(&ts)?;
-        if with_never {
-            v.remove(0);
-        }
-        Ok(v)
-    })?;
-    let never_value = rows.borrow()[0].value;
+    let (so, res) = run_search(&ev)?;
+    let never_value = ev.rows.borrow()[0].value;
     let search_s = t1.elapsed().as_secs_f64();
-    let rows = rows.into_inner();
+    let rows = ev.rows.into_inner();
     write_search(&rows, o, res.best, &o.out)?;
     let report = SearchReport {
         scenario: sp.name.clone(),
@@ -877,6 +818,96 @@ pub fn support_search(file: &Path, o: &SearchStudyOptions) -> Result<SearchRepor
     };
     crate::app::output::write_json(&o.out.join("search.json"), &report)?;
     Ok(report)
+}
+
+/// The support search's evaluations: the shared specimen, the options, the job slots, every row evaluated so far
+/// and the current round.
+struct SearchEvaluator<'a> {
+    sp: &'a Specimen,
+    o: &'a SearchStudyOptions,
+    jobs: usize,
+    rows: std::cell::RefCell<Vec<SearchRow>>,
+    round: std::cell::Cell<usize>,
+}
+
+impl SearchEvaluator<'_> {
+    /// Evaluate a batch of triggers side by side; their values, in order.
+    fn evaluate(&self, ts: &[Trigger]) -> Result<Vec<f64>> {
+        let o = self.o;
+        let (j, per) = share(o.threads, Some(self.jobs), ts.len());
+        if !o.quiet {
+            coupling::outln!(
+                "  round {}: {}",
+                self.round.get(),
+                ts.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", ")
+            );
+        }
+        let got = self.sp.run_schemes(&o.out, ts, j, per, &o.exe, o.quiet)?;
+        let mut vals = vec![];
+        for r in got {
+            let v = o.objective.of(&r).with_context(|| {
+                format!(
+                    "scheme {}: its run reports no {} (inflow needs a [fluid] table, convergence and damage_radius an excavation)",
+                    r.scheme,
+                    o.objective.name()
+                )
+            })?;
+            let mut rs = self.rows.borrow_mut();
+            let order = rs.len() + 1;
+            rs.push(SearchRow {
+                order,
+                round: self.round.get(),
+                trigger: r.trigger_cracks,
+                scheme: r.scheme.clone(),
+                value: v,
+                cracks_total: r.cracks_total,
+                run_s: r.wall_clock_s,
+            });
+            vals.push(v);
+        }
+        Ok(vals)
+    }
+}
+
+/// The search itself: its options (the range, from `--range` or from "never"'s crack count) and its result.
+fn run_search(
+    ev: &SearchEvaluator,
+) -> Result<(
+    crate::app::support_search::SearchOptions,
+    crate::app::support_search::SearchResult,
+)> {
+    let o = ev.o;
+    // "never" is the reference, and the default range's end: without --range it runs first (round 0) with the
+    // range's start; with one, in the search's first round
+    let lo = o.range.map(|r| r.0).unwrap_or(0);
+    let (hi, known) = match o.range {
+        Some(r) => (r.1, vec![]),
+        None => {
+            let v = ev.evaluate(&[Trigger::Never, Trigger::At(lo)])?;
+            (ev.rows.borrow()[0].cracks_total, vec![(lo, v[1])])
+        }
+    };
+    let so = crate::app::support_search::SearchOptions {
+        lo,
+        hi: hi.max(lo),
+        tolerance: o.tolerance,
+        max_runs: o.max_runs - 1,
+        probes: ev.jobs,
+    };
+    let res = crate::app::support_search::search(&so, &known, |xs| {
+        ev.round.set(ev.round.get() + 1);
+        let mut ts: Vec<Trigger> = xs.iter().map(|&x| Trigger::At(x)).collect();
+        let with_never = ev.rows.borrow().is_empty();
+        if with_never {
+            ts.insert(0, Trigger::Never);
+        }
+        let mut v = ev.evaluate(&ts)?;
+        if with_never {
+            v.remove(0);
+        }
+        Ok(v)
+    })?;
+    Ok((so, res))
 }
 
 /// An objective value as written: a count as an integer, anything else in full precision, e.g. `3.2e-7`.
