@@ -382,18 +382,61 @@ pub fn sweep(file: &Path, o: &SweepOptions) -> Result<SweepReport> {
     }
     let fixed = absolute_paths(&text)?;
     let list = schemes(&o.keys, o.noise.as_ref());
-    // every scheme's scenario, validated before anything runs
+    let (texts, parsed) = scheme_scenarios(&text, &name, &fixed, &list)?;
+    std::fs::create_dir_all(&o.out)?;
+    let todo = prepare_schemes(&o.out, &list, &texts)?;
+    if !o.quiet {
+        say_schemes(&list, &todo);
+    }
+    let (jobs, per) = share(o.threads, o.jobs, todo.len().max(1));
+    let names: Vec<String> = todo.iter().map(|&(k, _)| list[k].name.clone()).collect();
+    let results = run_side_by_side(&names, jobs, per, o.quiet, |j, threads| {
+        let (k, resume) = todo[j];
+        run_scheme(&o.exe, &o.out.join(&list[k].name), resume, threads)
+    });
+    let mut secs = vec![None; list.len()];
+    for (j, r) in results.into_iter().enumerate() {
+        let k = todo[j].0;
+        secs[k] = Some(r.map_err(|e| e.context(format!("scheme {}", list[k].name)))?);
+    }
+    let rows = read_rows(&o.out, &list, &parsed, &secs)?;
+    let noise_floor = noise_floors(&rows, o.noise.is_some());
+    figures(&o.out, &list, &rows)?;
+    let report = SweepReport {
+        scenario: name,
+        keys: o.keys.iter().map(|k| k.key.clone()).collect(),
+        noise_key: o.noise.as_ref().map(|k| k.key.clone()),
+        rows,
+        noise_floor,
+        jobs,
+        threads_per_scheme: per,
+        total_s: t0.elapsed().as_secs_f64(),
+    };
+    crate::app::output::write_json(&o.out.join("sweep.json"), &report)?;
+    crate::app::output::write_atomic(&o.out.join("sweep.csv"), csv(&report).as_bytes())?;
+    crate::app::output::write_atomic(&o.out.join("sweep.md"), markdown(&report).as_bytes())?;
+    Ok(report)
+}
+
+/// Every scheme's scenario text and parsed scenario, validated before anything runs (each needs an excavate
+/// stage).
+fn scheme_scenarios(
+    text: &str,
+    name: &str,
+    fixed: &[Setting],
+    list: &[Scheme],
+) -> Result<(Vec<String>, Vec<Scenario>)> {
     let mut texts = vec![];
     let mut parsed = vec![];
-    for s in &list {
-        let mut sets = fixed.clone();
+    for s in list {
+        let mut sets = fixed.to_vec();
         sets.extend(s.settings.iter().cloned());
-        let t = with_settings(&text, &name, &sets)?;
+        let t = with_settings(text, name, &sets)?;
         let sc = Scenario::parse(&t, &format!("{name} (scheme {})", s.name))?;
         if !sc.stages.iter().any(|st| st.excavate.is_some()) {
             return Err(sc
                 .err(
-                    &name,
+                    name,
                     "stage",
                     "a sweep compares damage zones: the scenario needs an excavate stage",
                 )
@@ -402,11 +445,15 @@ pub fn sweep(file: &Path, o: &SweepOptions) -> Result<SweepReport> {
         texts.push(t);
         parsed.push(sc);
     }
-    std::fs::create_dir_all(&o.out)?;
-    // what each scheme needs: nothing (done), a resume, or a fresh run
+    Ok((texts, parsed))
+}
+
+/// What each scheme needs: nothing (done: the same scenario, finished), a resume (the same scenario with a
+/// checkpoint), or a fresh run (its folder emptied and its scenario written); the (scheme, resume) pairs to run.
+fn prepare_schemes(out: &Path, list: &[Scheme], texts: &[String]) -> Result<Vec<(usize, bool)>> {
     let mut todo = vec![];
     for (k, s) in list.iter().enumerate() {
-        let dir = o.out.join(&s.name);
+        let dir = out.join(&s.name);
         let same = std::fs::read_to_string(dir.join("scenario.toml")).ok().as_deref() == Some(texts[k].as_str());
         let done = same && dir.join("summary.json").is_file() && {
             let sum: Option<serde_json::Value> = std::fs::read_to_string(dir.join("summary.json"))
@@ -427,58 +474,40 @@ pub fn sweep(file: &Path, o: &SweepOptions) -> Result<SweepReport> {
         }
         todo.push((k, resume));
     }
-    if !o.quiet {
-        coupling::outln!(
-            "study sweep: {} schemes ({} to run, {} done before){}",
-            list.len(),
-            todo.len(),
-            list.len() - todo.len(),
-            if todo.iter().any(|t| t.1) {
-                format!(
-                    ", {} resumed from their checkpoints",
-                    todo.iter().filter(|t| t.1).count()
-                )
-            } else {
-                String::new()
-            }
-        );
-    }
-    let (jobs, per) = share(o.threads, o.jobs, todo.len().max(1));
-    let names: Vec<String> = todo.iter().map(|&(k, _)| list[k].name.clone()).collect();
-    let results = run_side_by_side(&names, jobs, per, o.quiet, |j, threads| {
-        let (k, resume) = todo[j];
-        run_scheme(&o.exe, &o.out.join(&list[k].name), resume, threads)
-    });
-    let mut secs = vec![None; list.len()];
-    for (j, r) in results.into_iter().enumerate() {
-        let k = todo[j].0;
-        secs[k] = Some(r.map_err(|e| e.context(format!("scheme {}", list[k].name)))?);
-    }
+    Ok(todo)
+}
+
+/// The sweep's opening line: how many schemes run, were done before, or resume.
+fn say_schemes(list: &[Scheme], todo: &[(usize, bool)]) {
+    coupling::outln!(
+        "study sweep: {} schemes ({} to run, {} done before){}",
+        list.len(),
+        todo.len(),
+        list.len() - todo.len(),
+        if todo.iter().any(|t| t.1) {
+            format!(
+                ", {} resumed from their checkpoints",
+                todo.iter().filter(|t| t.1).count()
+            )
+        } else {
+            String::new()
+        }
+    );
+}
+
+/// One row per scheme from its `summary.json`, with this sweep's wall-clock seconds where it ran now (else the
+/// summary's).
+fn read_rows(out: &Path, list: &[Scheme], parsed: &[Scenario], secs: &[Option<f64>]) -> Result<Vec<SweepRow>> {
     let mut rows = vec![];
     for (k, s) in list.iter().enumerate() {
-        let dir = o.out.join(&s.name);
+        let dir = out.join(&s.name);
         let sum: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(dir.join("summary.json")).with_context(|| format!("scheme {}", s.name))?,
         )?;
         let secs = secs[k].unwrap_or_else(|| sum["wall_clock_s"].as_f64().unwrap_or(0.0));
         rows.push(row_of(&sum, &parsed[k], s, secs));
     }
-    let noise_floor = noise_floors(&rows, o.noise.is_some());
-    figures(&o.out, &list, &rows)?;
-    let report = SweepReport {
-        scenario: name,
-        keys: o.keys.iter().map(|k| k.key.clone()).collect(),
-        noise_key: o.noise.as_ref().map(|k| k.key.clone()),
-        rows,
-        noise_floor,
-        jobs,
-        threads_per_scheme: per,
-        total_s: t0.elapsed().as_secs_f64(),
-    };
-    crate::app::output::write_json(&o.out.join("sweep.json"), &report)?;
-    crate::app::output::write_atomic(&o.out.join("sweep.csv"), csv(&report).as_bytes())?;
-    crate::app::output::write_atomic(&o.out.join("sweep.md"), markdown(&report).as_bytes())?;
-    Ok(report)
+    Ok(rows)
 }
 
 fn run_scheme(exe: &Path, dir: &Path, resume: bool, threads: usize) -> Result<()> {
@@ -653,9 +682,19 @@ fn floor_of(rep: &SweepReport, group: usize) -> (u64, f64) {
         .unwrap_or((0, 0.0))
 }
 
+/// `sweep.md`: the schemes' table, then each scheme against the study's claims and the claims between schemes.
 fn markdown(rep: &SweepReport) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Sweep of {}\n", rep.scenario);
+    schemes_table(rep, &mut s);
+    let _ = writeln!(s, "\n## Against the study's claims\n");
+    claims_per_scheme(rep, &mut s);
+    claims_between_schemes(rep, &mut s);
+    s
+}
+
+/// The swept keys and the table of schemes with their damage-zone measures.
+fn schemes_table(rep: &SweepReport, s: &mut String) {
     let mut keys: Vec<String> = rep.keys.clone();
     keys.extend(rep.noise_key.clone().map(|k| format!("{k} (noise)")));
     let _ = writeln!(
@@ -709,7 +748,10 @@ fn markdown(rep: &SweepReport) -> String {
             r.wall_clock_s
         );
     }
-    let _ = writeln!(s, "\n## Against the study's claims\n");
+}
+
+/// The noise floor's note and the table of each scheme's damage zone against the claim for its stress ratio.
+fn claims_per_scheme(rep: &SweepReport, s: &mut String) {
     if rep.noise_key.is_some() {
         let _ = writeln!(
             s,
@@ -756,114 +798,131 @@ fn markdown(rep: &SweepReport) -> String {
                 .unwrap_or_default()
         );
     }
-    claims_between_schemes(rep, &mut s);
-    s
 }
 
 /// Claims that compare schemes: transient against steady (`fluid.mode` swept) and the support ordering
 /// (`support.trigger_cracks` swept), each among schemes equal in every other key.
 fn claims_between_schemes(rep: &SweepReport, s: &mut String) {
     let pos = |key: &str| rep.keys.iter().position(|k| k == key);
-    let others_equal = |a: &SweepRow, b: &SweepRow, skip: usize| {
-        a.settings
-            .iter()
-            .zip(&b.settings)
-            .enumerate()
-            .all(|(k, (x, y))| k == skip || x == y)
-    };
     if let Some(m) = pos("fluid.mode") {
-        let _ = writeln!(
-            s,
-            "\n**Transient high-head seepage amplifies the damage** (the study's §3.3):\n"
-        );
-        for t in rep.rows.iter().filter(|r| r.settings[m].1 == "transient") {
-            for st in rep
-                .rows
-                .iter()
-                .filter(|r| r.settings[m].1 == "steady" && others_equal(r, t, m))
-            {
-                let floor = floor_of(rep, t.group).0.max(floor_of(rep, st.group).0);
-                let d = t.cracks_in_zone as i64 - st.cracks_in_zone as i64;
-                let _ = writeln!(
-                    s,
-                    "- {} against {}: {} against {} cracks in the zone ({:+}; noise floor {floor}) — {}",
-                    t.scheme,
-                    st.scheme,
-                    t.cracks_in_zone,
-                    st.cracks_in_zone,
-                    d,
-                    if rep.noise_key.is_none() {
-                        "no noise floor measured (--noise), so no verdict"
-                    } else if d.unsigned_abs() <= floor {
-                        "within the noise"
-                    } else if d > 0 {
-                        "amplified, as the study says"
-                    } else {
-                        "less damage under transient seepage: refuted"
-                    }
-                );
-            }
-        }
+        transient_claim(rep, m, s);
     }
     let drops: Vec<&SweepRow> = rep.rows.iter().filter(|r| r.monitor_max_head_m.is_some()).collect();
     if !drops.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n**The unsupported head drop at the monitor** (the study: a sharp drop ≈ 11,000 cycles after the \
-             excavation):\n"
-        );
-        for r in drops.iter().filter(|r| r.support_on_after_cycles.is_none()) {
+        head_drop_claim(&drops, s);
+    }
+    if let Some(m) = pos("support.trigger_cracks") {
+        support_ordering_claim(rep, m, s);
+    }
+}
+
+/// Whether two schemes' settings are equal in every key but the `skip`-th.
+fn others_equal(a: &SweepRow, b: &SweepRow, skip: usize) -> bool {
+    a.settings
+        .iter()
+        .zip(&b.settings)
+        .enumerate()
+        .all(|(k, (x, y))| k == skip || x == y)
+}
+
+/// Transient against steady seepage (the `m`-th key, `fluid.mode`): each transient scheme's cracks in the zone
+/// against each steady one's equal in every other key.
+fn transient_claim(rep: &SweepReport, m: usize, s: &mut String) {
+    let _ = writeln!(
+        s,
+        "\n**Transient high-head seepage amplifies the damage** (the study's §3.3):\n"
+    );
+    for t in rep.rows.iter().filter(|r| r.settings[m].1 == "transient") {
+        for st in rep
+            .rows
+            .iter()
+            .filter(|r| r.settings[m].1 == "steady" && others_equal(r, t, m))
+        {
+            let floor = floor_of(rep, t.group).0.max(floor_of(rep, st.group).0);
+            let d = t.cracks_in_zone as i64 - st.cracks_in_zone as i64;
             let _ = writeln!(
                 s,
-                "- {}: {}",
-                r.scheme,
-                match r.head_drop_after_cycles {
-                    Some(c) => format!("the head dropped {c} cycles after the excavation"),
-                    None => format!(
-                        "no drop (max {} m, end {} m)",
-                        optf(&r.monitor_max_head_m, 2),
-                        optf(&r.monitor_final_head_m, 2)
-                    ),
+                "- {} against {}: {} against {} cracks in the zone ({:+}; noise floor {floor}) — {}",
+                t.scheme,
+                st.scheme,
+                t.cracks_in_zone,
+                st.cracks_in_zone,
+                d,
+                if rep.noise_key.is_none() {
+                    "no noise floor measured (--noise), so no verdict"
+                } else if d.unsigned_abs() <= floor {
+                    "within the noise"
+                } else if d > 0 {
+                    "amplified, as the study says"
+                } else {
+                    "less damage under transient seepage: refuted"
                 }
             );
         }
     }
-    if let Some(m) = pos("support.trigger_cracks") {
+}
+
+/// The unsupported schemes' head drop at the monitor, among the schemes `drops` that have a monitor head.
+fn head_drop_claim(drops: &[&SweepRow], s: &mut String) {
+    let _ = writeln!(
+        s,
+        "\n**The unsupported head drop at the monitor** (the study: a sharp drop ≈ 11,000 cycles after the \
+         excavation):\n"
+    );
+    for r in drops.iter().filter(|r| r.support_on_after_cycles.is_none()) {
         let _ = writeln!(
             s,
-            "\n**The support ordering** (the study: support at 50 and 100 cracks least damage, at 0 more in the \
-             end):\n"
-        );
-        let mut seen = vec![];
-        for r in &rep.rows {
-            if seen.iter().any(|g: &&SweepRow| others_equal(g, r, m)) {
-                continue;
+            "- {}: {}",
+            r.scheme,
+            match r.head_drop_after_cycles {
+                Some(c) => format!("the head dropped {c} cycles after the excavation"),
+                None => format!(
+                    "no drop (max {} m, end {} m)",
+                    optf(&r.monitor_max_head_m, 2),
+                    optf(&r.monitor_final_head_m, 2)
+                ),
             }
-            seen.push(r);
-            let mut same: Vec<&SweepRow> = rep.rows.iter().filter(|o| others_equal(o, r, m)).collect();
-            same.sort_by_key(|o| o.cracks_in_zone);
-            let floor = same.iter().map(|o| floor_of(rep, o.group).0).max().unwrap_or(0);
-            let order: Vec<String> = same
-                .iter()
-                .map(|o| format!("{} ({})", o.settings[m].1, o.cracks_in_zone))
-                .collect();
-            let best: Vec<&str> = same.iter().take(2).map(|o| o.settings[m].1.as_str()).collect();
-            let spread = same.last().map(|o| o.cracks_in_zone).unwrap_or(0) - same[0].cracks_in_zone;
-            let _ = writeln!(
-                s,
-                "- least to most cracks in the zone: {} (noise floor {floor}) — {}",
-                order.join(" < "),
-                if rep.noise_key.is_none() {
-                    "no noise floor measured (--noise), so no verdict".to_string()
-                } else if spread <= floor {
-                    "all within the noise".to_string()
-                } else if best.contains(&"50") && best.contains(&"100") {
-                    "50 and 100 least, as the study says".to_string()
-                } else {
-                    format!("the least: {}; the study's 50 and 100 not reproduced", best.join(", "))
-                }
-            );
+        );
+    }
+}
+
+/// The support ordering (the `m`-th key, `support.trigger_cracks`): per group of schemes equal in every other
+/// key, the triggers from least to most cracks in the zone.
+fn support_ordering_claim(rep: &SweepReport, m: usize, s: &mut String) {
+    let _ = writeln!(
+        s,
+        "\n**The support ordering** (the study: support at 50 and 100 cracks least damage, at 0 more in the \
+         end):\n"
+    );
+    let mut seen = vec![];
+    for r in &rep.rows {
+        if seen.iter().any(|g: &&SweepRow| others_equal(g, r, m)) {
+            continue;
         }
+        seen.push(r);
+        let mut same: Vec<&SweepRow> = rep.rows.iter().filter(|o| others_equal(o, r, m)).collect();
+        same.sort_by_key(|o| o.cracks_in_zone);
+        let floor = same.iter().map(|o| floor_of(rep, o.group).0).max().unwrap_or(0);
+        let order: Vec<String> = same
+            .iter()
+            .map(|o| format!("{} ({})", o.settings[m].1, o.cracks_in_zone))
+            .collect();
+        let best: Vec<&str> = same.iter().take(2).map(|o| o.settings[m].1.as_str()).collect();
+        let spread = same.last().map(|o| o.cracks_in_zone).unwrap_or(0) - same[0].cracks_in_zone;
+        let _ = writeln!(
+            s,
+            "- least to most cracks in the zone: {} (noise floor {floor}) — {}",
+            order.join(" < "),
+            if rep.noise_key.is_none() {
+                "no noise floor measured (--noise), so no verdict".to_string()
+            } else if spread <= floor {
+                "all within the noise".to_string()
+            } else if best.contains(&"50") && best.contains(&"100") {
+                "50 and 100 least, as the study says".to_string()
+            } else {
+                format!("the least: {}; the study's 50 and 100 not reproduced", best.join(", "))
+            }
+        );
     }
 }
 
