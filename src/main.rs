@@ -478,9 +478,37 @@ fn check(file: &Path, sets: &[seepdem::app::scenario::Setting]) -> Result<()> {
     }
 }
 
+/// `seepdem check` in `D` dimensions: the specimen built and preflighted, then what it holds and will run.
 fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     let (mut w, expansion, warnings) = seepdem::app::setup::build::<D>(sc, file)?;
     run::preflight(sc, file, &w)?;
+    let (rmin, mmin) = say_particles(sc, file, &w, expansion.as_ref());
+    say_contacts(&w, rmin, mmin);
+    w.prime();
+    say_timestep_and_walls(&w);
+    say_stages(sc);
+    let radii = match &expansion {
+        Some(ex) => ex.final_radius.clone(),
+        None => w.particles.radius.clone(),
+    };
+    let (fluid, fluid_warnings) = seepdem::app::setup::describe_fluid(sc, &w, &radii, w.dt)?;
+    for line in fluid {
+        coupling::outln!("  {line}");
+    }
+    for wmsg in warnings.iter().chain(&fluid_warnings) {
+        coupling::outln!("  warning: {wmsg}");
+    }
+    Ok(())
+}
+
+/// `seepdem check`'s opening lines: the scenario, its dimension, the particles' count, radii and smallest mass;
+/// returns the smallest radius and mass.
+fn say_particles<D: Dim>(
+    sc: &Scenario,
+    file: &str,
+    w: &seepdem::dem::world::World<D>,
+    expansion: Option<&seepdem::app::expansion::Expansion>,
+) -> (f64, f64) {
     let p = &w.particles;
     coupling::outln!("scenario {file}: OK");
     coupling::outln!("  title: {}", sc.title);
@@ -491,7 +519,7 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     );
     coupling::outln!("  particles: {}", p.len());
     let (rmin, rmax) = (p.min_radius(), p.max_radius());
-    if let Some(ex) = &expansion {
+    if let Some(ex) = expansion {
         let fmin = ex.final_radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let fmax = ex.final_radius.iter().cloned().fold(0.0, f64::max);
         coupling::outln!(
@@ -510,8 +538,13 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
             ""
         }
     );
+    (rmin, mmin)
+}
+
+/// `seepdem check`'s contact lines: the model, the smallest pair's stiffness (radius `r`, mass `mmin`) and bond,
+/// the critical timestep and the Rayleigh time.
+fn say_contacts<D: Dim>(w: &seepdem::dem::world::World<D>, r: f64, mmin: f64) {
     coupling::outln!("  contact model: {}", w.model.name());
-    let r = rmin;
     let k = w.model.single_stiffness(D::N, 0.5 * r, 0.5 * mmin, r, 2.0 * r);
     coupling::outln!("  single-contact normal stiffness (smallest pair): {k:.4e} N/m");
     if let Some(b) = w.model.pbond() {
@@ -533,7 +566,10 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
     if let Some(tr) = w.rayleigh_time() {
         coupling::outln!("  Rayleigh time: {tr:.4e} s");
     }
-    w.prime();
+}
+
+/// `seepdem check`'s timestep (of the primed world), neighbour skin and walls.
+fn say_timestep_and_walls<D: Dim>(w: &seepdem::dem::world::World<D>) {
     let mode = match w.params.timestep {
         seepdem::dem::world::Timestep::Fixed(dt) => format!("fixed at {dt:.4e} s"),
         seepdem::dem::world::Timestep::Auto { safety } => format!("automatic, {safety} × min √(m/k) each cycle"),
@@ -550,6 +586,10 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
             if D::N == 2 { " (length × 1 m)" } else { "²" }
         );
     }
+}
+
+/// `seepdem check`'s stages, each with its limits, and the cycles in all.
+fn say_stages(sc: &Scenario) {
     for (k, s) in sc.stages.iter().enumerate() {
         coupling::outln!(
             "  stage[{k}] {}: up to {} cycles{}{}{}",
@@ -569,18 +609,6 @@ fn check_dim<D: Dim>(sc: &Scenario, file: &str) -> Result<()> {
         );
     }
     coupling::outln!("  total cycles (at most): {}", sc.total_cycles());
-    let radii = match &expansion {
-        Some(ex) => ex.final_radius.clone(),
-        None => w.particles.radius.clone(),
-    };
-    let (fluid, fluid_warnings) = seepdem::app::setup::describe_fluid(sc, &w, &radii, w.dt)?;
-    for line in fluid {
-        coupling::outln!("  {line}");
-    }
-    for wmsg in warnings.iter().chain(&fluid_warnings) {
-        coupling::outln!("  warning: {wmsg}");
-    }
-    Ok(())
 }
 
 fn support_timing(args: SupportTimingArgs) -> Result<()> {
@@ -685,6 +713,15 @@ fn paper(args: PaperArgs) -> Result<()> {
 }
 
 fn support_search(args: SupportSearchArgs) -> Result<()> {
+    let (file, opts) = search_options(args)?;
+    let r = seepdem::app::study::support_search(&file, &opts)?;
+    print_search(&r, &opts.out);
+    Ok(())
+}
+
+/// `seepdem study support-search`'s arguments as the study's options (the range checked, the output folder's
+/// default), with the scenario file.
+fn search_options(args: SupportSearchArgs) -> Result<(PathBuf, seepdem::app::study::SearchStudyOptions)> {
     let SupportSearchArgs {
         file,
         objective,
@@ -707,7 +744,7 @@ fn support_search(args: SupportSearchArgs) -> Result<()> {
         .unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{stem}-support-search")));
     let opts = seepdem::app::study::SearchStudyOptions {
-        out: out.clone(),
+        out,
         objective,
         range,
         tolerance,
@@ -717,7 +754,11 @@ fn support_search(args: SupportSearchArgs) -> Result<()> {
         quiet,
         exe: std::env::current_exe()?,
     };
-    let r = seepdem::app::study::support_search(&file, &opts)?;
+    Ok((file, opts))
+}
+
+/// The support search's report: every evaluation, the best trigger against no support, and the runs' times.
+fn print_search(r: &seepdem::app::study::SearchReport, out: &Path) {
     let run_s: f64 = r.evaluations.iter().map(|e| e.run_s).sum();
     coupling::outln!(
         "study support-search: objective {} ({}) over triggers {}..={}, tolerance {}",
@@ -768,7 +809,6 @@ fn support_search(args: SupportSearchArgs) -> Result<()> {
             r.total_s,
             out.display()
         );
-    Ok(())
 }
 
 /// `seepdem seepage`: the seepage solver alone, and a line on what it found.
