@@ -399,6 +399,9 @@ pub fn row<D: Dim>(spec: &CalibrationSpec, st: &CalibState, w: &World<D>) -> Vec
 
 type Curve = (Vec<(f64, f64)>, RGBColor, &'static str);
 
+/// A calibration figure before it is drawn: its file name, title, x and y labels, and curves.
+type CurveFigure = (&'static str, String, &'static str, &'static str, Vec<Curve>);
+
 /// The loading curve of a calibration test: `stress_strain.png` (uniaxial: σ_a against ε_a and against the
 /// lateral strain, drawn to the left as −ε_l, with the peak and the tangent modulus at 50 %) or
 /// `force_displacement.png` (Brazilian: platen force against platen closure, with the peak).
@@ -409,63 +412,74 @@ pub fn calibration_curve(spec: &CalibrationSpec, st: &CalibState, dir: &Path) ->
     font();
     std::fs::create_dir_all(dir)?;
     let s = &st.samples;
-    let (name, title, xd, yd, curves): (&str, String, &str, &str, Vec<Curve>) = match spec.test {
-        Test::Uniaxial => {
-            let u = crate::app::calibration::uniaxial(s);
-            let title = match &u {
-                Some(u) => format!(
-                    "Uniaxial: UCS {:.2} MPa, E50 (tangent) {:.2} GPa, ν50 {:.3}",
-                    u.ucs_pa / 1e6,
-                    u.young_modulus_tangent_pa.unwrap_or(f64::NAN) / 1e9,
-                    u.poisson_ratio_tangent.unwrap_or(f64::NAN)
-                ),
-                None => "Uniaxial compression".into(),
-            };
-            let mut curves = vec![
-                (
-                    s.iter().map(|p| (100.0 * p.axial_strain, p.stress / 1e6)).collect(),
-                    BLACK,
-                    "axial strain",
-                ),
-                (
-                    s.iter().map(|p| (-100.0 * p.lateral_strain, p.stress / 1e6)).collect(),
-                    BLUE,
-                    "lateral strain (−ε_l)",
-                ),
-            ];
-            if let Some((e, top)) = u.as_ref().and_then(|u| Some((u.young_modulus_tangent_pa?, u.ucs_pa))) {
-                curves.push((
-                    vec![(0.0, s[0].stress / 1e6), (100.0 * (top - s[0].stress) / e, top / 1e6)],
-                    RED,
-                    "tangent modulus at 50 %",
-                ));
-            }
-            ("stress_strain.png", title, "strain (%)", "axial stress (MPa)", curves)
-        }
-        Test::Brazilian => {
-            let b = crate::app::calibration::brazilian(s, st.w0);
-            let title = match &b {
-                Some(b) => format!(
-                    "Brazilian: peak {:.1} kN/m, σt = 2F/(πDt) = {:.3} MPa",
-                    b.peak_force_n_per_m / 1e3,
-                    b.tensile_strength_pa / 1e6
-                ),
-                None => "Brazilian test".into(),
-            };
-            let curves = vec![(
-                s.iter().map(|p| (1e3 * p.closure, p.force / 1e3)).collect(),
-                BLACK,
-                "platen force",
-            )];
-            (
-                "force_displacement.png",
-                title,
-                "platen closure (mm)",
-                "force (kN per m)",
-                curves,
-            )
-        }
+    let (name, title, xd, yd, curves) = match spec.test {
+        Test::Uniaxial => uniaxial_figure(s),
+        Test::Brazilian => brazilian_figure(s, st.w0),
     };
+    draw_curves(&dir.join(name), title, (xd, yd), curves)
+}
+
+/// The uniaxial test's figure: σ_a against ε_a and against −ε_l, with the tangent modulus at 50 % where measured.
+fn uniaxial_figure(s: &[Sample]) -> CurveFigure {
+    let u = crate::app::calibration::uniaxial(s);
+    let title = match &u {
+        Some(u) => format!(
+            "Uniaxial: UCS {:.2} MPa, E50 (tangent) {:.2} GPa, ν50 {:.3}",
+            u.ucs_pa / 1e6,
+            u.young_modulus_tangent_pa.unwrap_or(f64::NAN) / 1e9,
+            u.poisson_ratio_tangent.unwrap_or(f64::NAN)
+        ),
+        None => "Uniaxial compression".into(),
+    };
+    let mut curves = vec![
+        (
+            s.iter().map(|p| (100.0 * p.axial_strain, p.stress / 1e6)).collect(),
+            BLACK,
+            "axial strain",
+        ),
+        (
+            s.iter().map(|p| (-100.0 * p.lateral_strain, p.stress / 1e6)).collect(),
+            BLUE,
+            "lateral strain (−ε_l)",
+        ),
+    ];
+    if let Some((e, top)) = u.as_ref().and_then(|u| Some((u.young_modulus_tangent_pa?, u.ucs_pa))) {
+        curves.push((
+            vec![(0.0, s[0].stress / 1e6), (100.0 * (top - s[0].stress) / e, top / 1e6)],
+            RED,
+            "tangent modulus at 50 %",
+        ));
+    }
+    ("stress_strain.png", title, "strain (%)", "axial stress (MPa)", curves)
+}
+
+/// The Brazilian test's figure: the platen force against the platen closure (`w0` the specimen's diameter).
+fn brazilian_figure(s: &[Sample], w0: f64) -> CurveFigure {
+    let b = crate::app::calibration::brazilian(s, w0);
+    let title = match &b {
+        Some(b) => format!(
+            "Brazilian: peak {:.1} kN/m, σt = 2F/(πDt) = {:.3} MPa",
+            b.peak_force_n_per_m / 1e3,
+            b.tensile_strength_pa / 1e6
+        ),
+        None => "Brazilian test".into(),
+    };
+    let curves = vec![(
+        s.iter().map(|p| (1e3 * p.closure, p.force / 1e3)).collect(),
+        BLACK,
+        "platen force",
+    )];
+    (
+        "force_displacement.png",
+        title,
+        "platen closure (mm)",
+        "force (kN per m)",
+        curves,
+    )
+}
+
+/// Draw `curves` to `path` under `title`, with the (x, y) axis labels `xd`, `yd` and a legend.
+fn draw_curves(path: &Path, title: String, (xd, yd): (&str, &str), curves: Vec<Curve>) -> Result<()> {
     let (mut x0, mut x1, mut y1) = (0.0f64, 0.0f64, 0.0f64);
     for (pts, _, _) in &curves {
         for &(x, y) in pts {
@@ -475,8 +489,7 @@ pub fn calibration_curve(spec: &CalibrationSpec, st: &CalibState, dir: &Path) ->
         }
     }
     let pad = 0.05 * (x1 - x0).max(1e-12);
-    let path = dir.join(name);
-    let root = BitMapBackend::new(&path, (SIZE, 650)).into_drawing_area();
+    let root = BitMapBackend::new(path, (SIZE, 650)).into_drawing_area();
     root.fill(&WHITE).map_err(pe)?;
     let mut c = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
