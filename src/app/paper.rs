@@ -222,6 +222,8 @@ fn thumbnails(out: &Path, figs: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `seepdem study paper`: the quick specimen, the fifteen excavation and coupled runs, the support timing, then
+/// `study.md` and its figures.
 pub fn paper(opts: &PaperOptions) -> Result<()> {
     let t0 = Instant::now();
     if !Path::new("examples/specimen-quick.toml").exists() {
@@ -234,29 +236,10 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     std::fs::create_dir_all(&scen)?;
     let threads = opts.threads.max(1);
     let per_job = (threads / opts.jobs.max(1)).max(1).to_string();
-    let s = |x: &str| x.to_string();
-    let path = |p: &Path| p.display().to_string();
 
     // 1. the shared quick specimen
     let spec = out.join("specimen-quick");
-    if !opts.quiet {
-        coupling::outln!("study paper: the quick specimen");
-    }
-    let t = Instant::now();
-    child(
-        &opts.exe,
-        &[
-            s("run"),
-            s("examples/specimen-quick.toml"),
-            s("--quiet"),
-            s("--threads"),
-            threads.to_string(),
-            s("--out"),
-            path(&spec),
-        ],
-        &logs.join("specimen-quick.log"),
-    )?;
-    let specimen_s = t.elapsed().as_secs_f64();
+    let specimen_s = run_specimen(opts, &spec, &logs, threads)?;
 
     // 2. the nine excavation schemes and the six coupled ones, side by side
     let list = scheme_runs(
@@ -273,6 +256,38 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     let runs_s = t.elapsed().as_secs_f64();
 
     // 3. support timing (its own shared specimen and parallel schemes)
+    let (st, support_s) = run_support_timing(opts, threads)?;
+
+    // 4. study.md and its figures
+    write_study(opts, &st, [specimen_s, runs_s, support_s], t0)
+}
+
+/// Run the shared quick specimen into `spec` with `threads` threads; its seconds.
+fn run_specimen(opts: &PaperOptions, spec: &Path, logs: &Path, threads: usize) -> Result<f64> {
+    let s = |x: &str| x.to_string();
+    let path = |p: &Path| p.display().to_string();
+    if !opts.quiet {
+        coupling::outln!("study paper: the quick specimen");
+    }
+    let t = Instant::now();
+    child(
+        &opts.exe,
+        &[
+            s("run"),
+            s("examples/specimen-quick.toml"),
+            s("--quiet"),
+            s("--threads"),
+            threads.to_string(),
+            s("--out"),
+            path(spec),
+        ],
+        &logs.join("specimen-quick.log"),
+    )?;
+    Ok(t.elapsed().as_secs_f64())
+}
+
+/// Run the support-timing study of `examples/support-quick.toml`; its report and seconds.
+fn run_support_timing(opts: &PaperOptions, threads: usize) -> Result<(study::StudyReport, f64)> {
     if !opts.quiet {
         coupling::outln!("study paper: support timing (examples/support-quick.toml)");
     }
@@ -280,7 +295,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     let st = study::support_timing(
         Path::new("examples/support-quick.toml"),
         &StudyOptions {
-            out: out.join("support-timing"),
+            out: opts.out.join("support-timing"),
             triggers: study::DEFAULT_TRIGGERS.to_vec(),
             threads,
             jobs: None,
@@ -288,9 +303,14 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
             exe: opts.exe.clone(),
         },
     )?;
-    let support_s = t.elapsed().as_secs_f64();
+    Ok((st, t.elapsed().as_secs_f64()))
+}
 
-    // 4. study.md and its figures
+/// `study.md` and its small figures in `--docs`, from the runs' summaries; `secs` are the specimen's, the
+/// runs' and the support timing's seconds, `t0` the start of it all.
+fn write_study(opts: &PaperOptions, st: &study::StudyReport, secs: [f64; 3], t0: Instant) -> Result<()> {
+    let out = &opts.out;
+    let [specimen_s, runs_s, support_s] = secs;
     let docs = &opts.docs;
     let figs = docs.join("study");
     std::fs::create_dir_all(&figs)?;
@@ -306,7 +326,7 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
     let md = render(
         &ex,
         &co,
-        &st,
+        st,
         [specimen_s, runs_s, support_s, t0.elapsed().as_secs_f64()],
         opts,
     );
@@ -326,6 +346,12 @@ pub fn paper(opts: &PaperOptions) -> Result<()> {
 
 type Row<'a> = (&'a str, f64, f64, Measures);
 
+/// Append the line `s` to the document `m`.
+fn w(m: &mut String, s: &str) {
+    m.push_str(s);
+    m.push('\n');
+}
+
 fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts: &PaperOptions) -> String {
     let mut m = String::new();
     render_header(&mut m, secs, opts);
@@ -338,10 +364,6 @@ fn render(ex: &[Row], co: &[Row], st: &study::StudyReport, secs: [f64; 4], opts:
 
 /// The title and how the document was made.
 fn render_header(m: &mut String, secs: [f64; 4], opts: &PaperOptions) {
-    let w = |m: &mut String, s: &str| {
-        m.push_str(s);
-        m.push('\n');
-    };
     w(m, "# The study reproduced: each claim beside the number obtained\n");
     w(
         m,
@@ -368,10 +390,6 @@ fn render_header(m: &mut String, secs: [f64; 4], opts: &PaperOptions) {
 
 /// Figures 5–7: the nine excavation schemes and the claims on them.
 fn render_excavation(m: &mut String, ex: &[Row]) {
-    let w = |m: &mut String, s: &str| {
-        m.push_str(s);
-        m.push('\n');
-    };
     w(
         m,
         "## Figures 5–7: excavation, three stress ratios, three stresses each\n",
@@ -393,6 +411,21 @@ fn render_excavation(m: &mut String, ex: &[Row]) {
             ),
         );
     }
+    excavation_claims(m, ex);
+    w(
+        m,
+        "\nAt the study's stresses Table 1 barely cracks this specimen; docs/excavation.md shows the same schemes at \
+         twice the stress (a ring at 1:1, sidewall damage and inclined shear bands at 1:3) and discusses why.\n",
+    );
+    w(m, "| 1:1, 3 MPa | 1:2, 1.5 MPa | 1:3, 1 MPa |\n|---|---|---|");
+    w(
+        m,
+        "| ![](study/excavation-1to1-3-cracks.png) | ![](study/excavation-1to2-1.5-cracks.png) | ![](study/excavation-1to3-1-cracks.png) |\n",
+    );
+}
+
+/// The excavation claims' table: the crack counts per stress ratio and whether they grow with the stress.
+fn excavation_claims(m: &mut String, ex: &[Row]) {
     let total = |pre: &str| {
         ex.iter()
             .filter(|e| e.0.starts_with(pre))
@@ -445,24 +478,10 @@ fn render_excavation(m: &mut String, ex: &[Row]) {
             if c11 + c12 + c13 == 0 { "untestable (no cracks)" } else { "as listed" }
         ),
     );
-    w(
-        m,
-        "\nAt the study's stresses Table 1 barely cracks this specimen; docs/excavation.md shows the same schemes at \
-         twice the stress (a ring at 1:1, sidewall damage and inclined shear bands at 1:3) and discusses why.\n",
-    );
-    w(m, "| 1:1, 3 MPa | 1:2, 1.5 MPa | 1:3, 1 MPa |\n|---|---|---|");
-    w(
-        m,
-        "| ![](study/excavation-1to1-3-cracks.png) | ![](study/excavation-1to2-1.5-cracks.png) | ![](study/excavation-1to3-1-cracks.png) |\n",
-    );
 }
 
 /// Figures 8–11: the six coupled schemes, steady and transient.
 fn render_coupled(m: &mut String, co: &[Row]) {
-    let w = |m: &mut String, s: &str| {
-        m.push_str(s);
-        m.push('\n');
-    };
     w(
         m,
         "## Figures 8–11: coupled damage–seepage, steady low head (1 m) and transient 25 m head\n",
@@ -534,10 +553,6 @@ fn render_coupled(m: &mut String, co: &[Row]) {
 
 /// Figures 12–14: the support-timing schemes.
 fn render_support(m: &mut String, st: &study::StudyReport) {
-    let w = |m: &mut String, s: &str| {
-        m.push_str(s);
-        m.push('\n');
-    };
     w(m, "## Figures 12–14: support timing\n");
     w(
         m,
@@ -574,6 +589,17 @@ fn render_support(m: &mut String, st: &study::StudyReport) {
             ),
         );
     }
+    support_claims(m, st);
+    w(m, "| head at the monitor point | cracks since excavation |\n|---|---|");
+    w(
+        m,
+        "| ![](study/support-head_vs_cycles.png) | ![](study/support-cracks_vs_cycles.png) |\n",
+    );
+    w(m, "![](study/support-crack_maps.png)\n");
+}
+
+/// The support-timing claims' table: the unsupported head drop, the final cracks per trigger, the head curves.
+fn support_claims(m: &mut String, st: &study::StudyReport) {
     let by = |name: &str| st.schemes.iter().find(|r| r.scheme.contains(name));
     let cr = |name: &str| {
         by(name)
@@ -616,20 +642,10 @@ fn render_support(m: &mut String, st: &study::StudyReport) {
         m,
         "| the monitor heads of all schemes rise roughly linearly at first and slow after ≈ 7,000 cycles; immediate support: less damage early, more late | the head and crack curves below | compare |\n",
     );
-    w(m, "| head at the monitor point | cracks since excavation |\n|---|---|");
-    w(
-        m,
-        "| ![](study/support-head_vs_cycles.png) | ![](study/support-cracks_vs_cycles.png) |\n",
-    );
-    w(m, "![](study/support-crack_maps.png)\n");
 }
 
 /// Why the document runs the quick variant.
 fn render_why_quick(m: &mut String) {
-    let w = |m: &mut String, s: &str| {
-        m.push_str(s);
-        m.push('\n');
-    };
     w(
         m,
         "## Why the quick variant and not the full size\n\nThe full-size specimen (≈ 70,000 discs, \
