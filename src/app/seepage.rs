@@ -133,74 +133,10 @@ fn conductivity(
     let k: Vec<f64> = if let Some(u) = c.uniform {
         vec![u; n]
     } else if let Some(expr) = &c.expression {
-        let tree =
-            evalexpr::build_operator_tree(expr).map_err(|e| err(file, "conductivity.expression", e.to_string()))?;
-        let mut ctx = evalexpr::HashMapContext::new();
-        use evalexpr::{ContextWithMutableFunctions, ContextWithMutableVariables, Function, Value};
-        let unary = |f: fn(f64) -> f64| Function::new(move |a: &Value| Ok(Value::Float(f(a.as_number()?))));
-        let binary = |f: fn(f64, f64) -> f64| {
-            Function::new(move |a: &Value| {
-                let t = a.as_tuple()?;
-                if t.len() != 2 {
-                    return Err(evalexpr::EvalexprError::wrong_function_argument_amount(t.len(), 2));
-                }
-                Ok(Value::Float(f(t[0].as_number()?, t[1].as_number()?)))
-            })
-        };
-        for (name, f) in [
-            ("exp", f64::exp as fn(f64) -> f64),
-            ("ln", f64::ln),
-            ("sqrt", f64::sqrt),
-            ("abs", f64::abs),
-        ] {
-            ctx.set_function(name.into(), unary(f)).expect("register");
-        }
-        for (name, f) in [
-            ("min", f64::min as fn(f64, f64) -> f64),
-            ("max", f64::max),
-            ("pow", f64::powf),
-        ] {
-            ctx.set_function(name.into(), binary(f)).expect("register");
-        }
-        let mut out = Vec::with_capacity(n);
-        for x in &mesh.cell_centres {
-            ctx.set_value("x".into(), Value::Float(x.x)).expect("set");
-            ctx.set_value("y".into(), Value::Float(x.y)).expect("set");
-            ctx.set_value("r".into(), Value::Float((x - centre).norm()))
-                .expect("set");
-            let v = tree
-                .eval_with_context(&ctx)
-                .and_then(|v| v.as_number())
-                .map_err(|e| err(file, "conductivity.expression", format!("at ({}, {}): {e}", x.x, x.y)))?;
-            out.push(v);
-        }
-        out
+        conductivity_of_expression(expr, file, mesh, centre)?
     } else {
         let path = base.join(c.file.as_ref().unwrap());
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| err(file, "conductivity.file", format!("{}: {e}", path.display())))?;
-        let mut out = vec![];
-        for (line, l) in text.lines().enumerate() {
-            let l = l.trim();
-            if l.is_empty() || l.starts_with('#') {
-                continue;
-            }
-            out.push(l.parse::<f64>().map_err(|e| {
-                err(
-                    file,
-                    "conductivity.file",
-                    format!("{} line {}: {e}", path.display(), line + 1),
-                )
-            })?);
-        }
-        if out.len() != n {
-            return Err(err(
-                file,
-                "conductivity.file",
-                format!("{} has {} values, the mesh has {n} cells", path.display(), out.len()),
-            ));
-        }
-        out
+        conductivity_of_file(&path, file, n)?
     };
     if let Some(bad) = k.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(err(
@@ -210,6 +146,87 @@ fn conductivity(
         ));
     }
     Ok(k)
+}
+
+/// An expression's evaluation context: the functions exp, ln, sqrt, abs, min, max and pow.
+fn expression_context() -> evalexpr::HashMapContext {
+    let mut ctx = evalexpr::HashMapContext::new();
+    use evalexpr::{ContextWithMutableFunctions, Function, Value};
+    let unary = |f: fn(f64) -> f64| Function::new(move |a: &Value| Ok(Value::Float(f(a.as_number()?))));
+    let binary = |f: fn(f64, f64) -> f64| {
+        Function::new(move |a: &Value| {
+            let t = a.as_tuple()?;
+            if t.len() != 2 {
+                return Err(evalexpr::EvalexprError::wrong_function_argument_amount(t.len(), 2));
+            }
+            Ok(Value::Float(f(t[0].as_number()?, t[1].as_number()?)))
+        })
+    };
+    for (name, f) in [
+        ("exp", f64::exp as fn(f64) -> f64),
+        ("ln", f64::ln),
+        ("sqrt", f64::sqrt),
+        ("abs", f64::abs),
+    ] {
+        ctx.set_function(name.into(), unary(f)).expect("register");
+    }
+    for (name, f) in [
+        ("min", f64::min as fn(f64, f64) -> f64),
+        ("max", f64::max),
+        ("pow", f64::powf),
+    ] {
+        ctx.set_function(name.into(), binary(f)).expect("register");
+    }
+    ctx
+}
+
+/// K per cell from `conductivity.expression`, evaluated at each cell centre's x, y and distance r from `centre`.
+fn conductivity_of_expression(expr: &str, file: &str, mesh: &Mesh, centre: Vec2) -> Result<Vec<f64>, ScenarioError> {
+    use evalexpr::{ContextWithMutableVariables, Value};
+    let tree = evalexpr::build_operator_tree(expr).map_err(|e| err(file, "conductivity.expression", e.to_string()))?;
+    let mut ctx = expression_context();
+    let mut out = Vec::with_capacity(mesh.n_cells());
+    for x in &mesh.cell_centres {
+        ctx.set_value("x".into(), Value::Float(x.x)).expect("set");
+        ctx.set_value("y".into(), Value::Float(x.y)).expect("set");
+        ctx.set_value("r".into(), Value::Float((x - centre).norm()))
+            .expect("set");
+        let v = tree
+            .eval_with_context(&ctx)
+            .and_then(|v| v.as_number())
+            .map_err(|e| err(file, "conductivity.expression", format!("at ({}, {}): {e}", x.x, x.y)))?;
+        out.push(v);
+    }
+    Ok(out)
+}
+
+/// K per cell from `conductivity.file` at `path`: one value a line (blank lines and `#` comments skipped), as
+/// many as the mesh's `n` cells.
+fn conductivity_of_file(path: &Path, file: &str, n: usize) -> Result<Vec<f64>, ScenarioError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| err(file, "conductivity.file", format!("{}: {e}", path.display())))?;
+    let mut out = vec![];
+    for (line, l) in text.lines().enumerate() {
+        let l = l.trim();
+        if l.is_empty() || l.starts_with('#') {
+            continue;
+        }
+        out.push(l.parse::<f64>().map_err(|e| {
+            err(
+                file,
+                "conductivity.file",
+                format!("{} line {}: {e}", path.display(), line + 1),
+            )
+        })?);
+    }
+    if out.len() != n {
+        return Err(err(
+            file,
+            "conductivity.file",
+            format!("{} has {} values, the mesh has {n} cells", path.display(), out.len()),
+        ));
+    }
+    Ok(out)
 }
 
 #[derive(Debug, Serialize)]
