@@ -273,14 +273,30 @@ fn grid(
 /// `extra` adds per-particle vectors to `particles_*.vtu` (name, x y z per particle), such as the fluid force.
 pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -> Result<Vec<(String, PathBuf)>> {
     std::fs::create_dir_all(dir)?;
-    let p = &w.particles;
-    let n = p.len();
+    let n = w.particles.len();
     if let Some((name, v)) = extra.iter().find(|(_, v)| v.len() != 3 * n) {
         anyhow::bail!(
             "the particle field {name} has {} values for {n} particles (3 each)",
             v.len()
         );
     }
+    let (pts, particles) = particles_vtk(w, extra);
+    let bonds = bonds_vtk(w, pts);
+    let cracks = cracks_vtk(w);
+    let mut written = vec![];
+    for (name, vtk) in [("particles", particles), ("bonds", bonds), ("cracks", cracks)] {
+        let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
+        crate::fluid::export_vtu(vtk, &path)?;
+        written.push((name.to_string(), path));
+    }
+    Ok(written)
+}
+
+/// The particles' frame (a vertex per particle with its fields and the `extra` vectors), and their centres
+/// (x y z each) for the bonds' frame.
+fn particles_vtk<D: Dim>(w: &World<D>, extra: &[(&str, Vec<f64>)]) -> (Vec<f64>, Vtk) {
+    let p = &w.particles;
+    let n = p.len();
     let mut pts = Vec::with_capacity(3 * n);
     let (mut vel, mut force, mut disp) = (vec![], vec![], vec![]);
     for a in 0..n {
@@ -316,6 +332,11 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
         .collect(),
         vec![],
     );
+    (pts, particles)
+}
+
+/// The bonds' frame: a line between the centres `pts` of each bonded pair, with its normal and shear force.
+fn bonds_vtk<D: Dim>(w: &World<D>, pts: Vec<f64>) -> Vtk {
     let (mut conn, mut fnorm, mut fshear) = (vec![], vec![], vec![]);
     for pair in &w.nlist.pairs {
         if let Some(b) = &pair.state.bond {
@@ -326,7 +347,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
         }
     }
     let nb = fnorm.len() as u64;
-    let bonds_vtk = grid(
+    grid(
         pts,
         conn,
         (1..=nb).map(|k| 2 * k).collect(),
@@ -336,7 +357,11 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
             scalars("bond_normal_force_N", fnorm),
             scalars("bond_shear_force_N", fshear),
         ],
-    );
+    )
+}
+
+/// The cracks' frame: a point per crack with its type, energy, cycle and normal.
+fn cracks_vtk<D: Dim>(w: &World<D>) -> Vtk {
     let mut cp = vec![];
     let (mut ctype, mut cen, mut ccyc, mut cnorm) = (vec![], vec![], vec![], vec![]);
     for c in &w.cracks {
@@ -347,7 +372,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
         ccyc.push(c.cycle as f64);
     }
     let nc = ctype.len() as u64;
-    let cracks_vtk = grid(
+    grid(
         cp,
         (0..nc).collect(),
         (1..=nc).collect(),
@@ -359,14 +384,7 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
             vectors("normal", cnorm),
         ],
         vec![],
-    );
-    let mut written = vec![];
-    for (name, vtk) in [("particles", particles), ("bonds", bonds_vtk), ("cracks", cracks_vtk)] {
-        let path = dir.join(format!("{name}_{:09}.vtu", w.cycle));
-        crate::fluid::export_vtu(vtk, &path)?;
-        written.push((name.to_string(), path));
-    }
-    Ok(written)
+    )
 }
 
 /// `.pvd` collections (ParaView time series) for every `<name>_<cycle>.vtu` in `dir`, with times from `times`.
