@@ -710,12 +710,10 @@ impl Scenario {
             Some(d) => positive("particles.density", d)?,
         }
         match (&ps.lattice, &ps.random) {
-            (Some(_), Some(_)) | (None, None) => {
-                return e(
-                    "particles",
-                    "give exactly one generator: [particles.lattice] or [particles.random], or read_data".into(),
-                )
-            }
+            (Some(_), Some(_)) | (None, None) => e(
+                "particles",
+                "give exactly one generator: [particles.lattice] or [particles.random], or read_data".into(),
+            ),
             (Some(l), None) => self.validate_lattice(file, l),
             (None, Some(r)) => self.validate_random(file, r),
         }

@@ -340,6 +340,49 @@ fn write_fields(out: &Path, mesh: &Mesh, solver: &DarcySolver, k: &[f64]) -> Res
     Ok(())
 }
 
+/// The head at point p: its cell's head and gradient (None outside the mesh).
+fn head_at(s: &DarcySolver, locator: &coupling::exchange::Locator, mesh: &Mesh, p: Vec2) -> Option<f64> {
+    let c = locator.locate(p)?;
+    Some(s.head()[c] + s.gradient()[c].dot(&(p - mesh.cell_centres[c])))
+}
+
+/// The time series' header: the step, the time, each monitor's head, each patch's outflow.
+fn series_header(monitors: usize, mesh: &Mesh) -> String {
+    let mut header = vec!["step".to_string(), "time_s".into()];
+    header.extend((0..monitors).map(|k| format!("monitor{}_head_m", k + 1)));
+    header.extend(mesh.patches.iter().map(|p| format!("{}_outflow_m3_per_s", p.name)));
+    header.join(",")
+}
+
+/// The run's summary after `steps` steps to fluid time `time`, `solve_s` seconds in the solver.
+fn summary_of(
+    sc: &SeepageScenario,
+    solver: &DarcySolver,
+    monitors: &[Vec2],
+    (steps, time, solve_s): (u64, f64, f64),
+    head_at: impl Fn(&DarcySolver, Vec2) -> Option<f64>,
+) -> Result<SeepageSummary> {
+    let mesh = solver.mesh();
+    let head = solver.head();
+    Ok(SeepageSummary {
+        title: sc.title.clone(),
+        cells: mesh.n_cells(),
+        mode: sc.mode,
+        steps,
+        time_s: time,
+        outflow_m3_per_s: mesh
+            .patches
+            .iter()
+            .map(|p| Ok((p.name.clone(), solver.patch_outflow(&p.name)?)))
+            .collect::<Result<_, coupling::CouplingError>>()?,
+        monitor_heads_m: monitors.iter().map(|&p| head_at(solver, p)).collect(),
+        head_min_m: head.iter().cloned().fold(f64::INFINITY, f64::min),
+        head_max_m: head.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        solve_seconds_per_step: solve_s / steps as f64,
+        units: "SI; 2D per metre of thickness (flow rates in m³/s per m)",
+    })
+}
+
 /// Run a seepage scenario file into `out`. Also returns the seconds spent in the solver per step.
 pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     let name = file.display().to_string();
@@ -363,16 +406,10 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
         .iter()
         .map(|m| Vec2::new(m[0], m.get(1).cloned().unwrap_or(0.0)))
         .collect();
-    let head_at = |s: &DarcySolver, p: Vec2| -> Option<f64> {
-        let c = locator.locate(p)?;
-        Some(s.head()[c] + s.gradient()[c].dot(&(p - mesh.cell_centres[c])))
-    };
+    let head_at = |s: &DarcySolver, p: Vec2| head_at(s, &locator, &mesh, p);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut series = std::io::BufWriter::new(std::fs::File::create(out.join("timeseries.csv"))?);
-    let mut header = vec!["step".to_string(), "time_s".into()];
-    header.extend((0..monitors.len()).map(|k| format!("monitor{}_head_m", k + 1)));
-    header.extend(mesh.patches.iter().map(|p| format!("{}_outflow_m3_per_s", p.name)));
-    writeln!(series, "{}", header.join(","))?;
+    writeln!(series, "{}", series_header(monitors.len(), &mesh))?;
     let mut time = 0.0;
     let mut solve_s = 0.0;
     // the heads that vary in time (`head_table`), set at each step's end time before its solve
@@ -406,24 +443,7 @@ pub fn run(file: &Path, out: &Path) -> Result<SeepageSummary> {
     }
     series.flush()?;
     write_fields(out, &mesh, &solver, &k)?;
-    let head = solver.head();
-    let summary = SeepageSummary {
-        title: sc.title.clone(),
-        cells: n,
-        mode: sc.mode,
-        steps,
-        time_s: time,
-        outflow_m3_per_s: mesh
-            .patches
-            .iter()
-            .map(|p| Ok((p.name.clone(), solver.patch_outflow(&p.name)?)))
-            .collect::<Result<_, coupling::CouplingError>>()?,
-        monitor_heads_m: monitors.iter().map(|&p| head_at(&solver, p)).collect(),
-        head_min_m: head.iter().cloned().fold(f64::INFINITY, f64::min),
-        head_max_m: head.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        solve_seconds_per_step: solve_s / steps as f64,
-        units: "SI; 2D per metre of thickness (flow rates in m³/s per m)",
-    };
+    let summary = summary_of(&sc, &solver, &monitors, (steps, time, solve_s), head_at)?;
     crate::app::output::write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }

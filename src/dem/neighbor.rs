@@ -170,8 +170,8 @@ impl<D: Dim> Grid<D> {
     #[inline]
     fn cell_of(&self, p: &D::V) -> [usize; 3] {
         let mut c = [0usize; 3];
-        for k in 0..D::N {
-            c[k] = (((p.get(k) - self.lo.get(k)) / self.h) as usize).min(self.dims[k] - 1);
+        for (k, ck) in c.iter_mut().enumerate().take(D::N) {
+            *ck = (((p.get(k) - self.lo.get(k)) / self.h) as usize).min(self.dims[k] - 1);
         }
         c
     }

@@ -205,7 +205,9 @@ impl FluidSpec {
             ))
         };
         let timeout = match self.foam_timeout {
-            Some(t) if !(t > 0.0) => return Err(("fluid.foam_timeout".into(), format!("must be positive, got {t}"))),
+            Some(t) if t.is_nan() || t <= 0.0 => {
+                return Err(("fluid.foam_timeout".into(), format!("must be positive, got {t}")))
+            }
             Some(t) => t,
             None => 600.0,
         };
