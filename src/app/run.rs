@@ -499,106 +499,202 @@ fn progress_bar(opts: &RunOptions) -> ProgressBar {
 /// The run loop: the stages in order from where the checkpoint stands, each cycle with its fixes, the outputs
 /// and the checkpoints; at the end the figures, the events and the summary.
 fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Result<Outcome> {
-    let t0 = std::time::Instant::now();
-    let elapsed0 = cp.state.elapsed_s;
-    let out = &opts.out;
-    let vtk_dir = out.join("vtk");
-    let terminal = std::io::stdout().is_terminal();
-    let bar = progress_bar(opts);
-    let quiet = opts.quiet;
-    let log = |m: String| match (quiet, bar.is_hidden()) {
+    let mut d = Driver::new(sc, opts, cp.state.elapsed_s)?;
+    while cp.state.stage < sc.stages.len() {
+        if let Some(stopped) = d.stage(cp)? {
+            return Ok(stopped);
+        }
+    }
+    d.bar.finish_and_clear();
+    d.ts.flush()?;
+    let elapsed = d.elapsed();
+    finish(sc, cp, &opts.out, opts.threads, elapsed)
+}
+
+/// What the run loop carries from stage to stage: the scenario and options, the progress bar, the time series
+/// being written and the wall clock.
+struct Driver<'a> {
+    sc: &'a Scenario,
+    opts: &'a RunOptions,
+    vtk_dir: PathBuf,
+    bar: ProgressBar,
+    ts: BufWriter<std::fs::File>,
+    t0: std::time::Instant,
+    /// The seconds of the runs before this one (a resumed run's).
+    elapsed0: f64,
+    /// Status lines on stdout (not quiet, stdout not a terminal: no bar to show them).
+    plain_status: bool,
+}
+
+/// How one cycle of a stage ended: the stage goes on, it ended (why), or the run stops here (interrupted).
+enum Step {
+    Next,
+    Ended(String),
+    Interrupted(u64),
+}
+
+/// A log line: above the bar, or on stdout when the bar is hidden (output redirected), nothing when quiet.
+fn log_line(quiet: bool, bar: &ProgressBar, m: String) {
+    match (quiet, bar.is_hidden()) {
         (true, _) => {}
         // a hidden bar drops its println: with the output redirected the log goes to stdout as plain lines
         (false, true) => coupling::outln!("{m}"),
         (false, false) => bar.println(m),
-    };
-    let mut ts = BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?);
-    // the checkpoint with the time series flushed and the elapsed time brought up to now
-    let save = |cp: &mut Checkpoint<D>, ts: &mut BufWriter<std::fs::File>| -> Result<()> {
-        ts.flush()?;
-        cp.state.elapsed_s = elapsed0 + t0.elapsed().as_secs_f64();
-        write_checkpoint(cp, out)
-    };
-    while cp.state.stage < sc.stages.len() {
-        let k = cp.state.stage;
+    }
+}
+
+/// A stage's clock at `cycle` of stage `k`.
+fn clock(k: usize, stage: &StageSpec, cycle: u64) -> StageClock<'_> {
+    StageClock {
+        index: k,
+        name: &stage.name,
+        cycle,
+        cycles: stage.cycles,
+    }
+}
+
+impl<'a> Driver<'a> {
+    fn new(sc: &'a Scenario, opts: &'a RunOptions, elapsed0: f64) -> Result<Self> {
+        let out = &opts.out;
+        Ok(Driver {
+            sc,
+            opts,
+            vtk_dir: out.join("vtk"),
+            bar: progress_bar(opts),
+            ts: BufWriter::new(OpenOptions::new().append(true).open(out.join("timeseries.csv"))?),
+            t0: std::time::Instant::now(),
+            elapsed0,
+            plain_status: !opts.quiet && !std::io::stdout().is_terminal(),
+        })
+    }
+
+    /// The seconds of the whole run up to now.
+    fn elapsed(&self) -> f64 {
+        self.elapsed0 + self.t0.elapsed().as_secs_f64()
+    }
+
+    /// The checkpoint with the time series flushed and the elapsed time brought up to now.
+    fn save<D: Dim>(&mut self, cp: &mut Checkpoint<D>) -> Result<()> {
+        self.ts.flush()?;
+        cp.state.elapsed_s = self.elapsed();
+        write_checkpoint(cp, &self.opts.out)
+    }
+
+    /// The checkpoint's stage from where it stands to its end; `Some` where the run stops before its end.
+    fn stage<D: Dim>(&mut self, cp: &mut Checkpoint<D>) -> Result<Option<Outcome>> {
+        let (sc, k) = (self.sc, cp.state.stage);
         let stage = &sc.stages[k];
-        let clock = |cycle: u64| StageClock {
-            index: k,
-            name: &stage.name,
-            cycle,
-            cycles: stage.cycles,
-        };
-        if !cp.state.started && opts.stop_before_stage.as_deref() == Some(stage.name.as_str()) {
-            save(cp, &mut ts)?;
-            bar.finish_and_clear();
-            return Ok(Outcome::Interrupted { cycle: cp.world.cycle });
+        if !cp.state.started && self.opts.stop_before_stage.as_deref() == Some(stage.name.as_str()) {
+            self.save(cp)?;
+            self.bar.finish_and_clear();
+            return Ok(Some(Outcome::Interrupted { cycle: cp.world.cycle }));
         }
         if !cp.state.started {
+            let (quiet, bar) = (self.opts.quiet, &self.bar);
+            let log = |m: String| log_line(quiet, bar, m);
             start_stage(sc, &mut cp.world, stage, &log);
-            cp.fixes.start_stage(&mut cp.world, clock(cp.state.stage_cycle), &log)?;
+            cp.fixes
+                .start_stage(&mut cp.world, clock(k, stage, cp.state.stage_cycle), &log)?;
             cp.state.started = true;
             if cp.world.cycle == 0 {
-                write_row(&mut ts, series_row(cp, &stage.name))?;
+                write_row(&mut self.ts, series_row(cp, &stage.name))?;
             }
         }
-        bar.set_length(stage.cycles.max(1));
-        bar.set_position(cp.state.stage_cycle);
-        bar.set_prefix(format!(
+        self.show_stage(cp, k, stage);
+        let mut ended_by = "cycles".to_string();
+        while cp.state.stage_cycle < stage.cycles {
+            match self.cycle(cp, k, stage)? {
+                Step::Next => {}
+                Step::Ended(why) => {
+                    ended_by = why;
+                    break;
+                }
+                Step::Interrupted(c) => return Ok(Some(Outcome::Interrupted { cycle: c })),
+            }
+        }
+        let (quiet, bar) = (self.opts.quiet, &self.bar);
+        let log = |m: String| log_line(quiet, bar, m);
+        end_stage(sc, cp, &mut self.ts, &self.vtk_dir, ended_by, &log)?;
+        self.save(cp)?;
+        Ok(None)
+    }
+
+    /// The bar set for stage `k`: its length, where it stands, the stage and its end condition.
+    fn show_stage<D: Dim>(&self, cp: &Checkpoint<D>, k: usize, stage: &StageSpec) {
+        self.bar.set_length(stage.cycles.max(1));
+        self.bar.set_position(cp.state.stage_cycle);
+        self.bar.set_prefix(format!(
             "stage {}/{} {}{}",
             k + 1,
-            sc.stages.len(),
+            self.sc.stages.len(),
             stage.name,
             stage
                 .stop_ratio
                 .map(|r| format!(" (until ratio ≤ {r:e})"))
                 .unwrap_or_default()
         ));
-        bar.set_message(status(cp));
-        let mut ended_by = "cycles".to_string();
-        while cp.state.stage_cycle < stage.cycles {
-            if let Err(e) = cp.fixes.pre_cycle(&mut cp.world, clock(cp.state.stage_cycle), &log) {
-                save(cp, &mut ts)?;
-                bar.finish_and_clear();
-                return Err(e.context(format!(
-                    "the run stopped at cycle {}; its checkpoint is intact ({}): `seepdem resume` retries",
-                    cp.world.cycle,
-                    out.join(CHECKPOINT).display()
-                )));
-            }
-            cp.world.cycle();
-            cp.state.stage_cycle += 1;
-            let c = cp.world.cycle;
-            if c.is_multiple_of(GUARD_EVERY) {
-                if let Some(why) = cp.world.blow_up() {
-                    ts.flush()?;
-                    bar.finish_and_clear();
-                    return Err(unstable(out, c, &stage.name, &why));
-                }
-            }
-            cycle_outputs(sc, cp, &mut ts, &bar, &vtk_dir, stage, !quiet && !terminal)?;
-            if let Some(why) = stop_reason(&cp.world, &cp.fixes, cp.state.stage_cycle, stage) {
-                ended_by = why;
-                break;
-            }
-            if let Some(why) = cp.fixes.post_cycle(&mut cp.world, clock(cp.state.stage_cycle), &log) {
-                ended_by = why;
-                break;
-            }
-            let interrupt = opts.stop_at == Some(c);
-            if interrupt || (sc.output.checkpoint_every > 0 && c.is_multiple_of(sc.output.checkpoint_every)) {
-                save(cp, &mut ts)?;
-            }
-            if interrupt {
-                bar.finish_and_clear();
-                return Ok(Outcome::Interrupted { cycle: c });
+        self.bar.set_message(status(cp));
+    }
+
+    /// One cycle of stage `k` with its fixes, the stability guard, the outputs, the stage's stopping rules and
+    /// the checkpoints.
+    fn cycle<D: Dim>(&mut self, cp: &mut Checkpoint<D>, k: usize, stage: &StageSpec) -> Result<Step> {
+        let out = &self.opts.out;
+        let (quiet, bar) = (self.opts.quiet, &self.bar);
+        let log = |m: String| log_line(quiet, bar, m);
+        if let Err(e) = cp
+            .fixes
+            .pre_cycle(&mut cp.world, clock(k, stage, cp.state.stage_cycle), &log)
+        {
+            self.save(cp)?;
+            self.bar.finish_and_clear();
+            return Err(e.context(format!(
+                "the run stopped at cycle {}; its checkpoint is intact ({}): `seepdem resume` retries",
+                cp.world.cycle,
+                out.join(CHECKPOINT).display()
+            )));
+        }
+        cp.world.cycle();
+        cp.state.stage_cycle += 1;
+        let c = cp.world.cycle;
+        if c.is_multiple_of(GUARD_EVERY) {
+            if let Some(why) = cp.world.blow_up() {
+                self.ts.flush()?;
+                self.bar.finish_and_clear();
+                return Err(unstable(out, c, &stage.name, &why));
             }
         }
-        end_stage(sc, cp, &mut ts, &vtk_dir, ended_by, &log)?;
-        save(cp, &mut ts)?;
+        cycle_outputs(
+            self.sc,
+            cp,
+            &mut self.ts,
+            &self.bar,
+            &self.vtk_dir,
+            stage,
+            self.plain_status,
+        )?;
+        if let Some(why) = stop_reason(&cp.world, &cp.fixes, cp.state.stage_cycle, stage) {
+            return Ok(Step::Ended(why));
+        }
+        let (quiet, bar) = (self.opts.quiet, &self.bar);
+        let log = |m: String| log_line(quiet, bar, m);
+        if let Some(why) = cp
+            .fixes
+            .post_cycle(&mut cp.world, clock(k, stage, cp.state.stage_cycle), &log)
+        {
+            return Ok(Step::Ended(why));
+        }
+        let interrupt = self.opts.stop_at == Some(c);
+        let every = self.sc.output.checkpoint_every;
+        if interrupt || (every > 0 && c.is_multiple_of(every)) {
+            self.save(cp)?;
+        }
+        if interrupt {
+            self.bar.finish_and_clear();
+            return Ok(Step::Interrupted(c));
+        }
+        Ok(Step::Next)
     }
-    bar.finish_and_clear();
-    ts.flush()?;
-    finish(sc, cp, out, opts.threads, elapsed0 + t0.elapsed().as_secs_f64())
 }
 
 /// The error of a model that became unstable at cycle `c`, saying what is kept.
