@@ -370,7 +370,14 @@ impl<D: Dim> World<D> {
             {
                 return Err("the neighbour list's pair index does not match its pairs".into());
             }
-            if nl.j_adj.len() != pairs || nl.j_adj.iter().any(|&k| k as usize >= pairs) {
+            // a permutation of the pairs: a repeated entry would gather one pair twice and another never
+            let mut seen = vec![false; pairs];
+            let permutation = nl.j_adj.len() == pairs
+                && nl
+                    .j_adj
+                    .iter()
+                    .all(|&k| (k as usize) < pairs && !std::mem::replace(&mut seen[k as usize], true));
+            if !permutation {
                 return Err("the neighbour list's second-particle index does not match its pairs".into());
             }
         }

@@ -209,3 +209,40 @@ pub fn write_saved<D: Dim>(saved: &Saved<D>, dir: &Path) -> Result<()> {
     output::write_atomic(&dir.join(CHECKPOINT), &frame(MAGIC, D::N, &payload)?)?;
     output::write_atomic(&dir.join("cracks.csv"), output::cracks_csv(&saved.world).as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::app::scenario::Scenario;
+    use crate::dem::math::D2;
+
+    const LATTICE: &str = r#"
+dimension = 2
+[particles]
+density = 2000.0
+[particles.lattice]
+counts = [6, 6]
+spacing = 1e-3
+radius = 5e-4
+[contact]
+model = "linear"
+emod = 1e8
+kratio = 1.5
+fric = 0.5
+[[stage]]
+name = "s"
+cycles = 10
+"#;
+
+    #[test]
+    fn a_loaded_pair_index_that_repeats_a_pair_is_refused() {
+        let sc = Scenario::parse(LATTICE, "t.toml").unwrap();
+        let (mut w, _, _) = crate::app::setup::build::<D2>(&sc, "t.toml").unwrap();
+        w.rebuild(0.0);
+        assert!(w.nlist.j_adj.len() > 2);
+        assert_eq!(w.check_loaded(), Ok(()));
+        // in range, but pair 0 twice and another pair never: its gather would be silently wrong
+        w.nlist.j_adj[1] = w.nlist.j_adj[0];
+        let e = w.check_loaded().unwrap_err();
+        assert!(e.contains("second-particle index"), "{e}");
+    }
+}
