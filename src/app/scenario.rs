@@ -1170,10 +1170,12 @@ impl Scenario {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const OK: &str = r#"
+    /// A minimal valid scenario: a 4 × 4 lattice of linear-contact discs, one stage (other modules' tests start
+    /// from it too).
+    pub(crate) const OK: &str = r#"
 dimension = 2
 [particles]
 density = 2000.0

@@ -215,27 +215,11 @@ mod tests {
     use crate::app::scenario::Scenario;
     use crate::dem::math::D2;
 
-    const LATTICE: &str = r#"
-dimension = 2
-[particles]
-density = 2000.0
-[particles.lattice]
-counts = [6, 6]
-spacing = 1e-3
-radius = 5e-4
-[contact]
-model = "linear"
-emod = 1e8
-kratio = 1.5
-fric = 0.5
-[[stage]]
-name = "s"
-cycles = 10
-"#;
-
     #[test]
     fn a_loaded_pair_index_that_repeats_a_pair_is_refused() {
-        let sc = Scenario::parse(LATTICE, "t.toml").unwrap();
+        // touching discs, so that the list has pairs
+        let text = crate::app::scenario::tests::OK.replace("radius = 4e-4", "radius = 5e-4");
+        let sc = Scenario::parse(&text, "t.toml").unwrap();
         let (mut w, _, _) = crate::app::setup::build::<D2>(&sc, "t.toml").unwrap();
         w.rebuild(0.0);
         assert!(w.nlist.j_adj.len() > 2);
