@@ -23,7 +23,10 @@
 
 pub mod file;
 pub mod gmsh;
+pub mod mesh3;
 pub mod openfoam_format;
+
+pub use mesh3::{box_mesh, extrude, square_with_tunnel_3d, Mesh3, Patch3, Vec3};
 
 use crate::CouplingError;
 use nalgebra::Vector2;

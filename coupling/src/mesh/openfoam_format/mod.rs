@@ -26,4 +26,4 @@ mod write;
 pub use fields::{FieldValue, PatchField, Values, VolField, VolScalarField, VolVectorField};
 pub(crate) use lexer::read_file;
 pub use lexer::{parse_header, FoamHeader, Format, Location, ReadError};
-pub use polymesh::{read_polymesh_2d, PolyMesh, PolyMeshFiles, PolyPatch};
+pub use polymesh::{read_polymesh_2d, read_polymesh_3d, PolyMesh, PolyMeshFiles, PolyPatch};

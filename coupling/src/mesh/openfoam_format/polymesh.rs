@@ -4,6 +4,7 @@
 
 use super::lexer::{read_file, show, Format, Lexer, Location, ReadError, Tok, R};
 use super::write::{fmt_f64, footer, write_header, write_labels, write_name};
+use crate::mesh::mesh3::{Mesh3, Patch3, Vec3};
 use crate::mesh::{Face, Mesh, Vec2};
 use crate::write_atomic;
 use std::collections::HashMap;
@@ -983,4 +984,45 @@ fn edge_key(p: Vec2, q: Vec2) -> [u64; 4] {
 /// Read a one-cell-layer OpenFOAM case's `constant/polyMesh` as a 2D [`Mesh`].
 pub fn read_polymesh_2d(case: &Path) -> Result<Mesh, ReadError> {
     PolyMesh::read_case(case)?.to_mesh_2d()
+}
+
+impl PolyMesh {
+    /// The 3D mesh of any polyMesh (any polyhedra; every patch kept, with its type), with its
+    /// geometry computed as OpenFOAM does. What is wrong is named with the file that holds it
+    /// (`…/faces: face 7 refers to point 99, which does not exist (0..18)`), or the polyMesh
+    /// directory for a cell as a whole (not closed, zero volume): see
+    /// [`Mesh3Error`](crate::mesh::mesh3::Mesh3Error).
+    pub fn to_mesh_3d(&self) -> Result<Mesh3, ReadError> {
+        let points = self.points.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+        let patches = self
+            .patches
+            .iter()
+            .map(|p| Patch3 {
+                name: p.name.clone(),
+                kind: p.kind.clone(),
+                start: p.start_face,
+                size: p.n_faces,
+            })
+            .collect();
+        Mesh3::new(
+            points,
+            &self.faces,
+            self.owner.clone(),
+            self.neighbour.clone(),
+            patches,
+            self.n_cells,
+        )
+        .map_err(|e| {
+            let file = match e.part.polymesh_file() {
+                Some(f) => format!("{}/{f}", self.source),
+                None => self.source.clone(),
+            };
+            ReadError::new(file, Location::Whole, e.message)
+        })
+    }
+}
+
+/// Read an OpenFOAM case's `constant/polyMesh` (any polyhedra) as a [`Mesh3`].
+pub fn read_polymesh_3d(case: &Path) -> Result<Mesh3, ReadError> {
+    PolyMesh::read_case(case)?.to_mesh_3d()
 }
