@@ -47,11 +47,14 @@
 //!
 //! Malformed input gives a [`ReadError`] with the file and line (ASCII) or byte offset (binary).
 
+mod volume;
+
 pub use crate::mesh::openfoam_format::ReadError;
 use crate::mesh::openfoam_format::{read_file, Location};
 use crate::mesh::{polygon_area_centroid, Mesh, Vec2};
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
+pub use volume::{parse_msh_3d, read_msh_3d};
 
 type R<T> = Result<T, ReadError>;
 
@@ -67,6 +70,17 @@ struct Cur<'a> {
 }
 
 impl<'a> Cur<'a> {
+    fn new(data: &'a [u8], file: &'a str) -> Cur<'a> {
+        Cur {
+            data,
+            pos: 0,
+            file,
+            binary_file: false,
+            raw: false,
+            size_bytes: 8,
+        }
+    }
+
     fn err(&self, at: usize, msg: impl Into<String>) -> ReadError {
         let loc = if self.binary_file {
             Location::Byte(at)
@@ -256,6 +270,9 @@ struct Raw {
     lines: Vec<([u64; 2], Option<i64>)>,
     names: HashMap<(i64, i64), String>,
     entity_phys: HashMap<(i64, i64), Vec<i64>>,
+    /// read as a volume mesh ([`read_msh_3d`]): tetrahedra and pyramids are kept with the prisms
+    /// and hexahedra instead of refused
+    volumes: bool,
 }
 
 impl Raw {
@@ -278,6 +295,7 @@ impl Raw {
             1 => self.lines.push(([nodes[0], nodes[1]], phys)),
             2 | 3 => self.faces.push((nodes, phys, at)),
             5 | 6 => self.solids.push((nodes, at)),
+            4 | 7 if self.volumes => self.solids.push((nodes, at)),
             15 => {}
             4 | 7 => {
                 let what = if ty == 4 { "a tetrahedron" } else { "a pyramid" };
@@ -319,19 +337,22 @@ pub fn read_msh(path: &Path, thickness: f64) -> Result<Mesh, ReadError> {
 
 /// [`read_msh`] from memory; `file` names the data in error messages.
 pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadError> {
-    let mut cur = Cur {
-        data,
-        pos: 0,
-        file,
-        binary_file: false,
-        raw: false,
-        size_bytes: 8,
-    };
     if !(thickness > 0.0 && thickness.is_finite()) {
-        return Err(cur.err(0, format!("thickness must be positive and finite, got {thickness}")));
+        return Err(Cur::new(data, file).err(0, format!("thickness must be positive and finite, got {thickness}")));
     }
+    let (cur, raw) = read_sections(data, file, false)?;
+    build(&cur, raw, thickness)
+}
+
+/// The sections of a `.msh` file into a [`Raw`] (`volumes`: keep tetrahedra and pyramids), and
+/// the cursor at its end (it knows whether the file is binary, for the locations of later errors).
+fn read_sections<'a>(data: &'a [u8], file: &'a str, volumes: bool) -> R<(Cur<'a>, Raw)> {
+    let mut cur = Cur::new(data, file);
     let mut version: Option<u32> = None;
-    let mut raw = Raw::default();
+    let mut raw = Raw {
+        volumes,
+        ..Raw::default()
+    };
     let mut have_nodes = false;
     while let Some((w, at)) = cur.word_opt()? {
         match w {
@@ -365,7 +386,7 @@ pub fn parse_msh(data: &[u8], file: &str, thickness: f64) -> Result<Mesh, ReadEr
     if version.is_none() {
         return Err(cur.err(0, "no $MeshFormat section: not a Gmsh mesh"));
     }
-    build(&cur, raw, thickness)
+    Ok((cur, raw))
 }
 
 /// The `$MeshFormat` section after its keyword: the version (2 for 2.x, 4 for 4.1), and for a
