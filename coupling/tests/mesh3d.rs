@@ -5,10 +5,14 @@
 //! a panic, proptest-fuzzed).
 
 use coupling::mesh::file::read_mesh_file_3d;
+use coupling::mesh::gmsh::parse_msh;
 use coupling::mesh::gmsh::{parse_msh_3d, read_msh, read_msh_3d};
 use coupling::mesh::mesh3::Mesh3;
-use coupling::mesh::openfoam_format::{read_polymesh_3d, PatchField, VolScalarField, VolVectorField};
+use coupling::mesh::openfoam_format::{
+    read_polymesh_3d, Format, Location, PatchField, PolyMesh, PolyMeshFiles, VolScalarField, VolVectorField,
+};
 use coupling::mesh::Vec3;
+use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
 fn data(p: &str) -> PathBuf {
@@ -713,5 +717,413 @@ fn gmsh_3d_against_gmsh_to_foam() {
             assert!(max_warp(&ours) > 0.05, "the distorted mesh should have warped faces");
         }
         compare_with_gmsh_to_foam(&ours, &theirs, &case, name);
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// hostile inputs
+// ------------------------------------------------------------------------------------------------
+
+fn block_polymesh() -> PolyMesh {
+    PolyMesh::read_case(&data("blockmesh3d_v1912_ascii")).unwrap()
+}
+
+/// What `to_mesh_3d` says about a polyMesh edited in code: the file of the part that is wrong (the
+/// polyMesh directory for a cell as a whole) and the entry.
+#[test]
+fn polymesh_3d_errors_name_the_file_and_the_entry() {
+    type Edit = fn(&mut PolyMesh);
+    let cases: [(Edit, &str, &str); 7] = [
+        (
+            |p| p.faces[10][2] = 999,
+            "faces",
+            "face 10 refers to point 999, which does not exist (0..120)",
+        ),
+        (|p| p.points[7][1] = f64::NAN, "points", "point 7 is not finite"),
+        (|p| p.owner[200] = 60, "owner", "face 200: owner 60 out of range 0..60"),
+        (
+            |p| p.neighbour[3] = p.owner[3],
+            "neighbour",
+            "internal face 3 is not ordered",
+        ),
+        (
+            |p| p.patches[1].start_face += 1,
+            "boundary",
+            "patch `right` starts at face",
+        ),
+        (|p| p.faces[5].truncate(3), "", "is not closed"),
+        (|p| p.faces[5].reverse(), "", "in the same direction"),
+    ];
+    for (edit, file, text) in cases {
+        let mut pm = block_polymesh();
+        edit(&mut pm);
+        let e = pm.to_mesh_3d().unwrap_err();
+        let want = if file.is_empty() {
+            pm.source.clone()
+        } else {
+            format!("{}/{file}", pm.source)
+        };
+        assert_eq!(e.file, want, "{e}");
+        assert!(e.message.contains(text), "`{e}` lacks `{text}`");
+    }
+    // a cell without faces: too few
+    let mut pm = block_polymesh();
+    pm.n_cells += 1;
+    let e = pm.to_mesh_3d().unwrap_err();
+    assert!(
+        e.message
+            .contains("cell 60 has 0 faces (a polyhedron needs at least 4)"),
+        "{e}"
+    );
+    // a pyramid with its apex in its base: closed, faces of non-zero area, zero volume
+    let pm = PolyMesh {
+        points: vec![[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.], [0.5, 0.5, 0.]],
+        faces: vec![
+            vec![0, 3, 2, 1],
+            vec![0, 1, 4],
+            vec![1, 2, 4],
+            vec![2, 3, 4],
+            vec![3, 0, 4],
+        ],
+        owner: vec![0; 5],
+        neighbour: vec![],
+        patches: vec![coupling::mesh::openfoam_format::PolyPatch {
+            name: "walls".into(),
+            kind: "wall".into(),
+            n_faces: 5,
+            start_face: 0,
+            in_groups: vec![],
+        }],
+        n_cells: 1,
+        source: "flat".into(),
+    };
+    let e = pm.to_mesh_3d().unwrap_err();
+    assert_eq!(e.file, "flat");
+    assert!(e.message.contains("cell 0 has zero or negative volume"), "{e}");
+}
+
+/// The same from files: a written case whose first internal face has owner and neighbour swapped,
+/// and a points file with a NaN.
+#[test]
+fn polymesh_3d_file_errors_name_the_file() {
+    let mut pm = block_polymesh();
+    let (o, n) = (pm.owner[0], pm.neighbour[0]);
+    (pm.owner[0], pm.neighbour[0]) = (n, o);
+    let dir = tempfile::tempdir().unwrap();
+    let poly = dir.path().join("constant/polyMesh");
+    pm.write(&poly, Format::Binary).unwrap();
+    let e = read_polymesh_3d(dir.path()).unwrap_err();
+    assert_eq!(e.file, format!("{}/neighbour", poly.display()));
+    assert!(
+        e.message
+            .contains("internal face 0 is not ordered: its owner 1 is not below its neighbour 0"),
+        "{e}"
+    );
+    let e = read_mesh_file_3d(dir.path()).unwrap_err();
+    assert!(e.message.contains("is not ordered"), "{e}");
+    let case = data("blockmesh3d_v1912_ascii/constant/polyMesh");
+    let r = |n: &str| std::fs::read(case.join(n)).unwrap();
+    let mut files = PolyMeshFiles {
+        points: r("points"),
+        faces: r("faces"),
+        owner: r("owner"),
+        neighbour: r("neighbour"),
+        boundary: r("boundary"),
+    };
+    let text = String::from_utf8(files.points.clone()).unwrap();
+    let line = text.lines().position(|l| l == "(0 0 0)").unwrap() + 1;
+    files.points = text.replacen("(0 0 0)", "(0 nan 0)", 1).into_bytes();
+    let e = PolyMesh::parse("case", &files).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), e.location),
+        ("case/points", Location::Line(line)),
+        "{e}"
+    );
+    assert!(e.message.contains("not finite"), "{e}");
+}
+
+/// The first 1-based line of `text` that starts with `prefix`.
+fn line_starting(text: &str, prefix: &str) -> usize {
+    text.lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+fn tets(nodes: &[(u64, [f64; 3])], elems: &[&[u64]]) -> String {
+    let e: Vec<Elem> = elems.iter().map(|n| el(4, 1, 1, n)).collect();
+    msh22(nodes, &[], &e)
+}
+
+#[test]
+fn gmsh_3d_errors_name_file_and_line() {
+    let nodes = [
+        (1, [0.0, 0.0, 0.0]),
+        (2, [1.0, 0.0, 0.0]),
+        (3, [0.0, 1.0, 0.0]),
+        (4, [0.0, 0.0, 1.0]),
+        (5, [0.2, 0.2, 1.0]),
+        (6, [0.3, 0.1, 2.0]),
+        (7, [0.5, 0.5, 0.0]),
+        (8, [0.2, 0.2, -1.0]),
+    ];
+    // the same face (1, 2, 3) seen the same way out of two tetrahedra on the same side
+    let overlap = tets(&nodes, &[&[1, 2, 3, 4], &[1, 2, 3, 5]]);
+    let three = tets(&nodes, &[&[1, 2, 3, 4], &[1, 3, 2, 8], &[1, 3, 2, 6]]);
+    let flat = tets(&nodes, &[&[1, 2, 3, 4], &[1, 2, 7, 3]]);
+    let repeated = tets(&nodes, &[&[1, 2, 3, 3]]);
+    let unknown_node = tets(&nodes, &[&[1, 2, 3, 42]]);
+    let nan = tets(&nodes, &[&[1, 2, 3, 4]]).replacen("4 0 0 1", "4 0 NaN 1", 1);
+    let pyramid_type = msh22(&nodes, &[], &[el(19, 1, 1, &[1; 13])]);
+    let unknown_type = tets(&nodes, &[&[1, 2, 3, 4]]).replacen("1 4 2 1 1", "1 99 2 1 1", 1);
+    let cases = [
+        (
+            overlap.clone(),
+            line_starting(&overlap, "2 4 "),
+            "overlap: their shared face",
+        ),
+        (
+            three.clone(),
+            line_starting(&three, "3 4 "),
+            "also a face of two other elements",
+        ),
+        (flat.clone(), line_starting(&flat, "2 4 "), "zero or non-finite volume"),
+        (
+            repeated.clone(),
+            line_starting(&repeated, "1 4 "),
+            "element repeats a node",
+        ),
+        (
+            unknown_node.clone(),
+            line_starting(&unknown_node, "1 4 "),
+            "unknown node 42",
+        ),
+        (nan.clone(), line_starting(&nan, "4 0 NaN"), "non-finite coordinate"),
+        (
+            pyramid_type.clone(),
+            line_starting(&pyramid_type, "1 19 "),
+            "element type 19: second-order",
+        ),
+        (
+            unknown_type.clone(),
+            line_starting(&unknown_type, "1 99 "),
+            "unknown element type 99",
+        ),
+    ];
+    for (text, line, want) in cases {
+        let e = parse_msh_3d(text.as_bytes(), "bad.msh").unwrap_err();
+        assert_eq!((e.file.as_str(), e.location), ("bad.msh", Location::Line(line)), "{e}");
+        assert!(e.message.contains(want), "`{e}` lacks `{want}`");
+    }
+    assert!(parse_msh_3d(overlap.as_bytes(), "o")
+        .unwrap_err()
+        .message
+        .contains("the one at line"));
+    // a plane mesh, and second-order hexahedra from Gmsh itself
+    let e = read_msh_3d(&data("two_triangles_22.msh")).unwrap_err();
+    assert!(
+        e.message.contains("no tetrahedra, hexahedra, prisms or pyramids"),
+        "{e}"
+    );
+    let e = read_msh_3d(&data("gmsh_4.8.4_extruded/hex_order2_22.msh")).unwrap_err();
+    assert!(
+        e.message
+            .contains("element type 10: second-order elements are not supported"),
+        "{e}"
+    );
+    assert!(
+        e.file.ends_with("hex_order2_22.msh") && matches!(e.location, Location::Line(_)),
+        "{e}"
+    );
+    // and the 2D reader still refuses tetrahedra as before
+    let e = parse_msh(tets(&nodes, &[&[1, 2, 3, 4]]).as_bytes(), "t.msh", 1.0).unwrap_err();
+    assert!(e.message.contains("element type 4 (a tetrahedron)"), "{e}");
+}
+
+// fuzzing: mutated and truncated files, swapped words, edited labels; an `Err` that names the file,
+// never a panic
+
+const TOKENS: &[&str] = &[
+    "(",
+    ")",
+    "{",
+    "}",
+    ";",
+    "-1",
+    "0",
+    "3",
+    "99999",
+    "1e308",
+    "nan",
+    "-0",
+    "4(0 1 2 3)",
+    "$EndElements",
+    "$Nodes",
+    "\n",
+    " ",
+    "4294967296",
+    "binary",
+    "faceCompactList",
+    "empty",
+];
+
+#[derive(Debug, Clone)]
+enum Op {
+    Flip(usize, u8),
+    Insert(usize, usize),
+    Delete(usize, usize),
+    Truncate(usize),
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Op::Flip(p, b)),
+        (any::<usize>(), 0..TOKENS.len()).prop_map(|(p, t)| Op::Insert(p, t)),
+        (any::<usize>(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
+        any::<usize>().prop_map(Op::Truncate),
+    ]
+}
+
+fn mutate(src: &[u8], ops: &[Op]) -> Vec<u8> {
+    let mut b = src.to_vec();
+    for o in ops {
+        let n = b.len().max(1);
+        match *o {
+            Op::Flip(p, x) if !b.is_empty() => b[p % n] ^= x | 1,
+            Op::Insert(p, t) => {
+                let at = p % (b.len() + 1);
+                b.splice(at..at, TOKENS[t].bytes());
+            }
+            Op::Delete(p, k) if !b.is_empty() => {
+                let at = p % n;
+                let end = (at + k).min(b.len());
+                b.drain(at..end);
+            }
+            Op::Truncate(p) => b.truncate(p % (b.len() + 1)),
+            _ => {}
+        }
+    }
+    b
+}
+
+fn polymesh_files(dir: &Path) -> PolyMeshFiles {
+    let r = |n: &str| std::fs::read(dir.join("constant/polyMesh").join(n)).unwrap();
+    PolyMeshFiles {
+        points: r("points"),
+        faces: r("faces"),
+        owner: r("owner"),
+        neighbour: r("neighbour"),
+        boundary: r("boundary"),
+    }
+}
+
+/// The stored blockMesh cases (ASCII, binary), gmshToFoam's tetrahedral mesh, and the mixed Gmsh
+/// mesh written by us as a polyMesh (ASCII).
+fn polymesh_sources() -> Vec<PolyMeshFiles> {
+    let [mixed22, _] = mixed_files(true);
+    let mixed = parse_msh_3d(mixed22.as_bytes(), "mixed").unwrap().to_polymesh();
+    vec![
+        polymesh_files(&data("blockmesh3d_v1912_ascii")),
+        polymesh_files(&data("blockmesh3d_v1912_binary")),
+        polymesh_files(&data("gmsh_4.8.4_3d/foam_v1912")),
+        mixed.to_files(Format::Ascii),
+    ]
+}
+
+fn msh_sources() -> Vec<Vec<u8>> {
+    let mut v: Vec<Vec<u8>> = ["block_22.msh", "block_41.msh", "block_41_bin.msh"]
+        .iter()
+        .map(|f| std::fs::read(data(&format!("gmsh_4.8.4_3d/{f}"))).unwrap())
+        .collect();
+    v.extend(mixed_files(true).map(String::into_bytes));
+    v
+}
+
+/// 1000 cases per test; `READERS_FUZZ_CASES=100000` for a longer run (as tests/readers.rs).
+fn fuzz_config() -> ProptestConfig {
+    let cases = std::env::var("READERS_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1000);
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(fuzz_config())]
+
+    #[test]
+    fn fuzz_polymesh_3d(src in 0usize..4, file in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
+        let mut f = polymesh_sources().swap_remove(src);
+        let target = match file {
+            0 => &mut f.points,
+            1 => &mut f.faces,
+            2 => &mut f.owner,
+            3 => &mut f.neighbour,
+            _ => &mut f.boundary,
+        };
+        *target = mutate(target, &ops);
+        let r = PolyMesh::parse("fuzz", &f).and_then(|pm| pm.to_mesh_3d());
+        if let Err(e) = r {
+            prop_assert!(e.file.starts_with("fuzz") && !e.message.is_empty(), "{}", e);
+        }
+    }
+
+    /// Labels and coordinates of a valid polyMesh set to other values (in and out of range, NaN):
+    /// well-formed files that reach the topology and geometry checks.
+    #[test]
+    fn fuzz_polymesh_3d_labels(
+        src in 0usize..4,
+        edits in prop::collection::vec((0usize..5, any::<usize>(), any::<usize>(), -2i64..200), 1..4),
+    ) {
+        let files = polymesh_sources().swap_remove(src);
+        let mut pm = PolyMesh::parse("fuzz", &files).unwrap();
+        let (nf, np, nc) = (pm.faces.len(), pm.points.len(), pm.n_cells);
+        for (what, i, j, v) in edits {
+            let v = v.unsigned_abs() as usize;
+            match what {
+                0 => pm.owner[i % nf] = v % (nc + 2),
+                1 => { let k = i % pm.neighbour.len(); pm.neighbour[k] = v % (nc + 2); }
+                2 => { let f = &mut pm.faces[i % nf]; let k = j % f.len(); f[k] = v % (np + 2); }
+                3 => pm.points[i % np][j % 3] = if v % 7 == 0 { f64::NAN } else { v as f64 * 0.01 },
+                _ => { let f = &mut pm.faces[i % nf]; if v % 2 == 0 { f.reverse() } else if f.len() > 3 { f.pop(); } }
+            }
+        }
+        if let Err(e) = pm.to_mesh_3d() {
+            prop_assert!(e.file.starts_with("fuzz") && !e.message.is_empty(), "{}", e);
+        }
+    }
+
+    #[test]
+    fn fuzz_gmsh_3d(src in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
+        let b = mutate(&msh_sources()[src], &ops);
+        if let Err(e) = parse_msh_3d(&b, "fuzz") {
+            prop_assert!(e.file == "fuzz" && !e.message.is_empty(), "{}", e);
+        }
+    }
+
+    /// Words of the mixed mesh swapped for other words of the same file (node tags, element
+    /// types, coordinates): well-formed files that reach the pairing and geometry checks.
+    #[test]
+    fn fuzz_gmsh_3d_words(
+        src in 0usize..2,
+        edits in prop::collection::vec((any::<usize>(), any::<usize>(), any::<usize>()), 1..6),
+    ) {
+        let [a, b] = mixed_files(true);
+        let text = if src == 0 { a } else { b };
+        let mut lines: Vec<Vec<&str>> = text.lines().map(|l| l.split_whitespace().collect()).collect();
+        let words: Vec<&str> = text.split_whitespace().collect();
+        let n = lines.len();
+        for (l, k, w) in edits {
+            let line = &mut lines[l % n];
+            if !line.is_empty() {
+                let k = k % line.len();
+                line[k] = words[w % words.len()];
+            }
+        }
+        let b: Vec<String> = lines.iter().map(|l| l.join(" ")).collect();
+        if let Err(e) = parse_msh_3d(b.join("\n").as_bytes(), "fuzz") {
+            prop_assert!(e.file == "fuzz" && !e.message.is_empty(), "{}", e);
+        }
     }
 }

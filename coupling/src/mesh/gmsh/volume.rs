@@ -153,7 +153,7 @@ fn oriented_faces(
     }
     let size = (hi - lo).max();
     if !(vol3.abs() > 3e-12 * size.powi(3)) {
-        return Err(cur.err(at, format!("element has zero volume ({:e})", vol3 / 3.0)));
+        return Err(cur.err(at, format!("element has zero or non-finite volume ({:e})", vol3 / 3.0)));
     }
     for mut f in local {
         if vol3 < 0.0 {
