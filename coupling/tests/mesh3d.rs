@@ -137,7 +137,10 @@ fn msh41(nodes: &[(u64, [f64; 3])], names: &[(i64, i64, &str)], elems: &[Elem]) 
 /// element; the cube's x = 0 face in the physical surface `inlet`, two of the tetrahedron's faces in
 /// `apex`. `distort` moves two corners of the cube: (1, 1, 1) out to (1.1, 1.15, 1.3) and (0, 0, 1)
 /// in to (0.45, 0.4, 0.6), which makes faces non-planar and the hexahedron non-convex.
-fn mixed(distort: bool) -> (Vec<(u64, [f64; 3])>, Vec<(i64, i64, &'static str)>, Vec<Elem>) {
+/// A hand-written file: nodes (tag, coordinates), physical names (dimension, tag, name), elements.
+type HandMesh = (Vec<(u64, [f64; 3])>, Vec<(i64, i64, &'static str)>, Vec<Elem>);
+
+fn mixed(distort: bool) -> HandMesh {
     let mut nodes = vec![
         (1, [0.0, 0.0, 0.0]),
         (2, [1.0, 0.0, 0.0]),
@@ -492,7 +495,7 @@ fn check_block_case(case: &Path, what: &str) -> Mesh3 {
     assert!(warp > 1e-3, "{what}: the faces should be warped ({warp})");
     let no = m.non_orthogonality_deg().into_iter().fold(0.0, f64::max);
     // checkMesh on this case: max non-orthogonality 24.52°
-    assert!((no - 24.522441321102612).abs() < 1e-9, "{what}: {no}");
+    assert!((no - 24.522_441_321_102_61).abs() < 1e-9, "{what}: {no}");
     assert_round_off(against_foam_fields(&m, case), what);
     m
 }
@@ -1085,8 +1088,8 @@ proptest! {
                 0 => pm.owner[i % nf] = v % (nc + 2),
                 1 => { let k = i % pm.neighbour.len(); pm.neighbour[k] = v % (nc + 2); }
                 2 => { let f = &mut pm.faces[i % nf]; let k = j % f.len(); f[k] = v % (np + 2); }
-                3 => pm.points[i % np][j % 3] = if v % 7 == 0 { f64::NAN } else { v as f64 * 0.01 },
-                _ => { let f = &mut pm.faces[i % nf]; if v % 2 == 0 { f.reverse() } else if f.len() > 3 { f.pop(); } }
+                3 => pm.points[i % np][j % 3] = if v.is_multiple_of(7) { f64::NAN } else { v as f64 * 0.01 },
+                _ => { let f = &mut pm.faces[i % nf]; if v.is_multiple_of(2) { f.reverse() } else if f.len() > 3 { f.pop(); } }
             }
         }
         if let Err(e) = pm.to_mesh_3d() {

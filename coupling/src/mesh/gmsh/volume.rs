@@ -152,7 +152,7 @@ fn oriented_faces(
         hi = hi.sup(&points[v]);
     }
     let size = (hi - lo).max();
-    if !(vol3.abs() > 3e-12 * size.powi(3)) {
+    if !vol3.is_finite() || vol3.abs() <= 3e-12 * size.powi(3) {
         return Err(cur.err(at, format!("element has zero or non-finite volume ({:e})", vol3 / 3.0)));
     }
     for mut f in local {

@@ -345,8 +345,8 @@ fn cell_faces(owner: &[usize], neighbour: &[usize], n_cells: usize) -> (Vec<usiz
     }
     let mut fill = offsets.clone();
     let mut list = vec![0usize; offsets[n_cells]];
-    for f in 0..owner.len() {
-        for c in [Some(owner[f]), neighbour.get(f).copied()].into_iter().flatten() {
+    for (f, &o) in owner.iter().enumerate() {
+        for c in [Some(o), neighbour.get(f).copied()].into_iter().flatten() {
             list[fill[c]] = f;
             fill[c] += 1;
         }
