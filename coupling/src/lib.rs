@@ -4,8 +4,9 @@
 //! nothing of the DEM: it never imports the `seepdem` package (see `shared/design.md`).
 //!
 //! * [`mesh`]: unstructured 2D finite-volume meshes (one cell layer, unit thickness) in
-//!   OpenFOAM's face layout, with tool-free builders for the tunnel geometries, and the mesh
-//!   files: [`mesh::openfoam_format`] (OpenFOAM's polyMesh and field file formats, read and
+//!   OpenFOAM's face layout, with tool-free builders for the tunnel geometries; 3D meshes of any
+//!   polyhedra ([`mesh::mesh3`], geometry as OpenFOAM computes it; the solver does not use them
+//!   yet); and the mesh files: [`mesh::openfoam_format`] (OpenFOAM's polyMesh and field file formats, read and
 //!   written), [`mesh::gmsh`] (Gmsh `.msh`), [`mesh::file`] (the one entry above both readers);
 //! * [`darcy`]: the embedded seepage solver (steady and transient Darcy flow, OpenFOAM-style
 //!   `Gauss linear corrected` discretisation, fixed-head / fixed-flux / no-flux patches, a

@@ -210,6 +210,33 @@ fn gmsh_3d_mixed_mesh_pairs_internal_faces() {
     assert!((m.face_area_vectors[f] - Vec3::new(-1.0, 0.0, 0.0)).norm() < 1e-15);
 }
 
+/// Two tetrahedra on either side of the triangle (1, 2, 3), which is also an element of a physical
+/// surface: it stays one internal face and makes no patch; the outer faces go to `defaultFaces`.
+#[test]
+fn gmsh_3d_physical_surface_on_an_internal_face_makes_no_patch() {
+    let nodes = [
+        (1, [0.0, 0.0, 0.0]),
+        (2, [1.0, 0.0, 0.0]),
+        (3, [0.0, 1.0, 0.0]),
+        (4, [0.0, 0.0, 1.0]),
+        (5, [0.0, 0.0, -1.0]),
+    ];
+    let e = [
+        el(2, 7, 1, &[1, 2, 3]),
+        el(4, 1, 1, &[1, 2, 3, 4]),
+        el(4, 1, 1, &[1, 3, 2, 5]),
+    ];
+    for text in [
+        msh22(&nodes, &[(2, 7, "inside")], &e),
+        msh41(&nodes, &[(2, 7, "inside")], &e),
+    ] {
+        let m = parse_msh_3d(text.as_bytes(), "inside.msh").unwrap();
+        assert_eq!((m.n_internal_faces(), m.owner[0], m.neighbour[0]), (1, 0, 1));
+        assert_eq!(patch_sizes(&m), [("defaultFaces", 6)]);
+        assert!((m.total_volume() - 1.0 / 3.0).abs() < 1e-15);
+    }
+}
+
 /// The affine map x ↦ A x + b that shears and stretches the reference elements.
 fn affine(p: [f64; 3]) -> [f64; 3] {
     let a = [[1.2, 0.3, 0.1], [0.1, 0.9, -0.2], [0.05, 0.2, 1.1]];

@@ -1,5 +1,6 @@
 //! A mesh from a file a user names, whichever its format: an OpenFOAM case directory (its one-layer
-//! `constant/polyMesh`, `openfoam_format/`) or a Gmsh `.msh` file (`gmsh.rs`). Above both readers, so that neither
+//! `constant/polyMesh`, `openfoam_format/`) or a Gmsh `.msh` file (`gmsh.rs`), as a 2D [`Mesh`]
+//! ([`read_mesh_file`]) or a 3D [`Mesh3`] ([`read_mesh_file_3d`]). Above both readers, so that neither
 //! imports the other.
 
 use crate::mesh::openfoam_format::{read_polymesh_2d, read_polymesh_3d, Location, ReadError};

@@ -1,5 +1,8 @@
 //! Gmsh `.msh` reader: format 2.2 (ASCII) and 4.1 (ASCII and binary), plane meshes of
-//! triangles and quadrilaterals, and one-layer extrusions of them along z, into a [`Mesh`].
+//! triangles and quadrilaterals, and one-layer extrusions of them along z, into a [`Mesh`]
+//! ([`read_msh`], [`parse_msh`], described here); volume meshes of tetrahedra, hexahedra, prisms and
+//! pyramids into a [`Mesh3`](crate::mesh::Mesh3) ([`read_msh_3d`], [`parse_msh_3d`]: [`volume`], on
+//! the same section parser).
 //!
 //! **Plane meshes** (no prisms or hexahedra in the file):
 //!
@@ -39,15 +42,16 @@
 //! Compared with gmshToFoam (v1912) on the same 2.2 files, then [`crate::mesh::openfoam_format`]'s reader: the
 //! same cells, centres, volumes and patches (`tests/readers.rs`).
 //!
-//! Not supported (an error says so): second-order elements, tetrahedra and pyramids (only
-//! one-layer extrusions of triangles or quadrilaterals are read), binary 2.2, 4.0.
+//! Not supported (an error says so): second-order elements, tetrahedra and pyramids in [`read_msh`]
+//! (only one-layer extrusions of triangles or quadrilaterals are read as a 2D mesh; [`read_msh_3d`]
+//! reads them), binary 2.2, 4.0.
 //!
 //! No crate is used: `mshio` (the only maintained-looking one, last released 2020) reads 4.1 only,
 //! skips `$PhysicalNames`, and would still need a 2.2 parser next to it.
 //!
 //! Malformed input gives a [`ReadError`] with the file and line (ASCII) or byte offset (binary).
 
-mod volume;
+pub mod volume;
 
 pub use crate::mesh::openfoam_format::ReadError;
 use crate::mesh::openfoam_format::{read_file, Location};

@@ -1,4 +1,7 @@
-//! Unstructured 2D finite-volume meshes.
+//! Unstructured finite-volume meshes: the 2D [`Mesh`] the solver uses, and the 3D [`Mesh3`]
+//! ([`mesh3`]: any polyhedra in OpenFOAM's polyMesh layout, with its geometry computed as OpenFOAM
+//! does; readers [`openfoam_format::PolyMesh::to_mesh_3d`] and [`gmsh::read_msh_3d`], builders
+//! [`extrude`], [`box_mesh`], [`square_with_tunnel_3d`]).
 //!
 //! A [`Mesh`] is a plane mesh of convex or non-convex polygonal cells of unit thickness (PFC2D's
 //! and OpenFOAM's one-cell-layer convention: a face "area" is its edge length × `thickness`,
@@ -16,10 +19,13 @@
 //!
 //! The mesh files a user names are read by
 //!
-//! * [`openfoam_format`]: OpenFOAM's file formats (a one-layer `constant/polyMesh`, and the
-//!   volScalarField / volVectorField files the OpenFOAM backends exchange), reading and writing;
-//! * [`gmsh`]: Gmsh `.msh` files (2.2 and 4.1);
-//! * [`file`](mod@file): [`file::read_mesh_file`], the one entry that picks the reader by the path.
+//! * [`openfoam_format`]: OpenFOAM's file formats (a one-layer `constant/polyMesh`, or any polyMesh
+//!   as a [`Mesh3`], and the volScalarField / volVectorField files the OpenFOAM backends exchange),
+//!   reading and writing;
+//! * [`gmsh`]: Gmsh `.msh` files (2.2 and 4.1; plane and one-layer meshes as a [`Mesh`], volume
+//!   meshes as a [`Mesh3`]);
+//! * [`file`](mod@file): [`file::read_mesh_file`] and [`file::read_mesh_file_3d`], the entries that
+//!   pick the reader by the path.
 
 pub mod file;
 pub mod gmsh;

@@ -44,7 +44,7 @@ fn element_faces(n_nodes: usize) -> &'static [&'static [usize]] {
 }
 
 /// Read a `.msh` file (2.2 ASCII, 4.1 ASCII or binary) of tetrahedra, hexahedra, prisms and
-/// pyramids as a [`Mesh3`] (see the [module docs](self)).
+/// pyramids as a [`Mesh3`] (see the [module docs](crate::mesh::gmsh::volume)).
 pub fn read_msh_3d(path: &Path) -> Result<Mesh3, ReadError> {
     let data = read_file(path)?;
     parse_msh_3d(&data, &path.display().to_string())

@@ -5,7 +5,8 @@
 //! * [`PolyMesh::read`] reads `points`, `faces`, `owner`, `neighbour` and `boundary` (ASCII, or
 //!   binary with `arch "LSB;label=32|64;scalar=32|64"`, including the compact `faceCompactList`
 //!   face form that binary v1912 writes); [`PolyMesh::to_mesh_2d`] turns a one-cell-layer case
-//!   with `empty` front and back patches into a [`Mesh`](crate::mesh::Mesh). [`PolyMesh::extrude`] and
+//!   with `empty` front and back patches into a [`Mesh`](crate::mesh::Mesh), [`PolyMesh::to_mesh_3d`]
+//!   any polyMesh into a [`Mesh3`](crate::mesh::Mesh3). [`PolyMesh::extrude`] and
 //!   [`PolyMesh::write`] go the other way, so an embedded mesh can be handed to OpenFOAM.
 //! * [`VolField`] ([`VolScalarField`], [`VolVectorField`]): `uniform` / `nonuniform List<…>`
 //!   internal fields and the boundary-field forms `fixedValue`, `calculated`, `zeroGradient`,

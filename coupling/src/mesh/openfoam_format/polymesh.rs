@@ -1,6 +1,7 @@
 //! The polyMesh: [`PolyMesh`] and [`PolyPatch`] read from (and written to) `constant/polyMesh`,
 //! checked for consistency; [`PolyMesh::to_mesh_2d`] turns a one-cell-layer case into a [`Mesh`],
-//! [`PolyMesh::extrude`] goes the other way.
+//! [`PolyMesh::extrude`] goes the other way; [`PolyMesh::to_mesh_3d`] turns any polyMesh into a
+//! [`Mesh3`] (and [`Mesh3::to_polymesh`] back).
 
 use super::lexer::{read_file, show, Format, Lexer, Location, ReadError, Tok, R};
 use super::write::{fmt_f64, footer, write_header, write_labels, write_name};
