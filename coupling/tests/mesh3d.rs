@@ -946,7 +946,12 @@ fn gmsh_3d_errors_name_file_and_line() {
         .unwrap_err()
         .message
         .contains("the one at line"));
-    // a plane mesh, and second-order hexahedra from Gmsh itself
+}
+
+/// A plane mesh and second-order elements from Gmsh itself are refused by name; the 2D reader
+/// still refuses tetrahedra as before.
+#[test]
+fn gmsh_3d_refuses_plane_and_second_order_files() {
     let e = read_msh_3d(&data("two_triangles_22.msh")).unwrap_err();
     assert!(
         e.message.contains("no tetrahedra, hexahedra, prisms or pyramids"),
@@ -962,7 +967,12 @@ fn gmsh_3d_errors_name_file_and_line() {
         e.file.ends_with("hex_order2_22.msh") && matches!(e.location, Location::Line(_)),
         "{e}"
     );
-    // and the 2D reader still refuses tetrahedra as before
+    let nodes = [
+        (1, [0.0, 0.0, 0.0]),
+        (2, [1.0, 0.0, 0.0]),
+        (3, [0.0, 1.0, 0.0]),
+        (4, [0.0, 0.0, 1.0]),
+    ];
     let e = parse_msh(tets(&nodes, &[&[1, 2, 3, 4]]).as_bytes(), "t.msh", 1.0).unwrap_err();
     assert!(e.message.contains("element type 4 (a tetrahedron)"), "{e}");
 }

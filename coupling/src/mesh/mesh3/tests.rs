@@ -352,6 +352,10 @@ fn bad_meshes_are_errors_that_say_what_is_wrong() {
         assert_eq!(e.part, part, "{e}");
         assert!(e.message.contains(text), "`{e}` lacks `{text}`");
     }
+}
+
+#[test]
+fn too_few_faces_uncovered_faces_and_bad_volumes_are_errors() {
     // fewer than 4 faces: a cell with a lone face
     let (p, mut f, mut o, n) = two_cubes();
     f.push(vec![8, 9, 11]);
