@@ -268,7 +268,7 @@ cycles = 300
     w2.external.set("excavation", rel.forces_now(w2));
     w2.external.sum_into(&mut w2.particles.ext_force);
     let ext = |w: &seepdem::dem::world::World<seepdem::dem::math::D2>, id: u32| {
-        let a = w.particles.id.binary_search(&id).unwrap();
+        let a = w.particles.index_of(id).unwrap();
         w.particles.ext_force[a]
     };
     for (id, f) in &forces {

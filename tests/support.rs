@@ -189,7 +189,7 @@ fn surface_set_on_a_lattice_follows_a_falling_particle() {
     assert!((st.total_force - 2.0 * PI * r0 * 1e5).abs() < 1e-9);
     let mut sum = 0.0;
     for (id, f) in &st.applied {
-        let a = w.particles.id.binary_search(id).unwrap();
+        let a = w.particles.index_of(*id).unwrap();
         let e = w.particles.ext_force[a];
         assert_eq!([e.x, e.y], *f);
         assert!(w.external.get("support").contains(&(a as u32, e)));
@@ -221,7 +221,7 @@ fn surface_set_on_a_lattice_follows_a_falling_particle() {
     assert!(st.joined >= 1, "a disc behind it joins");
     // a joiner lies behind the fallen disc: farther out, on nearly the same ray
     let behind = st.members.iter().any(|m| {
-        let b = w.particles.id.binary_search(m).unwrap();
+        let b = w.particles.index_of(*m).unwrap();
         let y = w.particles.pos[b];
         let (dx, dy) = (y.x - c[0], y.y - c[1]);
         let db = (dx * dx + dy * dy).sqrt();

@@ -182,7 +182,10 @@ pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
     let pairs = w.nlist.pairs.capacity() * size_of::<crate::dem::neighbor::Pair<D>>()
         + w.nlist.j_adj.capacity() * size_of::<u32>()
         + w.touching.capacity()
-        + w.scratch.capacity() * size_of::<crate::dem::world::PairOut<D>>();
+        + w.pair_force.capacity() * size_of::<D::V>()
+        + w.far_out.capacity() * size_of::<crate::dem::world::FarOut<D>>()
+        + (w.nlist.blocks.far.capacity() + w.nlist.blocks.start.capacity() + w.nlist.blocks.far_start.capacity())
+            * size_of::<u32>();
     // Each intact bond lives on the heap: its state plus the allocator's header (16 bytes on glibc).
     let bonds = w.bond_count() * (size_of::<crate::dem::contact::pbond::BondState<D>>() + 16);
     let walls: usize = w
@@ -251,6 +254,7 @@ fn run_dim<D: Dim>(
 ) -> Result<Option<BenchResult>> {
     let file = format!("examples/{name}.toml");
     let (mut w, mut expansion, _) = setup::build::<D>(sc, &file)?;
+    crate::app::run::run_settings(sc, &mut w);
     if let Some(path) = write_data_to {
         write_data(&w, sc, path)?;
         return Ok(None);

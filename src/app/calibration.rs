@@ -102,8 +102,7 @@ fn lateral_strain<D: Dim>(w: &World<D>, ids: &[u32], x0: &[f64]) -> f64 {
     let p = &w.particles;
     let (mut xs, mut us) = (Vec::with_capacity(ids.len()), Vec::with_capacity(ids.len()));
     for (id, &x) in ids.iter().zip(x0) {
-        // ids increase with index and deletions keep the order
-        if let Ok(a) = p.id.binary_search(id) {
+        if let Some(a) = p.index_of(*id) {
             xs.push(x);
             us.push(p.pos[a].get(0) - x);
         }

@@ -72,9 +72,8 @@ impl Tunnel {
         self.surface_ids
             .iter()
             .zip(&self.surface_d0)
-            // ids increase with index and deletions keep the order
             .filter_map(|(id, d0)| {
-                let a = w.particles.id.binary_search(id).ok()?;
+                let a = w.particles.index_of(*id)?;
                 Some((*id, d0 - w.plane_distance(a, self.center)))
             })
             .collect()

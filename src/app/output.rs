@@ -293,60 +293,91 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
 }
 
 /// The particles' frame (a vertex per particle with its fields and the `extra` vectors), and their centres
-/// (x y z each) for the bonds' frame.
+/// (x y z each) for the bonds' frame. The particles are written in id order, whatever their order in memory
+/// (`World::sort` renumbers them; LAMMPS' `dump_modify sort id`), so a point's index in ParaView is the same in
+/// every frame.
 fn particles_vtk<D: Dim>(w: &World<D>, extra: &[(&str, Vec<f64>)]) -> (Vec<f64>, Vtk) {
     let p = &w.particles;
     let n = p.len();
+    let order = id_order(w);
     let mut pts = Vec::with_capacity(3 * n);
     let (mut vel, mut force, mut disp) = (vec![], vec![], vec![]);
-    for a in 0..n {
+    for &a in &order {
         point3(&p.pos[a], &mut pts);
         point3(&p.vel[a], &mut vel);
         point3(&p.force[a], &mut force);
         point3(&(p.pos[a] - p.pos0[a]), &mut disp);
     }
-    let spin: Vec<f64> = p
-        .omega
-        .iter()
-        .map(|o| if D::N == 2 { o.get(0) } else { o.norm() })
-        .collect();
+    let spin = |a: usize| {
+        if D::N == 2 {
+            p.omega[a].get(0)
+        } else {
+            p.omega[a].norm()
+        }
+    };
     let bonds = w.bonds_per_particle();
     let damage = w.damage_per_particle();
+    let each = |f: &dyn Fn(usize) -> f64| order.iter().map(|&a| f(a)).collect::<Vec<f64>>();
+    let each3 = |v: &[f64]| {
+        order
+            .iter()
+            .flat_map(|&a| v[3 * a..3 * a + 3].iter().copied())
+            .collect::<Vec<f64>>()
+    };
     let particles = grid(
         pts.clone(),
         (0..n as u64).collect(),
         (1..=n as u64).collect(),
         CellType::Vertex,
         vec![
-            scalars("radius", p.radius.clone()),
-            scalars("id", p.id.iter().map(|&i| i as f64).collect()),
+            scalars("radius", each(&|a| p.radius[a])),
+            scalars("id", each(&|a| p.id[a] as f64)),
             vectors("velocity", vel),
             vectors("force", force),
             vectors("displacement", disp),
-            scalars("spin", spin),
-            scalars("bonded_neighbours", bonds.iter().map(|&b| b as f64).collect()),
-            scalars("damage", damage),
+            scalars("spin", each(&spin)),
+            scalars("bonded_neighbours", each(&|a| bonds[a] as f64)),
+            scalars("damage", each(&|a| damage[a])),
         ]
         .into_iter()
-        .chain(extra.iter().map(|(name, v)| vectors(name, v.clone())))
+        .chain(extra.iter().map(|(name, v)| vectors(name, each3(v))))
         .collect(),
         vec![],
     );
     (pts, particles)
 }
 
-/// The bonds' frame: a line between the centres `pts` of each bonded pair, with its normal and shear force.
-fn bonds_vtk<D: Dim>(w: &World<D>, pts: Vec<f64>) -> Vtk {
-    let (mut conn, mut fnorm, mut fshear) = (vec![], vec![], vec![]);
-    for pair in &w.nlist.pairs {
-        if let Some(b) = &pair.state.bond {
-            conn.push(pair.i as u64);
-            conn.push(pair.j as u64);
-            fnorm.push(b.f_n);
-            fshear.push(b.f_s.norm());
-        }
+/// The particles' indices in id order.
+fn id_order<D: Dim>(w: &World<D>) -> Vec<usize> {
+    let id = &w.particles.id;
+    let mut order: Vec<usize> = (0..id.len()).collect();
+    if !id.windows(2).all(|p| p[0] < p[1]) {
+        order.sort_unstable_by_key(|&a| id[a]);
     }
-    let nb = fnorm.len() as u64;
+    order
+}
+
+/// The bonds' frame: a line between the centres `pts` (in id order) of each bonded pair, with its normal and
+/// shear force; the lines in the order of their particles' ids.
+fn bonds_vtk<D: Dim>(w: &World<D>, pts: Vec<f64>) -> Vtk {
+    let id = &w.particles.id;
+    let mut slot = vec![0u64; id.len()];
+    for (k, a) in id_order(w).into_iter().enumerate() {
+        slot[a] = k as u64;
+    }
+    let mut lines: Vec<(u64, u64, f64, f64)> = w
+        .nlist
+        .pairs
+        .iter()
+        .filter_map(|pair| {
+            let b = pair.state.bond.as_ref()?;
+            let (si, sj) = (slot[pair.i as usize], slot[pair.j as usize]);
+            Some((si.min(sj), si.max(sj), b.f_n, b.f_s.norm()))
+        })
+        .collect();
+    lines.sort_unstable_by_key(|l| (l.0, l.1));
+    let conn = lines.iter().flat_map(|l| [l.0, l.1]).collect();
+    let nb = lines.len() as u64;
     grid(
         pts,
         conn,
@@ -354,8 +385,8 @@ fn bonds_vtk<D: Dim>(w: &World<D>, pts: Vec<f64>) -> Vtk {
         CellType::Line,
         vec![],
         vec![
-            scalars("bond_normal_force_N", fnorm),
-            scalars("bond_shear_force_N", fshear),
+            scalars("bond_normal_force_N", lines.iter().map(|l| l.2).collect()),
+            scalars("bond_shear_force_N", lines.iter().map(|l| l.3).collect()),
         ],
     )
 }

@@ -79,9 +79,8 @@ impl ReleaseState {
         }
         self.forces
             .iter()
-            // ids increase with index and deletions keep the order
             .filter_map(|(id, f)| {
-                let a = w.particles.id.binary_search(id).ok()?;
+                let a = w.particles.index_of(*id)?;
                 Some((a as u32, D::V::from_slice(&f[..D::N]) * self.factor))
             })
             .collect()

@@ -478,6 +478,14 @@ fn write_row(ts: &mut impl Write, mut row: String) -> std::io::Result<()> {
 /// Cycles between the run loop's stability checks ([`World::blow_up`]).
 pub const GUARD_EVERY: u64 = 100;
 
+/// The world's settings of a run that the checkpoint does not keep (set again on resume): the spatial sort
+/// (`particles.sort`) and how often the stiffness sums are formed under a fixed timestep (every `GUARD_EVERY`
+/// cycles, when the guard reads them).
+pub fn run_settings<D: Dim>(sc: &Scenario, w: &mut World<D>) {
+    w.sort = sc.neighbor.sort;
+    w.stiffness_every = GUARD_EVERY;
+}
+
 /// One bar per stage (its length the stage's cycle limit, so the eta is the stage's at most), with the stage, its
 /// end condition, the cracks and the unbalanced ratio beside it, as PFC's cycle display and LIGGGHTS' thermo output
 /// show them; hidden when quiet or when stdout is not a terminal (the same status is then a line every
@@ -499,6 +507,7 @@ fn progress_bar(opts: &RunOptions) -> ProgressBar {
 /// The run loop: the stages in order from where the checkpoint stands, each cycle with its fixes, the outputs
 /// and the checkpoints; at the end the figures, the events and the summary.
 fn drive<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, opts: &RunOptions) -> Result<Outcome> {
+    run_settings(sc, &mut cp.world);
     let mut d = Driver::new(sc, opts, cp.state.elapsed_s)?;
     while cp.state.stage < sc.stages.len() {
         if let Some(stopped) = d.stage(cp)? {

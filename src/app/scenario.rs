@@ -36,6 +36,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("seed", "a non-negative integer"),
     ("gravity", "m/s², one component per dimension"),
     ("start_from", "a path to a run folder's checkpoint.bin"),
+    ("neighbor.sort", "true or false"),
     ("particles.density", "kg/m³"),
     (
         "particles.read_data",
@@ -170,6 +171,8 @@ pub struct Scenario {
     #[serde(default)]
     pub damping: DampingSpec,
     #[serde(default)]
+    pub neighbor: NeighborSpec,
+    #[serde(default)]
     pub timestep: TimestepSpec,
     #[serde(default)]
     pub walls: Option<WallsSpec>,
@@ -248,6 +251,28 @@ pub struct RandomSpec {
 }
 fn default_initial_scale() -> f64 {
     0.5
+}
+
+/// The `[neighbor]` table: the neighbour list's settings that a run sets afresh on every start and resume (the
+/// skin is `particles.skin`, kept in the checkpoint).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Renumber the particles in spatial order at each neighbour-list build (LAMMPS' `atom_modify sort`): the
+    /// pair kernel's parallel blocks need it (`dem::neighbor::Blocks`); the output files list the particles in
+    /// id order either way.
+    #[serde(default = "yes")]
+    pub sort: bool,
+}
+
+impl Default for NeighborSpec {
+    fn default() -> Self {
+        Self { sort: true }
+    }
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

@@ -282,8 +282,7 @@ fn xy<D: Dim>(w: &World<D>, a: usize) -> [f64; 2] {
 }
 
 fn index_of<D: Dim>(w: &World<D>, id: u32) -> Option<usize> {
-    // ids increase with index and deletions keep the order
-    w.particles.id.binary_search(&id).ok()
+    w.particles.index_of(id)
 }
 
 /// Per particle: intact bonds or an overlapping neighbour (from positions, so a resumed run sees the same).

@@ -63,6 +63,8 @@ impl<D: Dim> ExternalForces<D> {
                 }
                 None => false,
             });
+            // by index again (a renumbering may reorder them), as `set` leaves them
+            forces.sort_by_key(|f| f.0);
         }
         self.dirty = true;
     }

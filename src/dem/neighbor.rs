@@ -31,6 +31,71 @@ pub struct NeighborList<D: Dim> {
     /// gathers sum in a fixed order for any thread count.
     pub j_start: Vec<u32>,
     pub j_adj: Vec<u32>,
+    /// The pair kernel's blocks (derived from the pairs; not in the checkpoint).
+    #[serde(skip)]
+    pub blocks: Blocks,
+}
+
+/// The particles in blocks of consecutive indices for the pair kernel: a block's pairs (i in the block, i < j)
+/// write their second particle directly when it lies in the block or the next; the few that reach further are
+/// the far pairs, whose second shares are added after the blocks, in pair order. Running the even blocks at once,
+/// then the odd ones, no two running blocks write one particle, and every particle's sum is formed in an order
+/// fixed by the blocks alone, so the results are the same for any thread count.
+#[derive(Clone, Debug, Default)]
+pub struct Blocks {
+    /// Block b holds particles `start[b]..start[b + 1]`.
+    pub start: Vec<u32>,
+    /// The far pairs (their indices, increasing): i in block b, j at or beyond block b + 2.
+    pub far: Vec<u32>,
+    /// Block b's far pairs are `far[far_start[b]..far_start[b + 1]]`.
+    pub far_start: Vec<u32>,
+}
+
+/// The smallest block: large enough that a block's loop dwarfs the scheduling of its task.
+pub const MIN_BLOCK: usize = 512;
+
+impl Blocks {
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Blocks of one size for `n` particles whose pairs are `pairs` (sorted by i; particle a's are
+    /// `i_start[a]..i_start[a + 1]`): the size is the reach j − i that 99.5 % of the particles' pairs stay within
+    /// (at least `MIN_BLOCK`), so that few pairs are far once the particles are in spatial order.
+    pub fn new<D: Dim>(n: usize, i_start: &[u32], pairs: &[Pair<D>]) -> Self {
+        let reach_of = |a: usize| {
+            pairs[i_start[a] as usize..i_start[a + 1] as usize]
+                .iter()
+                .map(|p| (p.j - p.i) as usize)
+                .max()
+        };
+        let mut reach: Vec<usize> = (0..n).filter_map(reach_of).collect();
+        let size = if reach.is_empty() {
+            n.max(1)
+        } else {
+            let q = (reach.len() * 995 / 1000).min(reach.len() - 1);
+            *reach.select_nth_unstable(q).1
+        }
+        .max(MIN_BLOCK);
+        let mut start: Vec<u32> = (0..n).step_by(size).map(|a| a as u32).collect();
+        start.push(n as u32);
+        let mut far = vec![];
+        let mut far_start = vec![0u32];
+        for b in 0..start.len() - 1 {
+            let limit = start.get(b + 2).copied().unwrap_or(u32::MAX);
+            let (lo, hi) = (
+                i_start[start[b] as usize] as usize,
+                i_start[start[b + 1] as usize] as usize,
+            );
+            far.extend((lo..hi).filter(|&k| pairs[k].j >= limit).map(|k| k as u32));
+            far_start.push(far.len() as u32);
+        }
+        Blocks { start, far, far_start }
+    }
 }
 
 impl<D: Dim> NeighborList<D> {
@@ -43,6 +108,7 @@ impl<D: Dim> NeighborList<D> {
             i_start: vec![0],
             j_start: vec![0],
             j_adj: vec![],
+            blocks: Blocks::default(),
         }
     }
 
@@ -119,6 +185,29 @@ impl<D: Dim> NeighborList<D> {
             self.j_adj[fill[j] as usize] = k as u32;
             fill[j] += 1;
         }
+        self.build_blocks(n);
+    }
+
+    /// The pair kernel's blocks for `n` particles (after a build, a renumbering or a load).
+    pub fn build_blocks(&mut self, n: usize) {
+        self.blocks = Blocks::new(n, &self.i_start, &self.pairs);
+    }
+
+    /// Follow a renumbering of the particles (`new_of[old]`): each pair gets its particles' new indices, the
+    /// lower one first (a swapped pair's state is reversed: `PairState::reverse`), the list sorted again.
+    pub fn renumber(&mut self, new_of: &[u32]) {
+        self.pairs.par_iter_mut().for_each(|p| {
+            let (i, j) = (new_of[p.i as usize], new_of[p.j as usize]);
+            if i < j {
+                (p.i, p.j) = (i, j);
+            } else {
+                (p.i, p.j) = (j, i);
+                p.state.reverse();
+            }
+        });
+        self.pairs.par_sort_unstable_by_key(|p| (p.i, p.j));
+        self.ref_pos.clear();
+        self.build_adjacency(new_of.len());
     }
 
     /// Renumber after particles were deleted: pairs with a removed particle are dropped.
@@ -220,6 +309,29 @@ impl<D: Dim> Grid<D> {
         }
         Some(out)
     }
+}
+
+/// The particles in spatial order (`order[new] = old`), as LAMMPS' `atom_modify sort` does: by cells of the
+/// neighbour grid's size, the axis with the most cells slowest, so that a particle's neighbours lie within about
+/// one slab of cells of it in the order (the pair kernel's blocks need that reach: `Blocks`), and its neighbours'
+/// data near its own in memory. Within a cell, the old order (a stable sort: the same order for any thread
+/// count).
+pub fn spatial_order<D: Dim>(pos: &[D::V], radius: &[f64], skin: f64) -> Vec<u32> {
+    if pos.is_empty() {
+        return vec![];
+    }
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let grid = Grid::<D>::new(pos, 2.0 * rmax + skin);
+    // axes from the fewest cells (fastest) to the most (slowest); ties by axis
+    let mut axes: Vec<usize> = (0..D::N).collect();
+    axes.sort_by_key(|&k| (grid.dims[k], k));
+    let key = |p: &D::V| {
+        let c = grid.cell_of(p);
+        axes.iter().rev().fold(0usize, |f, &k| f * grid.dims[k] + c[k])
+    };
+    let mut keyed: Vec<(usize, u32)> = pos.par_iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// The 3^N cell offsets of a stencil (the cell itself and its neighbours), the last axis slowest.

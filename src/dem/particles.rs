@@ -57,6 +57,9 @@ pub struct Particles<D: Dim> {
     pub fixity: Vec<Fixity>,
     /// Position at creation (for displacement output).
     pub pos0: Vec<D::V>,
+    /// The index of each id (`u32::MAX`: none), for `index_of`; not in the checkpoint.
+    #[serde(skip)]
+    pub index_by_id: Vec<u32>,
 }
 
 impl<D: Dim> Default for Particles<D> {
@@ -76,6 +79,7 @@ impl<D: Dim> Default for Particles<D> {
             ext_force: vec![],
             fixity: vec![],
             pos0: vec![],
+            index_by_id: vec![],
         }
     }
 }
@@ -148,7 +152,59 @@ impl<D: Dim> Particles<D> {
         keep(&mut self.ext_force, remove);
         keep(&mut self.fixity, remove);
         keep(&mut self.pos0, remove);
+        if !self.index_by_id.is_empty() {
+            self.index_ids();
+        }
         map
+    }
+
+    /// Reorder the particles: particle k becomes the old `order[k]`.
+    pub fn permute(&mut self, order: &[u32]) {
+        fn take<T: Clone>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&o| v[o as usize].clone()).collect();
+        }
+        take(&mut self.id, order);
+        take(&mut self.pos, order);
+        take(&mut self.vel, order);
+        take(&mut self.omega, order);
+        take(&mut self.orient, order);
+        take(&mut self.radius, order);
+        take(&mut self.density, order);
+        take(&mut self.mass, order);
+        take(&mut self.inertia, order);
+        take(&mut self.force, order);
+        take(&mut self.torque, order);
+        take(&mut self.ext_force, order);
+        take(&mut self.fixity, order);
+        take(&mut self.pos0, order);
+        self.index_ids();
+    }
+
+    /// The index of the particle with this id (None if none has it). Ids increase with the index until the
+    /// particles are renumbered in spatial order (`World::sort`); `index_by_id`, refreshed by every renumbering
+    /// and deletion, serves any order, and an entry is used only if it names the particle (a stale table is never
+    /// a wrong answer: a search then finds it).
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        if let Some(&k) = self.index_by_id.get(id as usize) {
+            if self.id.get(k as usize) == Some(&id) {
+                return Some(k as usize);
+            }
+        }
+        match self.id.binary_search(&id) {
+            Ok(k) => Some(k),
+            Err(_) if self.id.windows(2).all(|w| w[0] < w[1]) => None,
+            Err(_) => self.id.iter().position(|&x| x == id),
+        }
+    }
+
+    /// Refresh `index_by_id` (after a renumbering, a deletion or a load).
+    pub fn index_ids(&mut self) {
+        let top = self.id.iter().max().map_or(0, |&m| m as usize + 1);
+        self.index_by_id.clear();
+        self.index_by_id.resize(top, u32::MAX);
+        for (k, &id) in self.id.iter().enumerate() {
+            self.index_by_id[id as usize] = k as u32;
+        }
     }
 
     pub fn kinetic_energy(&self) -> f64 {

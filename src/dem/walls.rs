@@ -101,6 +101,8 @@ impl<D: Dim> Wall<D> {
         for c in &mut self.contacts {
             c.p = map[c.p as usize].unwrap() as u32;
         }
+        // in particle order again (a renumbering may reorder them): `rebuild` merges by index
+        self.contacts.sort_by_key(|c| c.p);
     }
 
     /// The servo's normal velocity for the next cycle.

@@ -2,10 +2,12 @@
 //!
 //! 1. `kick_drift`: v += F/m·Δt/2, x += v·Δt (velocity Verlet, as LIGGGHTS `nve/sphere`); walls move;
 //! 2. `update_neighbors`: rebuild the Verlet list when the travel since the last build exceeds skin/2;
-//! 3. `pair_forces`: each particle walks its own pairs (i < j) in parallel, updating their states, summing its own
-//!    share and leaving the second particle's share in the pair's slot;
-//! 4. `gather`: each particle adds its shares as second particle, in pair order (identical sums for any thread
-//!    count);
+//! 3. `pair_forces`: the particles in blocks of consecutive indices (`neighbor::Blocks`), each block walking its
+//!    particles' pairs (i < j), updating their states and adding both particles' shares directly: the even blocks
+//!    in parallel, then the odd ones (a block's pairs reach at most the next block, so no two running blocks write
+//!    one particle; the sums' order is fixed by the blocks, not by the thread count);
+//! 4. `far_pairs`: the few pairs that reach beyond the next block add their second particle's share, serially in
+//!    pair order;
 //! 5. `wall_forces`: wall contacts, serially in particle order;
 //! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
 //! 7. `servo`: box walls towards their target stress; then the next critical timestep.
@@ -13,7 +15,7 @@
 use crate::dem::contact::{pbond, ContactModel, Geom, PairState, StyleOut};
 use crate::dem::external::ExternalForces;
 use crate::dem::math::{Dim, VecN};
-use crate::dem::neighbor::NeighborList;
+use crate::dem::neighbor::{Blocks, NeighborList};
 use crate::dem::particles::{MassConvention, Particles};
 use crate::dem::walls::{update_box_areas, Wall};
 use rand::SeedableRng;
@@ -59,29 +61,32 @@ pub struct Crack<D: Dim> {
     pub tau_c: f64,
 }
 
-/// Per-pair result of `pair_forces` (scratch, reused every cycle). Stiffnesses only bound the timestep and
-/// scale the servo gain: single precision is plenty and keeps the scratch small.
+/// The second particle's share of a far pair (`neighbor::Blocks::far`), left by the kernel for `far_pairs`.
 #[derive(Copy, Clone, Debug)]
-pub struct PairOut<D: Dim> {
-    /// Force and moment on j (i's share is summed directly by the kernel).
+pub struct FarOut<D: Dim> {
     pub f: D::V,
     pub t_j: D::A,
-    pub k_tran: f32,
-    pub k_s: f32,
-    pub k_rot: f32,
+    pub k_tran: f64,
+    pub k_rot: f64,
 }
 
-impl<D: Dim> Default for PairOut<D> {
+impl<D: Dim> Default for FarOut<D> {
     fn default() -> Self {
         Self {
             f: D::V::zero(),
             t_j: D::A::zero(),
             k_tran: 0.0,
-            k_s: 0.0,
             k_rot: 0.0,
         }
     }
 }
+
+/// What each listed pair did in the last cycle (`World::touching`).
+pub const APART: u8 = 0;
+/// Within reach, or live, but carrying no force (an open granular contact that kept its state for this cycle).
+pub const TOUCHING: u8 = 1;
+/// Carrying force (a contact or an intact bond).
+pub const CARRYING: u8 = 2;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct EnergyBook {
@@ -114,17 +119,33 @@ pub struct World<D: Dim> {
     /// Force and moment applied in the last half kick (unbalanced + damping), kept for the next one.
     pub applied_f: Vec<D::V>,
     pub applied_t: Vec<D::A>,
-    /// Per-particle translational and rotational stiffness sums of the last cycle.
+    /// Per-particle translational and rotational stiffness sums of the last cycle that formed them
+    /// (`stiffness_due`).
     #[serde(skip)]
     pub k_tran: Vec<f64>,
     #[serde(skip)]
     pub k_rot: Vec<f64>,
+    /// Per listed pair, the force on j in the last cycle (valid where `touching` is not `APART`): for the
+    /// diagnostics (the unbalanced ratio, the contact count, the force chains), never read by the cycle.
     #[serde(skip)]
-    pub scratch: Vec<PairOut<D>>,
-    /// Whether each pair's `scratch` slot holds a force this cycle (most listed pairs do not touch; skipping
-    /// them spares writing and re-reading their slots).
+    pub pair_force: Vec<D::V>,
+    /// Per listed pair: `APART`, `TOUCHING` or `CARRYING` in the last cycle.
     #[serde(skip)]
-    pub touching: Vec<bool>,
+    pub touching: Vec<u8>,
+    /// The far pairs' second-particle shares of this cycle (`neighbor::Blocks::far` order).
+    #[serde(skip)]
+    pub far_out: Vec<FarOut<D>>,
+    /// The stiffness sums are formed on cycles that are multiples of this (and every cycle under the automatic
+    /// timestep, which reads them): the run loop's guard reads them every `GUARD_EVERY` cycles. 0 or 1: every
+    /// cycle.
+    #[serde(skip)]
+    pub stiffness_every: u64,
+    /// Renumber the particles in spatial order at each neighbour-list build (`neighbor::spatial_order`; LAMMPS'
+    /// `atom_modify sort`): the pair kernel's blocks then hold few far pairs and a particle's neighbours lie near
+    /// it in memory. A setting of the run (`[particles] sort`), not in the checkpoint; off for a world built in
+    /// code, whose indices then stay those it was built with.
+    #[serde(skip)]
+    pub sort: bool,
     #[serde(skip)]
     damp_work: Vec<f64>,
     /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
@@ -166,8 +187,11 @@ impl<D: Dim> World<D> {
             applied_t: vec![D::A::zero(); n],
             k_tran: vec![0.0; n],
             k_rot: vec![0.0; n],
-            scratch: vec![],
+            pair_force: vec![],
             touching: vec![],
+            far_out: vec![],
+            stiffness_every: 1,
+            sort: false,
             damp_work: vec![0.0; n],
             breaks: Default::default(),
             profile: None,
@@ -232,8 +256,16 @@ impl<D: Dim> World<D> {
         self.applied_t.resize(n, D::A::zero());
         self.bonds0.resize(n, 0);
         self.damp_work.resize(n, 0.0);
-        self.scratch.resize(self.nlist.pairs.len(), PairOut::default());
-        self.touching.resize(self.nlist.pairs.len(), false);
+        self.pair_force.resize(self.nlist.pairs.len(), D::V::zero());
+        self.touching.resize(self.nlist.pairs.len(), APART);
+        self.far_out.resize(self.nlist.blocks.far.len(), FarOut::default());
+    }
+
+    /// Whether this cycle forms the stiffness sums (`stiffness_every`; always under the automatic timestep).
+    fn stiffness_due(&self) -> bool {
+        matches!(self.params.timestep, Timestep::Auto { .. })
+            || self.stiffness_every <= 1
+            || self.cycle.is_multiple_of(self.stiffness_every)
     }
 
     /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
@@ -391,17 +423,56 @@ impl<D: Dim> World<D> {
 
     pub fn after_load(&mut self) {
         self.model.prepare();
+        self.particles.index_ids();
+        self.nlist.build_blocks(self.particles.len());
         self.resize_scratch();
     }
 
     /// Rebuild neighbour and wall lists now (`extra` widens the pair cut-off).
     pub fn rebuild(&mut self, extra: f64) {
+        if self.sort {
+            let p = &self.particles;
+            let order = crate::dem::neighbor::spatial_order::<D>(&p.pos, &p.radius, self.nlist.skin);
+            if order.iter().enumerate().any(|(k, &o)| k != o as usize) {
+                self.renumber(&order);
+            }
+        }
         let p = &self.particles;
         self.nlist.build(&p.pos, &p.radius, extra);
         let skin = self.nlist.skin;
         for w in &mut self.walls {
             w.rebuild(&p.pos, &p.radius, skin);
         }
+        self.resize_scratch();
+    }
+
+    /// Renumber the particles (particle k becomes the old `order[k]`), with everything that names them by index:
+    /// the per-particle arrays, the pairs (`NeighborList::renumber`), the walls' contacts and the fixes' force
+    /// buffers. Ids do not change.
+    pub fn renumber(&mut self, order: &[u32]) {
+        let n = self.particles.len();
+        assert_eq!(order.len(), n);
+        let mut new_of = vec![0u32; n];
+        for (k, &o) in order.iter().enumerate() {
+            new_of[o as usize] = k as u32;
+        }
+        self.particles.permute(order);
+        fn take<T: Clone>(v: &mut Vec<T>, order: &[u32]) {
+            if v.len() == order.len() {
+                *v = order.iter().map(|&o| v[o as usize].clone()).collect();
+            }
+        }
+        take(&mut self.bonds0, order);
+        take(&mut self.applied_f, order);
+        take(&mut self.applied_t, order);
+        take(&mut self.k_tran, order);
+        take(&mut self.k_rot, order);
+        let map: Vec<Option<usize>> = new_of.iter().map(|&k| Some(k as usize)).collect();
+        self.external.remap(&map);
+        for w in &mut self.walls {
+            w.remap(&map);
+        }
+        self.nlist.renumber(&new_of);
         self.resize_scratch();
     }
 
@@ -496,11 +567,21 @@ impl<D: Dim> World<D> {
         (g, xc, arm_i, arm_j)
     }
 
-    /// Pair forces fused with the first particle's sum: each particle walks its own pairs (i < j), adds i's share
-    /// (and its body forces) directly, and leaves j's share in the pair's slot for `gather`.
+    /// Pair forces: both particles' shares added directly, block by block (the even blocks in parallel, then the
+    /// odd ones), the far pairs' second shares after them in pair order (`far_pairs`).
     fn pair_forces(&mut self) {
         // the fixes' forces (summed afresh when one changed) start each particle's sum
         self.external.sum_into(&mut self.particles.ext_force);
+        // the sums start from zero (`kick_drift` zeroes the forces in its pass; `prime` by `zero_sums`)
+        let stiff = self.stiffness_due();
+        let n = self.particles.len();
+        if stiff {
+            self.k_tran
+                .par_iter_mut()
+                .chain(self.k_rot.par_iter_mut())
+                .with_min_len(4096)
+                .for_each(|k| *k = 0.0);
+        }
         let Particles {
             pos,
             vel,
@@ -512,55 +593,50 @@ impl<D: Dim> World<D> {
             ext_force,
             ..
         } = &mut self.particles;
-        let kin = Kin {
-            pos,
-            vel,
-            omega,
-            radius,
-            mass,
-        };
-        let model = &self.model;
-        let dt = self.dt;
-        let g = self.params.gravity;
-        let breaks = &self.breaks;
-        let i_start = &self.nlist.i_start;
-        assert_eq!(self.scratch.len(), self.nlist.pairs.len());
-        assert_eq!(self.touching.len(), self.nlist.pairs.len());
-        assert_eq!(i_start.len(), force.len() + 1);
+        let nl = &mut self.nlist;
+        assert_eq!(self.pair_force.len(), nl.pairs.len());
+        assert_eq!(self.touching.len(), nl.pairs.len());
+        assert_eq!(self.far_out.len(), nl.blocks.far.len());
+        assert_eq!(nl.i_start.len(), n + 1);
+        assert_eq!(*nl.blocks.start.last().unwrap_or(&0) as usize, n);
+        assert!(force.len() == n && torque.len() == n && self.k_tran.len() == n && self.k_rot.len() == n);
         let ctx = PairCtx {
-            kin,
-            model,
-            dt,
-            g,
+            kin: Kin {
+                pos,
+                vel,
+                omega,
+                radius,
+                mass,
+            },
+            model: &self.model,
+            dt: self.dt,
+            g: self.params.gravity,
             ext_force,
-            i_start,
-            breaks,
-            pairs: Shared(self.nlist.pairs.as_mut_ptr()),
-            slots: Shared(self.scratch.as_mut_ptr()),
+            i_start: &nl.i_start,
+            blocks: &nl.blocks,
+            breaks: &self.breaks,
+            pairs: Shared(nl.pairs.as_mut_ptr()),
+            pair_force: Shared(self.pair_force.as_mut_ptr()),
             touch: Shared(self.touching.as_mut_ptr()),
+            far_out: Shared(self.far_out.as_mut_ptr()),
+            force: Shared(force.as_mut_ptr()),
+            torque: Shared(torque.as_mut_ptr()),
+            k_tran: Shared(self.k_tran.as_mut_ptr()),
+            k_rot: Shared(self.k_rot.as_mut_ptr()),
         };
-        // One task per chunk of particles, the per-particle loop inside it (the loop is the kernel's own code, not
-        // a closure called per particle by rayon's consumer, which LLVM may or may not inline).
-        force
-            .par_chunks_mut(PARTICLE_CHUNK)
-            .zip(torque.par_chunks_mut(PARTICLE_CHUNK))
-            .zip(
-                self.k_tran
-                    .par_chunks_mut(PARTICLE_CHUNK)
-                    .zip(self.k_rot.par_chunks_mut(PARTICLE_CHUNK)),
-            )
-            .enumerate()
-            .for_each(|(c, ((fs, ts), (kts, krs)))| {
-                let base = c * PARTICLE_CHUNK;
-                for o in 0..fs.len() {
-                    // SAFETY: see `PairCtx::particle`: particle base + o is this task's alone.
-                    let (f, t, k1, k2) = unsafe { ctx.particle(base + o) };
-                    fs[o] = f;
-                    ts[o] = t;
-                    kts[o] = k1;
-                    krs[o] = k2;
+        let m = nl.blocks.len();
+        for phase in 0..2 {
+            (phase..m).into_par_iter().step_by(2).with_max_len(1).for_each(|b| {
+                // SAFETY: see `PairCtx::block`: blocks of one parity write disjoint particles and pairs.
+                unsafe {
+                    if stiff {
+                        ctx.block::<true>(b)
+                    } else {
+                        ctx.block::<false>(b)
+                    }
                 }
             });
+        }
         self.record_cracks();
     }
 
@@ -597,44 +673,26 @@ impl<D: Dim> World<D> {
         *self.breaks.lock().unwrap() = found;
     }
 
-    /// Add each particle's share as the second particle of its pairs, in pair order.
-    fn gather(&mut self) {
+    /// The far pairs' second-particle shares, serially in pair order.
+    /// Zero the force and torque sums (what `kick_drift` does in its pass), before a kernel outside a cycle.
+    fn zero_sums(&mut self) {
         let p = &mut self.particles;
-        let nl = &self.nlist;
-        let scratch = &self.scratch;
-        let touching = &self.touching;
-        let radius = &p.radius;
-        p.force
-            .par_chunks_mut(PARTICLE_CHUNK)
-            .zip(p.torque.par_chunks_mut(PARTICLE_CHUNK))
-            .zip(
-                self.k_tran
-                    .par_chunks_mut(PARTICLE_CHUNK)
-                    .zip(self.k_rot.par_chunks_mut(PARTICLE_CHUNK)),
-            )
-            .enumerate()
-            .for_each(|(c, ((fs, ts), (kts, krs)))| {
-                let base = c * PARTICLE_CHUNK;
-                for o in 0..fs.len() {
-                    let b = base + o;
-                    let r2 = radius[b] * radius[b];
-                    let (mut f, mut t, mut kt, mut kr) = (fs[o], ts[o], kts[o], krs[o]);
-                    for &k in &nl.j_adj[nl.j_start[b] as usize..nl.j_start[b + 1] as usize] {
-                        if !touching[k as usize] {
-                            continue;
-                        }
-                        let s = &scratch[k as usize];
-                        f += s.f;
-                        t += s.t_j;
-                        kt += s.k_tran as f64;
-                        kr += s.k_s as f64 * r2 + s.k_rot as f64;
-                    }
-                    fs[o] = f;
-                    ts[o] = t;
-                    kts[o] = kt;
-                    krs[o] = kr;
-                }
-            });
+        p.force.iter_mut().for_each(|f| *f = D::V::zero());
+        p.torque.iter_mut().for_each(|t| *t = D::A::zero());
+    }
+
+    fn far_pairs(&mut self) {
+        let stiff = self.stiffness_due();
+        let p = &mut self.particles;
+        for (&k, o) in self.nlist.blocks.far.iter().zip(&self.far_out) {
+            let j = self.nlist.pairs[k as usize].j as usize;
+            p.force[j] += o.f;
+            p.torque[j] += o.t_j;
+            if stiff {
+                self.k_tran[j] += o.k_tran;
+                self.k_rot[j] += o.k_rot;
+            }
+        }
     }
 
     /// Geometry of particle `a` against a wall (the wall is body i, with infinite mass and radius).
@@ -662,6 +720,7 @@ impl<D: Dim> World<D> {
     }
 
     fn wall_forces(&mut self) {
+        let stiff = self.stiffness_due();
         let p = &mut self.particles;
         let dt = self.dt;
         let mut wall_model;
@@ -689,8 +748,10 @@ impl<D: Dim> World<D> {
                 let f = wn * s.f_n + s.f_s;
                 p.force[a] += f;
                 p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;
-                self.k_tran[a] += s.k_n.max(s.k_s);
-                self.k_rot[a] += s.k_s * r * r + s.k_rot;
+                if stiff {
+                    self.k_tran[a] += s.k_n.max(s.k_s);
+                    self.k_rot[a] += s.k_s * r * r + s.k_rot;
+                }
                 total -= f;
                 ksum += s.k_n;
             }
@@ -699,6 +760,7 @@ impl<D: Dim> World<D> {
         }
     }
 
+    /// The first half kick and the drift; the force and torque sums zeroed for this cycle's kernel in the same pass.
     fn kick_drift(&mut self) {
         let dt = self.dt;
         let p = &mut self.particles;
@@ -708,9 +770,12 @@ impl<D: Dim> World<D> {
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
             .zip(p.omega.par_iter_mut().zip(p.orient.par_iter_mut()))
+            .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
             .enumerate()
             .with_min_len(4096)
-            .for_each(|(a, ((x, v), (w, q)))| {
+            .for_each(|(a, (((x, v), (w, q)), (f, t)))| {
+                *f = D::V::zero();
+                *t = D::A::zero();
                 if !fix[a].translation {
                     *v += af[a] * (0.5 * dt / mass[a]);
                 }
@@ -832,7 +897,7 @@ impl<D: Dim> World<D> {
         self.cycle += 1;
         self.update_neighbors();
         self.pair_forces();
-        self.gather();
+        self.far_pairs();
         self.wall_forces();
         self.damp_and_kick();
         self.servo();
@@ -854,7 +919,7 @@ impl<D: Dim> World<D> {
         lap(self, 1);
         self.pair_forces();
         lap(self, 2);
-        self.gather();
+        self.far_pairs();
         lap(self, 3);
         self.wall_forces();
         lap(self, 4);
@@ -874,6 +939,7 @@ impl<D: Dim> World<D> {
         let ncracks = self.cracks.len();
         let broken = self.broken;
         self.dt = 0.0;
+        self.zero_sums();
         self.pair_forces();
         self.dt = dt;
         self.cracks.truncate(ncracks);
@@ -881,7 +947,7 @@ impl<D: Dim> World<D> {
         for (p, s) in self.nlist.pairs.iter_mut().zip(saved) {
             p.state = s;
         }
-        self.gather();
+        self.far_pairs();
         let wall_states: Vec<Vec<PairState<D>>> = self
             .walls
             .iter()
@@ -932,11 +998,11 @@ impl<D: Dim> World<D> {
             .sum::<f64>()
             / n;
         let (sum, cnt) = self
-            .scratch
+            .pair_force
             .iter()
             .zip(&self.touching)
-            .filter(|(o, &t)| t && o.k_tran > 0.0)
-            .fold((0.0, 0usize), |(s, c), (o, _)| (s + o.f.norm(), c + 1));
+            .filter(|(_, &t)| t == CARRYING)
+            .fold((0.0, 0usize), |(s, c), (f, _)| (s + f.norm(), c + 1));
         if cnt == 0 || sum == 0.0 {
             return if mean_unbal == 0.0 { 0.0 } else { f64::INFINITY };
         }
@@ -945,11 +1011,7 @@ impl<D: Dim> World<D> {
 
     /// Contacts currently carrying force (touching or bonded).
     pub fn contact_count(&self) -> usize {
-        self.scratch
-            .iter()
-            .zip(&self.touching)
-            .filter(|(o, &t)| t && o.k_tran > 0.0)
-            .count()
+        self.touching.iter().filter(|&&t| t == CARRYING).count()
     }
 
     /// A hash of the full mechanical state (positions, velocities, spins, contact states), bit-exact.
@@ -1024,11 +1086,11 @@ impl<D: Dim> World<D> {
             .pairs
             .iter()
             .enumerate()
-            .filter(|(k, _)| self.touching[*k])
+            .filter(|(k, _)| self.touching[*k] != APART)
             .map(|(k, pair)| {
                 let (i, j) = (pair.i as usize, pair.j as usize);
                 let (_, xc, _, _) = Self::pair_geom(&kin, i, j, 0.0);
-                let f = self.scratch[k].f;
+                let f = self.pair_force[k];
                 let l = p.pos[j] - p.pos[i];
                 ([xc.get(0), xc.get(1)], [f.get(0), f.get(1)], [l.get(0), l.get(1)])
             })
@@ -1073,7 +1135,6 @@ impl<D: Dim> World<D> {
             k += 1;
             !remove[k - 1]
         });
-        self.scratch.clear();
         self.resize_scratch();
         self.refresh_bounds();
         Deleted {
@@ -1138,11 +1199,8 @@ impl<'a, D: Dim> Kin<'a, D> {
     }
 }
 
-/// Particles per task of the per-particle kernels (`pair_forces`, `gather`): large enough that a task's loop
-/// dwarfs rayon's scheduling, small enough that two threads share 20,000 particles evenly.
-const PARTICLE_CHUNK: usize = 1024;
-
-/// What the pair kernel reads, and the pair arrays it writes by particle (each particle's pairs are its own).
+/// What the pair kernel reads, and the arrays it writes through raw pointers: the pair arrays by pair (each
+/// particle's pairs are its own), the particles' sums by block (`neighbor::Blocks`).
 struct PairCtx<'a, D: Dim> {
     kin: Kin<'a, D>,
     model: &'a ContactModel,
@@ -1150,63 +1208,102 @@ struct PairCtx<'a, D: Dim> {
     g: D::V,
     ext_force: &'a [D::V],
     i_start: &'a [u32],
+    blocks: &'a Blocks,
     breaks: &'a std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
     pairs: Shared<crate::dem::neighbor::Pair<D>>,
-    slots: Shared<PairOut<D>>,
-    touch: Shared<bool>,
+    pair_force: Shared<D::V>,
+    touch: Shared<u8>,
+    far_out: Shared<FarOut<D>>,
+    force: Shared<D::V>,
+    torque: Shared<D::A>,
+    k_tran: Shared<f64>,
+    k_rot: Shared<f64>,
 }
 
 impl<D: Dim> PairCtx<'_, D> {
-    /// Particle i's pairs (i < j): its force, torque and stiffness sums (from its external force and gravity),
-    /// j's share left in each pair's slot for `gather`, bonds that break recorded.
+    /// Block b's pairs: each particle's own share summed and added once its pairs are done, the second
+    /// particle's share added directly when it lies in this block or the next, else left in the far pair's slot;
+    /// with the stiffness sums when `K`; bonds that break recorded.
     ///
     /// # Safety
-    /// Pairs `i_start[i]..i_start[i+1]` belong to particle i alone (the list is sorted by i, the three pair arrays
-    /// have the list's length, checked by the caller), and each i is visited by exactly one task: no two threads
-    /// touch the same slot.
+    /// The caller runs blocks of one parity at a time, each block once. A block's pairs are its particles' own
+    /// (the list is sorted by i; the pair arrays have the list's length, the particle arrays n entries and
+    /// `far_out` one slot per far pair, checked by the caller); a block writes only its own particles and those
+    /// of the next block (a pair reaching further is a far pair), so blocks of one parity never write the same
+    /// particle, pair or far slot.
     #[inline(always)]
-    unsafe fn particle(&self, i: usize) -> (D::V, D::A, f64, f64) {
+    unsafe fn block<const K: bool>(&self, b: usize) {
+        let bl = self.blocks;
+        let (lo, hi) = (bl.start[b] as usize, bl.start[b + 1] as usize);
+        let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
+        let mut far = bl.far_start[b] as usize;
         let kin = &self.kin;
-        let mut fa = self.ext_force[i] + self.g * kin.mass[i];
-        let mut ta = D::A::zero();
-        let (mut k1, mut k2) = (0.0f64, 0.0f64);
-        let r2 = kin.radius[i] * kin.radius[i];
-        for k in self.i_start[i] as usize..self.i_start[i + 1] as usize {
-            let (pair, out, touching) = unsafe {
-                (
-                    &mut *self.pairs.0.add(k),
-                    &mut *self.slots.0.add(k),
-                    &mut *self.touch.0.add(k),
-                )
-            };
-            let j = pair.j as usize;
-            let reach = kin.radius[i] + kin.radius[j];
-            let d: D::V = kin.pos[j] - kin.pos[i];
-            if !pair.state.is_live() && d.norm_sq() >= reach * reach {
-                *touching = false;
-                continue;
+        for i in lo..hi {
+            let mut fa = self.ext_force[i] + self.g * kin.mass[i];
+            let mut ta = D::A::zero();
+            let (mut k1, mut k2) = (0.0f64, 0.0f64);
+            let ri = kin.radius[i];
+            for k in self.i_start[i] as usize..self.i_start[i + 1] as usize {
+                let (pair, touching) = unsafe { (&mut *self.pairs.0.add(k), &mut *self.touch.0.add(k)) };
+                let j = pair.j as usize;
+                let slot = (j >= limit).then(|| {
+                    far += 1;
+                    far - 1
+                });
+                let rj = kin.radius[j];
+                let d: D::V = kin.pos[j] - kin.pos[i];
+                if !pair.state.is_live() && d.norm_sq() >= (ri + rj) * (ri + rj) {
+                    *touching = APART;
+                    if let Some(q) = slot {
+                        unsafe { *self.far_out.0.add(q) = FarOut::default() };
+                    }
+                    continue;
+                }
+                let (geo, xc, arm_i, arm_j) = World::<D>::pair_geom(kin, i, j, self.dt);
+                let (s, broke): (StyleOut<D>, _) = self.model.force(&geo, &mut pair.state);
+                let f = geo.n * s.f_n + s.f_s;
+                let kt = s.k_n.max(s.k_s);
+                let t_j = D::cross_vv(&arm_j, &f) + s.m_j;
+                fa -= f;
+                ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
+                *touching = if kt > 0.0 { CARRYING } else { TOUCHING };
+                unsafe { *self.pair_force.0.add(k) = f };
+                let kr_j = if K { s.k_s * rj * rj + s.k_rot } else { 0.0 };
+                if K {
+                    k1 += kt;
+                    k2 += s.k_s * ri * ri + s.k_rot;
+                }
+                match slot {
+                    None => unsafe {
+                        *self.force.0.add(j) += f;
+                        *self.torque.0.add(j) += t_j;
+                        if K {
+                            *self.k_tran.0.add(j) += kt;
+                            *self.k_rot.0.add(j) += kr_j;
+                        }
+                    },
+                    Some(q) => unsafe {
+                        *self.far_out.0.add(q) = FarOut {
+                            f,
+                            t_j,
+                            k_tran: kt,
+                            k_rot: kr_j,
+                        }
+                    },
+                }
+                if let Some(b) = broke {
+                    self.breaks.lock().unwrap().push((k, b, xc));
+                }
             }
-            *touching = true;
-            let (geo, xc, arm_i, arm_j) = World::<D>::pair_geom(kin, i, j, self.dt);
-            let (s, broke): (StyleOut<D>, _) = self.model.force(&geo, &mut pair.state);
-            let f = geo.n * s.f_n + s.f_s;
-            let kt = s.k_n.max(s.k_s);
-            fa -= f;
-            ta += D::cross_vv(&arm_i, &(-f)) - s.m_j;
-            k1 += kt;
-            k2 += s.k_s * r2 + s.k_rot;
-            *out = PairOut {
-                f,
-                t_j: D::cross_vv(&arm_j, &f) + s.m_j,
-                k_tran: kt as f32,
-                k_s: s.k_s as f32,
-                k_rot: s.k_rot as f32,
-            };
-            if let Some(b) = broke {
-                self.breaks.lock().unwrap().push((k, b, xc));
+            unsafe {
+                *self.force.0.add(i) += fa;
+                *self.torque.0.add(i) += ta;
+                if K {
+                    *self.k_tran.0.add(i) += k1;
+                    *self.k_rot.0.add(i) += k2;
+                }
             }
         }
-        (fa, ta, k1, k2)
     }
 }
 
@@ -1226,7 +1323,7 @@ pub const STAGES: [&str; 8] = [
     "kick_drift",
     "update_neighbors",
     "pair_forces",
-    "gather",
+    "far_pairs",
     "wall_forces",
     "damp_and_kick",
     "servo_and_timestep",

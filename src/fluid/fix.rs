@@ -68,8 +68,7 @@ impl FluidCoupling {
             .iter()
             .zip(forces)
             .filter_map(|(id, f)| {
-                // ids increase with index and deletions keep the order
-                let a = w.particles.id.binary_search(id).ok()?;
+                let a = w.particles.index_of(*id)?;
                 Some((a as u32, D::V::from_slice(&[f.x, f.y])))
             })
             .collect();

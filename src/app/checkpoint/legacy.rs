@@ -102,7 +102,7 @@ fn fluid_forces<D: Dim>(w: &World<D>, s: &RunStateV2) -> Option<(Vec<u32>, Vec<[
     }
     let p = &w.particles;
     let mut f: Vec<[f64; 2]> = p.ext_force.iter().map(|e| [e.get(0), e.get(1)]).collect();
-    let index = |id: &u32| p.id.binary_search(id).ok();
+    let index = |id: &u32| p.index_of(*id);
     for (id, g) in &s.support.applied {
         if let Some(a) = index(id) {
             f[a] = [f[a][0] - g[0], f[a][1] - g[1]];

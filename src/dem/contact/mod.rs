@@ -84,6 +84,18 @@ impl<D: Dim> PairState<D> {
     pub fn is_live(&self) -> bool {
         self.active || self.bond.is_some()
     }
+
+    /// The same state seen from the other particle (the pair's i and j swapped, as a renumbering of the particles
+    /// may do): what acts on j or is measured on j relative to i changes sign — the shear force or displacement,
+    /// the bond's shear force and bending moment; the normal force and the twisting moment, a scalar about the
+    /// normal (which turns with the swap), stay.
+    pub fn reverse(&mut self) {
+        self.fs = -self.fs;
+        if let Some(b) = self.bond.as_deref_mut() {
+            b.f_s = -b.f_s;
+            b.m_b = -b.m_b;
+        }
+    }
 }
 
 /// What a style adds for one pair in one cycle.
