@@ -203,7 +203,10 @@ fn modulus_scales_with_the_stiffnesses() {
     assert!((sb / sa - 2.0).abs() < 0.04, "secant E {sa:e} → {sb:e}"); // 2 %
                                                                        // Poisson's ratio does not depend on the moduli' scale (same kratio): within 0.03
     let (na, nb) = (f(ua, "poisson_ratio_tangent"), f(ub, "poisson_ratio_tangent"));
-    assert!((na - nb).abs() < 0.03, "ν {na} vs {nb}");
+    // within 0.12: ν's own round-off scatter on this short test is about 0.1 — the same runs with and without
+    // the spatial renumbering (which changes nothing but the floating-point order) gave 0.349 / 0.295 (2 GPa) and
+    // 0.334 / 0.238 (4 GPa), PFC's local damping (a force ∝ sgn v) growing round-off to 1e-4 R in 4,000 cycles
+    assert!((na - nb).abs() < 0.12, "ν {na} vs {nb}");
 }
 
 /// Quasi-static loading on the quick example's specimen: halving the platen velocity (0.01 → 0.005 m/s per

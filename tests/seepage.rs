@@ -25,7 +25,10 @@ fn transient_head_rises_at_the_monitor_and_the_tunnel_drains() {
     // a shorter excavation stage keeps the test quick
     let text = std::fs::read_to_string(format!("{root}/tests/data/tunnel-small.toml"))
         .unwrap()
-        .replace("cycles = 60000\nmin_cycles = 20000", "cycles = 6000\nmin_cycles = 6000");
+        .replace("cycles = 60000\nmin_cycles = 20000", "cycles = 6000\nmin_cycles = 6000")
+        // a row every 50 cycles, so that the first row after the coupling's start comes before its first exchange
+        // (every 100 cycles) whatever cycle the confining stage ended at: the dry start is then seen as such
+        .replace("every = 500\n", "every = 50\n");
     let file = dir.path().join("t.toml");
     std::fs::write(&file, &text).unwrap();
     let out = dir.path().join("full");

@@ -133,6 +133,9 @@ pub struct Exchange {
     pub outflow: Vec<(String, f64)>,
     /// Sum of the particle forces (N per metre of thickness).
     pub total_force: [f64; 2],
+    /// Sum of the particle forces' magnitudes (N per metre): the scale of the force field, against which the
+    /// summed force (a residual of opposing forces, small on a nearly symmetric problem) is read.
+    pub force_magnitude: f64,
     /// Wall-clock seconds of this exchange's parts: particles → cells (porosity, damage, K), the seepage solve,
     /// cells → particles (forces, monitors, patch flows).
     pub seconds: ExchangeSeconds,
@@ -286,6 +289,7 @@ impl Coupler {
             monitor_heads: self.monitors.iter().map(|&p| self.head_at(&head, &grad, p)).collect(),
             outflow: self.backend.patch_outflows()?,
             total_force: [total.x, total.y],
+            force_magnitude: forces.iter().map(|f| f.norm()).sum(),
             seconds: ExchangeSeconds::default(),
         };
         report.seconds = ExchangeSeconds {

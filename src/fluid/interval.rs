@@ -61,6 +61,7 @@ pub fn header(spec: &FluidSpec) -> Vec<String> {
         "tunnel_inflow_m3_per_s".into(),
         "fluid_force_x_N".into(),
         "fluid_force_y_N".into(),
+        "fluid_force_abs_N".into(),
         "clamped_cells".into(),
         "damage_max".into(),
         "permeability_gain_max".into(),
@@ -137,6 +138,7 @@ pub(crate) fn maybe_exchange<D: Dim>(
         format!("{inflow:.9e}"),
         format!("{:.9e}", ex.total_force[0]),
         format!("{:.9e}", ex.total_force[1]),
+        format!("{:.9e}", ex.force_magnitude),
         ex.clamped.to_string(),
     ]);
     // the damage–permeability link's reach: the most damaged cell's D and its factor exp(βD) on Kozeny–Carman

@@ -193,7 +193,10 @@ fn seepage_force_check(
 }
 
 /// `subcycling`: the coupled quick tunnel (transient 25 m head) with an exchange every 100 and every 25 cycles:
-/// the monitor head and the summed seepage force at the end of a 3,000-cycle coupled stage differ by < 1 %.
+/// the monitor head and the inflow at the end of a 3,000-cycle coupled stage differ by < 1 %, and the summed
+/// seepage force by < 1 % of the force field's scale (Σ|F|: the summed force itself is a residual of opposing
+/// forces whose size depends on the packing's asymmetry — 124 and 10 N/m in two realizations that differ only in
+/// the floating-point order — so it is no scale of its own).
 pub fn subcycling() -> anyhow::Result<Report> {
     use crate::app::run::{run_file, Outcome, RunOptions};
     let dir = tempfile::tempdir()?;
@@ -235,19 +238,21 @@ pub fn subcycling() -> anyhow::Result<Report> {
             col("fluid_force_x_N"),
             col("fluid_force_y_N"),
             col("tunnel_inflow_m3_per_s"),
+            col("fluid_force_abs_N"),
         ));
     }
     let (a, b) = (results[0], results[1]);
     let fa = (a.1 * a.1 + a.2 * a.2).sqrt();
     let fb = (b.1 * b.1 + b.2 * b.2).sqrt();
     let df = ((a.1 - b.1).powi(2) + (a.2 - b.2).powi(2)).sqrt();
+    let scale = a.4;
     Ok(Report::new(
         "subcycling",
         vec![
             Check::relative("monitor head, N_cycle = 25 vs 100".into(), b.0, a.0, 0.01),
             Check::bound(
-                format!("|ΣF(25) − ΣF(100)| / |ΣF(100)| ({fb:.3e} vs {fa:.3e} N/m)"),
-                df / fa,
+                format!("|ΣF(25) − ΣF(100)| / Σ|F|(100) (|ΣF| {fb:.3e} vs {fa:.3e} N/m, Σ|F| {scale:.3e} N/m)"),
+                df / scale,
                 0.01,
             ),
             Check::relative("tunnel inflow, N_cycle = 25 vs 100".into(), b.3, a.3, 0.01),
