@@ -178,6 +178,9 @@ impl LinearParams {
 }
 
 /// Apply the linear part; returns the normal force (compression positive) and the shear force on j.
+// A call of its own (as before the blocks' kernel, which LLVM otherwise inlines whole into both of its
+// monomorphisations: the bonded case 29 % slower, perf on bonded2d at a quarter of its size, one thread).
+#[inline(never)]
 pub fn force<D: Dim>(p: &LinearParams, g: &Geom<D>, st: &mut PairState<D>, out: &mut StyleOut<D>) {
     let (kn, ks) = p.stiffness(D::N, g.r_min, g.l);
     if g.overlap <= 0.0 {
