@@ -166,7 +166,7 @@ pub fn peak_rss_mb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// Bytes the world holds per particle (particles, pairs with their states, bonds, adjacency, scratch, walls).
+/// Bytes the world holds per particle (particles, pairs with their states, bonds, adjacency, the diagnostic pair forces, walls).
 pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
     use std::mem::size_of;
     let p = &w.particles;

@@ -1,5 +1,5 @@
 //! The fixes' forces on the particles (`fix.rs`): one buffer per fix, summed by the world, in the order the fixes
-//! were registered, into `Particles::ext_force` before each cycle's force gather whenever one changed. The sum is
+//! were registered, into `Particles::ext_force` before each cycle's pair kernel whenever one changed. The sum is
 //! formed afresh from the buffers (never by adding and subtracting changes), so a resumed run, which rebuilds the
 //! buffers from the fixes' checkpoint sections, applies the same forces to the bit.
 

@@ -27,8 +27,9 @@ pub struct NeighborList<D: Dim> {
     pub builds: u64,
     /// Pairs whose first particle is a: `i_start[a]..i_start[a + 1]` (the list is sorted by i).
     pub i_start: Vec<u32>,
-    /// Pairs whose second particle is b: `j_adj[j_start[b]..j_start[b + 1]]`, in increasing pair order, so that
-    /// gathers sum in a fixed order for any thread count.
+    /// Pairs whose second particle is b: `j_adj[j_start[b]..j_start[b + 1]]`, in increasing pair order. No longer
+    /// read by the cycle (the blocks add the second shares directly); kept because the checkpoint's format holds
+    /// it, and checked on load.
     pub j_start: Vec<u32>,
     pub j_adj: Vec<u32>,
     /// The pair kernel's blocks (derived from the pairs; not in the checkpoint).

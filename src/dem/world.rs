@@ -159,7 +159,7 @@ pub struct World<D: Dim> {
     pub rayleigh: Option<f64>,
     /// Bonds broken so far (tensile, shear).
     pub broken: [u64; 2],
-    /// The fixes' force buffers, summed into `particles.ext_force` before each gather (`external.rs`).
+    /// The fixes' force buffers, summed into `particles.ext_force` before each cycle's pair kernel (`external.rs`).
     #[serde(skip)]
     pub external: ExternalForces<D>,
 }
@@ -402,7 +402,7 @@ impl<D: Dim> World<D> {
             {
                 return Err("the neighbour list's pair index does not match its pairs".into());
             }
-            // a permutation of the pairs: a repeated entry would gather one pair twice and another never
+            // a permutation of the pairs (a repeated entry would name one pair twice and another never)
             let mut seen = vec![false; pairs];
             let permutation = nl.j_adj.len() == pairs
                 && nl
