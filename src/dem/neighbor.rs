@@ -191,6 +191,11 @@ impl<D: Dim> NeighborList<D> {
 
     /// The pair kernel's blocks for `n` particles (after a build, a renumbering or a load).
     pub fn build_blocks(&mut self, n: usize) {
+        if self.i_start.len() != n + 1 {
+            // a list not built for these particles yet (a loaded world before its first build): the build makes them
+            self.blocks = Blocks::default();
+            return;
+        }
         self.blocks = Blocks::new(n, &self.i_start, &self.pairs);
     }
 
@@ -423,6 +428,19 @@ mod tests {
         for (a, w) in nl.i_start.windows(2).enumerate() {
             assert!(nl.pairs[w[0] as usize..w[1] as usize].iter().all(|p| p.i as usize == a));
         }
+    }
+
+    /// A loaded world whose list was never built for its particles (i_start of another length) gets no blocks
+    /// until its first build, instead of indexing past the index.
+    #[test]
+    fn blocks_of_a_list_not_built_for_the_particles_are_empty() {
+        let mut nl = NeighborList::<D2>::new(0.001);
+        nl.build_blocks(5);
+        assert!(nl.blocks.is_empty());
+        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(0.019, 0.0)];
+        nl.build(&pos, &[0.01, 0.01], 0.0);
+        assert_eq!(nl.blocks.start, vec![0, 2]);
+        assert!(nl.blocks.far.is_empty());
     }
 
     #[test]
