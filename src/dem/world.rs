@@ -1135,6 +1135,8 @@ impl<D: Dim> World<D> {
             k += 1;
             !remove[k - 1]
         });
+        // the last cycle's pair diagnostics name pairs that are gone: none carries force until the next cycle
+        self.touching.clear();
         self.resize_scratch();
         self.refresh_bounds();
         Deleted {
