@@ -12,12 +12,10 @@ use coupling::mesh::openfoam_format::{
     read_polymesh_3d, Format, Location, PatchField, PolyMesh, PolyMeshFiles, VolScalarField, VolVectorField,
 };
 use coupling::mesh::Vec3;
+mod common;
+use common::{data, foam_app_available, foam_command, fuzz_config, mutate, op, run_foam};
 use proptest::prelude::*;
-use std::path::{Path, PathBuf};
-
-fn data(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(p)
-}
+use std::path::Path;
 
 fn patch_sizes(m: &Mesh3) -> Vec<(&str, usize)> {
     m.patches.iter().map(|p| (p.name.as_str(), p.size)).collect()
@@ -585,27 +583,6 @@ fn require_openfoam() -> bool {
     std::env::var("SEEPDEM_REQUIRE_OPENFOAM").is_ok_and(|v| v == "1")
 }
 
-/// `Ok` when `app -help` runs (with Debian's `WM_PROJECT_DIR` unless one is set).
-fn foam_app_available(app: &str) -> Result<(), String> {
-    match foam_command(app).arg("-help").output() {
-        Ok(o) if o.status.success() => Ok(()),
-        Ok(o) => Err(format!("`{app} -help` failed: {}", String::from_utf8_lossy(&o.stderr))),
-        Err(e) => Err(format!(
-            "`{app}` not found ({e}); install with `apt-get install -y openfoam`"
-        )),
-    }
-}
-
-fn foam_command(app: &str) -> std::process::Command {
-    let mut c = std::process::Command::new(app);
-    c.env(
-        "WM_PROJECT_DIR",
-        std::env::var("WM_PROJECT_DIR").unwrap_or_else(|_| "/usr/share/openfoam".into()),
-    )
-    .env("USER", std::env::var("USER").unwrap_or_else(|_| "seepdem".into()));
-    c
-}
-
 /// Skip (printing why) when OpenFOAM's `apps` are missing, or fail when
 /// `SEEPDEM_REQUIRE_OPENFOAM=1` says they must be there.
 fn skip_without(test: &str, apps: &[&str]) -> bool {
@@ -619,16 +596,6 @@ fn skip_without(test: &str, apps: &[&str]) -> bool {
         }
     }
     false
-}
-
-fn run_foam(case: &Path, app: &str, args: &[&str]) {
-    let out = foam_command(app).args(args).arg("-case").arg(case).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{app} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 /// A case directory with controlDict (`format`, writePrecision 17), fvSchemes and fvSolution.
@@ -1004,45 +971,6 @@ const TOKENS: &[&str] = &[
     "empty",
 ];
 
-#[derive(Debug, Clone)]
-enum Op {
-    Flip(usize, u8),
-    Insert(usize, usize),
-    Delete(usize, usize),
-    Truncate(usize),
-}
-
-fn op() -> impl Strategy<Value = Op> {
-    prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Op::Flip(p, b)),
-        (any::<usize>(), 0..TOKENS.len()).prop_map(|(p, t)| Op::Insert(p, t)),
-        (any::<usize>(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
-        any::<usize>().prop_map(Op::Truncate),
-    ]
-}
-
-fn mutate(src: &[u8], ops: &[Op]) -> Vec<u8> {
-    let mut b = src.to_vec();
-    for o in ops {
-        let n = b.len().max(1);
-        match *o {
-            Op::Flip(p, x) if !b.is_empty() => b[p % n] ^= x | 1,
-            Op::Insert(p, t) => {
-                let at = p % (b.len() + 1);
-                b.splice(at..at, TOKENS[t].bytes());
-            }
-            Op::Delete(p, k) if !b.is_empty() => {
-                let at = p % n;
-                let end = (at + k).min(b.len());
-                b.drain(at..end);
-            }
-            Op::Truncate(p) => b.truncate(p % (b.len() + 1)),
-            _ => {}
-        }
-    }
-    b
-}
-
 fn polymesh_files(dir: &Path) -> PolyMeshFiles {
     let r = |n: &str| std::fs::read(dir.join("constant/polyMesh").join(n)).unwrap();
     PolyMeshFiles {
@@ -1076,24 +1004,11 @@ fn msh_sources() -> Vec<Vec<u8>> {
     v
 }
 
-/// 1000 cases per test; `READERS_FUZZ_CASES=100000` for a longer run (as tests/readers.rs).
-fn fuzz_config() -> ProptestConfig {
-    let cases = std::env::var("READERS_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1000);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
 proptest! {
     #![proptest_config(fuzz_config())]
 
     #[test]
-    fn fuzz_polymesh_3d(src in 0usize..4, file in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
+    fn fuzz_polymesh_3d(src in 0usize..4, file in 0usize..5, ops in prop::collection::vec(op(TOKENS.len()), 1..6)) {
         let mut f = polymesh_sources().swap_remove(src);
         let target = match file {
             0 => &mut f.points,
@@ -1102,7 +1017,7 @@ proptest! {
             3 => &mut f.neighbour,
             _ => &mut f.boundary,
         };
-        *target = mutate(target, &ops);
+        *target = mutate(target, &ops, TOKENS);
         let r = PolyMesh::parse("fuzz", &f).and_then(|pm| pm.to_mesh_3d());
         if let Err(e) = r {
             prop_assert!(e.file.starts_with("fuzz") && !e.message.is_empty(), "{}", e);
@@ -1135,8 +1050,8 @@ proptest! {
     }
 
     #[test]
-    fn fuzz_gmsh_3d(src in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
-        let b = mutate(&msh_sources()[src], &ops);
+    fn fuzz_gmsh_3d(src in 0usize..5, ops in prop::collection::vec(op(TOKENS.len()), 1..6)) {
+        let b = mutate(&msh_sources()[src], &ops, TOKENS);
         if let Err(e) = parse_msh_3d(&b, "fuzz") {
             prop_assert!(e.file == "fuzz" && !e.message.is_empty(), "{}", e);
         }

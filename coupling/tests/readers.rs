@@ -9,12 +9,10 @@ use coupling::mesh::openfoam_format::{
 };
 use coupling::mesh::{square_with_tunnel, Mesh, RingPlacement};
 use coupling::Vec2;
+mod common;
+use common::{data, foam_app_available, fuzz_config, mutate, op, run_foam, wm_project_dir};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
-
-fn data(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(p)
-}
 
 fn close(a: Vec2, b: Vec2, tol: f64) -> bool {
     (a - b).norm() <= tol
@@ -793,48 +791,6 @@ const TOKENS: &[&str] = &[
     "empty",
 ];
 
-#[derive(Debug, Clone)]
-enum Op {
-    Flip(usize, u8),
-    Insert(usize, u8),
-    Token(usize, usize),
-    Delete(usize, usize),
-    Truncate(usize),
-}
-
-fn op() -> impl Strategy<Value = Op> {
-    prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Op::Flip(p, b)),
-        (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Op::Insert(p, b)),
-        (any::<usize>(), 0..TOKENS.len()).prop_map(|(p, t)| Op::Token(p, t)),
-        (any::<usize>(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
-        any::<usize>().prop_map(Op::Truncate),
-    ]
-}
-
-fn mutate(src: &[u8], ops: &[Op]) -> Vec<u8> {
-    let mut b = src.to_vec();
-    for o in ops {
-        let n = b.len().max(1);
-        match *o {
-            Op::Flip(p, x) if !b.is_empty() => b[p % n] ^= x | 1,
-            Op::Insert(p, x) => b.insert(p % (b.len() + 1), x),
-            Op::Token(p, t) => {
-                let at = p % (b.len() + 1);
-                b.splice(at..at, TOKENS[t].bytes());
-            }
-            Op::Delete(p, k) if !b.is_empty() => {
-                let at = p % n;
-                let end = (at + k).min(b.len());
-                b.drain(at..end);
-            }
-            Op::Truncate(p) => b.truncate(p % (b.len() + 1)),
-            _ => {}
-        }
-    }
-    b
-}
-
 fn mesh_sources() -> Vec<PolyMeshFiles> {
     let a = cavity_files();
     let pm = PolyMesh::parse("c", &a).unwrap();
@@ -880,24 +836,11 @@ fn msh_sources() -> Vec<Vec<u8>> {
     .collect()
 }
 
-/// 1000 mutated files per reader; `READERS_FUZZ_CASES=100000` for a longer run.
-fn fuzz_config() -> ProptestConfig {
-    let cases = std::env::var("READERS_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1000);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
 proptest! {
     #![proptest_config(fuzz_config())]
 
     #[test]
-    fn fuzz_polymesh(src in 0usize..3, file in 0usize..5, ops in prop::collection::vec(op(), 1..6)) {
+    fn fuzz_polymesh(src in 0usize..3, file in 0usize..5, ops in prop::collection::vec(op(TOKENS.len()), 1..6)) {
         let mut f = mesh_sources().swap_remove(src);
         let target = match file {
             0 => &mut f.points,
@@ -906,15 +849,15 @@ proptest! {
             3 => &mut f.neighbour,
             _ => &mut f.boundary,
         };
-        *target = mutate(target, &ops);
+        *target = mutate(target, &ops, TOKENS);
         if let Ok(pm) = PolyMesh::parse("fuzz", &f) {
             let _ = pm.to_mesh_2d_with_map();
         }
     }
 
     #[test]
-    fn fuzz_fields(src in 0usize..6, ops in prop::collection::vec(op(), 1..6)) {
-        let b = mutate(&field_sources()[src], &ops);
+    fn fuzz_fields(src in 0usize..6, ops in prop::collection::vec(op(TOKENS.len()), 1..6)) {
+        let b = mutate(&field_sources()[src], &ops, TOKENS);
         let _ = VolScalarField::parse(&b, "fuzz");
         let _ = VolVectorField::parse(&b, "fuzz");
         let _ = VolScalarField::parse_checked(&b, "fuzz", 4, &[("right", 2), ("left", 2)]);
@@ -922,8 +865,8 @@ proptest! {
     }
 
     #[test]
-    fn fuzz_gmsh(src in 0usize..9, ops in prop::collection::vec(op(), 1..6)) {
-        let b = mutate(&msh_sources()[src], &ops);
+    fn fuzz_gmsh(src in 0usize..9, ops in prop::collection::vec(op(TOKENS.len()), 1..6)) {
+        let b = mutate(&msh_sources()[src], &ops, TOKENS);
         let _ = parse_msh(&b, "fuzz", 1.0);
     }
 
@@ -998,45 +941,6 @@ fn arbitrary_bytes_are_errors() {
 // ------------------------------------------------------------------------------------------------
 // against OpenFOAM itself
 // ------------------------------------------------------------------------------------------------
-
-/// `WM_PROJECT_DIR` as the user set it, or Debian's (all the binaries need; reference §1).
-fn wm_project_dir() -> String {
-    std::env::var("WM_PROJECT_DIR").unwrap_or_else(|_| "/usr/share/openfoam".into())
-}
-
-fn openfoam_available() -> Result<(), String> {
-    match std::process::Command::new("blockMesh")
-        .arg("-help")
-        .env("WM_PROJECT_DIR", wm_project_dir())
-        .output()
-    {
-        Ok(o) if o.status.success() => Ok(()),
-        Ok(o) => Err(format!(
-            "`blockMesh -help` failed: {}",
-            String::from_utf8_lossy(&o.stderr)
-        )),
-        Err(e) => Err(format!(
-            "`blockMesh` not found ({e}); install with `apt-get install -y openfoam`"
-        )),
-    }
-}
-
-fn run_foam(case: &Path, app: &str, args: &[&str]) {
-    let out = std::process::Command::new(app)
-        .args(args)
-        .arg("-case")
-        .arg(case)
-        .env("WM_PROJECT_DIR", wm_project_dir())
-        .env("USER", std::env::var("USER").unwrap_or_else(|_| "seepdem".into()))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{app} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 /// Our 2D mesh of the skewed, graded 7 × 5 blockMesh case against OpenFOAM's `C` and `V`.
 fn compare_with_foam_output(case: &Path, format: &str) {
@@ -1113,7 +1017,7 @@ fn real_v1912_output_ascii_and_binary() {
 /// Fails with the reason when OpenFOAM is not installed, unless `SEEPDEM_SKIP_OPENFOAM=1` says to skip.
 #[test]
 fn against_openfoam_write_cell_centres_and_volumes() {
-    if let Err(why) = openfoam_available() {
+    if let Err(why) = foam_app_available("blockMesh") {
         if std::env::var("SEEPDEM_SKIP_OPENFOAM").is_ok_and(|v| v == "1") {
             println!("SKIPPED against_openfoam_write_cell_centres_and_volumes (SEEPDEM_SKIP_OPENFOAM=1): {why}");
             return;
