@@ -280,8 +280,9 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
             v.len()
         );
     }
-    let (pts, particles) = particles_vtk(w, extra);
-    let bonds = bonds_vtk(w, pts);
+    let order = id_order(w);
+    let (pts, particles) = particles_vtk(w, &order, extra);
+    let bonds = bonds_vtk(w, &order, pts);
     let cracks = cracks_vtk(w);
     let mut written = vec![];
     for (name, vtk) in [("particles", particles), ("bonds", bonds), ("cracks", cracks)] {
@@ -296,13 +297,12 @@ pub fn write_vtk<D: Dim>(w: &World<D>, dir: &Path, extra: &[(&str, Vec<f64>)]) -
 /// (x y z each) for the bonds' frame. The particles are written in id order, whatever their order in memory
 /// (`World::sort` renumbers them; LAMMPS' `dump_modify sort id`), so a point's index in ParaView is the same in
 /// every frame.
-fn particles_vtk<D: Dim>(w: &World<D>, extra: &[(&str, Vec<f64>)]) -> (Vec<f64>, Vtk) {
+fn particles_vtk<D: Dim>(w: &World<D>, order: &[usize], extra: &[(&str, Vec<f64>)]) -> (Vec<f64>, Vtk) {
     let p = &w.particles;
     let n = p.len();
-    let order = id_order(w);
     let mut pts = Vec::with_capacity(3 * n);
     let (mut vel, mut force, mut disp) = (vec![], vec![], vec![]);
-    for &a in &order {
+    for &a in order {
         point3(&p.pos[a], &mut pts);
         point3(&p.vel[a], &mut vel);
         point3(&p.force[a], &mut force);
@@ -357,12 +357,11 @@ fn id_order<D: Dim>(w: &World<D>) -> Vec<usize> {
     order
 }
 
-/// The bonds' frame: a line between the centres `pts` (in id order) of each bonded pair, with its normal and
-/// shear force; the lines in the order of their particles' ids.
-fn bonds_vtk<D: Dim>(w: &World<D>, pts: Vec<f64>) -> Vtk {
-    let id = &w.particles.id;
-    let mut slot = vec![0u64; id.len()];
-    for (k, a) in id_order(w).into_iter().enumerate() {
+/// The bonds' frame: a line between the centres `pts` (in the id order `order`) of each bonded pair, with its
+/// normal and shear force; the lines in the order of their particles' ids.
+fn bonds_vtk<D: Dim>(w: &World<D>, order: &[usize], pts: Vec<f64>) -> Vtk {
+    let mut slot = vec![0u64; order.len()];
+    for (k, &a) in order.iter().enumerate() {
         slot[a] = k as u64;
     }
     let mut lines: Vec<(u64, u64, f64, f64)> = w
