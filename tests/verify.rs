@@ -10,6 +10,16 @@ fn check_openfoam(name: &str) {
     check(name);
 }
 
+/// The unstructured 3D studies mesh with Gmsh: skipped, saying so, with SEEPDEM_SKIP_GMSH=1; otherwise a missing
+/// Gmsh fails them with the reason.
+fn check_gmsh(name: &str) {
+    if std::env::var("SEEPDEM_SKIP_GMSH").is_ok_and(|v| v == "1") {
+        eprintln!("{name}: skipped (SEEPDEM_SKIP_GMSH=1)");
+        return;
+    }
+    check(name);
+}
+
 fn check(name: &str) {
     let r = seepdem::app::verify::run(name).unwrap();
     r.print();
@@ -60,6 +70,26 @@ fn thiem_square() {
 #[test]
 fn diffusion() {
     check("diffusion");
+}
+#[test]
+fn thiem_3d() {
+    check("thiem-3d");
+}
+#[test]
+fn thiem_tet() {
+    check_gmsh("thiem-tet");
+}
+#[test]
+fn sphere() {
+    check_gmsh("sphere");
+}
+#[test]
+fn diffusion_3d() {
+    check_gmsh("diffusion-3d");
+}
+#[test]
+fn one_layer() {
+    check("one-layer");
 }
 #[test]
 fn mapping() {

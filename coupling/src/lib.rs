@@ -101,6 +101,8 @@ pub enum CouplingError {
     MissingBoundaryCondition(String),
     #[error("patch `{0}`: boundary value is not finite")]
     BadBoundaryValue(String),
+    #[error("patch `{0}` is of type `empty` (the front and back of a one-layer case): it takes no boundary condition")]
+    EmptyPatch(String),
     #[error("{what}: expected {expected} values (one per cell), got {got}")]
     LengthMismatch {
         what: &'static str,

@@ -67,7 +67,7 @@ mod ordering;
 #[cfg(test)]
 mod tests;
 
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvMesh, FvVector, Mesh};
 use crate::CouplingError;
 use anderson::Anderson;
 use cholesky::SparseCholesky;
@@ -199,16 +199,16 @@ pub struct SolveReport {
 }
 
 /// The embedded Darcy solver on one mesh.
-pub struct DarcySolver {
-    mesh: Mesh,
+pub struct DarcySolver<M: FvMesh = Mesh> {
+    mesh: M,
     opts: DarcyOptions,
-    geo: Geometry,
+    geo: Geometry<M::V>,
     bcs: Vec<BoundaryCondition>,
     k: Vec<f64>,
     ss: Vec<f64>,
     source: Vec<f64>,
     head: Vec<f64>,
-    grad: Vec<Vec2>,
+    grad: Vec<M::V>,
     /// K or a boundary condition changed since `grad` was computed: the next solve recomputes it first, so that
     /// its first deferred correction comes from the current head with the current K and boundary values, as
     /// laplacianFoam evaluates it (`gradient()` stays the last solution's until then).
@@ -241,12 +241,12 @@ pub struct DarcySolver {
     /// the head at the start of the current transient step (the old time level)
     h_old: Vec<f64>,
     /// the gradient whose non-orthogonal correction entered the last solve (for the fluxes)
-    grad_flux: Vec<Vec2>,
+    grad_flux: Vec<M::V>,
     /// face conductivity × face area per face \[m³/s per m of head gradient\]
     kf_area: Vec<f64>,
     /// the deferred correction's coefficients per face (see `refresh_face_conductance`)
-    corr_p: Vec<Vec2>,
-    corr_n: Vec<Vec2>,
+    corr_p: Vec<M::V>,
+    corr_n: Vec<M::V>,
     /// the previous step's old level and Δt, to extrapolate the first correction of a step
     /// (forgotten, with the Anderson history, when the matrix changes)
     /// (`h_prev` is reused from step to step; `dt_prev` is None when there is no previous step)
@@ -257,17 +257,18 @@ pub struct DarcySolver {
     anderson: Anderson,
 }
 
-impl DarcySolver {
+impl<M: FvMesh> DarcySolver<M> {
     /// A solver on `mesh` with one boundary condition per patch name (every patch needs one).
     /// K starts at 1 m/s, S_s at 1 1/m, sources and head at 0.
     pub fn new<S: AsRef<str>>(
-        mesh: Mesh,
+        mesh: M,
         bcs: &[(S, BoundaryCondition)],
         opts: DarcyOptions,
-    ) -> Result<DarcySolver, CouplingError> {
+    ) -> Result<DarcySolver<M>, CouplingError> {
         let bc_list = patch_conditions(&mesh, bcs)?;
         let n = mesh.n_cells();
-        let geo = Geometry::new(&mesh, opts.gradient);
+        let mut geo = Geometry::new(&mesh, opts.gradient);
+        geo.set_gradient_weights(&mesh, opts.gradient, &flux_faces(&mesh, &geo.patches, &bc_list));
         let MatrixPattern {
             perm,
             iperm,
@@ -285,7 +286,7 @@ impl DarcySolver {
             ss: vec![1.0; n],
             source: vec![0.0; n],
             head: vec![0.0; n],
-            grad: vec![Vec2::zeros(); n],
+            grad: vec![<M::V>::zeros(); n],
             grad_stale: false,
             perm,
             iperm,
@@ -310,7 +311,7 @@ impl DarcySolver {
             kf_area: Vec::new(),
             corr_p: Vec::new(),
             corr_n: Vec::new(),
-            grad_flux: vec![Vec2::zeros(); n],
+            grad_flux: vec![<M::V>::zeros(); n],
             h_prev: vec![0.0; n],
             dt_prev: None,
             anderson: Anderson::new(opts.anderson_depth, n),
@@ -320,7 +321,7 @@ impl DarcySolver {
         Ok(solver)
     }
 
-    pub fn mesh(&self) -> &Mesh {
+    pub fn mesh(&self) -> &M {
         &self.mesh
     }
 
@@ -400,14 +401,23 @@ impl DarcySolver {
     pub fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError> {
         let p = self
             .mesh
-            .patch_index(patch)
+            .patch_by_name(patch)
             .ok_or_else(|| CouplingError::UnknownPatch(patch.to_string()))?;
         validate_bc(patch, &bc)?;
-        if !self.bcs[p].same_kind(&bc) {
+        if self.mesh.patch_is_empty(p) {
+            return Err(CouplingError::EmptyPatch(patch.to_string()));
+        }
+        let kind_changed = !self.bcs[p].same_kind(&bc);
+        if kind_changed {
             self.matrix_for = None;
             self.factor_for = None;
         }
         self.bcs[p] = bc;
+        if kind_changed {
+            // a flux face's least-squares row is the normal part of its centre vector, a fixed head's the whole
+            let flux = flux_faces(&self.mesh, &self.geo.patches, &self.bcs);
+            self.geo.set_gradient_weights(&self.mesh, self.opts.gradient, &flux);
+        }
         // a boundary head in the gradient (a stale one made a head that changes every interval differ from
         // laplacianFoam by 1e-4 of the range on the study's square)
         self.grad_stale = true;
@@ -415,7 +425,7 @@ impl DarcySolver {
     }
 
     pub fn boundary(&self, patch: &str) -> Option<BoundaryCondition> {
-        self.mesh.patch_index(patch).map(|p| self.bcs[p])
+        self.mesh.patch_by_name(patch).map(|p| self.bcs[p])
     }
 
     pub fn conductivity(&self) -> &[f64] {
@@ -428,13 +438,13 @@ impl DarcySolver {
     }
 
     /// Head gradient per cell (of the latest solution, with the configured scheme).
-    pub fn gradient(&self) -> &[Vec2] {
+    pub fn gradient(&self) -> &[M::V] {
         &self.grad
     }
 
     /// Darcy velocity per cell, `q = −K ∇h` \[m/s\].
-    pub fn darcy_velocity(&self) -> Vec<Vec2> {
-        self.grad.iter().zip(&self.k).map(|(g, k)| -g * *k).collect()
+    pub fn darcy_velocity(&self) -> Vec<M::V> {
+        self.grad.iter().zip(&self.k).map(|(g, k)| -*g * *k).collect()
     }
 
     /// (symbolic factorisations, numeric factorisations, triangular solves) so far.
@@ -451,9 +461,9 @@ impl DarcySolver {
     /// and the correction coefficients that depend on it: `corr_p`/`corr_n` =
     /// `K_f A k` × the owner's / neighbour's interpolation weight (boundary faces: `K_P A k_b`).
     fn refresh_face_conductance(&mut self) {
-        let nif = self.mesh.n_internal_faces;
+        let nif = self.mesh.n_internal_faces();
         let kf: Vec<f64> = (0..self.mesh.n_faces())
-            .map(|fi| self.face_k(fi) * self.mesh.faces[fi].area)
+            .map(|fi| self.face_k(fi) * self.geo.area[fi])
             .collect();
         self.corr_p = (0..self.mesh.n_faces())
             .map(|fi| {
@@ -472,12 +482,10 @@ impl DarcySolver {
     }
 
     fn face_k(&self, fi: usize) -> f64 {
-        let f = &self.mesh.faces[fi];
-        let kp = self.k[f.owner];
-        match f.neighbour {
-            None => kp,
-            Some(nb) => {
-                let kn = self.k[nb];
+        match self.geo.pn.get(fi) {
+            None => self.k[self.geo.owner[fi]],
+            Some(&[p, nb]) => {
+                let (kp, kn) = (self.k[p as usize], self.k[nb as usize]);
                 match self.opts.face_conductivity {
                     FaceConductivity::Harmonic => {
                         let (dp, dn) = (self.geo.dp[fi], self.geo.dn[fi]);
@@ -494,28 +502,28 @@ impl DarcySolver {
 
     fn assemble(&mut self, dt: Option<f64>) {
         self.values.iter_mut().for_each(|v| *v = 0.0);
-        for fi in 0..self.mesh.n_internal_faces {
-            let f = &self.mesh.faces[fi];
+        for (fi, &[p, nb]) in self.geo.pn.iter().enumerate() {
             let c = self.kf_area[fi] * self.geo.delta[fi];
-            let (p, nb) = (f.owner, f.neighbour.unwrap());
+            let (p, nb) = (p as usize, nb as usize);
             self.values[self.diag_pos[p]] += c;
             self.values[self.diag_pos[nb]] += c;
             let [a, b] = self.off_pos[fi];
             self.values[a] -= c;
             self.values[b] -= c;
         }
-        for (pi, patch) in self.mesh.patches.iter().enumerate() {
+        for &pi in &self.geo.patches {
             if let BoundaryCondition::FixedHead(_) = self.bcs[pi] {
-                for fi in patch.faces() {
-                    let f = &self.mesh.faces[fi];
-                    let c = self.k[f.owner] * f.area * self.geo.delta[fi];
-                    self.values[self.diag_pos[f.owner]] += c;
+                for fi in self.mesh.patch_faces(pi) {
+                    let o = self.geo.owner[fi];
+                    let c = self.k[o] * self.geo.area[fi] * self.geo.delta[fi];
+                    self.values[self.diag_pos[o]] += c;
                 }
             }
         }
         if let Some(dt) = dt {
-            for c in 0..self.mesh.n_cells() {
-                self.values[self.diag_pos[c]] += self.ss[c] * self.mesh.cell_volumes[c] / dt;
+            let volumes = self.mesh.cell_volumes();
+            for ((&pos, ss), v) in self.diag_pos.iter().zip(&self.ss).zip(volumes) {
+                self.values[pos] += ss * v / dt;
             }
         }
     }
@@ -618,11 +626,11 @@ impl DarcySolver {
 
     /// Boundary-face head used by the gradient (fixed head: its value; flux: extrapolated).
     fn boundary_face_head(&self, fi: usize, bc: BoundaryCondition) -> f64 {
-        let f = &self.mesh.faces[fi];
-        let hp = self.head[f.owner];
+        let o = self.geo.owner[fi];
+        let hp = self.head[o];
         match bc {
             BoundaryCondition::FixedHead(h) => h,
-            BoundaryCondition::FixedFlux(q) => hp + q / self.k[f.owner] / self.geo.delta[fi],
+            BoundaryCondition::FixedFlux(q) => hp + q / self.k[o] / self.geo.delta[fi],
             BoundaryCondition::NoFlux => hp,
         }
     }
@@ -632,7 +640,7 @@ impl DarcySolver {
         let mesh = &self.mesh;
         let geo = &self.geo;
         let mut grad = std::mem::take(&mut self.grad);
-        grad.iter_mut().for_each(|g| *g = Vec2::zeros());
+        grad.iter_mut().for_each(|g| *g = <M::V>::zeros());
         let h = &self.head;
         let ls = self.opts.gradient == GradientScheme::LeastSquares;
         for (fi, &[p, n]) in geo.pn.iter().enumerate() {
@@ -646,13 +654,13 @@ impl DarcySolver {
             grad[p] += geo.grad_p[fi] * s;
             grad[n] += geo.grad_n[fi] * s;
         }
-        for (pi, patch) in mesh.patches.iter().enumerate() {
+        for &pi in &geo.patches {
             let bc = self.bcs[pi];
             if ls && bc == BoundaryCondition::NoFlux {
                 continue;
             }
-            for fi in patch.faces() {
-                let o = mesh.faces[fi].owner;
+            for fi in mesh.patch_faces(pi) {
+                let o = geo.owner[fi];
                 let hb = self.boundary_face_head(fi, bc);
                 let s = if ls { hb - h[o] } else { hb };
                 grad[o] += geo.grad_p[fi] * s;
@@ -663,10 +671,10 @@ impl DarcySolver {
 
     /// Explicit (deferred) part of the face flux of K∇h, owner → neighbour (outward on the
     /// boundary), from the gradient `grad`: `K_f A k·(∇h)_f` with `(∇h)_f` interpolated linearly.
-    fn correction_flux(&self, fi: usize, grad: &[Vec2]) -> f64 {
+    fn correction_flux(&self, fi: usize, grad: &[M::V]) -> f64 {
         match self.geo.pn.get(fi) {
             Some(&[p, n]) => self.corr_p[fi].dot(&grad[p as usize]) + self.corr_n[fi].dot(&grad[n as usize]),
-            None => self.corr_p[fi].dot(&grad[self.mesh.faces[fi].owner]),
+            None => self.corr_p[fi].dot(&grad[self.geo.owner[fi]]),
         }
     }
 
@@ -674,21 +682,22 @@ impl DarcySolver {
     /// boundary values): constant through the correctors of one solve, so built once per solve.
     fn build_rhs_base(&mut self, dt: Option<f64>) {
         let mesh = &self.mesh;
+        let volumes = mesh.cell_volumes();
         let mut rhs = std::mem::take(&mut self.rhs_base);
         for (c, r) in rhs.iter_mut().enumerate() {
-            *r = self.source[c] * mesh.cell_volumes[c];
+            *r = self.source[c] * volumes[c];
             if let Some(dt) = dt {
-                *r += self.ss[c] * mesh.cell_volumes[c] / dt * self.h_old[c];
+                *r += self.ss[c] * volumes[c] / dt * self.h_old[c];
             }
         }
-        for (pi, patch) in mesh.patches.iter().enumerate() {
-            for fi in patch.faces() {
-                let f = &mesh.faces[fi];
+        for &pi in &self.geo.patches {
+            for fi in mesh.patch_faces(pi) {
+                let (o, area) = (self.geo.owner[fi], self.geo.area[fi]);
                 match self.bcs[pi] {
                     BoundaryCondition::FixedHead(h) => {
-                        rhs[f.owner] += self.k[f.owner] * f.area * self.geo.delta[fi] * h;
+                        rhs[o] += self.k[o] * area * self.geo.delta[fi] * h;
                     }
-                    BoundaryCondition::FixedFlux(q) => rhs[f.owner] += q * f.area,
+                    BoundaryCondition::FixedFlux(q) => rhs[o] += q * area,
                     BoundaryCondition::NoFlux => {}
                 }
             }
@@ -712,10 +721,10 @@ impl DarcySolver {
         }
         if with_correction && self.opts.correct_boundary {
             let mesh = &self.mesh;
-            for (pi, patch) in mesh.patches.iter().enumerate() {
+            for &pi in &self.geo.patches {
                 if let BoundaryCondition::FixedHead(_) = self.bcs[pi] {
-                    for fi in patch.faces() {
-                        let o = mesh.faces[fi].owner;
+                    for fi in mesh.patch_faces(pi) {
+                        let o = self.geo.owner[fi];
                         rhs[o] += self.corr_p[fi].dot(&self.grad[o]);
                     }
                 }
@@ -866,27 +875,25 @@ impl DarcySolver {
         let mesh = &self.mesh;
         let correct = self.needs_correction();
         let mut out = vec![0.0; mesh.n_faces()];
-        for (fi, o) in out.iter_mut().enumerate().take(mesh.n_internal_faces) {
-            let f = &mesh.faces[fi];
-            let nb = f.neighbour.unwrap();
-            let mut v = self.kf_area[fi] * self.geo.delta[fi] * (self.head[nb] - self.head[f.owner]);
+        for (fi, (o, &[p, nb])) in out.iter_mut().zip(&self.geo.pn).enumerate() {
+            let mut v = self.kf_area[fi] * self.geo.delta[fi] * (self.head[nb as usize] - self.head[p as usize]);
             if correct && self.geo.non_orthogonal {
                 v += self.correction_flux(fi, &self.grad_flux);
             }
             *o = v;
         }
-        for (pi, patch) in mesh.patches.iter().enumerate() {
-            for fi in patch.faces() {
-                let f = &mesh.faces[fi];
+        for &pi in &self.geo.patches {
+            for fi in mesh.patch_faces(pi) {
+                let (ow, area) = (self.geo.owner[fi], self.geo.area[fi]);
                 out[fi] = match self.bcs[pi] {
                     BoundaryCondition::FixedHead(h) => {
-                        let mut v = self.k[f.owner] * f.area * self.geo.delta[fi] * (h - self.head[f.owner]);
+                        let mut v = self.k[ow] * area * self.geo.delta[fi] * (h - self.head[ow]);
                         if correct && self.opts.correct_boundary {
                             v += self.correction_flux(fi, &self.grad_flux);
                         }
                         v
                     }
-                    BoundaryCondition::FixedFlux(q) => q * f.area,
+                    BoundaryCondition::FixedFlux(q) => q * area,
                     BoundaryCondition::NoFlux => 0.0,
                 };
             }
@@ -906,43 +913,63 @@ impl DarcySolver {
     pub fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {
         let p = self
             .mesh
-            .patch_index(patch)
+            .patch_by_name(patch)
             .ok_or_else(|| CouplingError::UnknownPatch(patch.to_string()))?;
         let q = self.face_discharge();
-        Ok(self.mesh.patches[p].faces().map(|f| q[f]).sum())
+        Ok(self.mesh.patch_faces(p).map(|f| q[f]).sum())
     }
 
-    /// Outflow of every patch, in patch order.
+    /// Outflow of every patch, in patch order (an `empty` patch's is zero).
     pub fn patch_outflows(&self) -> Vec<(String, f64)> {
         let q = self.face_discharge();
-        self.mesh
-            .patches
-            .iter()
-            .map(|p| (p.name.clone(), p.faces().map(|f| q[f]).sum()))
+        (0..self.mesh.n_patches())
+            .map(|p| {
+                (
+                    self.mesh.patch_name(p).to_string(),
+                    self.mesh.patch_faces(p).map(|f| q[f]).sum(),
+                )
+            })
             .collect()
     }
 }
 
 /// One boundary condition per patch of `mesh`, in patch order, from `bcs` by patch name (each
 /// checked; every patch needs one).
-fn patch_conditions<S: AsRef<str>>(
-    mesh: &Mesh,
+fn patch_conditions<M: FvMesh, S: AsRef<str>>(
+    mesh: &M,
     bcs: &[(S, BoundaryCondition)],
 ) -> Result<Vec<BoundaryCondition>, CouplingError> {
-    let mut patch_bc: Vec<Option<BoundaryCondition>> = vec![None; mesh.patches.len()];
+    // an `empty` patch bounds no direction of the solution: it takes no condition (OpenFOAM's `empty`)
+    let mut patch_bc: Vec<Option<BoundaryCondition>> = (0..mesh.n_patches())
+        .map(|p| mesh.patch_is_empty(p).then_some(BoundaryCondition::NoFlux))
+        .collect();
     for (name, bc) in bcs {
         let name = name.as_ref();
         let p = mesh
-            .patch_index(name)
+            .patch_by_name(name)
             .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;
         validate_bc(name, bc)?;
+        if mesh.patch_is_empty(p) {
+            return Err(CouplingError::EmptyPatch(name.to_string()));
+        }
         patch_bc[p] = Some(*bc);
     }
     let mut bc_list = Vec::with_capacity(patch_bc.len());
     for (p, bc) in patch_bc.into_iter().enumerate() {
-        bc_list.push(bc.ok_or_else(|| CouplingError::MissingBoundaryCondition(mesh.patches[p].name.clone()))?);
+        bc_list.push(bc.ok_or_else(|| CouplingError::MissingBoundaryCondition(mesh.patch_name(p).to_string()))?);
     }
     Ok(bc_list)
+}
+
+/// Per face: whether it is a boundary face with a flux condition (`FixedFlux`, `NoFlux`).
+fn flux_faces<M: FvMesh>(mesh: &M, patches: &[usize], bcs: &[BoundaryCondition]) -> Vec<bool> {
+    let mut out = vec![false; mesh.n_faces()];
+    for &p in patches {
+        if !matches!(bcs[p], BoundaryCondition::FixedHead(_)) {
+            mesh.patch_faces(p).for_each(|f| out[f] = true);
+        }
+    }
+    out
 }
 
 /// The system matrix's cell order and sparsity pattern (the fields of the same names, `pattern_`
@@ -962,7 +989,7 @@ struct MatrixPattern {
 
 impl MatrixPattern {
     /// The cells' graph, its fill-reducing order ([`cell_order`]) and the pattern in that order.
-    fn new(mesh: &Mesh) -> MatrixPattern {
+    fn new<M: FvMesh>(mesh: &M) -> MatrixPattern {
         let n = mesh.n_cells();
         let (adj, perm, iperm) = cell_order(mesh);
         let mut pattern_offsets = Vec::with_capacity(n + 1);
@@ -982,10 +1009,9 @@ impl MatrixPattern {
             s + pattern_rows[s..e].binary_search(&row).unwrap()
         };
         let diag_pos: Vec<usize> = (0..n).map(|c| find(iperm[c], iperm[c])).collect();
-        let off_pos: Vec<[usize; 2]> = mesh.faces[..mesh.n_internal_faces]
-            .iter()
+        let off_pos: Vec<[usize; 2]> = (0..mesh.n_internal_faces())
             .map(|f| {
-                let (p, q) = (iperm[f.owner], iperm[f.neighbour.unwrap()]);
+                let (p, q) = (iperm[mesh.owner(f)], iperm[mesh.neighbour(f).unwrap_or(mesh.owner(f))]);
                 [find(p, q), find(q, p)]
             })
             .collect();

@@ -1,17 +1,19 @@
 //! The cells' fill-reducing order (approximate minimum degree, the `amd` crate), which keeps the fill of
 //! the Cholesky factor small.
 
-use crate::mesh::Mesh;
+use crate::mesh::FvMesh;
 
 /// The cells' face-neighbour graph (adjacency lists) and its fill-reducing order: `perm[new] = old` and the
 /// inverse, `iperm[old] = new`.
-pub fn cell_order(mesh: &Mesh) -> (Vec<Vec<usize>>, Vec<usize>, Vec<usize>) {
+pub fn cell_order<M: FvMesh>(mesh: &M) -> (Vec<Vec<usize>>, Vec<usize>, Vec<usize>) {
     let n = mesh.n_cells();
     let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for f in &mesh.faces[..mesh.n_internal_faces] {
-        let nb = f.neighbour.unwrap();
-        adj[f.owner].push(nb);
-        adj[nb].push(f.owner);
+    for f in 0..mesh.n_internal_faces() {
+        let (o, nb) = (mesh.owner(f), mesh.neighbour(f).unwrap_or(mesh.owner(f)));
+        if nb != o {
+            adj[o].push(nb);
+            adj[nb].push(o);
+        }
     }
     let perm = fill_reducing_order(&adj);
     let mut iperm = vec![0; n];

@@ -2,7 +2,7 @@
 //! non-orthogonal correction, transient steps.
 
 use super::*;
-use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement};
+use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement, Vec2};
 
 #[test]
 fn linear_head_is_exact_and_flows_balance() {

@@ -28,10 +28,12 @@
 //!   pick the reader by the path.
 
 pub mod file;
+pub mod fv;
 pub mod gmsh;
 pub mod mesh3;
 pub mod openfoam_format;
 
+pub use fv::{FvMesh, FvVector};
 pub use mesh3::{box_mesh, extrude, square_with_tunnel_3d, Mesh3, Patch3, Vec3};
 
 use crate::CouplingError;

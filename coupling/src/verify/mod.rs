@@ -11,6 +11,7 @@
 
 pub mod openfoam;
 pub mod special;
+pub mod three_d;
 
 use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver};
 use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement, Vec2};

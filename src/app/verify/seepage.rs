@@ -1,4 +1,5 @@
-//! `thiem`, `thiem-square`, `diffusion`: the embedded seepage solver (coupling crate) against closed forms.
+//! `thiem`, `thiem-square`, `diffusion` and the 3D `thiem-3d`, `thiem-tet`, `sphere`, `diffusion-3d`, `one-layer`:
+//! the embedded seepage solver (coupling crate) against closed forms.
 //! The problems and meshes live in `coupling::verify`; this file states the pass bars as checks.
 
 use super::{Check, Report};
@@ -81,6 +82,106 @@ pub fn diffusion() -> anyhow::Result<Report> {
         ));
     }
     Ok(Report::new("diffusion", c))
+}
+
+/// The 3D studies (`thiem-3d`, `thiem-tet`, `sphere`, `diffusion-3d`): the finest run's RMS and max errors and its
+/// flow through the inner boundary against the closed form, and second order between the three refinements.
+fn study3(
+    name: &str,
+    s: coupling::verify::three_d::Study3,
+    rms_tol: f64,
+    flow_tol: Option<f64>,
+    order_min: f64,
+) -> Report {
+    let fin = s.runs.last().unwrap();
+    let mut c = vec![Check::bound(
+        format!(
+            "volume-weighted RMS |h − h_exact|/range, {} cells (max {:.2e}; Cholesky fill {:.0} non-zeros per cell)",
+            fin.cells, fin.max_error, fin.factor_nnz_per_cell
+        ),
+        fin.rms_error,
+        rms_tol,
+    )];
+    if let Some(t) = flow_tol {
+        c.push(Check::bound(
+            format!(
+                "inner-boundary flow, relative error vs the closed form, {} cells",
+                fin.cells
+            ),
+            fin.flow_error,
+            t,
+        ));
+    }
+    for (k, (o, w)) in s.orders.iter().zip(s.runs.windows(2)).enumerate() {
+        c.push(Check::at_least(
+            format!(
+                "observed order of the RMS error, meshes {} → {} ({} → {} cells)",
+                k + 1,
+                k + 2,
+                w[0].cells,
+                w[1].cells
+            ),
+            *o,
+            order_min,
+        ));
+    }
+    c.push(Check::boolean("coupling's own pass bar".into(), s.pass));
+    Report::new(name, c)
+}
+
+fn gmsh_err(e: coupling::CouplingError) -> anyhow::Error {
+    anyhow::anyhow!("seepage solver in 3D: {e}")
+}
+
+/// Thiem's problem on the 2D annulus extruded into layers: 16² × 2, 32² × 4, 64² × 8 hexahedra.
+pub fn thiem_3d() -> anyhow::Result<Report> {
+    let s = coupling::verify::three_d::thiem_extruded_study().map_err(err)?;
+    Ok(study3("thiem-3d", s, 2e-4, Some(1e-3), 1.9))
+}
+
+/// Thiem's problem on Gmsh's tetrahedra of the hollow cylinder, three sizes.
+pub fn thiem_tet() -> anyhow::Result<Report> {
+    let s = coupling::verify::three_d::thiem_tet_study().map_err(gmsh_err)?;
+    Ok(study3("thiem-tet", s, 2e-3, Some(1e-2), 1.7))
+}
+
+/// Flow to a spherical cavity on Gmsh's tetrahedra of the shell's octant, three sizes.
+pub fn sphere() -> anyhow::Result<Report> {
+    let s = coupling::verify::three_d::sphere_study().map_err(gmsh_err)?;
+    Ok(study3("sphere", s, 2e-3, Some(1e-2), 1.7))
+}
+
+/// Transient 1D diffusion along a bar of Gmsh's tetrahedra, Δt ∝ h².
+pub fn diffusion_3d() -> anyhow::Result<Report> {
+    let s = coupling::verify::three_d::diffusion_3d_study().map_err(gmsh_err)?;
+    Ok(study3("diffusion-3d", s, 1e-3, None, 1.7))
+}
+
+/// The study's square mesh solved in 2D and as a one-layer 3D mesh (front and back `empty`) by the same solver.
+pub fn one_layer() -> anyhow::Result<Report> {
+    let o = coupling::verify::three_d::one_layer(24, 48).map_err(err)?;
+    Ok(Report::new(
+        "one-layer",
+        vec![
+            Check::bound(
+                format!("max |h_2D − h_3D|/(He − H0), {} cells, K over two decades", o.cells),
+                o.head_difference,
+                1e-12,
+            ),
+            Check::bound(
+                "largest relative difference of the patch outflows".into(),
+                o.outflow_difference,
+                1e-12,
+            ),
+            Check::boolean(
+                format!(
+                    "the same deferred-correction sweeps ({} and {} linear solves)",
+                    o.linear_solves[0], o.linear_solves[1]
+                ),
+                o.linear_solves[0] == o.linear_solves[1],
+            ),
+        ],
+    ))
 }
 
 /// `mapping`: particles → cells → forces on a regular packing (discs of radius r at spacing 2r, ε = 1 − π/4):

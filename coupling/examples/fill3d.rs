@@ -1,0 +1,89 @@
+//! The fill of the embedded solver's sparse Cholesky factor in 3D (AMD order), and what it costs: on box meshes of
+//! n³ hexahedra and on Gmsh's tetrahedra of the hollow cylinder (`verify thiem-tet`'s mesh), the factor's
+//! non-zeros (per cell, and in MB at 12 bytes each: value and row index), the symbolic and the numeric
+//! factorisation and one pair of triangular solves, best of three:
+//!     cargo run --release -p coupling --example fill3d [-- box|tet]
+use coupling::darcy::cell_order;
+use coupling::darcy::cholesky::SparseCholesky;
+use coupling::mesh::{box_mesh, FvMesh, FvVector};
+use coupling::verify::three_d::{gmsh_mesh, HOLLOW_CYLINDER_GEO};
+use std::time::Instant;
+
+fn best_of<F: FnMut()>(reps: usize, mut f: F) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The two-point Laplacian (face area / centre distance) plus a storage term, in the solver's cell order, as
+/// compressed columns of both triangles.
+fn matrix<M: FvMesh>(mesh: &M) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let n = mesh.n_cells();
+    let (_, perm, iperm) = cell_order(mesh);
+    let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut diag = vec![1e-3; n];
+    for f in 0..mesh.n_internal_faces() {
+        let (o, nb) = (mesh.owner(f), mesh.neighbour(f).unwrap());
+        let c = mesh.face_area(f) / (mesh.cell_centre(nb) - mesh.cell_centre(o)).norm();
+        let (p, q) = (iperm[o], iperm[nb]);
+        cols[p].push((q, -c));
+        cols[q].push((p, -c));
+        diag[o] += c;
+        diag[nb] += c;
+    }
+    let (mut offsets, mut rows, mut values) = (vec![0], Vec::new(), Vec::new());
+    for (j, col) in cols.iter_mut().enumerate() {
+        col.push((j, diag[perm[j]]));
+        col.sort_by_key(|e| e.0);
+        rows.extend(col.iter().map(|e| e.0));
+        values.extend(col.iter().map(|e| e.1));
+        offsets.push(rows.len());
+    }
+    (offsets, rows, values)
+}
+
+fn report<M: FvMesh>(label: &str, mesh: &M) {
+    let n = mesh.n_cells();
+    let (offsets, rows, values) = matrix(mesh);
+    let mut symbolic = None;
+    let t_sym = best_of(3, || {
+        symbolic = Some(SparseCholesky::symbolic(n, &offsets, &rows).unwrap())
+    });
+    let mut l = symbolic.unwrap();
+    let t_num = best_of(3, || l.refactor(&values).unwrap());
+    let mut b = vec![1.0; n];
+    let t_solve = best_of(3, || l.solve_in_place(&mut b));
+    let nnz = l.nnz();
+    println!(
+        "| {label} | {n} | {nnz} | {:.0} | {:.0} | {:.3} | {:.3} | {:.4} |",
+        nnz as f64 / n as f64,
+        nnz as f64 * 12.0 / 1e6,
+        t_sym,
+        t_num,
+        t_solve
+    );
+}
+
+fn main() {
+    let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
+    println!("| mesh | cells | factor non-zeros | per cell | MB | symbolic s | numeric s | solves s |");
+    println!("|---|---|---|---|---|---|---|---|");
+    if which != "tet" {
+        for n in [16, 24, 32, 40, 48] {
+            report(
+                &format!("box {n}³ hexahedra"),
+                &box_mesh(1.0, 1.0, 1.0, n, n, n).unwrap(),
+            );
+        }
+    }
+    if which != "box" {
+        for f in [0.2, 0.14, 0.1, 0.07] {
+            let m = gmsh_mesh(HOLLOW_CYLINDER_GEO, &[("f", f), ("hz", 3.0)]).unwrap();
+            report(&format!("hollow cylinder, Gmsh tetrahedra, f = {f}"), &m);
+        }
+    }
+}
