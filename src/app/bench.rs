@@ -166,34 +166,13 @@ pub fn peak_rss_mb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// Bytes the world holds per particle (particles, pairs with their states, bonds, adjacency, the diagnostic pair forces, walls).
+/// Bytes the world holds per particle, counted from its allocations (`World::heap_bytes`, `dem::heap`): every
+/// vector of the state at its capacity (the particles' arrays, the neighbour list's pairs, index and blocks, the
+/// per-pair arrays of the cycle, the walls' contacts, the crack log, the fixes' buffers), each intact bond as the
+/// chunk glibc's malloc takes for its boxed state (48 B for a 2D bond, 80 B for a 3D one), divided by the
+/// particles. Left out: the fixed-size fields and the allocator's few bytes per vector buffer.
 pub fn bytes_per_particle<D: Dim>(w: &World<D>) -> f64 {
-    use std::mem::size_of;
-    let p = &w.particles;
-    let n = p.len().max(1);
-    let per_particle = 4 * size_of::<D::V>() * 2 // pos, vel, force, ext_force, pos0, applied_f, ref_pos (+1 slack)
-        + 3 * size_of::<D::A>() // omega, torque, applied_t
-        + size_of::<D::Q>()
-        + 6 * size_of::<f64>() // radius, density, mass, inertia, k_tran, k_rot
-        + size_of::<f64>() // damping work
-        + 2 * size_of::<u32>() // id, bonds0
-        + 2
-        + 2 * size_of::<u32>(); // fixity, i_start, j_start
-    let pairs = w.nlist.pairs.capacity() * size_of::<crate::dem::neighbor::Pair<D>>()
-        + w.nlist.j_adj.capacity() * size_of::<u32>()
-        + w.touching.capacity()
-        + w.pair_force.capacity() * size_of::<D::V>()
-        + w.far_out.capacity() * size_of::<crate::dem::world::FarOut<D>>()
-        + (w.nlist.blocks.far.capacity() + w.nlist.blocks.start.capacity() + w.nlist.blocks.far_start.capacity())
-            * size_of::<u32>();
-    // Each intact bond lives on the heap: its state plus the allocator's header (16 bytes on glibc).
-    let bonds = w.bond_count() * (size_of::<crate::dem::contact::pbond::BondState<D>>() + 16);
-    let walls: usize = w
-        .walls
-        .iter()
-        .map(|wl| wl.contacts.capacity() * size_of::<crate::dem::walls::WallContact<D>>())
-        .sum();
-    (per_particle * n + pairs + bonds + walls) as f64 / n as f64
+    w.heap_bytes() as f64 / w.particles.len().max(1) as f64
 }
 
 fn height<D: Dim>(w: &World<D>) -> f64 {

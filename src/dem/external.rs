@@ -26,6 +26,11 @@ impl<D: Dim> Default for ExternalForces<D> {
 }
 
 impl<D: Dim> ExternalForces<D> {
+    /// The bytes the buffers hold allocated (`heap`).
+    pub fn heap_bytes(&self) -> usize {
+        crate::dem::heap::vec(&self.slots) + self.slots.iter().map(|s| crate::dem::heap::vec(&s.1)).sum::<usize>()
+    }
+
     /// Register a buffer (its place in the sum is its place in the registration order); registering a name twice
     /// keeps the first place.
     pub fn register(&mut self, name: &'static str) {

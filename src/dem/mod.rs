@@ -5,6 +5,7 @@
 pub mod contact;
 pub mod external;
 pub mod fix;
+pub mod heap;
 pub mod math;
 pub mod neighbor;
 pub mod particles;

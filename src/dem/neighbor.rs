@@ -56,6 +56,12 @@ pub struct Blocks {
 pub const MIN_BLOCK: usize = 512;
 
 impl Blocks {
+    /// The bytes the blocks hold allocated (`heap`).
+    pub fn heap_bytes(&self) -> usize {
+        let Blocks { start, far, far_start } = self;
+        crate::dem::heap::vec(start) + crate::dem::heap::vec(far) + crate::dem::heap::vec(far_start)
+    }
+
     pub fn len(&self) -> usize {
         self.start.len().saturating_sub(1)
     }
@@ -111,6 +117,29 @@ impl<D: Dim> NeighborList<D> {
             j_adj: vec![],
             blocks: Blocks::default(),
         }
+    }
+
+    /// The bytes the list holds allocated (`heap`): the pairs with their states' bonds, the positions of the
+    /// last build, the index and the blocks; every field, named so that a new one must be counted.
+    pub fn heap_bytes(&self) -> usize {
+        use crate::dem::heap::vec;
+        let NeighborList {
+            skin: _,
+            pairs,
+            ref_pos,
+            builds: _,
+            i_start,
+            j_start,
+            j_adj,
+            blocks,
+        } = self;
+        vec(pairs)
+            + pairs.iter().map(|p| p.state.heap_bytes()).sum::<usize>()
+            + vec(ref_pos)
+            + vec(i_start)
+            + vec(j_start)
+            + vec(j_adj)
+            + blocks.heap_bytes()
     }
 
     /// Largest displacement since the last build.
@@ -441,6 +470,18 @@ mod tests {
         nl.build(&pos, &[0.01, 0.01], 0.0);
         assert_eq!(nl.blocks.start, vec![0, 2]);
         assert!(nl.blocks.far.is_empty());
+    }
+
+    /// The list's heap is counted from its allocations: a bond adds its boxed state's malloc chunk (48 B in 2D).
+    #[test]
+    fn a_bond_counts_its_heap_chunk() {
+        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(0.019, 0.0)];
+        let mut nl = NeighborList::<D2>::new(0.002);
+        nl.build(&pos, &[0.01, 0.01], 0.0);
+        let unbonded = nl.heap_bytes();
+        assert!(unbonded >= nl.pairs.capacity() * std::mem::size_of::<Pair<D2>>() + 2 * 16);
+        nl.pairs[0].state.bond = Some(Box::default());
+        assert_eq!(nl.heap_bytes(), unbonded + 48);
     }
 
     #[test]

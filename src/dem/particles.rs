@@ -85,6 +85,43 @@ impl<D: Dim> Default for Particles<D> {
 }
 
 impl<D: Dim> Particles<D> {
+    /// The bytes the arrays hold allocated (`heap`): every field, named so that a new one must be counted.
+    pub fn heap_bytes(&self) -> usize {
+        use crate::dem::heap::vec;
+        let Particles {
+            id,
+            pos,
+            vel,
+            omega,
+            orient,
+            radius,
+            density,
+            mass,
+            inertia,
+            force,
+            torque,
+            ext_force,
+            fixity,
+            pos0,
+            index_by_id,
+        } = self;
+        vec(id)
+            + vec(pos)
+            + vec(vel)
+            + vec(omega)
+            + vec(orient)
+            + vec(radius)
+            + vec(density)
+            + vec(mass)
+            + vec(inertia)
+            + vec(force)
+            + vec(torque)
+            + vec(ext_force)
+            + vec(fixity)
+            + vec(pos0)
+            + vec(index_by_id)
+    }
+
     pub fn len(&self) -> usize {
         self.pos.len()
     }

@@ -47,6 +47,13 @@ pub struct Wall<D: Dim> {
 }
 
 impl<D: Dim> Wall<D> {
+    /// The bytes the wall holds allocated (`heap`): its name and its contacts with their states.
+    pub fn heap_bytes(&self) -> usize {
+        self.name.capacity()
+            + crate::dem::heap::vec(&self.contacts)
+            + self.contacts.iter().map(|c| c.state.heap_bytes()).sum::<usize>()
+    }
+
     pub fn new(name: &str, point: D::V, normal: D::V) -> Self {
         let n = normal * (1.0 / normal.norm());
         Self {

@@ -205,6 +205,61 @@ impl<D: Dim> World<D> {
         w
     }
 
+    /// The bytes the world holds allocated on the heap (`heap`): the particles' arrays, the neighbour list with
+    /// the bonds, the walls' contacts, the per-particle and per-pair arrays of the cycle, the crack log and the
+    /// fixes' buffers; every field is named so that a new one must be counted. The contact model's parameters and
+    /// the other fixed-size fields are left out (no per-particle share).
+    pub fn heap_bytes(&self) -> usize {
+        use crate::dem::heap::vec;
+        let World {
+            particles,
+            model: _,
+            wall_friction: _,
+            walls,
+            nlist,
+            params: _,
+            cycle: _,
+            time: _,
+            dt: _,
+            cracks,
+            rng: _,
+            energy: _,
+            bonds0,
+            applied_f,
+            applied_t,
+            k_tran,
+            k_rot,
+            pair_force,
+            touching,
+            far_out,
+            stiffness_every: _,
+            sort: _,
+            damp_work,
+            breaks,
+            profile: _,
+            dt_floor: _,
+            rayleigh: _,
+            broken: _,
+            external,
+        } = self;
+        particles.heap_bytes()
+            + nlist.heap_bytes()
+            + vec(walls)
+            + walls.iter().map(|w| w.heap_bytes()).sum::<usize>()
+            + vec(cracks)
+            + vec(bonds0)
+            + vec(applied_f)
+            + vec(applied_t)
+            + vec(k_tran)
+            + vec(k_rot)
+            + vec(pair_force)
+            + vec(touching)
+            + vec(far_out)
+            + vec(damp_work)
+            + breaks.lock().map_or(0, |b| vec(&b))
+            + external.heap_bytes()
+    }
+
     /// Recompute the timestep bounds that depend on radii and masses (after radius changes or deletions).
     pub fn refresh_bounds(&mut self) {
         self.dt_floor = self.single_contact_dt();

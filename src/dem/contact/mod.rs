@@ -80,6 +80,13 @@ impl<D: Dim> Default for PairState<D> {
 }
 
 impl<D: Dim> PairState<D> {
+    /// The heap this state holds beyond its own bytes: its bond's allocation (`heap::boxed`).
+    pub fn heap_bytes(&self) -> usize {
+        self.bond
+            .as_ref()
+            .map_or(0, |_| crate::dem::heap::boxed(std::mem::size_of::<BondState<D>>()))
+    }
+
     /// Whether this state carries anything a rebuild must keep.
     pub fn is_live(&self) -> bool {
         self.active || self.bond.is_some()
