@@ -175,14 +175,27 @@ fn run_writes_every_output_and_resume_matches() {
         .unwrap();
     assert!(o.status.success());
     assert!(!part.join("summary.json").exists());
-    let o = seepdem()
-        .args(["resume", part.to_str().unwrap(), "--quiet", "--threads", "1"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = common::json(&part.join("summary.json"));
-    assert_eq!(s["state_hash"], r["state_hash"]);
-    assert_eq!(ts, std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+    // the same stop as format 3 wrote it (the neighbour list with its index by second particle): the same end
+    let v3 = dir.path().join("v3");
+    std::fs::create_dir_all(&v3).unwrap();
+    for name in ["timeseries.csv", "scenario.toml"] {
+        std::fs::copy(part.join(name), v3.join(name)).unwrap();
+    }
+    let bytes = std::fs::read(part.join("checkpoint.bin")).unwrap();
+    let old = seepdem::app::checkpoint::legacy::as_format_3(&bytes).unwrap();
+    assert_eq!(&old[..8], b"SEEPDEM3");
+    assert!(old.len() > bytes.len(), "format 3 holds the second index");
+    std::fs::write(v3.join("checkpoint.bin"), old).unwrap();
+    for d in [&part, &v3] {
+        let o = seepdem()
+            .args(["resume", d.to_str().unwrap(), "--quiet", "--threads", "1"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = common::json(&d.join("summary.json"));
+        assert_eq!(s["state_hash"], r["state_hash"], "{}", d.display());
+        assert_eq!(ts, std::fs::read_to_string(d.join("timeseries.csv")).unwrap());
+    }
 }
 
 #[test]

@@ -360,15 +360,15 @@ fn a_checkpoint_of_a_newer_format_says_so() {
     let out = dir.path().join("out");
     ended_with(&run(&f, &out, &["--stop-at", "100"]), 0, &[], "the run");
     let mut bytes = std::fs::read(out.join("checkpoint.bin")).unwrap();
-    assert_eq!(&bytes[..8], b"SEEPDEM3");
-    bytes[7] = b'4';
+    assert_eq!(&bytes[..8], b"SEEPDEM4");
+    bytes[7] = b'5';
     std::fs::write(out.join("checkpoint.bin"), &bytes).unwrap();
     let o = resume(&out);
     ended_with(
         &o,
         1,
-        &["checkpoint.bin", "format 4", "newer seepdem"],
-        "a format-4 file",
+        &["checkpoint.bin", "format 5", "newer seepdem"],
+        "a format-5 file",
     );
 }
 

@@ -25,13 +25,10 @@ pub struct NeighborList<D: Dim> {
     /// Positions at the last build.
     pub ref_pos: Vec<D::V>,
     pub builds: u64,
-    /// Pairs whose first particle is a: `i_start[a]..i_start[a + 1]` (the list is sorted by i).
+    /// Pairs whose first particle is a: `i_start[a]..i_start[a + 1]` (the list is sorted by i). The index by
+    /// second particle that the gather read (`j_start`, `j_adj`) went with the gather: the blocks add the second
+    /// shares directly (checkpoints before format 4 hold it; `checkpoint::legacy` reads past it).
     pub i_start: Vec<u32>,
-    /// Pairs whose second particle is b: `j_adj[j_start[b]..j_start[b + 1]]`, in increasing pair order. No longer
-    /// read by the cycle (the blocks add the second shares directly); kept because the checkpoint's format holds
-    /// it, and checked on load.
-    pub j_start: Vec<u32>,
-    pub j_adj: Vec<u32>,
     /// The pair kernel's blocks (derived from the pairs; not in the checkpoint).
     #[serde(skip)]
     pub blocks: Blocks,
@@ -113,8 +110,6 @@ impl<D: Dim> NeighborList<D> {
             ref_pos: vec![],
             builds: 0,
             i_start: vec![0],
-            j_start: vec![0],
-            j_adj: vec![],
             blocks: Blocks::default(),
         }
     }
@@ -129,16 +124,12 @@ impl<D: Dim> NeighborList<D> {
             ref_pos,
             builds: _,
             i_start,
-            j_start,
-            j_adj,
             blocks,
         } = self;
         vec(pairs)
             + pairs.iter().map(|p| p.state.heap_bytes()).sum::<usize>()
             + vec(ref_pos)
             + vec(i_start)
-            + vec(j_start)
-            + vec(j_adj)
             + blocks.heap_bytes()
     }
 
@@ -194,27 +185,9 @@ impl<D: Dim> NeighborList<D> {
         self.pairs = out;
     }
 
+    /// The pair index by first particle (`i_start`) and the blocks, for `n` particles.
     pub fn build_adjacency(&mut self, n: usize) {
-        for v in [&mut self.i_start, &mut self.j_start] {
-            v.clear();
-            v.resize(n + 1, 0);
-        }
-        for p in &self.pairs {
-            self.i_start[p.i as usize + 1] += 1;
-            self.j_start[p.j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.i_start[k + 1] += self.i_start[k];
-            self.j_start[k + 1] += self.j_start[k];
-        }
-        let mut fill: Vec<u32> = self.j_start[..n].to_vec();
-        self.j_adj.clear();
-        self.j_adj.resize(self.pairs.len(), 0);
-        for (k, p) in self.pairs.iter().enumerate() {
-            let j = p.j as usize;
-            self.j_adj[fill[j] as usize] = k as u32;
-            fill[j] += 1;
-        }
+        self.i_start = first_particle_index(&self.pairs, n);
         self.build_blocks(n);
     }
 
@@ -257,6 +230,18 @@ impl<D: Dim> NeighborList<D> {
         let n = map.iter().filter(|m| m.is_some()).count();
         self.build_adjacency(n);
     }
+}
+
+/// The index of pairs sorted by first particle: particle a's are `start[a]..start[a + 1]` (`n + 1` entries).
+pub fn first_particle_index<D: Dim>(pairs: &[Pair<D>], n: usize) -> Vec<u32> {
+    let mut start = vec![0u32; n + 1];
+    for p in pairs {
+        start[p.i as usize + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    start
 }
 
 /// The cell grid of one build: cells of side `h` (at least the largest cut-off) from the particles' lower corner,
@@ -451,8 +436,7 @@ mod tests {
         nl.build(&pos, &r, 0.0);
         let got: Vec<(u32, u32)> = nl.pairs.iter().map(|p| (p.i, p.j)).collect();
         assert_eq!(got, brute(&pos, &r, 0.005));
-        // each pair is listed once under its first and once under its second particle
-        assert_eq!(nl.j_adj.len(), got.len());
+        // each pair is listed once, under its first particle
         assert_eq!(*nl.i_start.last().unwrap() as usize, got.len());
         for (a, w) in nl.i_start.windows(2).enumerate() {
             assert!(nl.pairs[w[0] as usize..w[1] as usize].iter().all(|p| p.i as usize == a));

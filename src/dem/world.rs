@@ -147,10 +147,10 @@ pub struct World<D: Dim> {
     #[serde(skip)]
     pub sort: bool,
     #[serde(skip)]
-    damp_work: Vec<f64>,
+    pub(crate) damp_work: Vec<f64>,
     /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
     #[serde(skip)]
-    breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    pub(crate) breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
     /// Seconds spent per pipeline stage when profiling is on (`STAGES` names them).
     #[serde(skip)]
     pub profile: Option<[f64; 8]>,
@@ -445,28 +445,24 @@ impl<D: Dim> World<D> {
         {
             return Err(format!("pair {k} joins particles {} and {} of {n}", q.i, q.j));
         }
-        let pairs = nl.pairs.len();
-        let index_ok = |start: &[u32]| {
-            start.first() == Some(&0) && start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(pairs as u32))
-        };
-        if !nl.pairs.is_empty() || nl.i_start.len() > 1 {
-            if nl.i_start.len() != n + 1
-                || !index_ok(&nl.i_start)
-                || nl.j_start.len() != n + 1
-                || !index_ok(&nl.j_start)
-            {
-                return Err("the neighbour list's pair index does not match its pairs".into());
-            }
-            // a permutation of the pairs (a repeated entry would name one pair twice and another never)
-            let mut seen = vec![false; pairs];
-            let permutation = nl.j_adj.len() == pairs
-                && nl
-                    .j_adj
-                    .iter()
-                    .all(|&k| (k as usize) < pairs && !std::mem::replace(&mut seen[k as usize], true));
-            if !permutation {
-                return Err("the neighbour list's second-particle index does not match its pairs".into());
-            }
+        // the pair kernel walks each particle's pairs by `i_start` and writes their second particles from its
+        // block: a pair listed under another particle would write where another block writes at the same time,
+        // one listed twice would add its force twice
+        if let Some(k) =
+            (1..nl.pairs.len()).find(|&k| (nl.pairs[k - 1].i, nl.pairs[k - 1].j) >= (nl.pairs[k].i, nl.pairs[k].j))
+        {
+            return Err(format!(
+                "the neighbour list is not sorted: pair {k} joins particles {} and {}, after {} and {}",
+                nl.pairs[k].i,
+                nl.pairs[k].j,
+                nl.pairs[k - 1].i,
+                nl.pairs[k - 1].j
+            ));
+        }
+        if (!nl.pairs.is_empty() || nl.i_start.len() > 1)
+            && nl.i_start != crate::dem::neighbor::first_particle_index(&nl.pairs, n)
+        {
+            return Err("the neighbour list's pair index does not match its pairs".into());
         }
         for w in &self.walls {
             if let Some(c) = w.contacts.iter().find(|c| c.p as usize >= n) {

@@ -9,14 +9,16 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// The checkpoint formats: `SEEPDEM3` (this one) is the magic, the dimension byte, the payload's length (u64,
+/// The checkpoint formats: `SEEPDEM4` (this one) is the magic, the dimension byte, the payload's length (u64,
 /// little-endian) and its CRC-32, then the payload: the writer's version, the scenario, the world, the run's own
 /// state and one section per fix, keyed by the fix's name (as LAMMPS writes each fix's restart data after its id).
+/// `SEEPDEM3` (2026-12-18) was the same but for the neighbour list, which held an index by second particle too.
 /// `SEEPDEM2` (the same frame, 2026-12-17) and `SEEPDEM1` (no length or checksum, before it) held the fixes' states
-/// as fields of one struct; both are still read (`legacy.rs`).
+/// as fields of one struct. All three are still read (`legacy.rs`).
 pub mod legacy;
 
-const MAGIC: &[u8; 8] = b"SEEPDEM3";
+const MAGIC: &[u8; 8] = b"SEEPDEM4";
+const MAGIC_V3: &[u8; 8] = b"SEEPDEM3";
 const MAGIC_V2: &[u8; 8] = b"SEEPDEM2";
 const MAGIC_V1: &[u8; 8] = b"SEEPDEM1";
 pub const CHECKPOINT: &str = "checkpoint.bin";
@@ -56,7 +58,7 @@ pub struct Saved<D: Dim> {
     pub legacy: bool,
 }
 
-/// The payload of format 3.
+/// The payload of format 4.
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
 struct Payload<D: Dim> {
@@ -90,6 +92,13 @@ pub(crate) fn load_checkpoint<D: Dim>(magic: [u8; 8], body: &[u8], path: &Path) 
             sections: p.sections,
             legacy: false,
         }
+    } else if &magic == MAGIC_V3 {
+        legacy::decode_v3::<D>(body).with_context(|| {
+            format!(
+                "decoding {} (format 3, written by seepdem before 2026-12-21)",
+                path.display()
+            )
+        })?
     } else {
         crate::app::checkpoint::legacy::decode::<D>(body).with_context(|| {
             format!(
@@ -107,7 +116,7 @@ pub(crate) fn load_checkpoint<D: Dim>(magic: [u8; 8], body: &[u8], path: &Path) 
     Ok(saved)
 }
 
-/// A checkpoint file's dimension and payload, its length and checksum verified (format 2).
+/// A checkpoint file's dimension and payload, its length and checksum verified (formats 2 to 4).
 pub(crate) fn checkpoint_bytes(path: &Path) -> Result<([u8; 8], u8, Vec<u8>)> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let damaged = |why: String| {
@@ -123,16 +132,17 @@ pub(crate) fn checkpoint_bytes(path: &Path) -> Result<([u8; 8], u8, Vec<u8>)> {
         bytes.drain(..9);
         return Ok((*MAGIC_V1, dim, bytes));
     }
-    if bytes.len() >= 8 && bytes.starts_with(b"SEEPDEM") && &bytes[..8] != MAGIC && &bytes[..8] != MAGIC_V2 {
+    let framed = |b: &[u8]| [MAGIC, MAGIC_V3, MAGIC_V2].iter().any(|m| &b[..8] == *m);
+    if bytes.len() >= 8 && bytes.starts_with(b"SEEPDEM") && !framed(&bytes) {
         bail!(
             "{} is a checkpoint of format {}, written by a newer seepdem than this one ({}, which reads formats 1 to \
-             3): resume it with the version that wrote it",
+             4): resume it with the version that wrote it",
             path.display(),
             String::from_utf8_lossy(&bytes[7..8]),
             env!("CARGO_PKG_VERSION")
         );
     }
-    if bytes.len() < 8 || (&bytes[..8] != MAGIC && &bytes[..8] != MAGIC_V2) {
+    if bytes.len() < 8 || !framed(&bytes) {
         bail!("{} is not a seepdem checkpoint", path.display());
     }
     let magic: [u8; 8] = bytes[..8].try_into().expect("8 bytes");
@@ -215,18 +225,29 @@ mod tests {
     use crate::app::scenario::Scenario;
     use crate::dem::math::D2;
 
+    /// A loaded list whose index lists a pair under another particle, or which lists a pair twice, is refused: the
+    /// pair kernel's blocks would write a particle another block writes at the same time (or add a force twice).
     #[test]
-    fn a_loaded_pair_index_that_repeats_a_pair_is_refused() {
+    fn a_loaded_pair_index_that_misplaces_or_repeats_a_pair_is_refused() {
         // touching discs, so that the list has pairs
         let text = crate::app::scenario::tests::OK.replace("radius = 4e-4", "radius = 5e-4");
         let sc = Scenario::parse(&text, "t.toml").unwrap();
         let (mut w, _, _) = crate::app::setup::build::<D2>(&sc, "t.toml").unwrap();
         w.rebuild(0.0);
-        assert!(w.nlist.j_adj.len() > 2);
+        assert!(w.nlist.pairs.len() > 2);
         assert_eq!(w.check_loaded(), Ok(()));
-        // in range, but pair 0 twice and another pair never: its gather would be silently wrong
-        w.nlist.j_adj[1] = w.nlist.j_adj[0];
+        // in range and increasing, but the first particle's last pair moved under the next particle
+        let good = w.nlist.clone();
+        let a = (0..w.particles.len())
+            .find(|&a| w.nlist.i_start[a + 1] > w.nlist.i_start[a])
+            .unwrap();
+        w.nlist.i_start[a + 1] -= 1;
         let e = w.check_loaded().unwrap_err();
-        assert!(e.contains("second-particle index"), "{e}");
+        assert!(e.contains("pair index does not match its pairs"), "{e}");
+        // pair 0 twice in place of pair 1 (the index still counting one pair per place)
+        w.nlist = good;
+        w.nlist.pairs[1] = w.nlist.pairs[0].clone();
+        let e = w.check_loaded().unwrap_err();
+        assert!(e.contains("not sorted"), "{e}");
     }
 }
