@@ -305,15 +305,16 @@ impl<D: Dim> World<D> {
 
     fn resize_scratch(&mut self) {
         let n = self.particles.len();
-        self.k_tran.resize(n, 0.0);
-        self.k_rot.resize(n, 0.0);
-        self.applied_f.resize(n, D::V::zero());
-        self.applied_t.resize(n, D::A::zero());
-        self.bonds0.resize(n, 0);
-        self.damp_work.resize(n, 0.0);
-        self.pair_force.resize(self.nlist.pairs.len(), D::V::zero());
-        self.touching.resize(self.nlist.pairs.len(), APART);
-        self.far_out.resize(self.nlist.blocks.far.len(), FarOut::default());
+        let pairs = self.nlist.pairs.len();
+        fit(&mut self.k_tran, n, 0.0);
+        fit(&mut self.k_rot, n, 0.0);
+        fit(&mut self.applied_f, n, D::V::zero());
+        fit(&mut self.applied_t, n, D::A::zero());
+        fit(&mut self.bonds0, n, 0);
+        fit(&mut self.damp_work, n, 0.0);
+        fit(&mut self.pair_force, pairs, D::V::zero());
+        fit(&mut self.touching, pairs, APART);
+        fit(&mut self.far_out, self.nlist.blocks.far.len(), FarOut::default());
     }
 
     /// Whether this cycle forms the stiffness sums (`stiffness_every`; always under the automatic timestep).
@@ -1249,6 +1250,20 @@ impl<'a, D: Dim> Kin<'a, D> {
             radius: &p.radius,
             mass: &p.mass,
         }
+    }
+}
+
+/// `v` resized to `len` (new entries `fill`, as `Vec::resize`), its buffer grown to the length only and given back
+/// once more than an eighth of it is spare: the per-pair arrays follow the list's length, which the radius
+/// expansion and the bond installation's wider cut-off raise for a while (quarter-size bonded2d: 66,204 pairs at
+/// most, 37,943 at the end), instead of keeping the most it ever had.
+fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    if len > v.capacity() {
+        v.reserve_exact(len - v.len());
+    }
+    v.resize(len, fill);
+    if v.capacity() > len + len / 8 {
+        v.shrink_to_fit();
     }
 }
 
