@@ -147,10 +147,10 @@ pub struct World<D: Dim> {
     #[serde(skip)]
     pub sort: bool,
     #[serde(skip)]
-    damp_work: Vec<f64>,
+    pub(crate) damp_work: Vec<f64>,
     /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
     #[serde(skip)]
-    breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
+    pub(crate) breaks: std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
     /// Seconds spent per pipeline stage when profiling is on (`STAGES` names them).
     #[serde(skip)]
     pub profile: Option<[f64; 8]>,
@@ -205,6 +205,61 @@ impl<D: Dim> World<D> {
         w
     }
 
+    /// The bytes the world holds allocated on the heap (`heap`): the particles' arrays, the neighbour list with
+    /// the bonds, the walls' contacts, the per-particle and per-pair arrays of the cycle, the crack log and the
+    /// fixes' buffers; every field is named so that a new one must be counted. The contact model's parameters and
+    /// the other fixed-size fields are left out (no per-particle share).
+    pub fn heap_bytes(&self) -> usize {
+        use crate::dem::heap::vec;
+        let World {
+            particles,
+            model: _,
+            wall_friction: _,
+            walls,
+            nlist,
+            params: _,
+            cycle: _,
+            time: _,
+            dt: _,
+            cracks,
+            rng: _,
+            energy: _,
+            bonds0,
+            applied_f,
+            applied_t,
+            k_tran,
+            k_rot,
+            pair_force,
+            touching,
+            far_out,
+            stiffness_every: _,
+            sort: _,
+            damp_work,
+            breaks,
+            profile: _,
+            dt_floor: _,
+            rayleigh: _,
+            broken: _,
+            external,
+        } = self;
+        particles.heap_bytes()
+            + nlist.heap_bytes()
+            + vec(walls)
+            + walls.iter().map(|w| w.heap_bytes()).sum::<usize>()
+            + vec(cracks)
+            + vec(bonds0)
+            + vec(applied_f)
+            + vec(applied_t)
+            + vec(k_tran)
+            + vec(k_rot)
+            + vec(pair_force)
+            + vec(touching)
+            + vec(far_out)
+            + vec(damp_work)
+            + breaks.lock().map_or(0, |b| vec(&b))
+            + external.heap_bytes()
+    }
+
     /// Recompute the timestep bounds that depend on radii and masses (after radius changes or deletions).
     pub fn refresh_bounds(&mut self) {
         self.dt_floor = self.single_contact_dt();
@@ -250,15 +305,16 @@ impl<D: Dim> World<D> {
 
     fn resize_scratch(&mut self) {
         let n = self.particles.len();
-        self.k_tran.resize(n, 0.0);
-        self.k_rot.resize(n, 0.0);
-        self.applied_f.resize(n, D::V::zero());
-        self.applied_t.resize(n, D::A::zero());
-        self.bonds0.resize(n, 0);
-        self.damp_work.resize(n, 0.0);
-        self.pair_force.resize(self.nlist.pairs.len(), D::V::zero());
-        self.touching.resize(self.nlist.pairs.len(), APART);
-        self.far_out.resize(self.nlist.blocks.far.len(), FarOut::default());
+        let pairs = self.nlist.pairs.len();
+        fit(&mut self.k_tran, n, 0.0);
+        fit(&mut self.k_rot, n, 0.0);
+        fit(&mut self.applied_f, n, D::V::zero());
+        fit(&mut self.applied_t, n, D::A::zero());
+        fit(&mut self.bonds0, n, 0);
+        fit(&mut self.damp_work, n, 0.0);
+        fit(&mut self.pair_force, pairs, D::V::zero());
+        fit(&mut self.touching, pairs, APART);
+        fit(&mut self.far_out, self.nlist.blocks.far.len(), FarOut::default());
     }
 
     /// Whether this cycle forms the stiffness sums (`stiffness_every`; always under the automatic timestep).
@@ -390,28 +446,24 @@ impl<D: Dim> World<D> {
         {
             return Err(format!("pair {k} joins particles {} and {} of {n}", q.i, q.j));
         }
-        let pairs = nl.pairs.len();
-        let index_ok = |start: &[u32]| {
-            start.first() == Some(&0) && start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(pairs as u32))
-        };
-        if !nl.pairs.is_empty() || nl.i_start.len() > 1 {
-            if nl.i_start.len() != n + 1
-                || !index_ok(&nl.i_start)
-                || nl.j_start.len() != n + 1
-                || !index_ok(&nl.j_start)
-            {
-                return Err("the neighbour list's pair index does not match its pairs".into());
-            }
-            // a permutation of the pairs (a repeated entry would name one pair twice and another never)
-            let mut seen = vec![false; pairs];
-            let permutation = nl.j_adj.len() == pairs
-                && nl
-                    .j_adj
-                    .iter()
-                    .all(|&k| (k as usize) < pairs && !std::mem::replace(&mut seen[k as usize], true));
-            if !permutation {
-                return Err("the neighbour list's second-particle index does not match its pairs".into());
-            }
+        // the pair kernel walks each particle's pairs by `i_start` and writes their second particles from its
+        // block: a pair listed under another particle would write where another block writes at the same time,
+        // one listed twice would add its force twice
+        if let Some(k) =
+            (1..nl.pairs.len()).find(|&k| (nl.pairs[k - 1].i, nl.pairs[k - 1].j) >= (nl.pairs[k].i, nl.pairs[k].j))
+        {
+            return Err(format!(
+                "the neighbour list is not sorted: pair {k} joins particles {} and {}, after {} and {}",
+                nl.pairs[k].i,
+                nl.pairs[k].j,
+                nl.pairs[k - 1].i,
+                nl.pairs[k - 1].j
+            ));
+        }
+        if (!nl.pairs.is_empty() || nl.i_start.len() > 1)
+            && nl.i_start != crate::dem::neighbor::first_particle_index(&nl.pairs, n)
+        {
+            return Err("the neighbour list's pair index does not match its pairs".into());
         }
         for w in &self.walls {
             if let Some(c) = w.contacts.iter().find(|c| c.p as usize >= n) {
@@ -1198,6 +1250,20 @@ impl<'a, D: Dim> Kin<'a, D> {
             radius: &p.radius,
             mass: &p.mass,
         }
+    }
+}
+
+/// `v` resized to `len` (new entries `fill`, as `Vec::resize`), its buffer grown to the length only and given back
+/// once more than an eighth of it is spare: the per-pair arrays follow the list's length, which the radius
+/// expansion and the bond installation's wider cut-off raise for a while (quarter-size bonded2d: 66,204 pairs at
+/// most, 37,943 at the end), instead of keeping the most it ever had.
+fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    if len > v.capacity() {
+        v.reserve_exact(len - v.len());
+    }
+    v.resize(len, fill);
+    if v.capacity() > len + len / 8 {
+        v.shrink_to_fit();
     }
 }
 
