@@ -20,6 +20,15 @@ fn check_gmsh(name: &str) {
     check(name);
 }
 
+/// The 3D OpenFOAM comparisons need both: skipped with either skip variable.
+fn check_openfoam_gmsh(name: &str) {
+    if std::env::var("SEEPDEM_SKIP_GMSH").is_ok_and(|v| v == "1") {
+        eprintln!("{name}: skipped (SEEPDEM_SKIP_GMSH=1)");
+        return;
+    }
+    check_openfoam(name);
+}
+
 fn check(name: &str) {
     let r = seepdem::app::verify::run(name).unwrap();
     r.print();
@@ -106,6 +115,14 @@ fn openfoam_thiem() {
 #[test]
 fn openfoam_transient() {
     check_openfoam("openfoam-transient");
+}
+#[test]
+fn openfoam_thiem_3d() {
+    check_openfoam_gmsh("openfoam-thiem-3d");
+}
+#[test]
+fn openfoam_transient_3d() {
+    check_openfoam_gmsh("openfoam-transient-3d");
 }
 #[test]
 fn openfoam_damage() {

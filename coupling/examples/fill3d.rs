@@ -1,10 +1,13 @@
-//! The fill of the embedded solver's sparse Cholesky factor in 3D (AMD order), and what it costs: on box meshes of
-//! n³ hexahedra and on Gmsh's tetrahedra of the hollow cylinder (`verify thiem-tet`'s mesh), the factor's
-//! non-zeros (per cell, and in MB at 12 bytes each: value and row index), the symbolic and the numeric
-//! factorisation and one pair of triangular solves, best of three:
+//! The fill of the embedded solver's sparse Cholesky factor in 3D (AMD order), and what it costs, for both factors
+//! (`simplicial`, src/darcy/cholesky.rs, and `supernodal`, faer's, src/darcy/supernodal.rs): on box meshes of n³
+//! hexahedra and on Gmsh's tetrahedra of the hollow cylinder (`verify thiem-tet`'s mesh), the factor's stored
+//! values (per cell, and in MB at 8 bytes each), the symbolic and the numeric factorisation and one pair of
+//! triangular solves, best of three (the simplicial factor only up to 64,000 cells: 111 s per factorisation at
+//! 110,592):
 //!     cargo run --release -p coupling --example fill3d [-- box|tet]
 use coupling::darcy::cell_order;
 use coupling::darcy::cholesky::SparseCholesky;
+use coupling::darcy::supernodal::Supernodal;
 use coupling::mesh::{box_mesh, FvMesh, FvVector};
 use coupling::verify::three_d::{gmsh_mesh, HOLLOW_CYLINDER_GEO};
 use std::time::Instant;
@@ -49,31 +52,50 @@ fn matrix<M: FvMesh>(mesh: &M) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
 fn report<M: FvMesh>(label: &str, mesh: &M) {
     let n = mesh.n_cells();
     let (offsets, rows, values) = matrix(mesh);
+    let line = |kind: &str, nnz: usize, t: [f64; 3]| {
+        println!(
+            "| {label} | {kind} | {n} | {nnz} | {:.0} | {:.0} | {:.3} | {:.3} | {:.4} |",
+            nnz as f64 / n as f64,
+            nnz as f64 * 8.0 / 1e6,
+            t[0],
+            t[1],
+            t[2]
+        )
+    };
+    let mut x = vec![0.0; n];
+    if n <= 64_000 {
+        let mut symbolic = None;
+        let t_sym = best_of(3, || {
+            symbolic = Some(SparseCholesky::symbolic(n, &offsets, &rows).unwrap())
+        });
+        let mut l = symbolic.unwrap();
+        let t_num = best_of(3, || l.refactor(&values).unwrap());
+        let mut b = vec![1.0; n];
+        let t_solve = best_of(3, || l.solve_in_place(&mut b));
+        line("simplicial", l.nnz(), [t_sym, t_num, t_solve]);
+        x = b;
+    }
     let mut symbolic = None;
-    let t_sym = best_of(3, || {
-        symbolic = Some(SparseCholesky::symbolic(n, &offsets, &rows).unwrap())
-    });
+    let t_sym = best_of(3, || symbolic = Some(Supernodal::symbolic(n, &offsets, &rows).unwrap()));
     let mut l = symbolic.unwrap();
     let t_num = best_of(3, || l.refactor(&values).unwrap());
     let mut b = vec![1.0; n];
     let t_solve = best_of(3, || l.solve_in_place(&mut b));
-    let nnz = l.nnz();
-    println!(
-        "| {label} | {n} | {nnz} | {:.0} | {:.0} | {:.3} | {:.3} | {:.4} |",
-        nnz as f64 / n as f64,
-        nnz as f64 * 12.0 / 1e6,
-        t_sym,
-        t_num,
-        t_solve
-    );
+    line("supernodal", l.nnz(), [t_sym, t_num, t_solve]);
+    if n <= 64_000 {
+        // both solved the same right-hand side three times in place: the same iterate
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let d = x.iter().zip(&b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(d <= 1e-9 * scale, "the factors disagree: {d:e} of {scale:e}");
+    }
 }
 
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
-    println!("| mesh | cells | factor non-zeros | per cell | MB | symbolic s | numeric s | solves s |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| mesh | factor | cells | stored values | per cell | MB | symbolic s | numeric s | solves s |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     if which != "tet" {
-        for n in [16, 24, 32, 40, 48] {
+        for n in [16, 24, 32, 40, 48, 64] {
             report(
                 &format!("box {n}³ hexahedra"),
                 &box_mesh(1.0, 1.0, 1.0, n, n, n).unwrap(),

@@ -7,15 +7,15 @@ use crate::exchange::{
     map_particles_with, particle_forces_with, CellFields, CircleLists, ForceInputs, ForceModel, Locator, ParticleView,
     VoidFraction,
 };
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvMesh, Mesh, Vec2};
 use crate::permeability::{Fluid, KozenyCarman};
 use crate::CouplingError;
 use serde::{Deserialize, Serialize};
 
 /// A seepage solver the coupler can drive (the embedded one here; OpenFOAM's come behind the same trait).
-pub trait SeepageBackend {
+pub trait SeepageBackend<M: FvMesh = Mesh> {
     fn name(&self) -> &'static str;
-    fn mesh(&self) -> &Mesh;
+    fn mesh(&self) -> &M;
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError>;
     fn set_head(&mut self, h: &[f64]) -> Result<(), CouplingError>;
     /// Change one patch's condition for the next solve (a head that varies in time). The same kind of
@@ -26,8 +26,8 @@ pub trait SeepageBackend {
     /// Advance by `dt` (transient) or solve to steady state (`None`).
     fn solve(&mut self, dt: Option<f64>) -> Result<(), CouplingError>;
     fn head(&self) -> Vec<f64>;
-    fn gradient(&self) -> Vec<Vec2>;
-    fn darcy_velocity(&self) -> Vec<Vec2>;
+    fn gradient(&self) -> Vec<M::V>;
+    fn darcy_velocity(&self) -> Vec<M::V>;
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError>;
     /// What the backend's kept matrix factorisation was built from (conductivity, Δt; None steady), for a
     /// checkpoint: a resumed run rebuilds it ([`SeepageBackend::restore_kept_factor`]) and repeats the solves bit
@@ -41,22 +41,21 @@ pub trait SeepageBackend {
     }
     /// The outflow of every patch, in mesh order (backends that can do it in one pass override this).
     fn patch_outflows(&self) -> Result<Vec<(String, f64)>, CouplingError> {
-        self.mesh()
-            .patches
-            .iter()
-            .map(|p| Ok((p.name.clone(), self.patch_outflow(&p.name)?)))
+        let m = self.mesh();
+        (0..m.n_patches())
+            .map(|p| Ok((m.patch_name(p).to_string(), self.patch_outflow(m.patch_name(p))?)))
             .collect()
     }
 }
 
 /// The embedded finite-volume Darcy solver as a backend.
-pub struct Embedded(pub DarcySolver);
+pub struct Embedded<M: FvMesh = Mesh>(pub DarcySolver<M>);
 
-impl SeepageBackend for Embedded {
+impl<M: FvMesh> SeepageBackend<M> for Embedded<M> {
     fn name(&self) -> &'static str {
         "embedded"
     }
-    fn mesh(&self) -> &Mesh {
+    fn mesh(&self) -> &M {
         self.0.mesh()
     }
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError> {
@@ -80,10 +79,10 @@ impl SeepageBackend for Embedded {
     fn head(&self) -> Vec<f64> {
         self.0.head().to_vec()
     }
-    fn gradient(&self) -> Vec<Vec2> {
+    fn gradient(&self) -> Vec<M::V> {
         self.0.gradient().to_vec()
     }
-    fn darcy_velocity(&self) -> Vec<Vec2> {
+    fn darcy_velocity(&self) -> Vec<M::V> {
         self.0.darcy_velocity()
     }
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {

@@ -36,7 +36,9 @@ pub mod mesh;
 pub mod permeability;
 pub mod verify;
 
-pub use darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme, SolveReport};
+pub use darcy::{
+    BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme, LinearSolver, SolveReport,
+};
 pub use mesh::{Face, Mesh, Patch, RingPlacement, Vec2};
 pub use permeability::{Fluid, KozenyCarman};
 

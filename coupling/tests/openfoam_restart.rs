@@ -462,3 +462,49 @@ fn a_timed_out_solver_leaves_no_child_running_and_keeps_its_log() {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+#[test]
+fn a_3d_case_in_two_mpi_processes_matches_the_embedded_solver() {
+    // a 3D mesh written as it is (no extrusion, no `empty` patch): the square with its tunnel in 4 layers (43°
+    // non-orthogonal in plane), a fixed head and an impermeable side, decomposed into 2 subdomains; the embedded
+    // solver with laplacianFoam's schemes, transient steps
+    if !openfoam_available() {
+        return;
+    }
+    let m = coupling::mesh::square_with_tunnel_3d(10.0, 1.0, 8, 32, RingPlacement::VerticesOnCircle, 2.0, 4).unwrap();
+    let n = m.n_cells();
+    let bcs = [
+        ("tunnel", BoundaryCondition::FixedHead(0.0)),
+        ("left", BoundaryCondition::FixedHead(HE)),
+        ("right", BoundaryCondition::FixedHead(HE)),
+        ("top", BoundaryCondition::FixedHead(HE)),
+        ("bottom", BoundaryCondition::NoFlux),
+        ("back", BoundaryCondition::NoFlux),
+        ("front", BoundaryCondition::NoFlux),
+    ];
+    let opts = FoamOptions {
+        processes: 2,
+        ..Default::default()
+    };
+    let k: Vec<f64> = (0..n).map(|c| 1e-6 * (1.0 + (c % 3) as f64)).collect();
+    let mut emb = DarcySolver::new(m.clone(), &bcs, opts.darcy_options()).unwrap();
+    let mut par = FoamRestart::new(m, &bcs, opts).unwrap();
+    emb.set_conductivity(&k).unwrap();
+    par.set_conductivity(&k).unwrap();
+    emb.set_storage(&vec![1e-4; n]).unwrap();
+    par.set_storage(&vec![1e-4; n]).unwrap();
+    emb.set_head(&vec![HE; n]).unwrap();
+    par.set_head(&vec![HE; n]).unwrap();
+    for i in 0..2 {
+        emb.step(300.0).unwrap();
+        par.solve(Some(300.0)).unwrap();
+        let d = max_diff(emb.head(), &par.head()) / HE;
+        assert!(d < 1e-10, "3D, 2 processes, step {}: {d:e}", i + 1);
+    }
+    let q = (
+        emb.patch_outflow("tunnel").unwrap(),
+        par.patch_outflow("tunnel").unwrap(),
+    );
+    assert!((q.0 - q.1).abs() <= 1e-8 * q.0.abs(), "tunnel outflow {q:?}");
+    assert!(par.case_dir().join("processor1").is_dir());
+}

@@ -52,7 +52,7 @@
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity, GradientScheme};
 use crate::mesh::openfoam_format::{Format, PatchField, PolyMesh, ReadError, Values, VolScalarField};
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvMesh, Mesh, Mesh3};
 use crate::CouplingError;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -131,6 +131,7 @@ impl FoamOptions {
             anderson_depth: 0,
             step_tolerance: 0.0,
             refactor_tolerance: 0.0,
+            linear_solver: crate::darcy::LinearSolver::Auto,
         }
     }
 }
@@ -256,11 +257,11 @@ pub fn log_tail(path: &Path, n: usize) -> String {
 static CASE_COUNTER: AtomicUsize = AtomicUsize::new(0);
 
 /// The `restart` backend: stock laplacianFoam started for every solve (module docs).
-pub struct FoamRestart {
+pub struct FoamRestart<M: FoamMesh = Mesh> {
     opts: FoamOptions,
     case: CaseDir,
     /// Same mesh and boundary conditions; computes gradients and fluxes from the head read back.
-    shadow: DarcySolver,
+    shadow: DarcySolver<M>,
     k: Vec<f64>,
     ss: Vec<f64>,
     head: Vec<f64>,
@@ -271,20 +272,71 @@ pub struct FoamRestart {
     run_seconds: f64,
 }
 
-impl FoamRestart {
-    /// A backend on `mesh` with one condition per patch (as [`DarcySolver::new`]). K and S_s
-    /// start at 1, the head at 0. Writes the mesh and the `system` files; starts nothing.
+/// A mesh an OpenFOAM case can be written from: the plane [`Mesh`] (extruded to one cell layer, its front and back
+/// the `empty` patch [`EMPTY_PATCH`]) and the 3D [`Mesh3`] (as it is; its `empty` patches stay `empty`).
+pub trait FoamMesh: FvMesh + Clone {
+    /// The case's `constant/polyMesh`.
+    fn foam_polymesh(&self) -> PolyMesh;
+    /// The case's patches beyond the mesh's own (all `empty`).
+    fn extra_empty_patches(&self) -> &'static [&'static str];
+    /// Whether the mesh can be written as a case (the plane mesh must leave the name [`EMPTY_PATCH`] free).
+    fn check_foam(&self) -> Result<(), CouplingError> {
+        match self
+            .extra_empty_patches()
+            .iter()
+            .find(|n| self.patch_by_name(n).is_some())
+        {
+            Some(n) => Err(CouplingError::Mesh(format!(
+                "the mesh has a patch named `{n}`, which the extruded case needs"
+            ))),
+            None => Ok(()),
+        }
+    }
+    /// The patches of the case's fields in order, with whether each is `empty`.
+    fn foam_patches(&self) -> Vec<(String, bool)> {
+        let mut v: Vec<(String, bool)> = (0..self.n_patches())
+            .map(|p| (self.patch_name(p).to_string(), self.patch_is_empty(p)))
+            .collect();
+        v.extend(self.extra_empty_patches().iter().map(|n| (n.to_string(), true)));
+        v
+    }
+    /// Name and size of the patches whose field values OpenFOAM writes (every one that is not `empty`).
+    fn valued_patches(&self) -> Vec<(&str, usize)> {
+        (0..self.n_patches())
+            .filter(|&p| !self.patch_is_empty(p))
+            .map(|p| (self.patch_name(p), self.patch_faces(p).len()))
+            .collect()
+    }
+}
+
+impl FoamMesh for Mesh {
+    fn foam_polymesh(&self) -> PolyMesh {
+        PolyMesh::extrude(self, 0.0, EMPTY_PATCH)
+    }
+    fn extra_empty_patches(&self) -> &'static [&'static str] {
+        &[EMPTY_PATCH]
+    }
+}
+
+impl FoamMesh for Mesh3 {
+    fn foam_polymesh(&self) -> PolyMesh {
+        self.to_polymesh()
+    }
+    fn extra_empty_patches(&self) -> &'static [&'static str] {
+        &[]
+    }
+}
+
+impl<M: FoamMesh> FoamRestart<M> {
+    /// A backend on `mesh` (a plane [`Mesh`] or a 3D [`Mesh3`]) with one condition per patch (as
+    /// [`DarcySolver::new`]). K and S_s start at 1, the head at 0. Writes the mesh and the `system` files; starts
+    /// nothing.
     pub fn new<S: AsRef<str>>(
-        mesh: Mesh,
+        mesh: M,
         bcs: &[(S, BoundaryCondition)],
         opts: FoamOptions,
-    ) -> Result<FoamRestart, FoamError> {
-        if mesh.patch_index(EMPTY_PATCH).is_some() {
-            return Err(CouplingError::Mesh(format!(
-                "the mesh has a patch named `{EMPTY_PATCH}`, which the extruded case needs"
-            ))
-            .into());
-        }
+    ) -> Result<FoamRestart<M>, FoamError> {
+        mesh.check_foam()?;
         let n = mesh.n_cells();
         let shadow = DarcySolver::new(mesh, bcs, opts.darcy_options())?;
         let case = CaseDir::new(opts.case_dir.as_deref(), opts.keep_case, "seepdem-foam");
@@ -347,7 +399,7 @@ impl FoamRestart {
     }
 
     /// The embedded solver that evaluates gradients and fluxes (it never solves).
-    pub fn shadow(&self) -> &DarcySolver {
+    pub fn shadow(&self) -> &DarcySolver<M> {
         &self.shadow
     }
 
@@ -372,20 +424,24 @@ impl FoamRestart {
             Values::NonUniform(self.head.clone()),
         );
         f.location = Some(self.time_name.clone());
-        for p in &mesh.patches {
-            let bc = self.shadow.boundary(&p.name).expect("patch of the mesh");
-            let pf = match bc {
-                BoundaryCondition::FixedHead(h) => PatchField::FixedValue(Values::Uniform(h)),
-                BoundaryCondition::NoFlux => PatchField::ZeroGradient,
-                BoundaryCondition::FixedFlux(q) => PatchField::FixedGradient {
-                    // inflow q = K ∂h/∂n (outward normal), with the owner's K as the embedded solver
-                    gradient: Values::NonUniform(p.faces().map(|fi| q / self.k[mesh.faces[fi].owner]).collect()),
-                    value: None,
-                },
+        for (name, empty) in mesh.foam_patches() {
+            let pf = match self.shadow.boundary(&name) {
+                _ if empty => PatchField::Empty,
+                Some(BoundaryCondition::FixedHead(h)) => PatchField::FixedValue(Values::Uniform(h)),
+                Some(BoundaryCondition::NoFlux) | None => PatchField::ZeroGradient,
+                Some(BoundaryCondition::FixedFlux(q)) => {
+                    let p = mesh.patch_by_name(&name).expect("patch of the mesh");
+                    PatchField::FixedGradient {
+                        // inflow q = K ∂h/∂n (outward normal), with the owner's K as the embedded solver
+                        gradient: Values::NonUniform(
+                            mesh.patch_faces(p).map(|fi| q / self.k[mesh.owner(fi)]).collect(),
+                        ),
+                        value: None,
+                    }
+                }
             };
-            f.boundary.push((p.name.clone(), pf));
+            f.boundary.push((name, pf));
         }
-        f.boundary.push((EMPTY_PATCH.into(), PatchField::Empty));
         f
     }
 
@@ -437,13 +493,7 @@ impl FoamRestart {
         })?;
         let tpath = self.case.path.join(&name).join("T");
         let n = self.shadow.mesh().n_cells();
-        let sizes: Vec<(&str, usize)> = self
-            .shadow
-            .mesh()
-            .patches
-            .iter()
-            .map(|p| (p.name.as_str(), p.size))
-            .collect();
+        let sizes = self.shadow.mesh().valued_patches();
         let field = VolScalarField::read_checked(&tpath, n, &sizes)?;
         let h = field.internal.expand(n);
         if h.len() != n {
@@ -673,16 +723,14 @@ impl Drop for CaseDir {
 
 /// Creates `case/system`, removes old time directories (so that `latestTime` is ours), writes
 /// `constant/polyMesh` (the mesh extruded to one layer, [`EMPTY_PATCH`] front and back) and `0/`.
-pub(crate) fn write_mesh_case(c: &Path, mesh: &Mesh, format: Format) -> Result<(), FoamError> {
+pub(crate) fn write_mesh_case<M: FoamMesh>(c: &Path, mesh: &M, format: Format) -> Result<(), FoamError> {
     std::fs::create_dir_all(c.join("system")).map_err(io_err(c))?;
     for (name, _) in time_dirs(c)? {
         let p = c.join(&name);
         std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
     }
     let poly = c.join("constant").join("polyMesh");
-    PolyMesh::extrude(mesh, 0.0, EMPTY_PATCH)
-        .write(&poly, format)
-        .map_err(io_err(&poly))?;
+    mesh.foam_polymesh().write(&poly, format).map_err(io_err(&poly))?;
     let zero = c.join("0");
     std::fs::create_dir_all(&zero).map_err(io_err(&zero))?;
     Ok(())
@@ -748,15 +796,13 @@ pub(crate) fn foam_command(program: &Path, case: &Path) -> Command {
 
 /// A solve request is sound: a transient `dt` is positive and finite; a steady one (`None`) has a
 /// fixed-head patch in `bcs` (otherwise the head is defined only up to a constant).
-pub(crate) fn check_solve(bcs: &DarcySolver, dt: Option<f64>) -> Result<(), CouplingError> {
+pub(crate) fn check_solve<M: FvMesh>(bcs: &DarcySolver<M>, dt: Option<f64>) -> Result<(), CouplingError> {
+    let m = bcs.mesh();
     match dt {
         Some(dt) if !(dt.is_finite() && dt > 0.0) => Err(CouplingError::NonPositive { what: "dt", cell: 0 }),
         Some(_) => Ok(()),
-        None if bcs
-            .mesh()
-            .patches
-            .iter()
-            .any(|p| matches!(bcs.boundary(&p.name), Some(BoundaryCondition::FixedHead(_)))) =>
+        None if (0..m.n_patches())
+            .any(|p| matches!(bcs.boundary(m.patch_name(p)), Some(BoundaryCondition::FixedHead(_)))) =>
         {
             Ok(())
         }
@@ -765,13 +811,19 @@ pub(crate) fn check_solve(bcs: &DarcySolver, dt: Option<f64>) -> Result<(), Coup
 }
 
 /// A cell field with `zeroGradient` on the mesh's patches (the boundary value is the owner
-/// cell's, as the embedded solver uses) and `empty` on [`EMPTY_PATCH`].
-pub(crate) fn cell_field(mesh: &Mesh, name: &str, dimensions: [f64; 7], values: Vec<f64>) -> VolScalarField {
+/// cell's, as the embedded solver uses) and `empty` on the `empty` ones ([`EMPTY_PATCH`] of a plane mesh).
+pub(crate) fn cell_field<M: FoamMesh>(mesh: &M, name: &str, dimensions: [f64; 7], values: Vec<f64>) -> VolScalarField {
     let mut f = VolScalarField::new(name, dimensions, Values::NonUniform(values));
-    for p in &mesh.patches {
-        f.boundary.push((p.name.clone(), PatchField::ZeroGradient));
+    for (p, empty) in mesh.foam_patches() {
+        f.boundary.push((
+            p,
+            if empty {
+                PatchField::Empty
+            } else {
+                PatchField::ZeroGradient
+            },
+        ));
     }
-    f.boundary.push((EMPTY_PATCH.into(), PatchField::Empty));
     f
 }
 
@@ -794,11 +846,11 @@ fn time_dirs(case: &Path) -> Result<Vec<(String, f64)>, FoamError> {
     Ok(out)
 }
 
-impl SeepageBackend for FoamRestart {
+impl<M: FoamMesh> SeepageBackend<M> for FoamRestart<M> {
     fn name(&self) -> &'static str {
         "restart"
     }
-    fn mesh(&self) -> &Mesh {
+    fn mesh(&self) -> &M {
         self.shadow.mesh()
     }
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError> {
@@ -830,10 +882,10 @@ impl SeepageBackend for FoamRestart {
     fn head(&self) -> Vec<f64> {
         self.head.clone()
     }
-    fn gradient(&self) -> Vec<Vec2> {
+    fn gradient(&self) -> Vec<M::V> {
         self.shadow.gradient().to_vec()
     }
-    fn darcy_velocity(&self) -> Vec<Vec2> {
+    fn darcy_velocity(&self) -> Vec<M::V> {
         self.shadow.darcy_velocity()
     }
     fn patch_outflow(&self, patch: &str) -> Result<f64, CouplingError> {

@@ -64,6 +64,7 @@ mod anderson;
 pub mod cholesky;
 mod geometry;
 mod ordering;
+pub mod supernodal;
 #[cfg(test)]
 mod tests;
 
@@ -73,6 +74,7 @@ use anderson::Anderson;
 use cholesky::SparseCholesky;
 use geometry::Geometry;
 use serde::{Deserialize, Serialize};
+use supernodal::Supernodal;
 
 pub use ordering::{cell_order, fill_reducing_order};
 
@@ -118,6 +120,60 @@ pub enum GradientScheme {
     LeastSquares,
 }
 
+/// Which sparse Cholesky factor solves the system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinearSolver {
+    /// The simplicial factor on plane meshes, the supernodal one in 3D.
+    #[default]
+    Auto,
+    /// [`cholesky::SparseCholesky`]: left-looking, column by column (fast on the plane meshes' factors).
+    Simplicial,
+    /// [`supernodal::Supernodal`]: faer's supernodal factor, dense blocks (fast on 3D meshes' factors).
+    Supernodal,
+}
+
+/// The factor the solver holds.
+enum Factor {
+    Simplicial(SparseCholesky),
+    Supernodal(Supernodal),
+}
+
+impl Factor {
+    fn symbolic(
+        kind: LinearSolver,
+        dim: usize,
+        n: usize,
+        offsets: &[usize],
+        rows: &[usize],
+    ) -> Result<Factor, CouplingError> {
+        Ok(match (kind, dim) {
+            (LinearSolver::Simplicial, _) | (LinearSolver::Auto, 2) => {
+                Factor::Simplicial(SparseCholesky::symbolic(n, offsets, rows)?)
+            }
+            _ => Factor::Supernodal(Supernodal::symbolic(n, offsets, rows)?),
+        })
+    }
+    fn refactor(&mut self, values: &[f64]) -> Result<(), CouplingError> {
+        match self {
+            Factor::Simplicial(f) => f.refactor(values),
+            Factor::Supernodal(f) => f.refactor(values),
+        }
+    }
+    fn solve_in_place(&self, x: &mut [f64]) {
+        match self {
+            Factor::Simplicial(f) => f.solve_in_place(x),
+            Factor::Supernodal(f) => f.solve_in_place(x),
+        }
+    }
+    fn nnz(&self) -> usize {
+        match self {
+            Factor::Simplicial(f) => f.nnz(),
+            Factor::Supernodal(f) => f.nnz(),
+        }
+    }
+}
+
 /// Solver options.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DarcyOptions {
@@ -148,6 +204,9 @@ pub struct DarcyOptions {
     /// converging to the same solution). 0 refactors on every change of K.
     #[serde(default)]
     pub refactor_tolerance: f64,
+    /// The sparse Cholesky factor (`auto`: simplicial in 2D, supernodal in 3D).
+    #[serde(default)]
+    pub linear_solver: LinearSolver,
 }
 
 impl Default for DarcyOptions {
@@ -167,6 +226,7 @@ impl Default for DarcyOptions {
             anderson_depth: 5,
             step_tolerance: 0.01,
             refactor_tolerance: 0.1,
+            linear_solver: LinearSolver::Auto,
         }
     }
 }
@@ -185,6 +245,7 @@ impl DarcyOptions {
             anderson_depth: 0,
             step_tolerance: 0.0,
             refactor_tolerance: 0.0,
+            linear_solver: LinearSolver::Auto,
         }
     }
 }
@@ -222,7 +283,7 @@ pub struct DarcySolver<M: FvMesh = Mesh> {
     /// per internal face: positions of (N,P) and (P,N) in the value array
     off_pos: Vec<[usize; 2]>,
     values: Vec<f64>,
-    factor: Option<SparseCholesky>,
+    factor: Option<Factor>,
     /// the assembled matrix (`values`) is valid for this Δt (None inside: steady)
     matrix_for: Option<Option<f64>>,
     /// the factor was built for this Δt with S_s and the boundary kinds as they are, from K = `factor_k`
@@ -287,7 +348,10 @@ impl<M: FvMesh> DarcySolver<M> {
             source: vec![0.0; n],
             head: vec![0.0; n],
             grad: vec![<M::V>::zeros(); n],
-            grad_stale: false,
+            // the first solve corrects from the gradient of the initial head with the boundary values, as laplacianFoam
+            // evaluates it from the initial field (it was zero until a head was set: a steady solve on a non-orthogonal mesh
+            // then differed from laplacianFoam by 1.8e-3 of the range on tetrahedra)
+            grad_stale: true,
             perm,
             iperm,
             pattern_offsets,
@@ -576,7 +640,13 @@ impl<M: FvMesh> DarcySolver<M> {
     fn factor_assembled(&mut self, k: Vec<f64>, dt: Option<f64>) -> Result<(), CouplingError> {
         if self.factor.is_none() {
             let n = self.mesh.n_cells();
-            self.factor = Some(SparseCholesky::symbolic(n, &self.pattern_offsets, &self.pattern_rows)?);
+            self.factor = Some(Factor::symbolic(
+                self.opts.linear_solver,
+                <M::V as FvVector>::DIM,
+                n,
+                &self.pattern_offsets,
+                &self.pattern_rows,
+            )?);
             self.n_symbolic += 1;
         }
         if let Err(e) = self.factor.as_mut().unwrap().refactor(&self.values) {

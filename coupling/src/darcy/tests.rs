@@ -396,3 +396,22 @@ fn a_kept_factor_converges_on_an_orthogonal_mesh_too() {
         "kept and fresh factors differ by {d:e} m (tolerance 1e-6 of 10 m, a few sweeps' worth)"
     );
 }
+
+#[test]
+fn a_first_steady_solve_corrects_from_the_initial_head_as_laplacianfoam_does() {
+    // laplacianFoam's first non-orthogonal correction comes from the gradient of the initial field with its boundary
+    // values. A new solver had a zero gradient until a head was set, so its first steady solve on a non-orthogonal
+    // mesh was corrected from nothing: 1.8e-3 of the range off laplacianFoam on tetrahedra (openfoam-thiem-3d).
+    let bcs = drained_tunnel();
+    let mesh = square_with_tunnel(10.0, 1.0, 12, 24, RingPlacement::VerticesOnCircle).unwrap();
+    let opts = DarcyOptions {
+        n_non_orth_correctors: 0,
+        ..DarcyOptions::openfoam()
+    };
+    let mut fresh = DarcySolver::new(mesh.clone(), &bcs, opts).unwrap();
+    let mut set = DarcySolver::new(mesh, &bcs, opts).unwrap();
+    set.set_head(&vec![0.0; set.mesh().n_cells()]).unwrap();
+    fresh.solve_steady().unwrap();
+    set.solve_steady().unwrap();
+    assert_eq!(fresh.head(), set.head());
+}

@@ -452,10 +452,12 @@ mod tests {
         let a = thiem_square(48, 96, DarcyOptions::openfoam()).unwrap();
         let b = thiem_square(96, 192, DarcyOptions::openfoam()).unwrap();
         println!("openfoam scheme {a:?}\n{b:?}");
-        // measured 2.27e-3 and 1.49e-3 (near), 4.68e-3 and 3.27e-3 (everywhere): order ~0.6
+        // measured 2.14e-3 and 1.39e-3 (near), 4.32e-3 and 3.54e-3 (everywhere): order ~0.6. The three correctors
+        // start, as laplacianFoam's, from the gradient of the initial head with its boundary values (before that
+        // fix, from a zero gradient: 2.27e-3, 1.49e-3, 4.68e-3, 3.27e-3)
         assert!(a.near_error_conformal < 2.5e-3 && b.near_error_conformal < 1.6e-3);
         assert!(b.near_error_conformal < 0.75 * a.near_error_conformal);
-        assert!(b.max_error_exact < 3.5e-3);
+        assert!(b.max_error_exact < 4e-3);
     }
 
     #[test]

@@ -10,13 +10,18 @@
 //! * `openfoam-damage`: the steady problem with K = K0 · exp(β D(r, θ)) across a damage halo — D = 1 at
 //!   the wall falling to 0 two radii out, stronger on one side, β = 9.2: K spans four orders of magnitude.
 //!
+//! * `openfoam-thiem-3d`, `openfoam-transient-3d`: the steady and the transient problem in 3D, on Gmsh's
+//!   tetrahedra of the hollow cylinder R0 ≤ r ≤ Re, 3 m high (`verify thiem-tet`'s coarsest mesh, 11,671 cells,
+//!   non-orthogonality up to ~70°; top and bottom impermeable), the case written as it is (no extrusion, no
+//!   `empty` patch).
+//!
 //! The metric is max |h_embedded − h_OpenFOAM| / (He − H0) over all cells (pass ≤ 1e-6); the tunnel
 //! inflows and the Thiem error of each solver are reported beside it.
 
-use crate::backends::openfoam_restart::{FoamOptions, FoamRestart};
+use crate::backends::openfoam_restart::{FoamMesh, FoamOptions, FoamRestart};
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcySolver};
-use crate::mesh::{annulus, Mesh, RingPlacement};
+use crate::mesh::{annulus, FvMesh, Mesh, Mesh3, RingPlacement, Vec2, Vec3};
 use crate::verify::thiem_head;
 use crate::CouplingError;
 use serde::Serialize;
@@ -32,6 +37,14 @@ pub enum FoamProblem {
     Thiem,
     Transient,
     Damage,
+    Thiem3d,
+    Transient3d,
+}
+
+impl FoamProblem {
+    fn transient(self) -> bool {
+        matches!(self, FoamProblem::Transient | FoamProblem::Transient3d)
+    }
 }
 
 /// One comparison.
@@ -78,36 +91,77 @@ pub fn conductivity(problem: FoamProblem, m: &Mesh) -> Vec<f64> {
         .collect()
 }
 
-/// Solve `problem` with the embedded solver and with the backend `foam` builds, and compare.
+/// The 3D problems' mesh: Gmsh's tetrahedra of the hollow cylinder (R0, Re, 3 m high), size 0.2 r.
+fn mesh_3d() -> Result<Mesh3, CouplingError> {
+    crate::verify::three_d::gmsh_mesh(crate::verify::three_d::HOLLOW_CYLINDER_GEO, &[("f", 0.2), ("hz", 3.0)])
+}
+
+/// Solve `problem` (one of the plane ones) with the embedded solver and with the backend `foam` builds, and
+/// compare.
 pub fn compare_with(
     problem: FoamProblem,
     foam: impl FnOnce(Mesh, &[(&str, BoundaryCondition)]) -> Result<Box<dyn SeepageBackend>, CouplingError>,
     embedded_options: crate::DarcyOptions,
 ) -> Result<FoamComparison, CouplingError> {
     let m = mesh()?;
-    let n = m.n_cells();
+    let k = conductivity(problem, &m);
     let bcs = [
         ("tunnel", BoundaryCondition::FixedHead(0.0)),
         ("outer", BoundaryCondition::FixedHead(HE)),
     ];
-    let k = conductivity(problem, &m);
+    compare_on(problem, m, &bcs, k, |c: Vec2| c.norm(), foam, embedded_options)
+}
+
+/// [`compare_with`] for the 3D problems, on [`mesh_3d`] (top and bottom impermeable).
+pub fn compare_with_3d(
+    problem: FoamProblem,
+    foam: impl FnOnce(Mesh3, &[(&str, BoundaryCondition)]) -> Result<Box<dyn SeepageBackend<Mesh3>>, CouplingError>,
+    embedded_options: crate::DarcyOptions,
+) -> Result<FoamComparison, CouplingError> {
+    let m = mesh_3d()?;
+    let k = vec![K0; m.n_cells()];
+    let bcs = [
+        ("tunnel", BoundaryCondition::FixedHead(0.0)),
+        ("outer", BoundaryCondition::FixedHead(HE)),
+        ("top", BoundaryCondition::NoFlux),
+        ("bottom", BoundaryCondition::NoFlux),
+    ];
+    compare_on(problem, m, &bcs, k, |c: Vec3| c.xy().norm(), foam, embedded_options)
+}
+
+/// The comparison on any mesh: `radius` is a cell centre's distance from the tunnel axis (for the Thiem error).
+fn compare_on<M: FoamMesh>(
+    problem: FoamProblem,
+    m: M,
+    bcs: &[(&str, BoundaryCondition)],
+    k: Vec<f64>,
+    radius: impl Fn(M::V) -> f64,
+    foam: impl FnOnce(M, &[(&str, BoundaryCondition)]) -> Result<Box<dyn SeepageBackend<M>>, CouplingError>,
+    embedded_options: crate::DarcyOptions,
+) -> Result<FoamComparison, CouplingError> {
+    let n = m.n_cells();
+    let radii: Vec<f64> = (0..n).map(|c| radius(m.cell_centre(c))).collect();
     let k_range = k.iter().cloned().fold(0.0, f64::max) / k.iter().cloned().fold(f64::MAX, f64::min);
-    let mut emb = DarcySolver::new(m.clone(), &bcs, embedded_options)?;
-    let mut of = foam(m.clone(), &bcs)?;
+    let mut emb = DarcySolver::new(m.clone(), bcs, embedded_options)?;
+    let mut of = foam(m, bcs)?;
     emb.set_conductivity(&k)?;
     of.set_conductivity(&k)?;
-    let (steps, dt) = match problem {
-        FoamProblem::Transient => (10, Some(400.0)),
-        _ => (1, None),
+    let (steps, dt) = if problem.transient() {
+        (10, Some(400.0))
+    } else {
+        (1, None)
     };
-    if problem == FoamProblem::Transient {
+    if problem.transient() {
         emb.set_storage(&vec![1e-4; n])?;
         emb.set_head(&vec![0.0; n])?;
         of.set_head(&vec![0.0; n])?;
     }
     let (worst, foam_s) = solve_both(&mut emb, of.as_mut(), steps, dt)?;
-    let (te, tf) = if problem == FoamProblem::Thiem {
-        (Some(thiem_error(&m, emb.head())), Some(thiem_error(&m, &of.head())))
+    let (te, tf) = if matches!(problem, FoamProblem::Thiem | FoamProblem::Thiem3d) {
+        (
+            Some(thiem_error(&radii, emb.head())),
+            Some(thiem_error(&radii, &of.head())),
+        )
     } else {
         (None, None)
     };
@@ -132,14 +186,16 @@ fn problem_name(problem: FoamProblem) -> &'static str {
         FoamProblem::Thiem => "openfoam-thiem",
         FoamProblem::Transient => "openfoam-transient",
         FoamProblem::Damage => "openfoam-damage",
+        FoamProblem::Thiem3d => "openfoam-thiem-3d",
+        FoamProblem::Transient3d => "openfoam-transient-3d",
     }
 }
 
 /// `steps` solves of both solvers (implicit-Euler steps of `dt`, or steady for `None`): the worst
 /// max |h_embedded − h_OpenFOAM| / He over them, and the wall-clock seconds of the OpenFOAM side.
-fn solve_both(
-    emb: &mut DarcySolver,
-    of: &mut dyn SeepageBackend,
+fn solve_both<M: FvMesh>(
+    emb: &mut DarcySolver<M>,
+    of: &mut dyn SeepageBackend<M>,
     steps: usize,
     dt: Option<f64>,
 ) -> Result<(f64, f64), CouplingError> {
@@ -170,12 +226,12 @@ fn solve_both(
     Ok((worst, foam_s))
 }
 
-/// max |h − h_Thiem| / He over the cells of `m`.
-fn thiem_error(m: &Mesh, h: &[f64]) -> f64 {
-    m.cell_centres
+/// max |h − h_Thiem| / He over the cells (their distances from the axis `radii`).
+fn thiem_error(radii: &[f64], h: &[f64]) -> f64 {
+    radii
         .iter()
         .zip(h)
-        .map(|(c, h)| (h - thiem_head(c.norm(), R0, RE, 0.0, HE)).abs() / HE)
+        .map(|(r, h)| (h - thiem_head(*r, R0, RE, 0.0, HE)).abs() / HE)
         .fold(0.0, f64::max)
 }
 
@@ -183,16 +239,23 @@ fn thiem_error(m: &Mesh, h: &[f64]) -> f64 {
 pub fn compare_restart(problem: FoamProblem) -> Result<FoamComparison, CouplingError> {
     let opts = FoamOptions::default();
     let emb_opts = opts.darcy_options();
-    compare_with(
-        problem,
-        |m, bcs| {
-            let mut f = FoamRestart::new(m, bcs, opts)?;
-            if problem == FoamProblem::Transient {
-                let n = f.mesh().n_cells();
-                f.set_storage(&vec![1e-4; n])?;
-            }
-            Ok(Box::new(f) as Box<dyn SeepageBackend>)
-        },
-        emb_opts,
-    )
+    fn build<M: FoamMesh + 'static>(
+        m: M,
+        bcs: &[(&str, BoundaryCondition)],
+        opts: FoamOptions,
+        transient: bool,
+    ) -> Result<Box<dyn SeepageBackend<M>>, CouplingError> {
+        let mut f = FoamRestart::new(m, bcs, opts)?;
+        if transient {
+            let n = f.shadow().mesh().n_cells();
+            f.set_storage(&vec![1e-4; n])?;
+        }
+        Ok(Box::new(f))
+    }
+    match problem {
+        FoamProblem::Thiem3d | FoamProblem::Transient3d => {
+            compare_with_3d(problem, |m, bcs| build(m, bcs, opts, problem.transient()), emb_opts)
+        }
+        _ => compare_with(problem, |m, bcs| build(m, bcs, opts, problem.transient()), emb_opts),
+    }
 }

@@ -140,6 +140,8 @@ pub const NAMES: &[&str] = &[
     "openfoam-thiem",
     "openfoam-transient",
     "openfoam-damage",
+    "openfoam-thiem-3d",
+    "openfoam-transient-3d",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -165,6 +167,8 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "openfoam-thiem" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Thiem)?,
         "openfoam-transient" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Transient)?,
         "openfoam-damage" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Damage)?,
+        "openfoam-thiem-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Thiem3d)?,
+        "openfoam-transient-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Transient3d)?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

@@ -387,11 +387,22 @@ pub fn openfoam(problem: coupling::verify::openfoam::FoamProblem) -> anyhow::Res
         ),
     ];
     if let (Some(e), Some(f)) = (c.thiem_error_embedded, c.thiem_error_openfoam) {
-        checks.push(Check::bound(
-            format!("embedded max |H − Ha|/(He − H0) (OpenFOAM: {f:.3e})"),
-            e,
-            1e-3,
-        ));
+        if c.problem.ends_with("-3d") {
+            // on tetrahedra laplacianFoam's three correctors are not converged (the accurate set is: verify thiem-tet);
+            // what is compared here is that both solvers make the same error
+            checks.push(Check::relative(
+                format!("max |H − Ha|/(He − H0) of the embedded solver against OpenFOAM's ({f:.3e}), laplacianFoam's schemes"),
+                e,
+                f,
+                1e-6,
+            ));
+        } else {
+            checks.push(Check::bound(
+                format!("embedded max |H − Ha|/(He − H0) (OpenFOAM: {f:.3e})"),
+                e,
+                1e-3,
+            ));
+        }
     }
     Ok(Report::new(&c.problem, checks))
 }
