@@ -166,7 +166,8 @@ pub struct Run3 {
     pub rms_error: f64,
     /// |Q − Q_exact| / Q_exact for the flow through the inner boundary (transient: 0)
     pub flow_error: f64,
-    /// non-zeros of the Cholesky factor per cell (the fill of the direct solve)
+    /// values the Cholesky factor stores per cell (the fill of the direct solve; the supernodal factor of 3D meshes stores
+    /// its dense blocks whole)
     pub factor_nnz_per_cell: f64,
     /// linear solves of the last solve (1 + deferred-correction sweeps)
     pub linear_solves: usize,

@@ -96,7 +96,7 @@ fn study3(
     let fin = s.runs.last().unwrap();
     let mut c = vec![Check::bound(
         format!(
-            "volume-weighted RMS |h − h_exact|/range, {} cells (max {:.2e}; Cholesky fill {:.0} non-zeros per cell)",
+            "volume-weighted RMS |h − h_exact|/range, {} cells (max {:.2e}; the Cholesky factor stores {:.0} values per cell)",
             fin.cells, fin.max_error, fin.factor_nnz_per_cell
         ),
         fin.rms_error,
