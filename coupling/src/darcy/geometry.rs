@@ -35,7 +35,9 @@ pub(super) struct Geometry<V: FvVector> {
 }
 
 impl<V: FvVector> Geometry<V> {
-    pub(super) fn new<M: FvMesh<V = V>>(mesh: &M, gradient: GradientScheme) -> Geometry<V> {
+    /// The geometry of `mesh` and the weights of `gradient`, with `flux_faces` the boundary faces whose condition is
+    /// a flux (see [`Geometry::set_gradient_weights`]).
+    pub(super) fn new<M: FvMesh<V = V>>(mesh: &M, gradient: GradientScheme, flux_faces: &[bool]) -> Geometry<V> {
         let nf = mesh.n_faces();
         let nif = mesh.n_internal_faces();
         let patches: Vec<usize> = (0..mesh.n_patches()).filter(|&p| !mesh.patch_is_empty(p)).collect();
@@ -94,7 +96,7 @@ impl<V: FvVector> Geometry<V> {
             }
         }
         g.seen = seen;
-        g.set_gradient_weights(mesh, gradient, &[]);
+        g.set_gradient_weights(mesh, gradient, flux_faces);
         g
     }
 

@@ -160,7 +160,7 @@ impl Factor {
             Factor::Supernodal(f) => f.refactor(values),
         }
     }
-    fn solve_in_place(&self, x: &mut [f64]) {
+    fn solve_in_place(&mut self, x: &mut [f64]) {
         match self {
             Factor::Simplicial(f) => f.solve_in_place(x),
             Factor::Supernodal(f) => f.solve_in_place(x),
@@ -328,8 +328,7 @@ impl<M: FvMesh> DarcySolver<M> {
     ) -> Result<DarcySolver<M>, CouplingError> {
         let bc_list = patch_conditions(&mesh, bcs)?;
         let n = mesh.n_cells();
-        let mut geo = Geometry::new(&mesh, opts.gradient);
-        geo.set_gradient_weights(&mesh, opts.gradient, &flux_faces(&mesh, &geo.patches, &bc_list));
+        let geo = Geometry::new(&mesh, opts.gradient, &flux_faces(&mesh, &bc_list));
         let MatrixPattern {
             perm,
             iperm,
@@ -463,14 +462,7 @@ impl<M: FvMesh> DarcySolver<M> {
     /// Change one patch's condition. A change of value only changes the right-hand side; a
     /// change of kind (head ↔ flux) needs a numeric refactorisation, done on the next solve.
     pub fn set_boundary(&mut self, patch: &str, bc: BoundaryCondition) -> Result<(), CouplingError> {
-        let p = self
-            .mesh
-            .patch_by_name(patch)
-            .ok_or_else(|| CouplingError::UnknownPatch(patch.to_string()))?;
-        validate_bc(patch, &bc)?;
-        if self.mesh.patch_is_empty(p) {
-            return Err(CouplingError::EmptyPatch(patch.to_string()));
-        }
+        let p = conditioned_patch(&self.mesh, patch, &bc)?;
         let kind_changed = !self.bcs[p].same_kind(&bc);
         if kind_changed {
             self.matrix_for = None;
@@ -479,7 +471,7 @@ impl<M: FvMesh> DarcySolver<M> {
         self.bcs[p] = bc;
         if kind_changed {
             // a flux face's least-squares row is the normal part of its centre vector, a fixed head's the whole
-            let flux = flux_faces(&self.mesh, &self.geo.patches, &self.bcs);
+            let flux = flux_faces(&self.mesh, &self.bcs);
             self.geo.set_gradient_weights(&self.mesh, self.opts.gradient, &flux);
         }
         // a boundary head in the gradient (a stale one made a head that changes every interval differ from
@@ -810,7 +802,7 @@ impl<M: FvMesh> DarcySolver<M> {
         self.n_solves += 1;
         let mut change = 0.0f64;
         if self.factor_exact {
-            self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
+            self.factor.as_mut().unwrap().solve_in_place(&mut self.work);
             for (new, &old) in self.perm.iter().enumerate() {
                 let v = self.work[new];
                 change = change.max((v - self.head[old]).abs());
@@ -828,7 +820,7 @@ impl<M: FvMesh> DarcySolver<M> {
                     self.work[i] -= v * hj;
                 }
             }
-            self.factor.as_ref().unwrap().solve_in_place(&mut self.work);
+            self.factor.as_mut().unwrap().solve_in_place(&mut self.work);
             for (new, &old) in self.perm.iter().enumerate() {
                 let dv = self.work[new];
                 change = change.max(dv.abs());
@@ -1014,14 +1006,7 @@ fn patch_conditions<M: FvMesh, S: AsRef<str>>(
         .map(|p| mesh.patch_is_empty(p).then_some(BoundaryCondition::NoFlux))
         .collect();
     for (name, bc) in bcs {
-        let name = name.as_ref();
-        let p = mesh
-            .patch_by_name(name)
-            .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;
-        validate_bc(name, bc)?;
-        if mesh.patch_is_empty(p) {
-            return Err(CouplingError::EmptyPatch(name.to_string()));
-        }
+        let p = conditioned_patch(mesh, name.as_ref(), bc)?;
         patch_bc[p] = Some(*bc);
     }
     let mut bc_list = Vec::with_capacity(patch_bc.len());
@@ -1031,11 +1016,24 @@ fn patch_conditions<M: FvMesh, S: AsRef<str>>(
     Ok(bc_list)
 }
 
-/// Per face: whether it is a boundary face with a flux condition (`FixedFlux`, `NoFlux`).
-fn flux_faces<M: FvMesh>(mesh: &M, patches: &[usize], bcs: &[BoundaryCondition]) -> Vec<bool> {
+/// The index of the patch `name` for the condition `bc`: a patch of the mesh, not `empty`, and a finite value.
+fn conditioned_patch<M: FvMesh>(mesh: &M, name: &str, bc: &BoundaryCondition) -> Result<usize, CouplingError> {
+    let p = mesh
+        .patch_by_name(name)
+        .ok_or_else(|| CouplingError::UnknownPatch(name.to_string()))?;
+    validate_bc(name, bc)?;
+    if mesh.patch_is_empty(p) {
+        return Err(CouplingError::EmptyPatch(name.to_string()));
+    }
+    Ok(p)
+}
+
+/// Per face: whether it is a boundary face with a flux condition (`FixedFlux`, `NoFlux`; an `empty` patch's faces
+/// count too, and the geometry leaves them out).
+fn flux_faces<M: FvMesh>(mesh: &M, bcs: &[BoundaryCondition]) -> Vec<bool> {
     let mut out = vec![false; mesh.n_faces()];
-    for &p in patches {
-        if !matches!(bcs[p], BoundaryCondition::FixedHead(_)) {
+    for (p, bc) in bcs.iter().enumerate() {
+        if !matches!(bc, BoundaryCondition::FixedHead(_)) {
             mesh.patch_faces(p).for_each(|f| out[f] = true);
         }
     }

@@ -34,8 +34,10 @@ pub struct Supernodal {
     pick: Vec<usize>,
     lower: Vec<f64>,
     values: Vec<f64>,
-    /// the numeric factorisation's workspace (kept: it is the size of the largest supernode's update)
+    /// the numeric factorisation's and the solves' workspaces (kept: the largest supernode's update, and its
+    /// pattern for one right-hand side)
     scratch: MemBuffer,
+    solve_scratch: MemBuffer,
     factored: bool,
 }
 
@@ -82,6 +84,7 @@ impl Supernodal {
         )
         .map_err(|e| bad(format!("{e:?}")))?;
         let scratch = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
+        let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         Ok(Supernodal {
             values: vec![0.0; symbolic.len_val()],
             symbolic,
@@ -90,6 +93,7 @@ impl Supernodal {
             rows: lrows,
             pick,
             scratch,
+            solve_scratch,
             factored: false,
         })
     }
@@ -129,15 +133,14 @@ impl Supernodal {
     ///
     /// # Panics
     /// Before a successful [`Supernodal::refactor`] (as the simplicial factor does).
-    pub fn solve_in_place(&self, x: &mut [f64]) {
+    pub fn solve_in_place(&mut self, x: &mut [f64]) {
         assert!(self.factored, "solve with a factor that is not factored");
         let n = x.len();
-        let mut scratch = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(x, n, 1),
             Par::Seq,
-            MemStack::new(&mut scratch),
+            MemStack::new(&mut self.solve_scratch),
         );
     }
 }

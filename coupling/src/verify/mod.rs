@@ -239,19 +239,23 @@ pub struct ThiemSquareResult {
     pub max_non_orthogonality: f64,
 }
 
-/// The square problem of the study (a = 10 m, R0 = 1 m, He = 25 m on all four sides, H0 = 0).
-pub fn thiem_square(n_r: usize, n_theta: usize, opts: DarcyOptions) -> Result<ThiemSquareResult, CouplingError> {
-    let a = 10.0;
-    let mesh = square_with_tunnel(a, R0, n_r, n_theta, RingPlacement::FaceCentresOnCircle)?;
-    let max_no = mesh.non_orthogonality_deg().into_iter().fold(0.0, f64::max);
-    let bcs = [
+/// The square problem's conditions: H0 on the tunnel, He on the four sides.
+pub fn square_heads() -> [(&'static str, BoundaryCondition); 5] {
+    [
         ("tunnel", BoundaryCondition::FixedHead(H0)),
         ("left", BoundaryCondition::FixedHead(HE)),
         ("right", BoundaryCondition::FixedHead(HE)),
         ("top", BoundaryCondition::FixedHead(HE)),
         ("bottom", BoundaryCondition::FixedHead(HE)),
-    ];
-    let mut s = DarcySolver::new(mesh, &bcs, opts)?;
+    ]
+}
+
+/// The square problem of the study (a = 10 m, R0 = 1 m, He = 25 m on all four sides, H0 = 0).
+pub fn thiem_square(n_r: usize, n_theta: usize, opts: DarcyOptions) -> Result<ThiemSquareResult, CouplingError> {
+    let a = 10.0;
+    let mesh = square_with_tunnel(a, R0, n_r, n_theta, RingPlacement::FaceCentresOnCircle)?;
+    let max_no = mesh.non_orthogonality_deg().into_iter().fold(0.0, f64::max);
+    let mut s = DarcySolver::new(mesh, &square_heads(), opts)?;
     s.set_uniform_conductivity(K_TEST)?;
     s.solve_steady()?;
     let re = a / square_conformal_integral();

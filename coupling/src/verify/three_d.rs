@@ -226,24 +226,28 @@ fn run3<M: FvMesh<V = Vec3>>(
     })
 }
 
+/// One condition per patch of `mesh` that takes one (every patch but the `empty` ones), by its name.
+fn conditions<M: FvMesh>(mesh: &M, by_name: impl Fn(&str) -> BoundaryCondition) -> Vec<(String, BoundaryCondition)> {
+    (0..mesh.n_patches())
+        .filter(|&p| !mesh.patch_is_empty(p))
+        .map(|p| (mesh.patch_name(p).to_string(), by_name(mesh.patch_name(p))))
+        .collect()
+}
+
 /// Thiem's problem (R0 = 1 m, RE = 10 m, H0 = 0, HE = 25 m, K = 1e-6 m/s) on a 3D mesh of the hollow
 /// cylinder with patches `tunnel` and `outer`; every other patch is impermeable. The inflow is per
 /// metre of height × the height `hz`.
 pub fn thiem_on<M: FvMesh<V = Vec3>>(mesh: M, hz: f64) -> Result<Run3, CouplingError> {
-    let mut bcs = Vec::new();
-    for p in (0..mesh.n_patches()).filter(|&p| !mesh.patch_is_empty(p)) {
-        let bc = match mesh.patch_name(p) {
-            "tunnel" => BoundaryCondition::FixedHead(H0),
-            "outer" => BoundaryCondition::FixedHead(HE),
-            _ => BoundaryCondition::NoFlux,
-        };
-        bcs.push((mesh.patch_name(p).to_string(), bc));
-    }
+    let bcs = conditions(&mesh, |name| match name {
+        "tunnel" => BoundaryCondition::FixedHead(H0),
+        "outer" => BoundaryCondition::FixedHead(HE),
+        _ => BoundaryCondition::NoFlux,
+    });
     let mut s = DarcySolver::new(mesh, &bcs, DarcyOptions::default())?;
     s.set_uniform_conductivity(K_TEST)?;
     let rep = s.solve_steady()?;
     let exact = |p: Vec3| thiem_head(p.xy().norm(), R0, RE, H0, HE);
-    // the inflow through the tunnel wall is the outflow of the domain there, negative
+    // the inflow to the tunnel is the domain's outflow through its wall
     let q_exact = 2.0 * PI * K_TEST * (HE - H0) / (RE / R0).ln() * hz;
     run3(&s, exact, HE - H0, Some(("tunnel", q_exact)), rep.linear_solves)
 }
@@ -332,14 +336,10 @@ pub fn sphere_study() -> Result<Study3, CouplingError> {
 /// erfc(x / 2√(Dt)) at t = 2 s after `steps` implicit-Euler steps.
 pub fn diffusion_on<M: FvMesh<V = Vec3>>(mesh: M, steps: usize) -> Result<Run3, CouplingError> {
     let (k, ss, t_end) = (1e-3, 0.1, 2.0);
-    let mut bcs = Vec::new();
-    for p in (0..mesh.n_patches()).filter(|&p| !mesh.patch_is_empty(p)) {
-        let bc = match mesh.patch_name(p) {
-            "left" => BoundaryCondition::FixedHead(1.0),
-            _ => BoundaryCondition::NoFlux,
-        };
-        bcs.push((mesh.patch_name(p).to_string(), bc));
-    }
+    let bcs = conditions(&mesh, |name| match name {
+        "left" => BoundaryCondition::FixedHead(1.0),
+        _ => BoundaryCondition::NoFlux,
+    });
     let n = mesh.n_cells();
     let mut s = DarcySolver::new(mesh, &bcs, DarcyOptions::default())?;
     s.set_uniform_conductivity(k)?;
@@ -391,18 +391,12 @@ pub struct OneLayer {
 /// [`OneLayer`] on the study's square with its tunnel (`n_r × n_θ` cells), drained tunnel at 0, 25 m on
 /// the outer sides, K varying across the cells.
 pub fn one_layer(n_r: usize, n_theta: usize) -> Result<OneLayer, CouplingError> {
-    let m2 = crate::mesh::square_with_tunnel(10.0, 1.0, n_r, n_theta, RingPlacement::FaceCentresOnCircle)?;
+    let m2 = crate::mesh::square_with_tunnel(10.0, R0, n_r, n_theta, RingPlacement::FaceCentresOnCircle)?;
     let mut m3 = extrude(&m2, 0.0, m2.thickness, 1, "back", "front")?;
     for p in m3.patches.iter_mut().filter(|p| p.name == "back" || p.name == "front") {
         p.kind = "empty".into();
     }
-    let bcs = [
-        ("tunnel", BoundaryCondition::FixedHead(H0)),
-        ("left", BoundaryCondition::FixedHead(HE)),
-        ("right", BoundaryCondition::FixedHead(HE)),
-        ("top", BoundaryCondition::FixedHead(HE)),
-        ("bottom", BoundaryCondition::FixedHead(HE)),
-    ];
+    let bcs = super::square_heads();
     // K varies over two decades across the block (a damaged ring's contrast)
     let k: Vec<f64> = m2
         .cell_centres
