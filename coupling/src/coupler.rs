@@ -4,10 +4,10 @@
 
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::exchange::{
-    map_particles_with, particle_forces_with, CellFields, CircleLists, ForceInputs, ForceModel, Locator, ParticleView,
-    VoidFraction,
+    map_particles_with, momentum_exchange, particle_forces_with, CellFields, ExchangeMesh, ForceInputs, ForceModel,
+    Locator, MapState, ParticleView, VoidFraction,
 };
-use crate::mesh::{FvMesh, Mesh, Vec2};
+use crate::mesh::{FvMesh, FvVector, Mesh, Vec2};
 use crate::permeability::{Fluid, KozenyCarman};
 use crate::CouplingError;
 use serde::{Deserialize, Serialize};
@@ -130,8 +130,8 @@ pub struct Exchange {
     pub monitor_heads: Vec<Option<f64>>,
     /// Outflow through each patch (m³/s per metre of thickness).
     pub outflow: Vec<(String, f64)>,
-    /// Sum of the particle forces (N per metre of thickness).
-    pub total_force: [f64; 2],
+    /// Sum of the particle forces (N per metre of thickness in the plane, N in 3D), one entry per component.
+    pub total_force: Vec<f64>,
     /// Sum of the particle forces' magnitudes (N per metre): the scale of the force field, against which the
     /// summed force (a residual of opposing forces, small on a nearly symmetric problem) is read.
     pub force_magnitude: f64,
@@ -156,33 +156,40 @@ impl std::ops::AddAssign for ExchangeSeconds {
     }
 }
 
-pub struct Coupler {
-    pub backend: Box<dyn SeepageBackend + Send>,
+/// The coupling of one seepage backend to the particles, on a plane [`Mesh`] (the default) or a 3D
+/// [`Mesh3`](crate::mesh::Mesh3): one source for both.
+pub struct Coupler<M: ExchangeMesh = Mesh> {
+    pub backend: Box<dyn SeepageBackend<M> + Send>,
     pub settings: Settings,
-    locator: Locator,
-    pub fields: CellFields,
+    locator: Locator<M>,
+    pub fields: CellFields<M::V>,
     pub conductivity: Vec<f64>,
-    pub monitors: Vec<Vec2>,
+    /// CFDEM's momentum-exchange field `Ksl` (kg/(m³·s)) of the last exchange: the particles' drag coefficients
+    /// per unit bulk volume ([`momentum_exchange`]) under a drag law; under the seepage force, Darcy's μ ε / k
+    /// from the cell's conductivity (k = K μ/(ρ g)), the coefficient the seepage force amounts to.
+    pub ksl: Vec<f64>,
+    pub monitors: Vec<M::V>,
     circle_areas: Option<Vec<f64>>,
     /// Porosity of the previous exchange (for ∂ε/∂t).
     pub prev_porosity: Vec<f64>,
-    /// The measurement circles' particle lists, kept between exchanges.
-    pub circle_lists: CircleLists,
+    /// What the mapping keeps between exchanges (the circle lists, each particle's cell and parts).
+    pub map_state: MapState,
     /// Each particle's cell at the last exchange (where its force was interpolated).
     pub particle_cells: Vec<u32>,
 }
 
-impl Coupler {
-    pub fn new(backend: Box<dyn SeepageBackend + Send>, settings: Settings, monitors: Vec<Vec2>) -> Self {
+impl<M: ExchangeMesh + 'static> Coupler<M> {
+    pub fn new(backend: Box<dyn SeepageBackend<M> + Send>, settings: Settings, monitors: Vec<M::V>) -> Self {
         let locator = Locator::new(backend.mesh());
         let circle_areas = match settings.void_fraction {
-            VoidFraction::Circle { radius } => Some(crate::exchange::circle_domain_areas(backend.mesh(), radius)),
-            VoidFraction::Divided => None,
+            VoidFraction::Circle { radius } => backend.mesh().circle_areas(radius),
+            _ => None,
         };
         Coupler {
             prev_porosity: vec![],
-            circle_lists: CircleLists::default(),
+            map_state: MapState::default(),
             particle_cells: vec![],
+            ksl: vec![],
             circle_areas,
             backend,
             settings,
@@ -195,12 +202,12 @@ impl Coupler {
 
     /// The embedded backend on `mesh` with head boundary conditions per patch and the given schemes.
     pub fn embedded(
-        mesh: Mesh,
+        mesh: M,
         bcs: &[(String, BoundaryCondition)],
         storage: f64,
         initial_head: f64,
         settings: Settings,
-        monitors: Vec<Vec2>,
+        monitors: Vec<M::V>,
         options: crate::darcy::DarcyOptions,
     ) -> Result<Self, CouplingError> {
         let n = mesh.n_cells();
@@ -211,14 +218,18 @@ impl Coupler {
     }
 
     /// Head at a point: the containing cell's value plus its gradient times the offset from the centre.
-    pub fn head_at(&self, head: &[f64], grad: &[Vec2], p: Vec2) -> Option<f64> {
+    pub fn head_at(&self, head: &[f64], grad: &[M::V], p: M::V) -> Option<f64> {
         let c = self.locator.locate(p)?;
         let m = self.backend.mesh();
-        Some(head[c] + grad[c].dot(&(p - m.cell_centres[c])))
+        Some(head[c] + grad[c].dot(&(p - m.cell_centre(c))))
     }
 
     /// One coupling interval: fields, permeability, seepage over `dt_cfd` (fluid seconds), forces.
-    pub fn exchange(&mut self, view: ParticleView<'_>, dt_cfd: f64) -> Result<(Vec<Vec2>, Exchange), CouplingError> {
+    pub fn exchange(
+        &mut self,
+        view: ParticleView<'_, M::V>,
+        dt_cfd: f64,
+    ) -> Result<(Vec<M::V>, Exchange), CouplingError> {
         let t0 = std::time::Instant::now();
         let mesh = self.backend.mesh();
         self.fields = map_particles_with(
@@ -227,8 +238,8 @@ impl Coupler {
             &self.settings.void_fraction,
             view,
             self.circle_areas.as_deref(),
-            &mut self.circle_lists,
-        );
+            &mut self.map_state,
+        )?;
         let (k, clamped) = self.settings.permeability.conductivity_field(
             &self.fields.porosity,
             &self.fields.damage,
@@ -274,7 +285,7 @@ impl Coupler {
             eps_min: kc.eps_min,
             eps_max: kc.eps_max,
         };
-        let forces = particle_forces_with(
+        let with_coefficients = particle_forces_with(
             self.backend.mesh(),
             &self.locator,
             &self.settings.force,
@@ -282,12 +293,22 @@ impl Coupler {
             inputs,
             &mut self.particle_cells,
         );
-        let total: Vec2 = forces.iter().sum();
+        let (forces, coefficients): (Vec<M::V>, Vec<f64>) = with_coefficients.into_iter().unzip();
+        self.ksl = match self.settings.force {
+            ForceModel::Seepage => {
+                let rho_g = self.settings.fluid.density * self.settings.fluid.gravity;
+                (self.fields.porosity.iter().zip(&self.conductivity))
+                    .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
+                    .collect()
+            }
+            _ => momentum_exchange(self.backend.mesh(), &self.map_state, &coefficients),
+        };
+        let total = forces.iter().fold(M::V::zeros(), |a, &f| a + f);
         let mut report = Exchange {
             clamped,
             monitor_heads: self.monitors.iter().map(|&p| self.head_at(&head, &grad, p)).collect(),
             outflow: self.backend.patch_outflows()?,
-            total_force: [total.x, total.y],
+            total_force: (0..<M::V as FvVector>::DIM).map(|i| total.get(i)).collect(),
             force_magnitude: forces.iter().map(|f| f.norm()).sum(),
             seconds: ExchangeSeconds::default(),
         };
@@ -395,7 +416,7 @@ mod tests {
             ("right".into(), BoundaryCondition::FixedHead(0.0)),
         ];
         let settings = Settings {
-            void_fraction: VoidFraction::Divided,
+            void_fraction: VoidFraction::Divided { points: None },
             force: ForceModel::Seepage,
             permeability: KozenyCarman::new(1e-3),
             fluid: Fluid::default(),

@@ -46,9 +46,9 @@ fn fields(mesh: &Mesh, model: &VoidFraction) -> CellFields {
     };
     let areas = match model {
         VoidFraction::Circle { radius } => Some(circle_domain_areas(mesh, *radius)),
-        VoidFraction::Divided => None,
+        _ => None,
     };
-    map_particles(mesh, &Locator::new(mesh), model, view, areas.as_deref())
+    map_particles(mesh, &Locator::new(mesh), model, view, areas.as_deref()).unwrap()
 }
 
 /// The mesh as a Gmsh 2.2 ASCII file: its points, each patch's faces as lines of a named physical curve, its cells
@@ -123,7 +123,10 @@ fn the_same_mesh_read_as_polymesh_and_gmsh_gives_the_same_fields() {
         ("polyMesh", read_mesh_file(&case).unwrap()),
         ("Gmsh", read_mesh_file(&msh).unwrap()),
     ];
-    for model in [VoidFraction::Circle { radius: 0.004 }, VoidFraction::Divided] {
+    for model in [
+        VoidFraction::Circle { radius: 0.004 },
+        VoidFraction::Divided { points: None },
+    ] {
         let here = fields(&built, &model);
         for (what, mesh) in &copies {
             same_fields(

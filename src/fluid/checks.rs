@@ -71,6 +71,15 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
 /// `diameter` is the particles' final mean diameter where the scenario says it (a generator's), else the
 /// world's is taken.
 pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &World<D>) -> Result<(), KeyError> {
+    use coupling::exchange::ExchangeMesh;
+    if let coupling::exchange::VoidFraction::Divided { points: Some(n) } = spec.void_fraction {
+        let counts = if D::N == 2 {
+            coupling::Mesh::divided_points(n).map(|_| ())
+        } else {
+            coupling::mesh::Mesh3::divided_points(n).map(|_| ())
+        };
+        counts.map_err(|e| key_err("fluid.void_fraction.points", e))?;
+    }
     if D::N != 2 {
         return Ok(());
     }
@@ -81,7 +90,7 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
     let mesh = mesh_of(spec)?;
     let key = "fluid.void_fraction";
     match spec.void_fraction {
-        coupling::exchange::VoidFraction::Divided => {
+        coupling::exchange::VoidFraction::Divided { .. } | coupling::exchange::VoidFraction::Centre => {
             let mut areas: Vec<f64> = mesh.cell_volumes.iter().map(|v| v / mesh.thickness).collect();
             areas.sort_by(f64::total_cmp);
             let median = areas[areas.len() / 2];
@@ -89,7 +98,7 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
             if median < disc {
                 return Err(key_err(key,
                     format!(
-                        "the divided model needs cells larger than the particles: the median cell is {median:.3e} m², a \
+                        "the divided and centre models need cells larger than the particles: the median cell is {median:.3e} m², a \
                          disc of the mean diameter {d:.3e} m is {disc:.3e} m² (each cell would hold pieces of discs and \
                          read a porosity of 0 or 1): use a coarser mesh or the circle model"
                     ),

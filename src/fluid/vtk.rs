@@ -29,10 +29,15 @@ pub fn particle_force_field<D: Dim>(run: &FluidRun, w: &World<D>) -> Vec<(&'stat
     vec![("fluid_force_N", v)]
 }
 
-/// CFDEM's momentum-exchange coefficient per cell, Ksl = ε ρ g / K (kg/(m³·s)): the drag per unit bulk volume
-/// over the fluid's speed relative to the skeleton, Darcy's μ ε / k with k = K μ/(ρg); 0 where K is not set.
+/// CFDEM's momentum-exchange coefficient per cell, Ksl (kg/(m³·s)): the coupler's field of the last exchange
+/// (under a drag law the particles' drag coefficients per unit bulk volume, under the seepage force Darcy's
+/// μ ε / k); before any exchange of this process (a resumed run), Darcy's ε ρ g / K from the restored porosity and
+/// conductivity; 0 where K is not set.
 pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
     let n = run.coupler.backend.mesh().n_cells();
+    if run.coupler.ksl.len() == n {
+        return run.coupler.ksl.clone();
+    }
     let (eps, k) = (&run.coupler.fields.porosity, &run.coupler.conductivity);
     if eps.len() != n || k.len() != n {
         return vec![0.0; n];

@@ -6,9 +6,11 @@
 //! * `ergun-wen-yu` ([`ForceModel::ErgunWenYu`]): Ergun / Wen & Yu (CFDEM's `GidaspowDrag`), β from [`drag_beta`];
 //! * `koch-hill` ([`ForceModel::KochHill`]): Koch & Hill (CFDEM's `KochHillDrag`), β from [`drag_beta`].
 
+use super::cells::ExchangeMesh;
 use super::locator::{Locator, NO_CELL};
+use super::void_fraction::MapState;
 use super::ParticleView;
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvVector, Vec2};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -65,11 +67,11 @@ pub fn drag_beta(model: &ForceModel, eps: f64, d: f64, speed: f64, rho: f64, mu:
 
 /// Interpolate a cell field to a point: inverse-distance weights over the containing cell and its face
 /// neighbours (the containing cell alone when the point sits on its centre).
-pub fn interpolate(mesh: &Mesh, cell: usize, field: &[Vec2], p: Vec2) -> Vec2 {
-    let mut sum = Vec2::zeros();
+pub fn interpolate<M: ExchangeMesh>(mesh: &M, cell: usize, field: &[M::V], p: M::V) -> M::V {
+    let mut sum = M::V::zeros();
     let mut wsum = 0.0;
     let mut add = |c: usize| {
-        let d = (mesh.cell_centres[c] - p).norm();
+        let d = (mesh.cell_centre(c) - p).norm();
         if d < 1e-12 {
             return true;
         }
@@ -81,10 +83,10 @@ pub fn interpolate(mesh: &Mesh, cell: usize, field: &[Vec2], p: Vec2) -> Vec2 {
     if add(cell) {
         return field[cell];
     }
-    for &f in mesh.cell_faces(cell) {
-        let face = &mesh.faces[f];
-        if let Some(nb) = face.neighbour {
-            let other = if face.owner == cell { nb } else { face.owner };
+    for &f in mesh.faces_of(cell) {
+        if let Some(nb) = mesh.neighbour(f) {
+            let owner = mesh.owner(f);
+            let other = if owner == cell { nb } else { owner };
             if add(other) {
                 return field[other];
             }
@@ -95,13 +97,13 @@ pub fn interpolate(mesh: &Mesh, cell: usize, field: &[Vec2], p: Vec2) -> Vec2 {
 
 /// Fluid properties the forces need.
 #[derive(Clone, Copy, Debug)]
-pub struct ForceInputs<'a> {
+pub struct ForceInputs<'a, V = Vec2> {
     pub rho: f64,
     pub mu: f64,
     pub g: f64,
     /// Head gradient per cell (∇h), Darcy velocity per cell, porosity per cell.
-    pub grad_h: &'a [Vec2],
-    pub darcy: &'a [Vec2],
+    pub grad_h: &'a [V],
+    pub darcy: &'a [V],
     pub porosity: &'a [f64],
     /// ε is clamped to [eps_min, eps_max] inside the force laws.
     pub eps_min: f64,
@@ -109,26 +111,31 @@ pub struct ForceInputs<'a> {
 }
 
 /// One force per particle (N per metre of thickness in 2D); particles outside the mesh get none.
-pub fn particle_forces(
-    mesh: &Mesh,
-    locator: &Locator,
+pub fn particle_forces<M: ExchangeMesh>(
+    mesh: &M,
+    locator: &Locator<M>,
     model: &ForceModel,
-    p: ParticleView<'_>,
-    fin: ForceInputs<'_>,
-) -> Vec<Vec2> {
+    p: ParticleView<'_, M::V>,
+    fin: ForceInputs<'_, M::V>,
+) -> Vec<M::V> {
     particle_forces_with(mesh, locator, model, p, fin, &mut vec![])
+        .into_iter()
+        .map(|(f, _)| f)
+        .collect()
 }
 
 /// [`particle_forces`] with each particle's cell kept by the caller between calls (`NO_CELL` where none): a
-/// particle is looked for in its last cell first.
-pub fn particle_forces_with(
-    mesh: &Mesh,
-    locator: &Locator,
+/// particle is looked for in its last cell first. Each force comes with its drag coefficient, the force over
+/// the fluid's velocity relative to the particle (CFDEM's implicit drag, β V_p; kg/s, per metre in the plane):
+/// [`momentum_exchange`] sums them into CFDEM's `Ksl`. The seepage force, a pressure-gradient force, has none.
+pub fn particle_forces_with<M: ExchangeMesh>(
+    mesh: &M,
+    locator: &Locator<M>,
     model: &ForceModel,
-    p: ParticleView<'_>,
-    fin: ForceInputs<'_>,
+    p: ParticleView<'_, M::V>,
+    fin: ForceInputs<'_, M::V>,
     cells: &mut Vec<u32>,
-) -> Vec<Vec2> {
+) -> Vec<(M::V, f64)> {
     cells.resize(p.pos.len(), NO_CELL);
     cells
         .par_iter_mut()
@@ -136,32 +143,34 @@ pub fn particle_forces_with(
         .with_min_len(1024)
         .for_each(|(k, c)| *c = locator.locate_from(p.pos[k], *c));
     let cells = &*cells;
+    let none = (M::V::zeros(), 0.0);
     (0..p.pos.len())
         .into_par_iter()
+        .with_min_len(256)
         .map(|k| {
             if cells[k] == NO_CELL {
-                return Vec2::zeros();
+                return none;
             }
             let c = cells[k] as usize;
             let eps = fin.porosity[c].clamp(fin.eps_min, fin.eps_max);
-            let vp = PI * p.radius[k] * p.radius[k];
+            let vp = M::particle_volume(p.radius[k]);
             match model {
                 ForceModel::Seepage => {
                     let gh = interpolate(mesh, c, fin.grad_h, p.pos[k]);
-                    -(gh * (fin.rho * fin.g)) * (vp / (1.0 - eps))
+                    (-(gh * (fin.rho * fin.g)) * (vp / (1.0 - eps)), 0.0)
                 }
                 ForceModel::ErgunWenYu | ForceModel::KochHill => {
                     let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
                     let ur = q / eps - p.vel[k];
                     let beta = drag_beta(model, eps, 2.0 * p.radius[k], ur.norm(), fin.rho, fin.mu);
-                    ur * (beta * vp)
+                    (ur * (beta * vp), beta * vp)
                 }
                 ForceModel::DiFelice => {
                     let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
                     let ur = q / eps - p.vel[k];
                     let speed = ur.norm();
                     if speed == 0.0 {
-                        return Vec2::zeros();
+                        return none;
                     }
                     let d = 2.0 * p.radius[k];
                     let re = fin.rho * d * eps * speed / fin.mu;
@@ -170,11 +179,31 @@ pub fn particle_forces_with(
                     // sphere of diameter d: F = ½ C_d ρ (πd²/4) |εU_r| εU_r ε^(−χ); per unit volume (πd³/6)
                     let f_sphere = 0.5 * cd * fin.rho * (PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
                     let per_volume = f_sphere / (PI * d * d * d / 6.0);
-                    ur * (per_volume * vp / speed)
+                    let coef = per_volume * vp / speed;
+                    (ur * coef, coef)
                 }
             }
         })
         .collect()
+}
+
+/// CFDEM's momentum-exchange field `Ksl` (kg/(m³·s)): each particle's drag coefficient spread over the cells
+/// its volume went to, with the same shares ([`MapState::parts_of`]), over the cell's bulk volume. The sums are
+/// formed particle by particle in index order (the same for any number of threads).
+pub fn momentum_exchange<M: ExchangeMesh>(mesh: &M, parts: &MapState, coefficients: &[f64]) -> Vec<f64> {
+    let mut ksl = vec![0.0; mesh.n_cells()];
+    for (k, &b) in coefficients.iter().enumerate() {
+        if b == 0.0 || (k + 1) * parts.stride > parts.parts.len() {
+            continue;
+        }
+        for (c, w) in parts.parts_of(k) {
+            ksl[c] += b * w;
+        }
+    }
+    for (c, v) in ksl.iter_mut().enumerate() {
+        *v /= mesh.bulk_volume(c);
+    }
+    ksl
 }
 
 #[cfg(test)]
@@ -222,7 +251,7 @@ mod tests {
         };
         let mesh = rectangle(0.1, 0.1, 10, 10).unwrap();
         let loc = Locator::new(&mesh);
-        let cells = map_particles(&mesh, &loc, &VoidFraction::Divided, view, None);
+        let cells = map_particles(&mesh, &loc, &VoidFraction::Divided { points: None }, view, None).unwrap();
         let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
         let q = vec![Vec2::zeros(); mesh.n_cells()];
         let fin = ForceInputs {

@@ -1,73 +1,98 @@
-//! Which cell holds a point: [`Locator`] (bins of cell centres, then point-in-polygon), and the bin grid the
-//! `circle` model's particle lists use as well.
+//! Which cell holds a point: [`Locator`] (bins of cell centres, then the cell shapes' test: `cells.rs`), and the
+//! bin grid the `circle` model's particle lists use as well. One source for the plane and 3D meshes.
 
-use crate::mesh::{Mesh, Vec2};
+use super::cells::{component, CellShapes, ExchangeMesh};
+use crate::mesh::{FvVector, Mesh};
 
-/// A uniform bin grid over points, for neighbour queries.
-pub(super) struct Bins {
-    lo: Vec2,
+/// A uniform bin grid over points (2 or 3 components), for neighbour queries. The bins are numbered x
+/// fastest, then y, then z.
+pub(super) struct Bins<V: FvVector> {
+    lo: [f64; 3],
     h: f64,
-    nx: usize,
-    ny: usize,
+    n: [usize; 3],
     start: Vec<usize>,
     items: Vec<usize>,
+    _v: std::marker::PhantomData<V>,
 }
 
-impl Bins {
-    pub(super) fn new(points: &[Vec2], h: f64) -> Self {
-        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
-        let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for p in points {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
+impl<V: FvVector> Bins<V> {
+    pub(super) fn new(points: &[V], h: f64) -> Self {
+        let d = V::DIM;
+        let mut lo = [0.0f64; 3];
+        let mut hi = [0.0f64; 3];
+        if !points.is_empty() {
+            for i in 0..d {
+                lo[i] = f64::INFINITY;
+                hi[i] = f64::NEG_INFINITY;
+            }
+            for p in points {
+                for i in 0..d {
+                    lo[i] = lo[i].min(p.get(i));
+                    hi[i] = hi[i].max(p.get(i));
+                }
+            }
         }
-        if points.is_empty() {
-            lo = Vec2::zeros();
-            hi = Vec2::zeros();
+        // at most 2^24 bins: 4096 a side in the plane, 256 in 3D
+        let cap = if d == 2 { 4096 } else { 256 };
+        let mut n = [1usize; 3];
+        for i in 0..d {
+            n[i] = (((hi[i] - lo[i]) / h) as usize + 1).min(cap);
         }
-        let nx = (((hi.x - lo.x) / h) as usize + 1).min(4096);
-        let ny = (((hi.y - lo.y) / h) as usize + 1).min(4096);
-        let h = h.max((hi.x - lo.x) / nx as f64).max((hi.y - lo.y) / ny as f64);
-        let bin = |p: &Vec2| -> usize {
-            let i = (((p.x - lo.x) / h) as usize).min(nx - 1);
-            let j = (((p.y - lo.y) / h) as usize).min(ny - 1);
-            j * nx + i
-        };
-        let mut start = vec![0usize; nx * ny + 1];
-        for p in points {
-            start[bin(p) + 1] += 1;
+        let mut h = h;
+        for i in 0..d {
+            h = h.max((hi[i] - lo[i]) / n[i] as f64);
         }
-        for k in 0..nx * ny {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0usize; points.len()];
-        for (k, p) in points.iter().enumerate() {
-            let b = bin(p);
-            items[fill[b]] = k;
-            fill[b] += 1;
-        }
-        Bins {
+        let mut bins = Bins {
             lo,
             h,
-            nx,
-            ny,
-            start,
-            items,
+            n,
+            start: vec![0usize; n[0] * n[1] * n[2] + 1],
+            items: vec![0usize; points.len()],
+            _v: std::marker::PhantomData,
+        };
+        for p in points {
+            let b = bins.bin(p);
+            bins.start[b + 1] += 1;
         }
+        for k in 0..n[0] * n[1] * n[2] {
+            bins.start[k + 1] += bins.start[k];
+        }
+        let mut fill = bins.start.clone();
+        for (k, p) in points.iter().enumerate() {
+            let b = bins.bin(p);
+            bins.items[fill[b]] = k;
+            fill[b] += 1;
+        }
+        bins
     }
 
-    /// Items in the bins overlapping the square of half-width `r` around `c`.
-    pub(super) fn near(&self, c: Vec2, r: f64, mut f: impl FnMut(usize)) {
-        let i0 = ((c.x - r - self.lo.x) / self.h).floor().max(0.0) as usize;
-        let j0 = ((c.y - r - self.lo.y) / self.h).floor().max(0.0) as usize;
-        let i1 = (((c.x + r - self.lo.x) / self.h).floor().max(0.0) as usize).min(self.nx - 1);
-        let j1 = (((c.y + r - self.lo.y) / self.h).floor().max(0.0) as usize).min(self.ny - 1);
-        for j in j0..=j1 {
-            for i in i0..=i1 {
-                let b = j * self.nx + i;
-                for &k in &self.items[self.start[b]..self.start[b + 1]] {
-                    f(k);
+    fn bin(&self, p: &V) -> usize {
+        let mut b = 0;
+        for i in (0..3).rev() {
+            let k = (((component(p, i) - self.lo[i]) / self.h) as usize).min(self.n[i] - 1);
+            b = b * self.n[i] + k;
+        }
+        b
+    }
+
+    fn items_of(&self, b: usize) -> &[usize] {
+        &self.items[self.start[b]..self.start[b + 1]]
+    }
+
+    /// Items in the bins overlapping the square (cube) of half-width `r` around `c`.
+    pub(super) fn near(&self, c: V, r: f64, mut f: impl FnMut(usize)) {
+        let mut lo = [0usize; 3];
+        let mut hi = [0usize; 3];
+        for i in 0..V::DIM {
+            lo[i] = ((c.get(i) - r - self.lo[i]) / self.h).floor().max(0.0) as usize;
+            hi[i] = (((c.get(i) + r - self.lo[i]) / self.h).floor().max(0.0) as usize).min(self.n[i] - 1);
+        }
+        for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                for i in lo[0]..=hi[0] {
+                    for &item in self.items_of((k * self.n[1] + j) * self.n[0] + i) {
+                        f(item);
+                    }
                 }
             }
         }
@@ -77,109 +102,110 @@ impl Bins {
 /// No cell (a point outside the mesh) in [`Locator::locate_from`]'s answers.
 pub const NO_CELL: u32 = u32::MAX;
 
-/// Locates points in the cells of a mesh (bins of cell centres, then point-in-polygon). It keeps its own copy
-/// of the cell polygons, so a coupler can own it beside its solver.
-pub struct Locator {
-    points: Vec<Vec2>,
-    cells: Vec<Vec<usize>>,
-    bins: Bins,
+/// Locates points in the cells of a mesh (bins of cell centres, then the cell shapes' test). It keeps its own
+/// copy of the cell shapes, so a coupler can own it beside its solver.
+pub struct Locator<M: ExchangeMesh = Mesh> {
+    shapes: M::Shapes,
+    n_cells: usize,
+    bins: Bins<M::V>,
     reach: f64,
 }
 
-impl Locator {
-    pub fn new(mesh: &Mesh) -> Self {
+impl<M: ExchangeMesh> Locator<M> {
+    pub fn new(mesh: &M) -> Self {
         // bin the cell centres; a cell is found from any bin within its circumradius
-        let mut reach: f64 = 0.0;
-        for (c, verts) in mesh.cell_vertices.iter().enumerate() {
-            for &v in verts {
-                reach = reach.max((mesh.points[v] - mesh.cell_centres[c]).norm());
-            }
-        }
-        let n = mesh.n_cells().max(1) as f64;
-        let area: f64 = mesh.total_volume() / mesh.thickness;
-        let h = (area / n).sqrt().max(1e-300);
+        let shapes = mesh.shapes();
+        let reach = shapes.reach();
+        let centres: Vec<M::V> = (0..mesh.n_cells()).map(|c| mesh.cell_centre(c)).collect();
+        let h = mesh.mean_cell_size().max(1e-300);
         Locator {
-            points: mesh.points.clone(),
-            cells: mesh.cell_vertices.clone(),
-            bins: Bins::new(&mesh.cell_centres, h),
+            shapes,
+            n_cells: mesh.n_cells(),
+            bins: Bins::new(&centres, h),
             reach,
         }
     }
 
-    fn inside(&self, c: usize, p: Vec2) -> bool {
-        let v = &self.cells[c];
-        let pts = &self.points;
-        // convex or not: winding test by ray crossing
-        let mut inside = false;
-        let n = v.len();
-        for k in 0..n {
-            let a = pts[v[k]];
-            let b = pts[v[(k + 1) % n]];
-            if (a.y > p.y) != (b.y > p.y) {
-                let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
-                if p.x < x {
-                    inside = !inside;
-                }
-            }
-        }
-        inside
+    /// Whether cell `c` holds `p`.
+    pub fn inside(&self, c: usize, p: M::V) -> bool {
+        self.shapes.inside(c, p)
     }
 
     /// The cell containing `p` as a `u32` (`NO_CELL` outside the mesh), tried first in the cell `hint` (a
     /// particle's cell at the last exchange).
-    pub fn locate_from(&self, p: Vec2, hint: u32) -> u32 {
-        if (hint as usize) < self.cells.len() && self.inside(hint as usize, p) {
+    pub fn locate_from(&self, p: M::V, hint: u32) -> u32 {
+        if (hint as usize) < self.n_cells && self.shapes.inside(hint as usize, p) {
             return hint;
         }
         self.locate(p).map(|c| c as u32).unwrap_or(NO_CELL)
     }
 
-    /// The cell containing `p`, or None outside the mesh. The bins are searched in rings of growing
-    /// distance from `p`'s bin and the search stops at the first cell that contains `p`: on a graded mesh the
-    /// reach (the largest cell's circumradius) spans many bins of small cells, and the containing cell is
-    /// almost always in the first ring.
-    pub fn locate(&self, p: Vec2) -> Option<usize> {
+    /// The cell containing `p`, or None outside the mesh. The bins are searched in shells of growing
+    /// (Chebyshev) distance from `p`'s bin and the search stops at the first cell that contains `p`: on a graded
+    /// mesh the reach (the largest cell's circumradius) spans many bins of small cells, and the containing cell
+    /// is almost always in the first shell.
+    pub fn locate(&self, p: M::V) -> Option<usize> {
         let b = &self.bins;
-        let (nx, ny) = (b.nx as i64, b.ny as i64);
-        let ip = ((p.x - b.lo.x) / b.h).floor();
-        let jp = ((p.y - b.lo.y) / b.h).floor();
-        if !(ip.is_finite() && jp.is_finite()) {
-            return None;
-        }
-        let kmax = (self.reach / b.h).ceil() as i64 + 1;
-        let (ip, jp) = (ip as i64, jp as i64);
-        let check = |i: i64, j: i64| -> Option<usize> {
-            if i < 0 || j < 0 || i >= nx || j >= ny {
+        let d = <M::V as FvVector>::DIM;
+        let mut at = [0i64; 3];
+        let mut n = [1i64; 3];
+        for i in 0..d {
+            let x = ((p.get(i) - b.lo[i]) / b.h).floor();
+            if !x.is_finite() {
                 return None;
             }
-            let bin = (j * nx + i) as usize;
-            b.items[b.start[bin]..b.start[bin + 1]]
-                .iter()
-                .copied()
-                .find(|&c| self.inside(c, p))
+            at[i] = x as i64;
+            n[i] = b.n[i] as i64;
+        }
+        let kmax = (self.reach / b.h).ceil() as i64 + 1;
+        let check = |i: i64, j: i64, k: i64| -> Option<usize> {
+            if i < 0 || j < 0 || k < 0 || i >= n[0] || j >= n[1] || k >= n[2] {
+                return None;
+            }
+            let bin = ((k * n[1] + j) * n[0] + i) as usize;
+            b.items_of(bin).iter().copied().find(|&c| self.shapes.inside(c, p))
         };
-        for k in 0..=kmax {
-            // the ring of bins at Chebyshev distance k (only the part that can overlap the grid)
-            if ip + k < 0 || jp + k < 0 || ip - k >= nx || jp - k >= ny {
+        let [ip, jp, kp] = at;
+        for s in 0..=kmax {
+            // the shell of bins at Chebyshev distance s (only the part that can overlap the grid)
+            if (0..d).any(|i| at[i] + s < 0 || at[i] - s >= n[i]) {
                 continue;
             }
-            if k == 0 {
-                if let Some(c) = check(ip, jp) {
+            if s == 0 {
+                if let Some(c) = check(ip, jp, kp) {
                     return Some(c);
                 }
                 continue;
             }
-            for i in (ip - k)..=(ip + k) {
-                for j in [jp - k, jp + k] {
-                    if let Some(c) = check(i, j) {
-                        return Some(c);
+            if d == 2 {
+                // the ring: its rows, then the rest of its columns
+                for i in (ip - s)..=(ip + s) {
+                    for j in [jp - s, jp + s] {
+                        if let Some(c) = check(i, j, 0) {
+                            return Some(c);
+                        }
                     }
                 }
-            }
-            for j in (jp - k + 1)..(jp + k) {
-                for i in [ip - k, ip + k] {
-                    if let Some(c) = check(i, j) {
-                        return Some(c);
+                for j in (jp - s + 1)..(jp + s) {
+                    for i in [ip - s, ip + s] {
+                        if let Some(c) = check(i, j, 0) {
+                            return Some(c);
+                        }
+                    }
+                }
+            } else {
+                for k in (kp - s)..=(kp + s) {
+                    let cap = k == kp - s || k == kp + s;
+                    for j in (jp - s)..=(jp + s) {
+                        let side = cap || j == jp - s || j == jp + s;
+                        let mut i = ip - s;
+                        while i <= ip + s {
+                            if let Some(c) = check(i, j, k) {
+                                return Some(c);
+                            }
+                            // inside the shell's caps and sides every bin; elsewhere only the two ends
+                            i += if side || i == ip + s { 1 } else { 2 * s };
+                        }
                     }
                 }
             }
@@ -191,6 +217,7 @@ impl Locator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::Vec2;
 
     #[test]
     fn locator_finds_every_cell_centre() {

@@ -3,39 +3,46 @@
 //! per particle. Both are chosen by name. The DEM hands over a read-only [`ParticleView`]; nothing here knows the
 //! DEM's types.
 //!
-//! 2D convention: particles are discs of unit thickness (volume πr²·1 m), cells have the mesh thickness.
+//! One source for the plane and 3D meshes ([`ExchangeMesh`], `cells.rs`): in the plane, particles are discs of
+//! unit thickness (volume πr²·1 m) and cells have the mesh thickness; in 3D, spheres in any polyhedra.
 //!
 //! The sub-models, by the name a scenario gives them (`fluid.void_fraction`, `fluid.force`: `{ model = "…" }`):
 //!
 //! | name | model | file | CFDEM |
 //! |---|---|---|---|
 //! | `circle` | [`VoidFraction::Circle`] | `void_fraction.rs`, areas in `geometry.rs` | (the study's measurement circles) |
-//! | `divided` | [`VoidFraction::Divided`] | `void_fraction.rs` | `voidFractionModel divided` |
+//! | `divided` | [`VoidFraction::Divided`] | `void_fraction.rs`, satellite points in `cells.rs` | `voidFractionModel divided` |
+//! | `centre` | [`VoidFraction::Centre`] | `void_fraction.rs` | `voidFractionModel centre` |
 //! | `seepage` | [`ForceModel::Seepage`] | `force.rs` | (the study's seepage force) |
 //! | `di-felice` | [`ForceModel::DiFelice`] | `force.rs` | `DiFeliceDrag` |
 //! | `ergun-wen-yu` | [`ForceModel::ErgunWenYu`] | `force.rs` ([`drag_beta`]) | `GidaspowDrag` |
 //! | `koch-hill` | [`ForceModel::KochHill`] | `force.rs` ([`drag_beta`]) | `KochHillDrag` |
 //!
-//! The other files: `locator.rs` ([`Locator`]: the cell that holds a point), `geometry.rs` (the circle areas).
+//! The other files: `locator.rs` ([`Locator`]: the cell that holds a point), `cells.rs` (the cell shapes it tests
+//! against, and what the models read of a mesh), `geometry.rs` (the circle areas).
 
+mod cells;
 mod force;
 mod geometry;
 mod locator;
 mod void_fraction;
 
-use crate::mesh::Vec2;
+use crate::mesh::{FvVector, Vec2};
 
-pub use force::{drag_beta, interpolate, particle_forces, particle_forces_with, ForceInputs, ForceModel};
+pub use cells::{CellShapes, CircleSums, ExchangeMesh, Polygons, Polyhedra};
+pub use force::{
+    drag_beta, interpolate, momentum_exchange, particle_forces, particle_forces_with, ForceInputs, ForceModel,
+};
 pub use geometry::{circle_domain_areas, circle_intersection, fast_acos};
 pub use locator::{Locator, NO_CELL};
-pub use void_fraction::{map_particles, map_particles_with, CellFields, CircleLists, VoidFraction};
+pub use void_fraction::{map_particles, map_particles_with, CellFields, CircleLists, MapState, VoidFraction};
 
-/// What the fluid side sees of the particles.
+/// What the fluid side sees of the particles (discs in the plane, spheres in 3D).
 #[derive(Clone, Copy, Debug)]
-pub struct ParticleView<'a> {
-    pub pos: &'a [Vec2],
+pub struct ParticleView<'a, V: FvVector = Vec2> {
+    pub pos: &'a [V],
     pub radius: &'a [f64],
-    pub vel: &'a [Vec2],
+    pub vel: &'a [V],
     /// Bonds installed at each particle, and bonds still intact (damage = broken/installed).
     pub bonds0: &'a [u32],
     pub bonds: &'a [u32],

@@ -3,12 +3,18 @@
 //!
 //! * `circle` ([`VoidFraction::Circle`]): the study's measurement circles; the candidate discs of each circle
 //!   are kept between exchanges ([`CircleLists`]), the areas come from `geometry.rs`;
-//! * `divided` ([`VoidFraction::Divided`]): CFDEM's `divided`, 19 equal-area parts per disc.
+//! * `divided` ([`VoidFraction::Divided`]): CFDEM's `divided`, equal parts of each particle at satellite points
+//!   (19 per disc, 29 per sphere by default);
+//! * `centre` ([`VoidFraction::Centre`]): CFDEM's `centre`, each particle in the cell of its centre.
+//!
+//! One source for the plane and 3D meshes ([`ExchangeMesh`]); the circle model is plane only.
 
+use super::cells::ExchangeMesh;
 use super::geometry::circle_intersection;
-use super::locator::{Bins, Locator};
+use super::locator::{Bins, Locator, NO_CELL};
 use super::ParticleView;
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvVector, Mesh, Vec2};
+use crate::CouplingError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -23,34 +29,37 @@ pub enum VoidFraction {
     /// the mesh (so a mesh smaller than the assembly, or its hole, reads the porosity of the rock it covers). Damage
     /// and Us over the same circle.
     Circle { radius: f64 },
-    /// CFDEM's `divided`: each disc split into 19 equal-area parts (centre, rings of 6 and 12) located in the
-    /// cells that contain their centroids; ε = 1 − solid/cell area.
-    Divided,
+    /// CFDEM's `divided`: each particle split into `points` equal parts located in the cells that hold their
+    /// satellite points ([`ExchangeMesh::divided_points`]): in the plane 19 by default (the centre and rings of 6
+    /// and 12 discs' equal-area parts), in 3D CFDEM's 29 (the centre and two shells of 14); ε = 1 − solid/cell
+    /// volume (area in the plane).
+    Divided {
+        #[serde(default)]
+        points: Option<usize>,
+    },
+    /// CFDEM's `centre`: each particle's whole volume in the cell that holds its centre.
+    Centre,
 }
 
 /// Cell fields from the particles.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct CellFields {
+#[derive(Clone, Debug, Serialize)]
+pub struct CellFields<V = Vec2> {
     pub porosity: Vec<f64>,
     /// Broken over installed bonds of the particles counted in the cell (0 where none).
     pub damage: Vec<f64>,
-    /// Solid-area-weighted particle velocity.
-    pub us: Vec<Vec2>,
+    /// The particle-velocity field (CFDEM's `Us`): the solid-volume-weighted velocity of the particles' parts
+    /// in the cell (0 where none).
+    pub us: Vec<V>,
 }
 
-/// Offsets (radius fraction, angle) and weights of the 19 equal-area parts of a disc (`divided`).
-fn divided_parts() -> Vec<(f64, f64)> {
-    let mut parts = vec![(0.0, 0.0)];
-    // equal-area rings: centre disc holds 1/19, ring 1 holds 6/19 (radii √(1/19)…√(7/19)), ring 2 12/19
-    let r1 = (4.0f64 / 19.0).sqrt();
-    let r2 = (13.0f64 / 19.0).sqrt();
-    for k in 0..6 {
-        parts.push((r1, k as f64 * PI / 3.0));
+impl<V> Default for CellFields<V> {
+    fn default() -> Self {
+        CellFields {
+            porosity: vec![],
+            damage: vec![],
+            us: vec![],
+        }
     }
-    for k in 0..12 {
-        parts.push((r2, (k as f64 + 0.5) * PI / 6.0));
-    }
-    parts
 }
 
 /// The particles that may overlap each cell's measurement circle, kept between exchanges as a Verlet list is
@@ -73,7 +82,7 @@ pub struct CircleLists {
 const WHOLLY_INSIDE: u32 = 1 << 31;
 
 impl CircleLists {
-    fn valid(&self, p: &ParticleView<'_>, circle: f64) -> bool {
+    fn valid(&self, p: &ParticleView<'_, Vec2>, circle: f64) -> bool {
         self.circle == circle
             && self.ref_pos.len() == p.pos.len()
             && self.radius.as_slice() == p.radius
@@ -85,7 +94,7 @@ impl CircleLists {
                 .all(|(a, b)| (a - b).norm_squared() <= self.margin * self.margin)
     }
 
-    fn build(&mut self, mesh: &Mesh, locator: &Locator, p: &ParticleView<'_>, circle: f64) {
+    fn build(&mut self, mesh: &Mesh, locator: &Locator<Mesh>, p: &ParticleView<'_, Vec2>, circle: f64) {
         assert!(
             p.pos.len() < WHOLLY_INSIDE as usize,
             "more particles than the circle lists can index"
@@ -95,7 +104,7 @@ impl CircleLists {
         // wider margin would only add candidates
         let margin = rmax / 3.0;
         let reach = circle + rmax + margin;
-        let bins = Bins::new(p.pos, 0.5 * reach);
+        let bins = Bins::<Vec2>::new(p.pos, 0.5 * reach);
         // only the particles centred in the seepage domain: the denominator is the part of the circle inside the
         // domain, so the discs outside it (an O-grid inside the square assembly, the tunnel's hole) must not add
         // their solid to it
@@ -139,11 +148,11 @@ impl CircleLists {
 
     /// Solid area, area-weighted velocity and installed/intact bonds of the particles centred in the circle,
     /// per cell; particles centred outside the seepage domain count in no circle.
-    fn sums(
+    pub(super) fn sums(
         &mut self,
         mesh: &Mesh,
-        locator: &Locator,
-        p: &ParticleView<'_>,
+        locator: &Locator<Mesh>,
+        p: &ParticleView<'_, Vec2>,
         circle: f64,
     ) -> Vec<(f64, Vec2, f64, f64)> {
         if !self.valid(p, circle) {
@@ -188,70 +197,171 @@ impl CircleLists {
     }
 }
 
-/// Map the particles to cell fields. `circle_areas`: for the circle model, the part of each circle inside the
-/// domain ([`circle_domain_areas`](super::circle_domain_areas)); None counts the whole circle.
-pub fn map_particles(
-    mesh: &Mesh,
-    locator: &Locator,
-    model: &VoidFraction,
-    p: ParticleView<'_>,
-    circle_areas: Option<&[f64]>,
-) -> CellFields {
-    map_particles_with(mesh, locator, model, p, circle_areas, &mut CircleLists::default())
+/// What a mapping keeps between calls (a coupler keeps one between exchanges): the circle model's particle
+/// lists, each particle's centre cell (where it is looked for first next time) and the cells its volume went to.
+#[derive(Clone, Debug, Default)]
+pub struct MapState {
+    pub circle_lists: CircleLists,
+    /// Each particle's centre cell at the last mapping (`NO_CELL` outside the mesh).
+    pub centre_cells: Vec<u32>,
+    /// The cells each particle's volume went to and their shares: `stride` entries per particle, the centre's
+    /// cell first, each cell once, `NO_CELL` after the last (CFDEM's `cellIDs` and `particleWeights`). For the
+    /// circle model, whose circles overlap, the centre's cell alone with the whole share.
+    pub parts: Vec<(u32, f64)>,
+    pub stride: usize,
 }
 
-/// [`map_particles`] with circle lists kept by the caller between calls (a coupler keeps them between exchanges).
-pub fn map_particles_with(
-    mesh: &Mesh,
-    locator: &Locator,
+impl MapState {
+    /// The cells particle `k`'s volume went to, with their shares (summing to 1, or 0 outside the mesh).
+    pub fn parts_of(&self, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.parts[k * self.stride..(k + 1) * self.stride]
+            .iter()
+            .take_while(|(c, _)| *c != NO_CELL)
+            .map(|&(c, w)| (c as usize, w))
+    }
+}
+
+/// Map the particles to cell fields. `circle_areas`: for the circle model, the part of each circle inside the
+/// domain ([`circle_domain_areas`](super::circle_domain_areas)); None counts the whole circle.
+pub fn map_particles<M: ExchangeMesh>(
+    mesh: &M,
+    locator: &Locator<M>,
     model: &VoidFraction,
-    p: ParticleView<'_>,
+    p: ParticleView<'_, M::V>,
     circle_areas: Option<&[f64]>,
-    lists: &mut CircleLists,
-) -> CellFields {
+) -> Result<CellFields<M::V>, CouplingError> {
+    map_particles_with(mesh, locator, model, p, circle_areas, &mut MapState::default())
+}
+
+/// [`map_particles`] with what it keeps between calls held by the caller ([`MapState`]).
+///
+/// `divided` and `centre` are CFDEM's: a particle whose centre lies outside the mesh counts in no cell; a
+/// satellite point outside the mesh gives its share to the centre's cell (`dividedVoidFraction`: the centre
+/// weight is 1/n plus the shares of the points not found), so every particle centred in the mesh puts its whole
+/// volume in. The points are located in parallel; the sums are then formed particle by particle in index order,
+/// so the fields are the same for any number of threads.
+pub fn map_particles_with<M: ExchangeMesh>(
+    mesh: &M,
+    locator: &Locator<M>,
+    model: &VoidFraction,
+    p: ParticleView<'_, M::V>,
+    circle_areas: Option<&[f64]>,
+    state: &mut MapState,
+) -> Result<CellFields<M::V>, CouplingError> {
     let nc = mesh.n_cells();
+    let n = p.pos.len();
+    for (what, len) in [
+        ("radius", p.radius.len()),
+        ("vel", p.vel.len()),
+        ("bonds0", p.bonds0.len()),
+    ] {
+        if len != n {
+            return Err(CouplingError::LengthMismatch {
+                what,
+                expected: n,
+                got: len,
+            });
+        }
+    }
+    if p.bonds.len() != n {
+        return Err(CouplingError::LengthMismatch {
+            what: "bonds",
+            expected: n,
+            got: p.bonds.len(),
+        });
+    }
     let mut solid = vec![0.0f64; nc];
     let mut b0 = vec![0.0f64; nc];
     let mut b1 = vec![0.0f64; nc];
-    let mut us = vec![Vec2::zeros(); nc];
-    let area_of = |k: usize| -> f64 { PI * p.radius[k] * p.radius[k] };
-    let denom: Vec<f64>;
-    match model {
+    let mut us = vec![M::V::zeros(); nc];
+    state.centre_cells.resize(n, NO_CELL);
+    {
+        let cells = &mut state.centre_cells;
+        cells
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(k, c)| *c = locator.locate_from(p.pos[k], *c));
+    }
+    let denom: Vec<f64> = match model {
         VoidFraction::Circle { radius } => {
-            for (c, (s, u, n0, n1)) in lists.sums(mesh, locator, &p, *radius).into_iter().enumerate() {
+            for (c, (s, u, n0, n1)) in mesh
+                .circle_sums(locator, &p, *radius, &mut state.circle_lists)?
+                .into_iter()
+                .enumerate()
+            {
                 solid[c] = s;
                 us[c] = u;
                 b0[c] = n0;
                 b1[c] = n1;
             }
-            denom = match circle_areas {
+            // the forces' Ksl goes to the centre's cell
+            state.stride = 1;
+            state.parts.clear();
+            state.parts.extend(
+                state
+                    .centre_cells
+                    .iter()
+                    .map(|&c| (c, if c == NO_CELL { 0.0 } else { 1.0 })),
+            );
+            match circle_areas {
                 Some(a) => a.to_vec(),
                 None => vec![PI * radius * radius; nc],
-            };
+            }
         }
-        VoidFraction::Divided => {
-            let parts = divided_parts();
-            for k in 0..p.pos.len() {
-                let w = area_of(k) / parts.len() as f64;
-                let mut home = None;
-                for (m, &(f, ang)) in parts.iter().enumerate() {
-                    let q = p.pos[k] + Vec2::new(ang.cos(), ang.sin()) * (f * p.radius[k]);
-                    if let Some(c) = locator.locate(q) {
-                        solid[c] += w;
-                        us[c] += p.vel[k] * w;
-                        if m == 0 {
-                            home = Some(c);
+        VoidFraction::Divided { .. } | VoidFraction::Centre => {
+            let points = match model {
+                VoidFraction::Divided { points } => M::divided_points(points.unwrap_or(M::DIVIDED_POINTS))
+                    .map_err(|e| CouplingError::Parameter(format!("fluid.void_fraction: {e}")))?,
+                _ => vec![(M::V::zeros(), 0.0)],
+            };
+            let np = points.len();
+            state.stride = np;
+            state.parts.clear();
+            state.parts.resize(n * np, (NO_CELL, 0.0));
+            let centres = &state.centre_cells;
+            state
+                .parts
+                .par_chunks_mut(np)
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(k, out)| {
+                    let home = centres[k];
+                    if home == NO_CELL {
+                        return;
+                    }
+                    let share = 1.0 / np as f64;
+                    // the centre's cell first, with the shares of the points outside the mesh
+                    out[0] = (home, share);
+                    let mut used = 1;
+                    for &(dir, f) in &points[1..] {
+                        let q = p.pos[k] + dir * (f * p.radius[k]);
+                        let c = locator.locate_from(q, home);
+                        let c = if c == NO_CELL { home } else { c };
+                        match out[..used].iter_mut().find(|(e, _)| *e == c) {
+                            Some(e) => e.1 += share,
+                            None => {
+                                out[used] = (c, share);
+                                used += 1;
+                            }
                         }
                     }
+                });
+            for k in 0..n {
+                let vol = M::particle_volume(p.radius[k]);
+                for (c, w) in state.parts_of(k) {
+                    solid[c] += vol * w;
+                    us[c] += p.vel[k] * (vol * w);
                 }
-                if let Some(c) = home {
-                    b0[c] += p.bonds0[k] as f64;
-                    b1[c] += p.bonds[k] as f64;
+                let home = state.centre_cells[k];
+                if home != NO_CELL {
+                    b0[home as usize] += p.bonds0[k] as f64;
+                    b1[home as usize] += p.bonds[k] as f64;
                 }
             }
-            denom = (0..nc).map(|c| mesh.cell_volumes[c] / mesh.thickness).collect();
+            (0..nc).map(|c| mesh.bulk_volume(c)).collect()
         }
-    }
+    };
     let porosity = (0..nc).map(|c| 1.0 - solid[c] / denom[c]).collect();
     let damage = (0..nc)
         .map(|c| if b0[c] > 0.0 { 1.0 - b1[c] / b0[c] } else { 0.0 })
@@ -261,11 +371,11 @@ pub fn map_particles_with(
             if solid[c] > 0.0 {
                 us[c] / solid[c]
             } else {
-                Vec2::zeros()
+                M::V::zeros()
             }
         })
         .collect();
-    CellFields { porosity, damage, us }
+    Ok(CellFields { porosity, damage, us })
 }
 
 #[cfg(test)]
@@ -293,12 +403,15 @@ mod tests {
         let want = 1.0 - PI / 4.0;
         // circles of 10 particle diameters: a smaller circle samples the lattice unevenly (a 4-diameter circle is
         // off by up to 3.6 % depending on where it sits, 8 diameters by 1 %)
-        for model in [VoidFraction::Circle { radius: 0.01 }, VoidFraction::Divided] {
-            let f = map_particles(&mesh, &loc, &model, view, None);
+        for model in [
+            VoidFraction::Circle { radius: 0.01 },
+            VoidFraction::Divided { points: None },
+        ] {
+            let f = map_particles(&mesh, &loc, &model, view, None).unwrap();
             for c in 0..mesh.n_cells() {
                 let centre = mesh.cell_centres[c];
                 let interior = centre.x > 0.01 && centre.x < 0.09 && centre.y > 0.01 && centre.y < 0.09;
-                if interior || model == VoidFraction::Divided {
+                if interior || matches!(model, VoidFraction::Divided { .. }) {
                     assert!(
                         ((f.porosity[c] - want) / want).abs() < 0.01,
                         "{model:?} cell {c}: {}",
@@ -328,8 +441,8 @@ mod tests {
         let mesh = rectangle(0.096, 0.096, 12, 12).unwrap();
         let loc = Locator::new(&mesh);
         let model = VoidFraction::Circle { radius: 0.006 };
-        let mut lists = CircleLists::default();
-        let check = |pos: &[Vec2], rad: &[f64], vel: &[Vec2], b0: &[u32], b1: &[u32], lists: &mut CircleLists| {
+        let mut lists = MapState::default();
+        let check = |pos: &[Vec2], rad: &[f64], vel: &[Vec2], b0: &[u32], b1: &[u32], lists: &mut MapState| {
             let view = ParticleView {
                 pos,
                 radius: rad,
@@ -337,29 +450,29 @@ mod tests {
                 bonds0: b0,
                 bonds: b1,
             };
-            let kept = map_particles_with(&mesh, &loc, &model, view, None, lists);
-            let fresh = map_particles(&mesh, &loc, &model, view, None);
+            let kept = map_particles_with(&mesh, &loc, &model, view, None, lists).unwrap();
+            let fresh = map_particles(&mesh, &loc, &model, view, None).unwrap();
             assert_eq!(kept.porosity, fresh.porosity);
             assert_eq!(kept.damage, fresh.damage);
             assert_eq!(kept.us, fresh.us);
         };
         check(&pos, &rad, &vel, &b0, &b1, &mut lists);
-        assert_eq!(lists.builds, 1);
+        assert_eq!(lists.circle_lists.builds, 1);
         // every particle moves a tenth of the smallest radius: the lists stay
         for (k, p) in pos.iter_mut().enumerate() {
             let a = k as f64;
             *p += Vec2::new(a.cos(), a.sin()) * 0.064e-3;
         }
         check(&pos, &rad, &vel, &b0, &b1, &mut lists);
-        assert_eq!(lists.builds, 1);
+        assert_eq!(lists.circle_lists.builds, 1);
         // one particle jumps two diameters: rebuilt
         pos[1830] += Vec2::new(3.2e-3, -1.0e-3);
         check(&pos, &rad, &vel, &b0, &b1, &mut lists);
-        assert_eq!(lists.builds, 2);
+        assert_eq!(lists.circle_lists.builds, 2);
         // a deletion (excavation) renumbers the particles: rebuilt
         pos.remove(5);
         rad.remove(5);
         check(&pos, &rad, &vel[1..], &b0[1..], &b1[1..], &mut lists);
-        assert_eq!(lists.builds, 3);
+        assert_eq!(lists.circle_lists.builds, 3);
     }
 }

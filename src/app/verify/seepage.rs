@@ -235,9 +235,15 @@ fn porosity_and_damage_checks(
     // circles of 10 diameters (4 diameters sample the lattice unevenly: up to 3.6 % off)
     for (name, model) in [
         ("circle", VoidFraction::Circle { radius: 0.01 }),
-        ("divided", VoidFraction::Divided),
+        ("divided", VoidFraction::Divided { points: None }),
     ] {
-        let f = map_particles(mesh, loc, &model, view, None);
+        let f = match map_particles(mesh, loc, &model, view, None) {
+            Ok(f) => f,
+            Err(e) => {
+                checks.push(Check::boolean(format!("{name}: the mapping ({e})"), false));
+                continue;
+            }
+        };
         let worst = (0..mesh.n_cells())
             .filter(interior)
             .map(|c| ((f.porosity[c] - want) / want).abs())
@@ -269,7 +275,10 @@ fn seepage_force_check(
 ) -> Check {
     use coupling::exchange::{map_particles, particle_forces, ForceInputs, ForceModel, VoidFraction};
     use coupling::mesh::Vec2;
-    let cells = map_particles(mesh, loc, &VoidFraction::Divided, view, None);
+    let cells = match map_particles(mesh, loc, &VoidFraction::Divided { points: None }, view, None) {
+        Ok(c) => c,
+        Err(e) => return Check::boolean(format!("the divided mapping ({e})"), false),
+    };
     let gh = vec![Vec2::new(0.3, -0.1); mesh.n_cells()];
     let q = vec![Vec2::zeros(); mesh.n_cells()];
     let fin = ForceInputs {
