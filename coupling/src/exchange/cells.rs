@@ -347,3 +347,42 @@ pub(super) fn component<V: FvVector>(v: &V, i: usize) -> f64 {
         0.0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plane's 19 points are the ones `divided` always had (the centre, 6 at √(4/19) from k·π/3, 12 at
+    /// √(13/19) from (k + ½)·π/6), to the bit: the plane study's numbers stay.
+    #[test]
+    fn the_plane_s_19_points_are_the_old_ones_to_the_bit() {
+        let mut old = vec![(Vec2::zeros(), 0.0)];
+        let (r1, r2) = ((4.0f64 / 19.0).sqrt(), (13.0f64 / 19.0).sqrt());
+        for k in 0..6 {
+            let a = k as f64 * PI / 3.0;
+            old.push((Vec2::new(a.cos(), a.sin()), r1));
+        }
+        for k in 0..12 {
+            let a = (k as f64 + 0.5) * PI / 6.0;
+            old.push((Vec2::new(a.cos(), a.sin()), r2));
+        }
+        assert_eq!(Mesh::divided_points(19).unwrap(), old);
+        assert_eq!(Mesh::divided_points(7).unwrap().len(), 7);
+        assert_eq!(Mesh::divided_points(37).unwrap().len(), 37);
+        for bad in [0, 2, 29] {
+            let e = Mesh::divided_points(bad).unwrap_err();
+            assert!(e.contains("1 + 3n(n + 1)") && e.contains(&bad.to_string()), "{e}");
+        }
+    }
+
+    /// Equal parts: the points' mean squared distance against the disc's ⟨r²⟩ = ½ (median radii of equal-area
+    /// rings: exact for the rings, 1/(2N) short for the centre).
+    #[test]
+    fn the_plane_s_rings_hold_equal_areas() {
+        for n in [7, 19, 37] {
+            let pts = Mesh::divided_points(n).unwrap();
+            let m2: f64 = pts.iter().map(|(_, f)| f * f).sum::<f64>() / n as f64;
+            assert!((m2 - (0.5 - 0.5 / (n as f64 * n as f64))).abs() < 1e-12, "{n}: {m2}");
+        }
+    }
+}
