@@ -693,16 +693,28 @@ fn check_of_a_scheme_before_its_specimen_names_the_scenario_to_run_first() {
 }
 
 /// Void-fraction settings that cannot work are refused before anything runs, naming the key and why: CFDEM's
-/// `divided` on cells smaller than the discs (it clamped 4,767 cells and read a head of 2.7 m against 10.2 m), a
-/// measurement circle smaller than a disc, and circles far larger than the mesh near its boundary.
+/// `divided` (and `centre`) on cells smaller than the discs (it clamped 4,767 cells and read a head of 2.7 m against
+/// 10.2 m), a count of `divided`'s points the plane does not take (3D's 29), a measurement circle smaller than a
+/// disc, and circles far larger than the mesh near its boundary.
 #[test]
 fn void_fraction_settings_that_cannot_work_are_refused() {
     let file = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml"));
     let fine = "fluid.mesh={ kind = \"square-tunnel\", center = [0.05, 0.05], half_width = 0.05, r0 = 0.01, n_r = 40, n_theta = 160 }";
-    let cases: [(&[&str], &[&str]); 3] = [
+    let cases: [(&[&str], &[&str]); 5] = [
         (
             &["--set", "fluid.void_fraction={ model = \"divided\" }", "--set", fine],
             &["fluid.void_fraction", "needs cells larger than the particles"],
+        ),
+        (
+            &["--set", "fluid.void_fraction={ model = \"centre\" }", "--set", fine],
+            &[
+                "fluid.void_fraction",
+                "centre model needs cells larger than the particles",
+            ],
+        ),
+        (
+            &["--set", "fluid.void_fraction={ model = \"divided\", points = 29 }"],
+            &["fluid.void_fraction.points", "1 + 3n(n + 1)", "not 29"],
         ),
         (
             &["--set", "fluid.void_fraction.radius=0.001"],

@@ -91,6 +91,11 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
     let key = "fluid.void_fraction";
     match spec.void_fraction {
         coupling::exchange::VoidFraction::Divided { .. } | coupling::exchange::VoidFraction::Centre => {
+            let model = if spec.void_fraction == coupling::exchange::VoidFraction::Centre {
+                "centre"
+            } else {
+                "divided"
+            };
             let mut areas: Vec<f64> = mesh.cell_volumes.iter().map(|v| v / mesh.thickness).collect();
             areas.sort_by(f64::total_cmp);
             let median = areas[areas.len() / 2];
@@ -98,7 +103,7 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
             if median < disc {
                 return Err(key_err(key,
                     format!(
-                        "the divided and centre models need cells larger than the particles: the median cell is {median:.3e} m², a \
+                        "the {model} model needs cells larger than the particles: the median cell is {median:.3e} m², a \
                          disc of the mean diameter {d:.3e} m is {disc:.3e} m² (each cell would hold pieces of discs and \
                          read a porosity of 0 or 1): use a coarser mesh or the circle model"
                     ),

@@ -34,7 +34,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("gravity", "m/s²"),
     (
         "void_fraction",
-        "{ model = \"circle\", radius = m } or { model = \"divided\" }",
+        "{ model = \"circle\", radius = m }, { model = \"divided\", points = N (optional) } or { model = \"centre\" }",
     ),
     (
         "force",
