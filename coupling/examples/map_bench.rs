@@ -6,8 +6,8 @@
 //! `exchange` runs whole coupler exchanges (map, K, one transient step of 100 DEM cycles' time, forces) on the
 //! embedded solver and prints the seconds by part.
 use coupling::exchange::{
-    map_particles, map_particles_with, particle_forces, particle_forces_with, CircleLists, ForceInputs, ForceModel,
-    Locator, ParticleView, VoidFraction,
+    map_particles, map_particles_with, particle_forces, particle_forces_with, ForceInputs, ForceModel, Locator,
+    MapState, ParticleView, VoidFraction,
 };
 use coupling::mesh::{square_with_tunnel, RingPlacement, Vec2};
 
@@ -45,7 +45,7 @@ fn main() {
     let b0 = vec![4u32; pos.len()];
     let b1 = vec![3u32; pos.len()];
     let model = VoidFraction::Circle { radius: 0.008 };
-    let mut lists = CircleLists::default();
+    let mut lists = MapState::default();
     let mut cells = vec![];
     let grad = vec![Vec2::new(100.0, 0.0); mesh.n_cells()];
     let por = vec![0.2; mesh.n_cells()];
@@ -119,12 +119,15 @@ fn main() {
         };
         let (f, forces) = match mode {
             "fresh" => (
-                map_particles(&mesh, &loc, &model, view, None),
+                map_particles(&mesh, &loc, &model, view, None).unwrap(),
                 particle_forces(&mesh, &loc, &ForceModel::Seepage, view, fin),
             ),
             _ => (
-                map_particles_with(&mesh, &loc, &model, view, None, &mut lists),
-                particle_forces_with(&mesh, &loc, &ForceModel::Seepage, view, fin, &mut cells),
+                map_particles_with(&mesh, &loc, &model, view, None, &mut lists).unwrap(),
+                particle_forces_with(&mesh, &loc, &ForceModel::Seepage, view, fin, &mut cells)
+                    .into_iter()
+                    .map(|(f, _)| f)
+                    .collect(),
             ),
         };
         check += f.porosity[100] + forces[7].x;
@@ -135,6 +138,6 @@ fn main() {
         pos.len(),
         mesh.n_cells(),
         1e3 * dt / n as f64,
-        lists.builds
+        lists.circle_lists.builds
     );
 }

@@ -165,15 +165,20 @@ impl ExchangeMesh for Mesh {
     }
 }
 
-/// 3D cells: each cell's faces as outward triangles fanned about the face centres, and the face planes of the
+/// 3D cells: each cell's faces as fans of outward triangles about the face centres, and the face planes of the
 /// cells that are convex with plane faces.
 pub struct Polyhedra {
     /// The mesh points, then the face centres.
     points: Vec<Vec3>,
     centres: Vec<Vec3>,
-    /// Per cell: a range of `tris` (outward triangles: face centre, then an edge in the cell's outward order).
-    tri_start: Vec<u32>,
-    tris: Vec<[u32; 3]>,
+    /// Per cell: the largest distance from its centre to a vertex (a point farther away is outside).
+    radius: Vec<f64>,
+    /// Per cell: a range of `fans`; per fan (a face seen from the cell): its centre (an index into `points`), a
+    /// range of `loops` (the face's vertices in the cell's outward order, the first repeated at the end) and the
+    /// sign of each of its tetrahedra's volume (cell centre, face centre, edge), one bit per edge.
+    fan_start: Vec<u32>,
+    fans: Vec<Fan>,
+    loops: Vec<u32>,
     /// Per cell: a range of `planes` (a point of the face and its outward unit normal) when the cell is convex
     /// with plane faces; an empty range otherwise.
     plane_start: Vec<u32>,
@@ -182,6 +187,15 @@ pub struct Polyhedra {
     /// (the first found is taken) rather than, by rounding, in neither.
     slack: Vec<f64>,
     reach: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Fan {
+    centre: u32,
+    start: u32,
+    end: u32,
+    /// Bit k set: the tetrahedron on edge k has a negative volume (a cell not star-shaped about its centre).
+    negative: u64,
 }
 
 /// Six times the signed volume of the tetrahedron (a, b, c, d).
@@ -197,20 +211,37 @@ impl CellShapes<Vec3> for Polyhedra {
             return self.planes[p0..p1].iter().all(|(x, n)| (p - x).dot(n) <= slack);
         }
         let cc = &self.centres[c];
+        let r = self.radius[c] + slack;
+        if (p - cc).norm_squared() > r * r {
+            return false;
+        }
         let pts = &self.points;
-        let vol_slack = slack * slack * slack;
-        self.tris[self.tri_start[c] as usize..self.tri_start[c + 1] as usize]
+        let tol = -slack * slack * slack;
+        // tetrahedron k of a fan (cc, f, a_k, a_k+1) holds p when its four barycentric volumes have its own sign:
+        // the two through the spokes (cc, f, a_k) are shared with the neighbouring tetrahedra, so they are formed
+        // once per vertex
+        self.fans[self.fan_start[c] as usize..self.fan_start[c + 1] as usize]
             .iter()
-            .any(|t| {
-                let (f, a, b) = (&pts[t[0] as usize], &pts[t[1] as usize], &pts[t[2] as usize]);
-                // the barycentric volumes of p against each face of (cc, f, a, b), signed as the whole
-                let whole = orient(cc, f, a, b);
-                let s = whole.signum();
-                let tol = -vol_slack;
-                s * orient(&p, f, a, b) >= tol
-                    && s * orient(cc, &p, a, b) >= tol
-                    && s * orient(cc, f, &p, b) >= tol
-                    && s * orient(cc, f, a, &p) >= tol
+            .any(|fan| {
+                let f = &pts[fan.centre as usize];
+                let lp = &self.loops[fan.start as usize..fan.end as usize];
+                let mut spoke = orient(cc, f, &pts[lp[0] as usize], &p);
+                for k in 0..lp.len() - 1 {
+                    let next = orient(cc, f, &pts[lp[k + 1] as usize], &p);
+                    let s = if k < 64 && (fan.negative >> k) & 1 == 1 {
+                        -1.0
+                    } else {
+                        1.0
+                    };
+                    if s * spoke >= tol && -s * next >= tol {
+                        let (a, b) = (&pts[lp[k] as usize], &pts[lp[k + 1] as usize]);
+                        if s * orient(&p, f, a, b) >= tol && s * orient(cc, &p, a, b) >= tol {
+                            return true;
+                        }
+                    }
+                    spoke = next;
+                }
+                false
             })
     }
     fn reach(&self) -> f64 {
@@ -226,7 +257,8 @@ impl ExchangeMesh for Mesh3 {
         let np = self.points.len();
         let mut points = self.points.clone();
         points.extend_from_slice(&self.face_centres);
-        let (mut tri_start, mut tris) = (vec![0u32], vec![]);
+        let (mut fan_start, mut fans, mut loops) = (vec![0u32], vec![], vec![]);
+        let mut radius = Vec::with_capacity(self.n_cells());
         let (mut plane_start, mut planes) = (vec![0u32], vec![]);
         let mut slack = Vec::with_capacity(self.n_cells());
         let mut reach: f64 = 0.0;
@@ -236,18 +268,37 @@ impl ExchangeMesh for Mesh3 {
             let tol = 1e-9 * size;
             let mut cell_planes = vec![];
             let mut plane_faces = true;
+            let mut rc: f64 = 0.0;
             for &f in self.cell_faces(c) {
                 let fp = self.face(f);
                 let fc = (np + f) as u32;
                 let out = self.owner[f] == c;
                 let n = self.outward_area_vector(f, c);
                 let n = n / n.norm();
-                for k in 0..fp.len() {
-                    let (a, b) = (fp[k], fp[(k + 1) % fp.len()]);
-                    let (a, b) = if out { (a, b) } else { (b, a) };
-                    tris.push([fc, a as u32, b as u32]);
-                    reach = reach.max((self.points[a] - cc).norm());
+                let start = loops.len() as u32;
+                let m = fp.len();
+                // the face's vertices in the cell's outward order, the first repeated at the end
+                for k in 0..=m {
+                    let v = if out { fp[k % m] } else { fp[(m - k % m) % m] };
+                    loops.push(v as u32);
+                    rc = rc.max((self.points[v] - cc).norm());
                 }
+                let mut negative = 0u64;
+                for k in 0..m.min(64) {
+                    let (a, b) = (
+                        loops[start as usize + k] as usize,
+                        loops[start as usize + k + 1] as usize,
+                    );
+                    if orient(&cc, &self.face_centres[f], &self.points[a], &self.points[b]) < 0.0 {
+                        negative |= 1 << k;
+                    }
+                }
+                fans.push(Fan {
+                    centre: fc,
+                    start,
+                    end: loops.len() as u32,
+                    negative,
+                });
                 let x = self.face_centres[f];
                 plane_faces &= fp.iter().all(|&v| (self.points[v] - x).dot(&n).abs() <= tol);
                 cell_planes.push((x, n));
@@ -262,15 +313,19 @@ impl ExchangeMesh for Mesh3 {
             if convex {
                 planes.extend(cell_planes);
             }
-            tri_start.push(tris.len() as u32);
+            fan_start.push(fans.len() as u32);
             plane_start.push(planes.len() as u32);
+            reach = reach.max(rc);
+            radius.push(rc);
             slack.push(1e-12 * size);
         }
         Polyhedra {
             points,
             centres: self.cell_centres.clone(),
-            tri_start,
-            tris,
+            radius,
+            fan_start,
+            fans,
+            loops,
             plane_start,
             planes,
             slack,

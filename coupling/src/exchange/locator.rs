@@ -107,6 +107,9 @@ pub const NO_CELL: u32 = u32::MAX;
 pub struct Locator<M: ExchangeMesh = Mesh> {
     shapes: M::Shapes,
     n_cells: usize,
+    /// Each cell's face neighbours (CSR), in the order of its faces.
+    adjacent_start: Vec<u32>,
+    adjacent: Vec<u32>,
     bins: Bins<M::V>,
     reach: f64,
 }
@@ -118,9 +121,21 @@ impl<M: ExchangeMesh> Locator<M> {
         let reach = shapes.reach();
         let centres: Vec<M::V> = (0..mesh.n_cells()).map(|c| mesh.cell_centre(c)).collect();
         let h = mesh.mean_cell_size().max(1e-300);
+        let (mut adjacent_start, mut adjacent) = (vec![0u32], vec![]);
+        for c in 0..mesh.n_cells() {
+            for &f in mesh.faces_of(c) {
+                if let Some(nb) = mesh.neighbour(f) {
+                    let owner = mesh.owner(f);
+                    adjacent.push(if owner == c { nb } else { owner } as u32);
+                }
+            }
+            adjacent_start.push(adjacent.len() as u32);
+        }
         Locator {
             shapes,
             n_cells: mesh.n_cells(),
+            adjacent_start,
+            adjacent,
             bins: Bins::new(&centres, h),
             reach,
         }
@@ -132,10 +147,18 @@ impl<M: ExchangeMesh> Locator<M> {
     }
 
     /// The cell containing `p` as a `u32` (`NO_CELL` outside the mesh), tried first in the cell `hint` (a
-    /// particle's cell at the last exchange).
+    /// particle's cell at the last exchange, a satellite point's particle's cell) and then in the hint's face
+    /// neighbours, where a point that has left its cell almost always is.
     pub fn locate_from(&self, p: M::V, hint: u32) -> u32 {
-        if (hint as usize) < self.n_cells && self.shapes.inside(hint as usize, p) {
-            return hint;
+        let h = hint as usize;
+        if h < self.n_cells {
+            if self.shapes.inside(h, p) {
+                return hint;
+            }
+            let nb = &self.adjacent[self.adjacent_start[h] as usize..self.adjacent_start[h + 1] as usize];
+            if let Some(&c) = nb.iter().find(|&&c| self.shapes.inside(c as usize, p)) {
+                return c;
+            }
         }
         self.locate(p).map(|c| c as u32).unwrap_or(NO_CELL)
     }
