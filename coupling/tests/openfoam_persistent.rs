@@ -346,3 +346,85 @@ fn malformed_reply_names_the_file() {
     println!("{msg}");
     assert!(msg.contains("reply/done") && msg.contains("line 3"), "{msg}");
 }
+
+/// The persistent solver on 3D cases (issue 17 item 4), in both modes: Gmsh's tetrahedra of a block with its
+/// tunnel (the stored file, written as it is) and the study's square with its tunnel extruded into 3 layers (43°
+/// non-orthogonal in plane), K over two orders of magnitude, a varying S_s and a source; transient steps, then
+/// the steady solution after a change of condition. Heads to 1e-6 of the range, gradient, velocity and patch
+/// outflows to 1e-5 of their largest, as the plane cases.
+#[test]
+fn a_3d_case_in_both_modes_matches_the_embedded_solver() {
+    use coupling::mesh::gmsh::read_msh_3d;
+    use coupling::mesh::{square_with_tunnel_3d, Mesh3, Vec3};
+    let Some(program) = solver() else { return };
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gmsh_4.8.4_3d/block_41.msh");
+    let meshes = [
+        read_msh_3d(&data).unwrap(),
+        square_with_tunnel_3d(10.0, 1.0, 8, 32, RingPlacement::VerticesOnCircle, 2.0, 3).unwrap(),
+    ];
+    let rel = |a: &[Vec3], b: &[Vec3]| {
+        let s = a.iter().map(|g| g.norm()).fold(0.0, f64::max);
+        a.iter().zip(b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max) / s
+    };
+    for m in meshes {
+        let n = m.n_cells();
+        let bcs = [
+            ("tunnel", BoundaryCondition::FixedHead(0.0)),
+            ("left", BoundaryCondition::FixedHead(HE)),
+            ("right", BoundaryCondition::FixedHead(HE)),
+            ("top", BoundaryCondition::FixedHead(HE)),
+            ("bottom", BoundaryCondition::NoFlux),
+            ("back", BoundaryCondition::NoFlux),
+            ("front", BoundaryCondition::FixedFlux(1e-7)),
+        ];
+        let k: Vec<f64> = m
+            .cell_centres
+            .iter()
+            .map(|c| 1e-6 * 10f64.powf(2.0 * (-c.norm_squared()).exp()))
+            .collect();
+        let ss: Vec<f64> = m.cell_centres.iter().map(|c| 1e-4 * (1.0 + 0.3 * c.z)).collect();
+        let q: Vec<f64> = (0..n).map(|c| 1e-7 * (c % 5) as f64).collect();
+        for mode in MODES {
+            let mut emb = DarcySolver::new(m.clone(), &bcs, DarcyOptions::openfoam()).unwrap();
+            let mut opts = PersistentOptions::new(mode);
+            opts.program = Some(program.clone());
+            let mut foam: FoamPersistent<Mesh3> =
+                FoamPersistent::new(m.clone(), &bcs, opts).unwrap_or_else(|e| panic!("{e}"));
+            emb.set_conductivity(&k).unwrap();
+            emb.set_head(&vec![HE; n]).unwrap();
+            emb.set_source(&q).unwrap();
+            foam.set_conductivity(&k).unwrap();
+            foam.set_head(&vec![HE; n]).unwrap();
+            foam.set_source(&q).unwrap();
+            emb.set_storage(&ss).unwrap();
+            foam.set_storage(&ss).unwrap();
+            let check = |emb: &DarcySolver<Mesh3>, foam: &FoamPersistent<Mesh3>, what: &str| {
+                let d = max_diff(emb.head(), &foam.head()) / HE;
+                let dg = rel(emb.gradient(), &foam.gradient());
+                let dq = rel(&emb.darcy_velocity(), &foam.darcy_velocity());
+                let flows = emb.patch_outflows();
+                let scale = flows.iter().map(|(_, q)| q.abs()).fold(0.0, f64::max);
+                let dflow = flows
+                    .iter()
+                    .map(|(p, q)| (q - foam.patch_outflow(p).unwrap()).abs() / scale)
+                    .fold(0.0, f64::max);
+                println!("3D {n} cells, {what} [{}]: head {d:.3e}, gradient {dg:.3e}, velocity {dq:.3e}, outflow {dflow:.3e}", foam.name());
+                assert!(
+                    d <= 1e-6 && dg <= 1e-5 && dq <= 1e-5 && dflow <= 1e-5,
+                    "3D {n} cells, {what} [{}]",
+                    foam.name()
+                );
+            };
+            for step in 0..2 {
+                emb.step(200.0).unwrap();
+                foam.solve(Some(200.0)).unwrap();
+                check(&emb, &foam, &format!("transient step {}", step + 1));
+            }
+            emb.set_boundary("bottom", BoundaryCondition::FixedHead(HE)).unwrap();
+            foam.set_boundary("bottom", BoundaryCondition::FixedHead(HE)).unwrap();
+            emb.solve_steady().unwrap();
+            foam.solve(None).unwrap();
+            check(&emb, &foam, "steady, bottom now at the far head");
+        }
+    }
+}

@@ -1,7 +1,7 @@
 /*---------------------------------------------------------------------------*\
     seepdemFoam: the exchange with the seepdem coupler (files and socket).
     The byte layout is documented in openfoam-case/README.md and mirrored by
-    coupling/src/foam_persistent.rs; change both together (and the version).
+    coupling/src/backends/openfoam_persistent.rs; change both together (and the version).
 \*---------------------------------------------------------------------------*/
 
 #ifndef seepdemProtocol_H
@@ -14,13 +14,14 @@ namespace seepdem
 
 // "SDFM" read as a little-endian u32
 static const uint32_t magic = 0x4d464453u;
-static const uint32_t version = 1;
+// 2: RESULT carries all three components of dh and U (3D cases); 1 carried x and y only
+static const uint32_t version = 2;
 
 enum Kind : uint32_t
 {
     HELLO = 1,      // solver -> coupler, once after connecting: n_cells, n_patches
     SOLVE = 2,      // coupler -> solver: patch table, then K, Ss, q, h
-    RESULT = 3,     // solver -> coupler: h, dh/dx, dh/dy, Ux, Uy, then outflow per patch
+    RESULT = 3,     // solver -> coupler: h, dh/dx, dh/dy, dh/dz, Ux, Uy, Uz, then outflow per patch
     SHUTDOWN = 4    // coupler -> solver: exit cleanly
 };
 

@@ -475,18 +475,20 @@ int main(int argc, char *argv[])
 
         if (mode == "socket")
         {
-            seepdem::Header rh = header(seepdem::RESULT, req.step, nCells, 5, nPatches, req.dt);
-            buf.resize(5*size_t(nCells) + nPatches);
+            seepdem::Header rh = header(seepdem::RESULT, req.step, nCells, 7, nPatches, req.dt);
+            buf.resize(7*size_t(nCells) + nPatches);
             double* b = buf.data();
             forAll(h, c)
             {
                 b[c] = h[c];
                 b[nCells + c] = gradh[c].x();
                 b[2*nCells + c] = gradh[c].y();
-                b[3*nCells + c] = U[c].x();
-                b[4*nCells + c] = U[c].y();
+                b[3*nCells + c] = gradh[c].z();
+                b[4*nCells + c] = U[c].x();
+                b[5*nCells + c] = U[c].y();
+                b[6*nCells + c] = U[c].z();
             }
-            forAll(outflow, i) b[5*nCells + i] = outflow[i];
+            forAll(outflow, i) b[7*nCells + i] = outflow[i];
             writeExact(sock, &rh, sizeof(rh));
             writeExact(sock, buf.data(), buf.size()*sizeof(double));
         }

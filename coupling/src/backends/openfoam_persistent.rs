@@ -38,12 +38,12 @@
 
 use crate::backends::openfoam_restart::{
     cell_field, check_solve, find_program, foam_command, fv_schemes, fv_solution, io_err, log_tail, write_mesh_case,
-    write_system_dict, CaseDir, FoamError, FoamOptions, EMPTY_PATCH, LOG_TAIL_LINES,
+    write_system_dict, CaseDir, FoamError, FoamMesh, FoamOptions, LOG_TAIL_LINES,
 };
 use crate::coupler::SeepageBackend;
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::mesh::openfoam_format::{Format, Location, ReadError, VolScalarField, VolVectorField};
-use crate::mesh::{Mesh, Vec2};
+use crate::mesh::{FvVector, Mesh};
 use crate::{write_atomic, CouplingError};
 use std::io::{ErrorKind, Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -57,7 +57,8 @@ pub const SOLVER_NAME: &str = "seepdemFoam";
 
 /// The socket protocol: magic (`SDFM` as bytes), version, message kinds (as `protocol.H`).
 pub const MAGIC: u32 = u32::from_le_bytes(*b"SDFM");
-pub const VERSION: u32 = 1;
+/// 2: RESULT carries the three components of ∂h and U (3D cases); 1 carried x and y only.
+pub const VERSION: u32 = 2;
 pub const KIND_HELLO: u32 = 1;
 pub const KIND_SOLVE: u32 = 2;
 pub const KIND_RESULT: u32 = 3;
@@ -159,20 +160,21 @@ struct Done {
     outflow: Vec<(String, f64)>,
 }
 
-/// The persistent backend (module docs).
-pub struct FoamPersistent {
+/// The persistent backend (module docs), on a plane [`Mesh`] (extruded to one layer, as the restart backend
+/// writes it) or a 3D [`Mesh3`](crate::mesh::Mesh3) (as it is).
+pub struct FoamPersistent<M: FoamMesh = Mesh> {
     opts: PersistentOptions,
     program: PathBuf,
     /// Validates inputs, and gives gradient/velocity/outflow of a head that OpenFOAM has not
     /// solved for yet (the initial head, before the first solve).
-    shadow: DarcySolver,
+    shadow: DarcySolver<M>,
     k: Vec<f64>,
     ss: Vec<f64>,
     q: Vec<f64>,
     head: Vec<f64>,
-    grad: Vec<Vec2>,
-    vel: Vec<Vec2>,
-    /// Outflow per mesh patch, in mesh order.
+    grad: Vec<M::V>,
+    vel: Vec<M::V>,
+    /// Outflow per valued (non-`empty`) patch, in mesh order.
     outflow: Vec<f64>,
     /// The reply fields belong to the current head, K and boundary conditions.
     fresh: bool,
@@ -190,23 +192,24 @@ pub struct FoamPersistent {
     case: CaseDir,
 }
 
-impl FoamPersistent {
+/// A vector from its first `DIM` components (the rest of a 3-component OpenFOAM vector dropped: a plane case's
+/// z is 0).
+fn from_components<V: FvVector>(c: impl Fn(usize) -> f64) -> V {
+    (0..V::DIM).fold(V::zeros(), |v, i| v + V::axis(i, c(i)))
+}
+
+impl<M: FoamMesh> FoamPersistent<M> {
     /// Writes the case, starts the solver and waits until it is ready. K and S_s start at 1,
     /// q and the head at 0.
     pub fn new<S: AsRef<str>>(
-        mesh: Mesh,
+        mesh: M,
         bcs: &[(S, BoundaryCondition)],
         opts: PersistentOptions,
-    ) -> Result<FoamPersistent, FoamError> {
-        if mesh.patch_index(EMPTY_PATCH).is_some() {
-            return Err(CouplingError::Mesh(format!(
-                "the mesh has a patch named `{EMPTY_PATCH}`, which the extruded case needs"
-            ))
-            .into());
-        }
+    ) -> Result<FoamPersistent<M>, FoamError> {
+        mesh.check_foam()?;
         let program = solver_program(&opts)?;
         let n = mesh.n_cells();
-        let np = mesh.patches.len();
+        let np = mesh.valued_patches().len();
         let shadow = DarcySolver::new(mesh, bcs, opts.foam.darcy_options())?;
         let case = CaseDir::new(opts.foam.case_dir.as_deref(), opts.foam.keep_case, "seepdem-foamp");
         let c = case.path.clone();
@@ -232,8 +235,8 @@ impl FoamPersistent {
             ss: vec![1.0; n],
             q: vec![0.0; n],
             head: vec![0.0; n],
-            grad: vec![Vec2::zeros(); n],
-            vel: vec![Vec2::zeros(); n],
+            grad: vec![M::V::zeros(); n],
+            vel: vec![M::V::zeros(); n],
             outflow: vec![0.0; np],
             fresh: false,
             step: 0,
@@ -281,7 +284,7 @@ impl FoamPersistent {
                 self.stream = Some(stream);
                 let h = self.read_header(t0, limit)?;
                 let n = self.shadow.mesh().n_cells() as u64;
-                let np = self.shadow.mesh().patches.len() as u32;
+                let np = self.shadow.mesh().valued_patches().len() as u32;
                 if h.kind != KIND_HELLO || h.n_cells != n || h.n_patches != np {
                     return Err(reply_err(
                         "socket",
@@ -460,11 +463,11 @@ impl FoamPersistent {
             write_atomic(&p, &f.to_bytes(self.opts.foam.format)).map_err(io_err(&p))?;
         }
         let mut req = format!("step {};\ndt {dt:e};\nboundary\n{{\n", self.step);
-        for p in &mesh.patches {
-            let (kind, v) = patch_entry(self.shadow.boundary(&p.name).expect("patch of the mesh"));
+        for (name, _) in mesh.valued_patches() {
+            let (kind, v) = patch_entry(self.shadow.boundary(name).expect("patch of the mesh"));
             req.push_str(&format!(
                 "    {} {{ type {}; value {v:e}; }}\n",
-                p.name,
+                name,
                 if kind == 0 { "fixedHead" } else { "fixedFlux" }
             ));
         }
@@ -479,27 +482,27 @@ impl FoamPersistent {
         let mesh = self.shadow.mesh();
         let n = mesh.n_cells();
         let reply = self.case.path.join("reply");
-        let sizes: Vec<(&str, usize)> = mesh.patches.iter().map(|p| (p.name.as_str(), p.size)).collect();
+        let sizes: Vec<(&str, usize)> = mesh.valued_patches();
         let hp = reply.join("h");
         let h = VolScalarField::read_checked(&hp, n, &sizes)?.internal.expand(n);
         check_len(&hp, h.len(), n)?;
-        let vec_field = |name: &str| -> Result<Vec<Vec2>, FoamError> {
+        let vec_field = |name: &str| -> Result<Vec<M::V>, FoamError> {
             let p = reply.join(name);
             let v = VolVectorField::read(&p)?.internal.expand(n);
             check_len(&p, v.len(), n)?;
-            Ok(v.iter().map(|a| Vec2::new(a[0], a[1])).collect())
+            Ok(v.iter().map(|a| from_components(|i| a[i])).collect())
         };
         let grad = vec_field("gradh")?;
         let vel = vec_field("U")?;
         let done_file = reply.join("done").display().to_string();
-        let mut outflow = Vec::with_capacity(mesh.patches.len());
-        for p in &mesh.patches {
+        let mut outflow = vec![];
+        for (p, _) in mesh.valued_patches() {
             let v = done
                 .outflow
                 .iter()
-                .find(|(name, _)| name == &p.name)
+                .find(|(name, _)| name == p)
                 .map(|(_, v)| *v)
-                .ok_or_else(|| reply_err(&done_file, format!("no `outflow {}` entry", p.name)))?;
+                .ok_or_else(|| reply_err(&done_file, format!("no `outflow {p}` entry")))?;
             outflow.push(v);
         }
         self.accept(h, grad, vel, outflow, &hp.display().to_string())
@@ -560,7 +563,7 @@ impl FoamPersistent {
     fn solve_socket(&mut self, dt: f64, t0: Instant) -> Result<(), FoamError> {
         let mesh = self.shadow.mesh();
         let n = mesh.n_cells();
-        let np = mesh.patches.len();
+        let np = mesh.valued_patches().len();
         let mut msg = Vec::with_capacity(HEADER_BYTES + 16 * np + 32 * n);
         Header {
             magic: MAGIC,
@@ -573,8 +576,8 @@ impl FoamPersistent {
             dt,
         }
         .encode(&mut msg);
-        for p in &mesh.patches {
-            let (kind, v) = patch_entry(self.shadow.boundary(&p.name).expect("patch of the mesh"));
+        for (name, _) in mesh.valued_patches() {
+            let (kind, v) = patch_entry(self.shadow.boundary(name).expect("patch of the mesh"));
             msg.extend_from_slice(&kind.to_le_bytes());
             msg.extend_from_slice(&0u32.to_le_bytes());
             msg.extend_from_slice(&v.to_le_bytes());
@@ -593,31 +596,31 @@ impl FoamPersistent {
         if h.kind != KIND_RESULT
             || h.step != self.step
             || h.n_cells != n as u64
-            || h.n_arrays != 5
+            || h.n_arrays != 7
             || h.n_patches as usize != np
         {
             return Err(reply_err(
                 "socket",
                 format!(
-                    "expected RESULT of step {} with {n} cells, 5 arrays, {np} patches; got kind {}, step {}, {} cells, {} arrays, {} patches",
+                    "expected RESULT of step {} with {n} cells, 7 arrays, {np} patches; got kind {}, step {}, {} cells, {} arrays, {} patches",
                     self.step, h.kind, h.step, h.n_cells, h.n_arrays, h.n_patches
                 ),
             ));
         }
-        self.read_exact_timed(8 * (5 * n + np), t0, limit)?;
+        self.read_exact_timed(8 * (7 * n + np), t0, limit)?;
         let f = |i: usize| f64::from_le_bytes(self.bytes[8 * i..8 * i + 8].try_into().unwrap());
         let head: Vec<f64> = (0..n).map(f).collect();
-        let grad: Vec<Vec2> = (0..n).map(|c| Vec2::new(f(n + c), f(2 * n + c))).collect();
-        let vel: Vec<Vec2> = (0..n).map(|c| Vec2::new(f(3 * n + c), f(4 * n + c))).collect();
-        let outflow: Vec<f64> = (0..np).map(|i| f(5 * n + i)).collect();
+        let grad: Vec<M::V> = (0..n).map(|c| from_components(|i| f((1 + i) * n + c))).collect();
+        let vel: Vec<M::V> = (0..n).map(|c| from_components(|i| f((4 + i) * n + c))).collect();
+        let outflow: Vec<f64> = (0..np).map(|i| f(7 * n + i)).collect();
         self.accept(head, grad, vel, outflow, "socket")
     }
 
     fn accept(
         &mut self,
         head: Vec<f64>,
-        grad: Vec<Vec2>,
-        vel: Vec<Vec2>,
+        grad: Vec<M::V>,
+        vel: Vec<M::V>,
         outflow: Vec<f64>,
         source: &str,
     ) -> Result<(), FoamError> {
@@ -630,7 +633,7 @@ impl FoamPersistent {
         if let Some(c) = grad
             .iter()
             .chain(&vel)
-            .position(|v| !(v.x.is_finite() && v.y.is_finite()))
+            .position(|v| !(0..M::V::DIM).all(|i| v.get(i).is_finite()))
         {
             return Err(reply_err(
                 source,
@@ -697,7 +700,7 @@ impl FoamPersistent {
     }
 }
 
-impl Drop for FoamPersistent {
+impl<M: FoamMesh> Drop for FoamPersistent<M> {
     fn drop(&mut self) {
         self.shutdown();
         self.stream = None;
@@ -746,7 +749,7 @@ fn solver_program(opts: &PersistentOptions) -> Result<PathBuf, FoamError> {
 
 /// Writes the case in `c` (mesh, `system/` dictionaries) and empty `exchange/` and `reply/`
 /// directories (removing earlier ones).
-fn write_case(c: &Path, mesh: &Mesh, foam: &FoamOptions) -> Result<(), FoamError> {
+fn write_case<M: FoamMesh>(c: &Path, mesh: &M, foam: &FoamOptions) -> Result<(), FoamError> {
     write_mesh_case(c, mesh, foam.format)?;
     write_system_dict(c, "fvSolution", &fv_solution("h", foam))?;
     write_system_dict(c, "fvSchemes", &fv_schemes(foam.face_conductivity, false))?;
@@ -873,11 +876,11 @@ impl Header {
     }
 }
 
-impl SeepageBackend for FoamPersistent {
+impl<M: FoamMesh> SeepageBackend<M> for FoamPersistent<M> {
     fn name(&self) -> &'static str {
         self.opts.mode.name()
     }
-    fn mesh(&self) -> &Mesh {
+    fn mesh(&self) -> &M {
         self.shadow.mesh()
     }
     fn set_conductivity(&mut self, k: &[f64]) -> Result<(), CouplingError> {
@@ -906,14 +909,14 @@ impl SeepageBackend for FoamPersistent {
     fn head(&self) -> Vec<f64> {
         self.head.clone()
     }
-    fn gradient(&self) -> Vec<Vec2> {
+    fn gradient(&self) -> Vec<M::V> {
         if self.fresh {
             self.grad.clone()
         } else {
             self.shadow.gradient().to_vec()
         }
     }
-    fn darcy_velocity(&self) -> Vec<Vec2> {
+    fn darcy_velocity(&self) -> Vec<M::V> {
         if self.fresh {
             self.vel.clone()
         } else {
@@ -924,12 +927,15 @@ impl SeepageBackend for FoamPersistent {
         if !self.fresh {
             return self.shadow.patch_outflow(patch);
         }
-        let i = self
-            .shadow
-            .mesh()
-            .patch_index(patch)
-            .ok_or_else(|| CouplingError::UnknownPatch(patch.to_string()))?;
-        Ok(self.outflow[i])
+        let mesh = self.shadow.mesh();
+        if mesh.patch_by_name(patch).is_none() {
+            return Err(CouplingError::UnknownPatch(patch.to_string()));
+        }
+        match mesh.valued_patches().iter().position(|(name, _)| *name == patch) {
+            Some(i) => Ok(self.outflow[i]),
+            // an `empty` patch has no faces: nothing flows through it
+            None => Ok(0.0),
+        }
     }
 }
 
