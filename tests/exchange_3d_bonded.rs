@@ -91,8 +91,8 @@ fn damage_per_cell_counts_the_broken_bonds_of_a_bonded_3d_block() {
             damaged[loc.locate(pos[index[&id]]).unwrap()] = true;
         }
     }
-    for c in 0..mesh.n_cells() {
-        assert_eq!(f.damage[c] > 0.0, damaged[c], "cell {c}: D = {}", f.damage[c]);
+    for (c, &hit) in damaged.iter().enumerate() {
+        assert_eq!(f.damage[c] > 0.0, hit, "cell {c}: D = {}", f.damage[c]);
     }
     assert!(damaged.iter().any(|d| *d) && damaged.iter().any(|d| !*d));
     // the study's law: k(ε, D) = k_KC(ε) exp(βD), cell by cell

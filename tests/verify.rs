@@ -105,6 +105,10 @@ fn mapping() {
     check("mapping");
 }
 #[test]
+fn ergun() {
+    check("ergun");
+}
+#[test]
 fn subcycling() {
     check("subcycling");
 }

@@ -155,10 +155,9 @@ fn warped_cells_fill_the_box_without_gaps_and_receive_their_volume_share() {
         count[c as usize] += 1;
         hint = c;
     }
-    for c in 0..mesh.n_cells() {
-        let share = mesh.cell_volumes[c];
+    for (c, (&hits, &share)) in count.iter().zip(&mesh.cell_volumes).enumerate() {
         let sd = (share * (1.0 - share) / n as f64).sqrt();
-        let got = count[c] as f64 / n as f64;
+        let got = hits as f64 / n as f64;
         assert!(
             (got - share).abs() < 4.0 * sd,
             "cell {c}: {got} of the points, {share} of the volume"

@@ -350,7 +350,7 @@ impl ExchangeMesh for Mesh3 {
     /// odd multiples of π/4, and 6 on the axes) sit at the shell's centroid radius ¾(b⁴ − a⁴)/(b³ − a³). n = 2
     /// gives CFDEM's 29 points with its radii ∛(1/29) and ∛(15/29).
     fn divided_points(points: usize) -> Result<Vec<(Vec3, f64)>, String> {
-        if points == 0 || (points - 1) % 14 != 0 || points > 1 + 14 * 64 {
+        if points == 0 || !(points - 1).is_multiple_of(14) || points > 1 + 14 * 64 {
             return Err(format!(
                 "divided takes 1 + 14n points in 3D (1, 15, 29, 43, …: n shells of 14 about the centre; CFDEM's 29 \
                  is n = 2), not {points}"

@@ -9,6 +9,7 @@
 //! [`openfoam`] holds the comparisons with an OpenFOAM backend (`openfoam-thiem`, `openfoam-transient`,
 //! `openfoam-damage`), [`special`] the special functions the closed forms need.
 
+pub mod ergun;
 pub mod openfoam;
 pub mod special;
 pub mod three_d;

@@ -5,6 +5,7 @@ pub mod bond;
 pub mod collision;
 pub mod determinism;
 pub mod energy;
+pub mod ergun;
 pub mod seepage;
 pub mod servo;
 
@@ -142,6 +143,7 @@ pub const NAMES: &[&str] = &[
     "openfoam-damage",
     "openfoam-thiem-3d",
     "openfoam-transient-3d",
+    "ergun",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -169,6 +171,7 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "openfoam-damage" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Damage)?,
         "openfoam-thiem-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Thiem3d)?,
         "openfoam-transient-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Transient3d)?,
+        "ergun" => ergun::report()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }

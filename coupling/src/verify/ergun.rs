@@ -1,0 +1,269 @@
+//! The Ergun packed bed (issue 17 item 5), as CFDEMcoupling's `ErgunTestMPI` tutorial does it: a settled bed of
+//! spheres in a square column, fluid driven up through it at a set superficial velocity U, the pressure drop over
+//! the bed against the Ergun equation over a range of velocities below fluidisation.
+//!
+//! The reading (each choice with its source):
+//! * The fluid side is the unresolved volume-averaged momentum balance of a fixed bed at steady state with the
+//!   fluid's own viscous and inertial terms dropped (they are small against the drag in a packed bed; CFDEM's
+//!   model A): −ε∇p = Ksl (u_f − u_s) with the particles at rest and u_f = U/ε, so −∇p = Ksl U/ε² — Darcy's law
+//!   with the permeability k = μ ε²/Ksl. `Ksl` is CFDEM's momentum-exchange field from the drag law
+//!   ([`momentum_exchange`]: each particle's β V_p over the cells its volume went to), β at the particle's cell
+//!   porosity and interstitial speed |U|/ε. A drag law that depends on the speed (Ergun's inertial term, Di
+//!   Felice, Koch–Hill) makes k depend on the flow: the embedded Darcy solver is re-solved with the k of the
+//!   last solution's velocity (Picard) until the pressure drop changes by less than 1e-12 of itself.
+//! * The cell velocity is reconstructed from the solver's face discharges, u_c = Σ_f φ_f (x_f − x_c)/V_c
+//!   (OpenFOAM's `fvc::reconstruct` in its simplest form; exact for a uniform flow), faces by the harmonic mean of
+//!   K (flux-continuous: the drop over a column of layers is the sum of the layers' drops).
+//! * The pressure drop is read between two probes on the column's axis at 20 % and 80 % of the bed's height (away
+//!   from the floor and the loose top, as the tutorial's probes are), and compared with the drag law's own
+//!   closed form integrated over the same length layer by layer at the layers' measured porosities (for
+//!   `ergun-wen-yu`, CFDEM's `GidaspowDrag`, that closed form is Ergun's equation: [`law_gradient`]), and with
+//!   Ergun's equation at the probed length's mean porosity (the tutorial's comparison).
+//! * The column is one cell across and layers of about three diameters high (CFDEM's rule of thumb for cells
+//!   against particles): the flow is one-dimensional, as the Ergun equation is.
+
+use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity};
+use crate::exchange::{
+    drag_beta, map_particles_with, momentum_exchange, ExchangeMesh, ForceModel, Locator, MapState, ParticleView,
+    VoidFraction,
+};
+use crate::mesh::{box_mesh, FvMesh, Mesh3, Vec3};
+use crate::permeability::Fluid;
+use crate::CouplingError;
+
+/// Ergun's pressure gradient (Pa/m) through a bed of porosity ε of spheres of diameter d at superficial velocity u.
+pub fn ergun_gradient(eps: f64, d: f64, u: f64, fluid: &Fluid) -> f64 {
+    150.0 * fluid.viscosity * (1.0 - eps).powi(2) * u / (eps.powi(3) * d * d)
+        + 1.75 * fluid.density * (1.0 - eps) * u * u / (eps.powi(3) * d)
+}
+
+/// A drag law's own pressure gradient (Pa/m) through a fixed bed: (1 − ε) β(ε, d, u/ε) u/ε², the momentum balance
+/// −ε∇p = Ksl u/ε with Ksl = (1 − ε) β. For `ergun-wen-yu` below ε = 0.8 it is [`ergun_gradient`].
+pub fn law_gradient(model: &ForceModel, eps: f64, d: f64, u: f64, fluid: &Fluid) -> f64 {
+    (1.0 - eps) * beta(model, eps, d, u / eps, fluid) * u / (eps * eps)
+}
+
+/// β (kg/(m³·s)) of the drag laws at interstitial speed `speed`: [`drag_beta`] for Ergun/Wen–Yu and Koch–Hill,
+/// Di Felice's per unit particle volume (the form `force.rs` uses).
+fn beta(model: &ForceModel, eps: f64, d: f64, speed: f64, fluid: &Fluid) -> f64 {
+    match model {
+        ForceModel::DiFelice => {
+            let (rho, mu) = (fluid.density, fluid.viscosity);
+            let re = rho * d * eps * speed / mu;
+            let cd = (0.63 + 4.8 / re.sqrt()).powi(2);
+            let chi = 3.7 - 0.65 * (-(1.5 - re.log10()).powi(2) / 2.0).exp();
+            let f_sphere = 0.5 * cd * rho * (std::f64::consts::PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
+            f_sphere / (std::f64::consts::PI * d * d * d / 6.0) / speed
+        }
+        _ => drag_beta(model, eps, d, speed, fluid.density, fluid.viscosity),
+    }
+}
+
+/// The superficial velocity at which Ergun's pressure drop carries the bed's buoyant weight (1 − ε)(ρ_p − ρ_f) g
+/// per unit height: the minimum fluidisation velocity (the tutorial's `Umf`).
+pub fn minimum_fluidisation(eps: f64, d: f64, rho_p: f64, fluid: &Fluid) -> f64 {
+    let a = 1.75 * fluid.density * (1.0 - eps) / (eps.powi(3) * d);
+    let b = 150.0 * fluid.viscosity * (1.0 - eps).powi(2) / (eps.powi(3) * d * d);
+    let c = -(rho_p - fluid.density) * fluid.gravity * (1.0 - eps);
+    (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
+}
+
+/// One velocity's result.
+#[derive(Clone, Debug)]
+pub struct ErgunPoint {
+    /// Superficial velocity U (m/s).
+    pub superficial: f64,
+    /// The particle Reynolds number ρ U d/μ.
+    pub reynolds: f64,
+    /// The simulated pressure gradient between the probes (Pa/m).
+    pub simulated: f64,
+    /// The drag law's closed form integrated layer by layer between the probes (Pa/m).
+    pub law: f64,
+    /// Ergun's equation at the probed length's mean porosity (Pa/m).
+    pub ergun_mean: f64,
+    /// Picard iterations to 1e-12.
+    pub iterations: usize,
+}
+
+/// The bed's pressure drop over a range of velocities.
+#[derive(Clone, Debug)]
+pub struct ErgunRun {
+    pub cells: usize,
+    /// Heights of the two probes (m).
+    pub probes: (f64, f64),
+    /// The probed length's mean porosity (layers weighted as the pressure drop weights them).
+    pub porosity: f64,
+    /// The porosity of each layer between the probes, bottom up.
+    pub layer_porosity: Vec<f64>,
+    pub points: Vec<ErgunPoint>,
+}
+
+/// The settled bed: sphere centres and radii, the column's side (the walls at 0 and `side` in x and y, the floor
+/// at z = 0).
+pub struct Bed<'a> {
+    pub pos: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub side: f64,
+}
+
+/// The pressure drop of `bed` under `model`'s drag with the void fraction `void`, at each superficial velocity.
+pub fn pressure_drop(
+    bed: &Bed<'_>,
+    model: &ForceModel,
+    void: &VoidFraction,
+    fluid: &Fluid,
+    velocities: &[f64],
+) -> Result<ErgunRun, CouplingError> {
+    let n = bed.pos.len();
+    if n == 0 {
+        return Err(CouplingError::Parameter("the Ergun bed has no particles".into()));
+    }
+    if matches!(model, ForceModel::Seepage) {
+        return Err(CouplingError::Parameter(
+            "the Ergun bed needs a drag law (ergun-wen-yu, koch-hill, di-felice), not the seepage force".into(),
+        ));
+    }
+    let d = 2.0 * bed.radius.iter().sum::<f64>() / n as f64;
+    let top = (0..n).map(|k| bed.pos[k].z + bed.radius[k]).fold(0.0, f64::max);
+    let layers = ((top / (3.0 * d)).round() as usize).max(5);
+    let mesh = box_mesh(bed.side, bed.side, top, 1, 1, layers)?;
+    let nc = mesh.n_cells();
+    let loc = Locator::new(&mesh);
+    let zeros = vec![Vec3::zeros(); n];
+    let no_bonds = vec![0u32; n];
+    let view = ParticleView {
+        pos: bed.pos,
+        radius: bed.radius,
+        vel: &zeros,
+        bonds0: &no_bonds,
+        bonds: &no_bonds,
+    };
+    let mut state = MapState::default();
+    let cells = map_particles_with(&mesh, &loc, void, view, None, &mut state)?;
+    let eps = cells.porosity;
+    if let Some(c) = eps.iter().position(|e| !(*e > 0.0 && *e < 1.0)) {
+        return Err(CouplingError::Parameter(format!(
+            "the Ergun bed's layer {c} has a porosity of {} (a layer outside the bed, or overfilled)",
+            eps[c]
+        )));
+    }
+    // layers in z order (box_mesh numbers them so; checked)
+    let z: Vec<f64> = (0..nc).map(|c| mesh.cell_centre(c).z).collect();
+    if z.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(CouplingError::Mesh(
+            "the column's layers are not numbered bottom up".into(),
+        ));
+    }
+    let (z1, z2) = (0.2 * top, 0.8 * top);
+    let i1 = z.iter().position(|&x| x >= z1).unwrap_or(0);
+    let i2 = z.iter().rposition(|&x| x <= z2).unwrap_or(nc - 1);
+    if i2 <= i1 {
+        return Err(CouplingError::Parameter(
+            "the Ergun bed is too shallow for two probe layers".into(),
+        ));
+    }
+    // the trapezoid weights of the layers between the probes' cell centres: the series sum of the two-point fluxes
+    let weight = |i: usize| if i == i1 || i == i2 { 0.5 } else { 1.0 };
+    let length = z[i2] - z[i1];
+    let dz = top / layers as f64;
+    let porosity = (i1..=i2).map(|i| weight(i) * eps[i]).sum::<f64>() * dz / length;
+    let bcs = [
+        ("back", BoundaryCondition::FixedFlux(0.0)),
+        ("front", BoundaryCondition::FixedHead(0.0)),
+        ("left", BoundaryCondition::NoFlux),
+        ("right", BoundaryCondition::NoFlux),
+        ("top", BoundaryCondition::NoFlux),
+        ("bottom", BoundaryCondition::NoFlux),
+    ];
+    let options = DarcyOptions {
+        face_conductivity: FaceConductivity::Harmonic,
+        refactor_tolerance: 0.0,
+        ..Default::default()
+    };
+    let mut solver = DarcySolver::new(mesh.clone(), &bcs, options)?;
+    let rho_g = fluid.density * fluid.gravity;
+    let home = state.centre_cells.clone();
+    let mut points = vec![];
+    for &u in velocities {
+        solver.set_boundary("back", BoundaryCondition::FixedFlux(u))?;
+        // interstitial speed per cell, first the superficial velocity's
+        let mut speed: Vec<f64> = eps.iter().map(|e| u / e).collect();
+        let mut last = f64::NAN;
+        let mut iterations = 0;
+        let simulated = loop {
+            let coef: Vec<f64> = (0..n)
+                .map(|k| {
+                    let c = home[k] as usize;
+                    beta(model, eps[c], 2.0 * bed.radius[k], speed[c], fluid) * Mesh3::particle_volume(bed.radius[k])
+                })
+                .collect();
+            let ksl = momentum_exchange(&mesh, &state, &coef);
+            let k: Vec<f64> = (0..nc).map(|c| rho_g * eps[c] * eps[c] / ksl[c]).collect();
+            solver.set_conductivity(&k)?;
+            solver.solve_steady()?;
+            iterations += 1;
+            let phi = solver.face_discharge();
+            for (c, s) in speed.iter_mut().enumerate() {
+                let xc = mesh.cell_centre(c);
+                let mut v = Vec3::zeros();
+                for &f in mesh.cell_faces(c) {
+                    let sign = if mesh.owner(f) == c { 1.0 } else { -1.0 };
+                    v += (mesh.face_centre(f) - xc) * (sign * phi[f]);
+                }
+                *s = (v / mesh.cell_volumes[c]).norm() / eps[c];
+            }
+            let h = solver.head();
+            let dp = rho_g * (h[i1] - h[i2]) / length;
+            if (dp - last).abs() <= 1e-12 * dp.abs() || iterations >= 200 {
+                break dp;
+            }
+            last = dp;
+        };
+        let law = (i1..=i2)
+            .map(|i| weight(i) * law_gradient(model, eps[i], d, u, fluid))
+            .sum::<f64>()
+            * dz
+            / length;
+        points.push(ErgunPoint {
+            superficial: u,
+            reynolds: fluid.density * u * d / fluid.viscosity,
+            simulated,
+            law,
+            ergun_mean: ergun_gradient(porosity, d, u, fluid),
+            iterations,
+        });
+    }
+    Ok(ErgunRun {
+        cells: nc,
+        probes: (z[i1], z[i2]),
+        porosity,
+        layer_porosity: eps[i1..=i2].to_vec(),
+        points,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tutorial's numbers: d = 1 mm, ρ_p = 2000 kg/m³, air (ρ = 1.18 kg/m³, μ = 2e-5 Pa·s), ε = 0.451335:
+    /// its octave script's U_mf from the same quadratic.
+    #[test]
+    fn minimum_fluidisation_solves_ergun_against_the_buoyant_weight() {
+        let air = Fluid {
+            density: 1.18,
+            viscosity: 2e-5,
+            gravity: 9.81,
+        };
+        let (eps, d) = (0.451335, 1e-3);
+        let u = minimum_fluidisation(eps, d, 2000.0, &air);
+        let weight = (1.0 - eps) * (2000.0 - 1.18) * 9.81;
+        assert!((ergun_gradient(eps, d, u, &air) - weight).abs() < 1e-10 * weight);
+        assert!(u > 0.5 && u < 0.8, "{u}");
+        // Gidaspow's Ergun branch is Ergun's equation
+        for v in [0.01, 0.1, 0.5] {
+            let a = law_gradient(&ForceModel::ErgunWenYu, eps, d, v, &air);
+            assert!((a - ergun_gradient(eps, d, v, &air)).abs() < 1e-12 * a);
+        }
+    }
+}
