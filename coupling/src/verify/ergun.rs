@@ -267,3 +267,153 @@ mod tests {
         }
     }
 }
+
+/// The column with room above the bed for the fluidised bed to rise into, for a coupled run (the bed's lift-off):
+/// each [`FluidisedColumn::exchange`] maps the particles, solves the fixed-bed balance of the module docs at
+/// superficial velocity U (Picard, from the last exchange's speeds) and gives each particle the fluid's force:
+/// the seepage force of the dynamic pressure gradient, −V_p ∇p_d/(1 − ε) (its sum over a layer is the layer's
+/// drop times the column's section), and the buoyancy ρ_f g V_p upwards (the hydrostatic part of the pressure).
+/// Cells without particles (the freeboard) have no drag: their permeability is capped at 1e4 times the bed's
+/// largest, so their drop is negligible.
+pub struct FluidisedColumn {
+    mesh: Mesh3,
+    locator: Locator<Mesh3>,
+    solver: DarcySolver<Mesh3>,
+    state: MapState,
+    speed: Vec<f64>,
+    pub model: ForceModel,
+    pub void: VoidFraction,
+    pub fluid: Fluid,
+    /// The last exchange's pressure drop over the whole column (Pa) and Picard iterations.
+    pub drop: f64,
+    pub iterations: usize,
+}
+
+impl FluidisedColumn {
+    /// A column of `side` × `side` × `height`, layers of about three diameters `d`.
+    pub fn new(
+        side: f64,
+        height: f64,
+        d: f64,
+        model: ForceModel,
+        void: VoidFraction,
+        fluid: Fluid,
+    ) -> Result<Self, CouplingError> {
+        let layers = ((height / (3.0 * d)).round() as usize).max(5);
+        let mesh = box_mesh(side, side, height, 1, 1, layers)?;
+        let bcs = [
+            ("back", BoundaryCondition::FixedFlux(0.0)),
+            ("front", BoundaryCondition::FixedHead(0.0)),
+            ("left", BoundaryCondition::NoFlux),
+            ("right", BoundaryCondition::NoFlux),
+            ("top", BoundaryCondition::NoFlux),
+            ("bottom", BoundaryCondition::NoFlux),
+        ];
+        let options = DarcyOptions {
+            face_conductivity: FaceConductivity::Harmonic,
+            refactor_tolerance: 0.0,
+            ..Default::default()
+        };
+        let solver = DarcySolver::new(mesh.clone(), &bcs, options)?;
+        Ok(FluidisedColumn {
+            locator: Locator::new(&mesh),
+            speed: vec![],
+            mesh,
+            solver,
+            state: MapState::default(),
+            model,
+            void,
+            fluid,
+            drop: 0.0,
+            iterations: 0,
+        })
+    }
+
+    /// One exchange at superficial velocity `u`: the force on each particle (N).
+    pub fn exchange(&mut self, pos: &[Vec3], radius: &[f64], u: f64) -> Result<Vec<Vec3>, CouplingError> {
+        let n = pos.len();
+        let zeros = vec![Vec3::zeros(); n];
+        let no_bonds = vec![0u32; n];
+        let view = ParticleView {
+            pos,
+            radius,
+            vel: &zeros,
+            bonds0: &no_bonds,
+            bonds: &no_bonds,
+        };
+        let mesh = &self.mesh;
+        let nc = mesh.n_cells();
+        let cells = map_particles_with(mesh, &self.locator, &self.void, view, None, &mut self.state)?;
+        let eps: Vec<f64> = cells.porosity.iter().map(|e| e.clamp(0.05, 1.0)).collect();
+        if self.speed.len() != nc {
+            self.speed = eps.iter().map(|e| u / e).collect();
+        }
+        self.solver.set_boundary("back", BoundaryCondition::FixedFlux(u))?;
+        let rho_g = self.fluid.density * self.fluid.gravity;
+        let home = &self.state.centre_cells;
+        let mut last = f64::NAN;
+        let mut iterations = 0;
+        let mut k = vec![0.0; nc];
+        loop {
+            let coef: Vec<f64> = (0..n)
+                .map(|p| match home[p] {
+                    crate::exchange::NO_CELL => 0.0,
+                    c => {
+                        let c = c as usize;
+                        beta(&self.model, eps[c], 2.0 * radius[p], self.speed[c], &self.fluid)
+                            * Mesh3::particle_volume(radius[p])
+                    }
+                })
+                .collect();
+            let ksl = momentum_exchange(mesh, &self.state, &coef);
+            let kmax = (0..nc)
+                .filter(|&c| ksl[c] > 0.0)
+                .map(|c| rho_g * eps[c] * eps[c] / ksl[c])
+                .fold(0.0, f64::max);
+            for c in 0..nc {
+                k[c] = if ksl[c] > 0.0 {
+                    rho_g * eps[c] * eps[c] / ksl[c]
+                } else {
+                    1e4 * kmax.max(1e-300)
+                };
+            }
+            self.solver.set_conductivity(&k)?;
+            self.solver.solve_steady()?;
+            iterations += 1;
+            let phi = self.solver.face_discharge();
+            for (c, s) in self.speed.iter_mut().enumerate() {
+                let xc = mesh.cell_centre(c);
+                let mut v = Vec3::zeros();
+                for &f in mesh.cell_faces(c) {
+                    let sign = if mesh.owner(f) == c { 1.0 } else { -1.0 };
+                    v += (mesh.face_centre(f) - xc) * (sign * phi[f]);
+                }
+                *s = (v / mesh.cell_volumes[c]).norm() / eps[c];
+            }
+            let h = self.solver.head();
+            let dp = rho_g * (h[0] - h[nc - 1]);
+            if (dp - last).abs() <= 1e-10 * dp.abs() || iterations >= 100 {
+                self.drop = dp;
+                break;
+            }
+            last = dp;
+        }
+        self.iterations = iterations;
+        // −∇h per cell: the superficial velocity over K (one-dimensional: exact)
+        let grad_h: Vec<f64> = (0..nc).map(|c| self.speed[c] * eps[c] / k[c]).collect();
+        Ok((0..n)
+            .map(|p| {
+                let vp = Mesh3::particle_volume(radius[p]);
+                let up = Vec3::new(0.0, 0.0, 1.0);
+                match home[p] {
+                    crate::exchange::NO_CELL => Vec3::zeros(),
+                    c => {
+                        let c = c as usize;
+                        up * (vp * rho_g * grad_h[c] / (1.0 - eps[c]).max(0.05)
+                            + self.fluid.density * self.fluid.gravity * vp)
+                    }
+                }
+            })
+            .collect())
+    }
+}

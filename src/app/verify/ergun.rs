@@ -20,8 +20,9 @@ pub const AIR: Fluid = Fluid {
     gravity: 9.81,
 };
 
-/// The settled bed's sphere centres and radii, and the column's side.
-pub fn settled_bed() -> anyhow::Result<(Vec<coupling::mesh::Vec3>, Vec<f64>, f64, f64)> {
+/// The settled bed (the world after `examples/ergun-bed.toml`'s stages), the column's side and the particles'
+/// density.
+pub fn settled_bed() -> anyhow::Result<(crate::dem::world::World<D3>, f64, f64)> {
     let sc = Scenario::parse(include_str!("../../../examples/ergun-bed.toml"), FILE)?;
     let (mut w, mut expansion, _) = setup::build::<D3>(&sc, FILE)?;
     crate::app::run::run_settings(&sc, &mut w);
@@ -41,11 +42,76 @@ pub fn settled_bed() -> anyhow::Result<(Vec<coupling::mesh::Vec3>, Vec<f64>, f64
         .as_ref()
         .and_then(|p| p.density)
         .ok_or_else(|| anyhow::anyhow!("{FILE}: no particle density"))?;
-    Ok((w.particles.pos.clone(), w.particles.radius.clone(), side, density))
+    Ok((w, side, density))
+}
+
+/// One step of the fluidisation ramp.
+#[derive(Clone, Debug)]
+pub struct RampStep {
+    /// U / U_mf.
+    pub ratio: f64,
+    /// The rise of the bed's centre of mass at the end of the hold, in particle diameters.
+    pub rise: f64,
+    /// The column's pressure drop over the second half of the hold (mean), over the bed's buoyant weight per area.
+    pub drop: f64,
+}
+
+/// The bed's lift-off: the settled bed coupled to the column's fluid (`FluidisedColumn`: an exchange every 100
+/// cycles, 5e-4 s, the tutorial's coupling interval), U raised step by step (`ratios` of `umf`), each held for
+/// 0.04 s; per step the bed's rise and the column's pressure drop against the bed's buoyant weight per area.
+pub fn lift_off(
+    w: &mut crate::dem::world::World<D3>,
+    side: f64,
+    rho_p: f64,
+    umf: f64,
+    ratios: &[f64],
+) -> anyhow::Result<Vec<RampStep>> {
+    use coupling::verify::ergun::FluidisedColumn;
+    let n = w.particles.len();
+    let d = 2.0 * w.particles.radius.iter().sum::<f64>() / n as f64;
+    let top = (0..n)
+        .map(|k| w.particles.pos[k].z + w.particles.radius[k])
+        .fold(0.0, f64::max);
+    let weight: f64 = w
+        .particles
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * (rho_p - AIR.density) * AIR.gravity)
+        .sum::<f64>()
+        / (side * side);
+    let centre = |w: &crate::dem::world::World<D3>| w.particles.pos.iter().map(|p| p.z).sum::<f64>() / n as f64;
+    let z0 = centre(w);
+    let mut col = FluidisedColumn::new(side, 2.0 * top, d, ForceModel::ErgunWenYu, VoidFraction::Centre, AIR)
+        .map_err(|e| anyhow::anyhow!("ergun: {e}"))?;
+    let mut out = vec![];
+    let exchanges = 80;
+    for &r in ratios {
+        let mut drop = 0.0;
+        for i in 0..exchanges {
+            let f = col
+                .exchange(&w.particles.pos, &w.particles.radius, r * umf)
+                .map_err(|e| anyhow::anyhow!("ergun: {e}"))?;
+            if i >= exchanges / 2 {
+                drop += col.drop / (exchanges - exchanges / 2) as f64;
+            }
+            w.external
+                .set("fluid", f.into_iter().enumerate().map(|(i, f)| (i as u32, f)).collect());
+            for _ in 0..100 {
+                w.cycle();
+            }
+        }
+        out.push(RampStep {
+            ratio: r,
+            rise: (centre(w) - z0) / d,
+            drop: drop / weight,
+        });
+    }
+    Ok(out)
 }
 
 pub fn report() -> anyhow::Result<Report> {
-    let (pos, radius, side, rho_p) = settled_bed()?;
+    let (mut w, side, rho_p) = settled_bed()?;
+    let (pos, radius) = (w.particles.pos.clone(), w.particles.radius.clone());
     let bed = Bed {
         pos: &pos,
         radius: &radius,
@@ -113,6 +179,68 @@ pub fn report() -> anyhow::Result<Report> {
                 ));
             }
         }
+    }
+    // the whole bed's mean porosity (its solid over the column up to its top) and Ergun's U_mf at it
+    let top = (0..pos.len()).map(|k| pos[k].z + radius[k]).fold(0.0, f64::max);
+    let solid: f64 = radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
+    let bed_eps = 1.0 - solid / (side * side * top);
+    let umf_bed = minimum_fluidisation(bed_eps, d, rho_p, &AIR);
+    let ratios = [0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4];
+    let steps = lift_off(&mut w, side, rho_p, umf_bed, &ratios)?;
+    let at = |r: f64| steps.iter().find(|s| (s.ratio - r).abs() < 1e-9).expect("a ramp step");
+    let packed = steps
+        .iter()
+        .filter(|s| s.ratio <= 0.9)
+        .map(|s| s.rise)
+        .fold(0.0, f64::max);
+    checks.push(Check::bound(
+        format!(
+            "below U_mf (0.6–0.9 U_mf, U_mf = {umf_bed:.3} m/s from Ergun at the whole bed's porosity {bed_eps:.4}): \
+             the bed stays packed, its centre of mass rising less than a tenth of a diameter (in diameters)"
+        ),
+        packed,
+        0.1,
+    ));
+    checks.push(Check::relative(
+        "at U_mf: the column's pressure drop against the bed's buoyant weight per area (the drop carries the weight)"
+            .into(),
+        at(1.0).drop,
+        1.0,
+        0.02,
+    ));
+    checks.push(Check::boolean(
+        format!(
+            "lift-off by the first step above U_mf: at 1.1 U_mf the bed has risen {:.2} d (more than half a diameter)",
+            at(1.1).rise
+        ),
+        at(1.1).rise > 0.5,
+    ));
+    let plateau = steps
+        .iter()
+        .filter(|s| s.ratio >= 1.2)
+        .map(|s| (s.drop - 1.0).abs())
+        .fold(0.0, f64::max);
+    checks.push(Check::bound(
+        "fluidised (1.2–1.4 U_mf): the drop levels at the bed's buoyant weight, worst |Δp A/W' − 1| (the bed still \
+         expanding at the end of each 0.04 s hold)"
+            .into(),
+        plateau,
+        0.1,
+    ));
+    for s in &steps {
+        checks.push(Check::bound(
+            format!(
+                "fluidisation curve, U = {:.2} U_mf ({:.3} m/s): rise {:.3} d; the drop over the weight, |Δp A/W' − 1| (reported)",
+                s.ratio,
+                s.ratio * umf_bed,
+                s.rise
+            ),
+            (s.drop - 1.0).abs(),
+            f64::INFINITY,
+        ));
     }
     Ok(Report::new("ergun", checks))
 }
