@@ -242,32 +242,6 @@ pub fn pressure_drop(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The tutorial's numbers: d = 1 mm, ρ_p = 2000 kg/m³, air (ρ = 1.18 kg/m³, μ = 2e-5 Pa·s), ε = 0.451335:
-    /// its octave script's U_mf from the same quadratic.
-    #[test]
-    fn minimum_fluidisation_solves_ergun_against_the_buoyant_weight() {
-        let air = Fluid {
-            density: 1.18,
-            viscosity: 2e-5,
-            gravity: 9.81,
-        };
-        let (eps, d) = (0.451335, 1e-3);
-        let u = minimum_fluidisation(eps, d, 2000.0, &air);
-        let weight = (1.0 - eps) * (2000.0 - 1.18) * 9.81;
-        assert!((ergun_gradient(eps, d, u, &air) - weight).abs() < 1e-10 * weight);
-        assert!(u > 0.5 && u < 0.8, "{u}");
-        // Gidaspow's Ergun branch is Ergun's equation
-        for v in [0.01, 0.1, 0.5] {
-            let a = law_gradient(&ForceModel::ErgunWenYu, eps, d, v, &air);
-            assert!((a - ergun_gradient(eps, d, v, &air)).abs() < 1e-12 * a);
-        }
-    }
-}
-
 /// The column with room above the bed for the fluidised bed to rise into, for a coupled run (the bed's lift-off):
 /// each [`FluidisedColumn::exchange`] maps the particles, solves the fixed-bed balance of the module docs at
 /// superficial velocity U (Picard, from the last exchange's speeds) and gives each particle the fluid's force:
@@ -415,5 +389,31 @@ impl FluidisedColumn {
                 }
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tutorial's numbers: d = 1 mm, ρ_p = 2000 kg/m³, air (ρ = 1.18 kg/m³, μ = 2e-5 Pa·s), ε = 0.451335:
+    /// its octave script's U_mf from the same quadratic.
+    #[test]
+    fn minimum_fluidisation_solves_ergun_against_the_buoyant_weight() {
+        let air = Fluid {
+            density: 1.18,
+            viscosity: 2e-5,
+            gravity: 9.81,
+        };
+        let (eps, d) = (0.451335, 1e-3);
+        let u = minimum_fluidisation(eps, d, 2000.0, &air);
+        let weight = (1.0 - eps) * (2000.0 - 1.18) * 9.81;
+        assert!((ergun_gradient(eps, d, u, &air) - weight).abs() < 1e-10 * weight);
+        assert!(u > 0.5 && u < 0.8, "{u}");
+        // Gidaspow's Ergun branch is Ergun's equation
+        for v in [0.01, 0.1, 0.5] {
+            let a = law_gradient(&ForceModel::ErgunWenYu, eps, d, v, &air);
+            assert!((a - ergun_gradient(eps, d, v, &air)).abs() < 1e-12 * a);
+        }
     }
 }
