@@ -15,7 +15,7 @@ mod common;
 use common::data;
 use coupling::exchange::{
     map_particles, map_particles_with, momentum_exchange, particle_forces, particle_forces_with, CellFields,
-    ExchangeMesh, ForceInputs, ForceModel, Locator, MapState, ParticleView, VoidFraction,
+    ExchangeGeometry, ForceInputs, ForceModel, Locator, MapState, ParticleView, VoidFraction,
 };
 use coupling::mesh::gmsh::read_msh_3d;
 use coupling::mesh::{box_mesh, Mesh3, Vec3};

@@ -71,7 +71,7 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
 /// `diameter` is the particles' final mean diameter where the scenario says it (a generator's), else the
 /// world's is taken.
 pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &World<D>) -> Result<(), KeyError> {
-    use coupling::exchange::ExchangeMesh;
+    use coupling::exchange::ExchangeGeometry;
     if let coupling::exchange::VoidFraction::Divided { points: Some(n) } = spec.void_fraction {
         let counts = if D::N == 2 {
             coupling::Mesh::divided_points(n).map(|_| ())

@@ -1,5 +1,5 @@
 //! What the exchange reads of a mesh, the same for the plane [`Mesh`] and the 3D [`Mesh3`]:
-//! [`ExchangeMesh`] (the particle's volume in the mesh's dimension, the cell volume a void fraction divides by,
+//! [`ExchangeGeometry`] (the particle's volume in the mesh's dimension, the cell volume a void fraction divides by,
 //! `divided`'s satellite points, the cell shapes a point is located in). The void-fraction and force models are
 //! written once against it, as the Darcy solver is written once against [`FvMesh`].
 //!
@@ -10,14 +10,12 @@
 //!   face — which two cells sharing a face cut the same way, so the cells' tetrahedra fill the mesh without gaps
 //!   (OpenFOAM's `polyMesh::findCell` decomposes the same way, about its face base points).
 
-use super::void_fraction::CircleLists;
-use super::{Locator, ParticleView};
 use crate::mesh::{FvMesh, FvVector, Mesh, Mesh3, Vec2, Vec3};
-use crate::CouplingError;
 use std::f64::consts::PI;
 
-/// A mesh the exchange can map particles onto.
-pub trait ExchangeMesh: FvMesh {
+/// What the exchange's models read of a mesh's cells (the circle model's plane-only part is
+/// [`ExchangeMesh`](super::ExchangeMesh), in `void_fraction.rs`).
+pub trait ExchangeGeometry: FvMesh {
     /// The cell shapes a [`Locator`](super::Locator) keeps.
     type Shapes: CellShapes<Self::V>;
     /// The dimension's name, for messages ("plane", "3D").
@@ -38,24 +36,7 @@ pub trait ExchangeMesh: FvMesh {
     /// `divided`'s satellite points of a particle of unit radius, as (direction, distance): the particle's
     /// `points` equal parts, the first its centre. The counts a dimension takes are named in the error.
     fn divided_points(points: usize) -> Result<Vec<(Self::V, f64)>, String>;
-    /// The circle model's sums per cell (solid, solid-weighted velocity, installed and intact bonds); plane
-    /// meshes only.
-    fn circle_sums(
-        &self,
-        locator: &Locator<Self>,
-        p: &ParticleView<'_, Self::V>,
-        radius: f64,
-        lists: &mut CircleLists,
-    ) -> Result<CircleSums<Self::V>, CouplingError>
-    where
-        Self: Sized;
-    /// The part of each measurement circle inside the domain (plane meshes; None in 3D, which has no circle
-    /// model).
-    fn circle_areas(&self, radius: f64) -> Option<Vec<f64>>;
 }
-
-/// Per cell: solid, solid-weighted velocity, installed bonds, intact bonds.
-pub type CircleSums<V> = Vec<(f64, V, f64, f64)>;
 
 /// The cells' shapes, for point location.
 pub trait CellShapes<V>: Send + Sync {
@@ -96,7 +77,7 @@ impl CellShapes<Vec2> for Polygons {
     }
 }
 
-impl ExchangeMesh for Mesh {
+impl ExchangeGeometry for Mesh {
     type Shapes = Polygons;
     const SPACE: &'static str = "plane";
     const DIVIDED_POINTS: usize = 19;
@@ -150,18 +131,6 @@ impl ExchangeMesh for Mesh {
             }
         }
         Ok(out)
-    }
-    fn circle_sums(
-        &self,
-        locator: &Locator<Mesh>,
-        p: &ParticleView<'_, Vec2>,
-        radius: f64,
-        lists: &mut CircleLists,
-    ) -> Result<CircleSums<Vec2>, CouplingError> {
-        Ok(lists.sums(self, locator, p, radius))
-    }
-    fn circle_areas(&self, radius: f64) -> Option<Vec<f64>> {
-        Some(super::circle_domain_areas(self, radius))
     }
 }
 
@@ -249,7 +218,7 @@ impl CellShapes<Vec3> for Polyhedra {
     }
 }
 
-impl ExchangeMesh for Mesh3 {
+impl ExchangeGeometry for Mesh3 {
     type Shapes = Polyhedra;
     const SPACE: &'static str = "3D";
     const DIVIDED_POINTS: usize = 29;
@@ -376,21 +345,6 @@ impl ExchangeMesh for Mesh3 {
             }
         }
         Ok(out)
-    }
-    fn circle_sums(
-        &self,
-        _locator: &Locator<Mesh3>,
-        _p: &ParticleView<'_, Vec3>,
-        radius: f64,
-        _lists: &mut CircleLists,
-    ) -> Result<CircleSums<Vec3>, CouplingError> {
-        Err(CouplingError::Parameter(format!(
-            "fluid.void_fraction: the circle model (radius {radius} m) is the plane study's measurement circle; a 3D \
-             mesh takes `divided` or `centre`"
-        )))
-    }
-    fn circle_areas(&self, _radius: f64) -> Option<Vec<f64>> {
-        None
     }
 }
 

@@ -6,7 +6,7 @@
 //! * `ergun-wen-yu` ([`ForceModel::ErgunWenYu`]): Ergun / Wen & Yu (CFDEM's `GidaspowDrag`), β from [`drag_beta`];
 //! * `koch-hill` ([`ForceModel::KochHill`]): Koch & Hill (CFDEM's `KochHillDrag`), β from [`drag_beta`].
 
-use super::cells::ExchangeMesh;
+use super::cells::ExchangeGeometry as ExchangeMesh;
 use super::locator::{Locator, NO_CELL};
 use super::void_fraction::MapState;
 use super::ParticleView;

@@ -1,7 +1,7 @@
 //! Which cell holds a point: [`Locator`] (bins of cell centres, then the cell shapes' test: `cells.rs`), and the
 //! bin grid the `circle` model's particle lists use as well. One source for the plane and 3D meshes.
 
-use super::cells::{component, CellShapes, ExchangeMesh};
+use super::cells::{component, CellShapes, ExchangeGeometry};
 use crate::mesh::{FvVector, Mesh};
 
 /// A uniform bin grid over points (2 or 3 components), for neighbour queries. The bins are numbered x
@@ -104,7 +104,7 @@ pub const NO_CELL: u32 = u32::MAX;
 
 /// Locates points in the cells of a mesh (bins of cell centres, then the cell shapes' test). It keeps its own
 /// copy of the cell shapes, so a coupler can own it beside its solver.
-pub struct Locator<M: ExchangeMesh = Mesh> {
+pub struct Locator<M: ExchangeGeometry = Mesh> {
     shapes: M::Shapes,
     n_cells: usize,
     /// Each cell's face neighbours (CSR), in the order of its faces.
@@ -114,7 +114,7 @@ pub struct Locator<M: ExchangeMesh = Mesh> {
     reach: f64,
 }
 
-impl<M: ExchangeMesh> Locator<M> {
+impl<M: ExchangeGeometry> Locator<M> {
     pub fn new(mesh: &M) -> Self {
         // bin the cell centres; a cell is found from any bin within its circumradius
         let shapes = mesh.shapes();

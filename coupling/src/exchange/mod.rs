@@ -3,7 +3,7 @@
 //! per particle. Both are chosen by name. The DEM hands over a read-only [`ParticleView`]; nothing here knows the
 //! DEM's types.
 //!
-//! One source for the plane and 3D meshes ([`ExchangeMesh`], `cells.rs`): in the plane, particles are discs of
+//! One source for the plane and 3D meshes ([`ExchangeGeometry`], `cells.rs`; [`ExchangeMesh`] adds the plane-only circle model): in the plane, particles are discs of
 //! unit thickness (volume πr²·1 m) and cells have the mesh thickness; in 3D, spheres in any polyhedra.
 //!
 //! The sub-models, by the name a scenario gives them (`fluid.void_fraction`, `fluid.force`: `{ model = "…" }`):
@@ -29,13 +29,15 @@ mod void_fraction;
 
 use crate::mesh::{FvVector, Vec2};
 
-pub use cells::{CellShapes, CircleSums, ExchangeMesh, Polygons, Polyhedra};
+pub use cells::{CellShapes, ExchangeGeometry, Polygons, Polyhedra};
 pub use force::{
     drag_beta, interpolate, momentum_exchange, particle_forces, particle_forces_with, ForceInputs, ForceModel,
 };
 pub use geometry::{circle_domain_areas, circle_intersection, fast_acos};
 pub use locator::{Locator, NO_CELL};
-pub use void_fraction::{map_particles, map_particles_with, CellFields, CircleLists, MapState, VoidFraction};
+pub use void_fraction::{
+    map_particles, map_particles_with, CellFields, CircleLists, CircleSums, ExchangeMesh, MapState, VoidFraction,
+};
 
 /// What the fluid side sees of the particles (discs in the plane, spheres in 3D).
 #[derive(Clone, Copy, Debug)]

@@ -9,11 +9,11 @@
 //!
 //! One source for the plane and 3D meshes ([`ExchangeMesh`]); the circle model is plane only.
 
-use super::cells::ExchangeMesh;
+use super::cells::ExchangeGeometry;
 use super::geometry::circle_intersection;
 use super::locator::{Bins, Locator, NO_CELL};
 use super::ParticleView;
-use crate::mesh::{FvVector, Mesh, Vec2};
+use crate::mesh::{FvVector, Mesh, Mesh3, Vec2, Vec3};
 use crate::CouplingError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -194,6 +194,59 @@ impl CircleLists {
                 (s, u, n0, n1)
             })
             .collect()
+    }
+}
+
+/// A mesh the exchange can map particles onto: its cells' geometry ([`ExchangeGeometry`]) and whether it takes the
+/// study's measurement circles (plane meshes only).
+pub trait ExchangeMesh: ExchangeGeometry {
+    /// The circle model's sums per cell (solid, solid-weighted velocity, installed and intact bonds).
+    fn circle_sums(
+        &self,
+        locator: &Locator<Self>,
+        p: &ParticleView<'_, Self::V>,
+        radius: f64,
+        lists: &mut CircleLists,
+    ) -> Result<CircleSums<Self::V>, CouplingError>
+    where
+        Self: Sized;
+    /// The part of each measurement circle inside the domain (None in 3D, which has no circle model).
+    fn circle_areas(&self, radius: f64) -> Option<Vec<f64>>;
+}
+
+/// Per cell: solid, solid-weighted velocity, installed bonds, intact bonds.
+pub type CircleSums<V> = Vec<(f64, V, f64, f64)>;
+
+impl ExchangeMesh for Mesh {
+    fn circle_sums(
+        &self,
+        locator: &Locator<Mesh>,
+        p: &ParticleView<'_, Vec2>,
+        radius: f64,
+        lists: &mut CircleLists,
+    ) -> Result<CircleSums<Vec2>, CouplingError> {
+        Ok(lists.sums(self, locator, p, radius))
+    }
+    fn circle_areas(&self, radius: f64) -> Option<Vec<f64>> {
+        Some(super::circle_domain_areas(self, radius))
+    }
+}
+
+impl ExchangeMesh for Mesh3 {
+    fn circle_sums(
+        &self,
+        _locator: &Locator<Mesh3>,
+        _p: &ParticleView<'_, Vec3>,
+        radius: f64,
+        _lists: &mut CircleLists,
+    ) -> Result<CircleSums<Vec3>, CouplingError> {
+        Err(CouplingError::Parameter(format!(
+            "fluid.void_fraction: the circle model (radius {radius} m) is the plane study's measurement circle; a 3D \
+             mesh takes `divided` or `centre`"
+        )))
+    }
+    fn circle_areas(&self, _radius: f64) -> Option<Vec<f64>> {
+        None
     }
 }
 

@@ -24,7 +24,7 @@
 
 use crate::darcy::{BoundaryCondition, DarcyOptions, DarcySolver, FaceConductivity};
 use crate::exchange::{
-    drag_beta, map_particles_with, momentum_exchange, ExchangeMesh, ForceModel, Locator, MapState, ParticleView,
+    drag_beta, map_particles_with, momentum_exchange, ExchangeGeometry, ForceModel, Locator, MapState, ParticleView,
     VoidFraction,
 };
 use crate::mesh::{box_mesh, FvMesh, Mesh3, Vec3};
