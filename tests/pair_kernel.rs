@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use seepdem::app::verify::bond::table1;
 use seepdem::app::verify::collision::material;
 use seepdem::dem::contact::ContactModel;
-use seepdem::dem::math::{Dim, Vec2, VecN, D2};
+use seepdem::dem::math::{Dim, Vec2, Vec3, VecN, D2, D3};
 use seepdem::dem::particles::{MassConvention, Particles};
 use seepdem::dem::walls::Wall;
 use seepdem::dem::world::{Params, Timestep, World};
@@ -192,4 +192,141 @@ fn ids_are_found_after_renumbering_and_deletion() {
     }
     assert_eq!(w.particles.index_of(14), None);
     assert_eq!(w.particles.index_of(1_000_000), None);
+}
+
+/// `n` lattice sites of spheres (rows of 14), overlapping a little, with random velocities and spins so that
+/// contacts load, slide and open; a sphere of 6 R first, in a hole of the lattice with 100 spheres on its surface
+/// (its pairs, all listed under it, are more than the four-lane path's batch holds); a floor; a sphere of the
+/// bottom layer exchanged with one of the top (far pairs).
+fn pile3(n: usize, p: seepdem::dem::contact::granular::GranularParams, seed: u64, timestep: Timestep) -> World<D3> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let side = 14;
+    let mut cells: Vec<usize> = (0..n).collect();
+    cells.swap(20, n - 20);
+    let mut parts = Particles::<D3>::default();
+    let site = |c: usize| {
+        Vec3::new(
+            (c % side) as f64,
+            ((c / side) % side) as f64,
+            (c / (side * side)) as f64,
+        ) * (2.0 * R)
+    };
+    let centre = Vec3::new(6.5, 6.5, 4.5) * (2.0 * R);
+    parts.push(centre, 6.0 * R, 2500.0, MassConvention::Sphere);
+    // 100 spheres on its surface (a Fibonacci lattice: 2.5 R apart), pressed in by 2 % of R
+    for k in 0..100 {
+        let z = 1.0 - (2 * k + 1) as f64 / 100.0;
+        let phi = k as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let u = Vec3::new((1.0 - z * z).sqrt() * phi.cos(), (1.0 - z * z).sqrt() * phi.sin(), z);
+        parts.push(centre + u * (6.98 * R), R, 2500.0, MassConvention::Sphere);
+    }
+    for c in cells {
+        if (site(c) - centre).norm() < 9.0 * R {
+            continue;
+        }
+        let jitter = Vec3::new(
+            rng.gen_range(-0.03..0.03),
+            rng.gen_range(-0.03..0.03),
+            rng.gen_range(-0.03..0.03),
+        );
+        let a = parts.push(
+            site(c) + Vec3::new(0.0, 0.0, R) + jitter * R,
+            R * rng.gen_range(0.98..1.03),
+            2500.0,
+            MassConvention::Sphere,
+        );
+        parts.vel[a] = Vec3::new(
+            rng.gen_range(-0.3..0.3),
+            rng.gen_range(-0.3..0.3),
+            rng.gen_range(-0.3..0.3),
+        );
+        parts.omega[a] = Vec3::new(rng.gen_range(-300.0..300.0), rng.gen_range(-300.0..300.0), 0.0);
+    }
+    let params = Params {
+        gravity: Vec3::new(0.0, 0.0, -9.81),
+        local_damping: 0.0,
+        mass_convention: MassConvention::Sphere,
+        timestep,
+    };
+    let mut model = ContactModel::Hertz(p);
+    model.prepare();
+    let mut w = World::new(parts, model, params, seed);
+    w.set_skin(0.2 * R);
+    w.walls
+        .push(Wall::new("floor", Vec3::zeros(), Vec3::new(0.0, 0.0, 1.0)));
+    w
+}
+
+/// The four-lane hertz path (`contact::hertz4`) against the scalar kernel on 3D piles whose contacts load, slide
+/// and open, with far pairs, particles with more pairs than a batch, the stiffness sums every cycle (automatic
+/// timestep) or every 100th (fixed), tangential damping on and off: positions, velocities, spins, the pairs'
+/// states, flags and forces, the stiffness sums and the state hash the same to the bit, for 1 and 2 threads.
+#[test]
+fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits() {
+    if !seepdem::dem::contact::hertz4::available() {
+        eprintln!("no AVX on this processor: the four-lane path does not run, nothing to compare");
+        return;
+    }
+    let cases = [
+        (true, 0.5, Timestep::Fixed(2e-7)),
+        (false, 0.1, Timestep::Auto { safety: 0.2 }),
+        (true, 0.05, Timestep::Auto { safety: 0.2 }),
+    ];
+    for (damping, mu, timestep) in cases {
+        let mut p = material(0.5);
+        p.tangential_damping = damping;
+        p.coefficientFriction = mu;
+        let run = |scalar: bool, threads: usize| {
+            let mut w = pile3(6000, p.clone(), 5, timestep.clone());
+            w.scalar_kernel = scalar;
+            w.stiffness_every = 100;
+            in_pool(threads, || {
+                w.prime();
+                for _ in 0..150 {
+                    w.cycle();
+                }
+            });
+            w
+        };
+        let reference = run(true, 1);
+        let pairs = &reference.nlist.pairs;
+        let (nb, nfar) = (reference.nlist.blocks.len(), reference.nlist.blocks.far.len());
+        assert!(nfar > 0, "{nfar} far pairs in {nb} blocks, {} pairs", pairs.len());
+        let active = pairs.iter().filter(|q| q.state.active).count();
+        assert!(active > 3000, "only {active} active contacts");
+        let widest = (0..reference.particles.len())
+            .map(|a| reference.nlist.i_start[a + 1] - reference.nlist.i_start[a])
+            .max()
+            .unwrap();
+        assert!(
+            widest as usize > seepdem::dem::contact::hertz4::BATCH,
+            "widest {widest} pairs"
+        );
+        let bits = |v: &[Vec3]| {
+            v.iter()
+                .flat_map(|x| x.iter().map(|c| c.to_bits()))
+                .collect::<Vec<u64>>()
+        };
+        for threads in [1, 2] {
+            let w = run(false, threads);
+            let case = format!("damping {damping}, mu {mu}, {timestep:?}, {threads} threads");
+            assert_eq!(w.state_hash(), reference.state_hash(), "{case}");
+            let p = &w.particles;
+            let q = &reference.particles;
+            assert_eq!(bits(&p.pos), bits(&q.pos), "{case}");
+            assert_eq!(bits(&p.vel), bits(&q.vel), "{case}");
+            assert_eq!(bits(&p.omega), bits(&q.omega), "{case}");
+            assert_eq!(bits(&p.force), bits(&q.force), "{case}");
+            assert_eq!(bits(&p.torque), bits(&q.torque), "{case}");
+            assert_eq!(bits(&w.pair_force), bits(&reference.pair_force), "{case}");
+            assert_eq!(w.touching, reference.touching, "{case}");
+            let k = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(k(&w.k_tran), k(&reference.k_tran), "{case}");
+            assert_eq!(k(&w.k_rot), k(&reference.k_rot), "{case}");
+            for (a, b) in w.nlist.pairs.iter().zip(pairs) {
+                assert_eq!((a.i, a.j, a.state.active), (b.i, b.j, b.state.active), "{case}");
+                assert_eq!(bits(&[a.state.fs]), bits(&[b.state.fs]), "{case}");
+            }
+        }
+    }
 }

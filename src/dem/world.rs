@@ -12,6 +12,7 @@
 //! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
 //! 7. `servo`: box walls towards their target stress; then the next critical timestep.
 
+use crate::dem::contact::hertz4::{self, Hertz4};
 use crate::dem::contact::{pbond, ContactModel, Geom, PairState, StyleOut};
 use crate::dem::external::ExternalForces;
 use crate::dem::math::{Dim, VecN};
@@ -87,6 +88,8 @@ pub const APART: u8 = 0;
 pub const TOUCHING: u8 = 1;
 /// Carrying force (a contact or an intact bond).
 pub const CARRYING: u8 = 2;
+/// Within reach or live, its result not yet added (`PairCtx::block_hertz4`, inside one block's run only).
+const PENDING: u8 = 3;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct EnergyBook {
@@ -146,6 +149,11 @@ pub struct World<D: Dim> {
     /// code, whose indices then stay those it was built with.
     #[serde(skip)]
     pub sort: bool,
+    /// The pair kernel without its four-lane path (`contact::hertz4`), for tests that compare the two: the lanes
+    /// give the scalar path's bits, so this changes the speed only. Off by default (the lanes run where the
+    /// processor and the contact style allow).
+    #[serde(skip)]
+    pub scalar_kernel: bool,
     #[serde(skip)]
     pub(crate) damp_work: Vec<f64>,
     /// Bonds broken in the current cycle: (pair index, break, contact point); sorted before use.
@@ -192,6 +200,7 @@ impl<D: Dim> World<D> {
             far_out: vec![],
             stiffness_every: 1,
             sort: false,
+            scalar_kernel: false,
             damp_work: vec![0.0; n],
             breaks: Default::default(),
             profile: None,
@@ -234,6 +243,7 @@ impl<D: Dim> World<D> {
             far_out,
             stiffness_every: _,
             sort: _,
+            scalar_kernel: _,
             damp_work,
             breaks,
             profile: _,
@@ -661,6 +671,10 @@ impl<D: Dim> World<D> {
                 mass,
             },
             model: &self.model,
+            hertz4: match &self.model {
+                ContactModel::Hertz(p) if D::N == 3 && !self.scalar_kernel => Hertz4::new(p, self.dt),
+                _ => None,
+            },
             dt: self.dt,
             g: self.params.gravity,
             ext_force,
@@ -681,10 +695,11 @@ impl<D: Dim> World<D> {
             (phase..m).into_par_iter().step_by(2).with_max_len(1).for_each(|b| {
                 // SAFETY: see `PairCtx::block`: blocks of one parity write disjoint particles and pairs.
                 unsafe {
-                    if stiff {
-                        ctx.block::<true>(b)
-                    } else {
-                        ctx.block::<false>(b)
+                    match (&ctx.hertz4, stiff) {
+                        (Some(h), true) => ctx.block_hertz4::<true>(b, h),
+                        (Some(h), false) => ctx.block_hertz4::<false>(b, h),
+                        (None, true) => ctx.block::<true>(b),
+                        (None, false) => ctx.block::<false>(b),
                     }
                 }
             });
@@ -1272,6 +1287,8 @@ fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
 struct PairCtx<'a, D: Dim> {
     kin: Kin<'a, D>,
     model: &'a ContactModel,
+    /// The four-lane hertz path (3D spheres, `Hertz4::new`'s settings), where it runs.
+    hertz4: Option<Hertz4>,
     dt: f64,
     g: D::V,
     ext_force: &'a [D::V],
@@ -1305,8 +1322,20 @@ impl<D: Dim> PairCtx<'_, D> {
         let (lo, hi) = (bl.start[b] as usize, bl.start[b + 1] as usize);
         let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
         let mut far = bl.far_start[b] as usize;
-        let kin = &self.kin;
         for i in lo..hi {
+            unsafe { self.particle::<K>(i, limit, &mut far) };
+        }
+    }
+
+    /// Particle i's pairs (`block`'s loop body): `limit` is the first particle beyond the next block, `far` the
+    /// block's next far slot.
+    ///
+    /// # Safety
+    /// As `block`, for the block holding i.
+    #[inline(always)]
+    unsafe fn particle<const K: bool>(&self, i: usize, limit: usize, far: &mut usize) {
+        let kin = &self.kin;
+        {
             let mut fa = self.ext_force[i] + self.g * kin.mass[i];
             let mut ta = D::A::zero();
             let (mut k1, mut k2) = (0.0f64, 0.0f64);
@@ -1315,8 +1344,8 @@ impl<D: Dim> PairCtx<'_, D> {
                 let (pair, touching) = unsafe { (&mut *self.pairs.0.add(k), &mut *self.touch.0.add(k)) };
                 let j = pair.j as usize;
                 let slot = (j >= limit).then(|| {
-                    far += 1;
-                    far - 1
+                    *far += 1;
+                    *far - 1
                 });
                 let rj = kin.radius[j];
                 let d: D::V = kin.pos[j] - kin.pos[i];
@@ -1371,6 +1400,134 @@ impl<D: Dim> PairCtx<'_, D> {
                     *self.k_rot.0.add(i) += k2;
                 }
             }
+        }
+    }
+}
+
+impl<D: Dim> PairCtx<'_, D> {
+    /// Block b's pairs as `block` does them, the hertz contacts four at a time (`contact::hertz4`), for 3D
+    /// spheres: the block's particles in runs whose pairs within reach (or live) fill a batch at most; each run's
+    /// pairs marked and gathered, computed by the lanes, and then walked again in the scalar kernel's order,
+    /// adding the same values to the same sums in the same sequence — the bits of `block`. A particle with more
+    /// such pairs than a batch holds takes the scalar path alone.
+    ///
+    /// # Safety
+    /// As `block`; `D` is `D3` (`hertz4` is built for 3D only).
+    #[inline(always)]
+    unsafe fn block_hertz4<const K: bool>(&self, b: usize, h: &Hertz4) {
+        assert!(std::any::TypeId::of::<D>() == std::any::TypeId::of::<crate::dem::math::D3>());
+        let bl = self.blocks;
+        let (lo, hi) = (bl.start[b] as usize, bl.start[b + 1] as usize);
+        let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
+        let mut far = bl.far_start[b] as usize;
+        let kin = &self.kin;
+        let arrays = hertz4::Arrays {
+            pos: kin.pos.as_ptr() as *const f64,
+            vel: kin.vel.as_ptr() as *const f64,
+            omega: kin.omega.as_ptr() as *const f64,
+            radius: kin.radius.as_ptr(),
+            mass: kin.mass.as_ptr(),
+        };
+        let pairs3 = self.pairs.0 as *mut crate::dem::neighbor::Pair<crate::dem::math::D3>;
+        let mut batch = hertz4::Batch::default();
+        let mut i = lo;
+        while i < hi {
+            let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
+            if s1 - s0 > hertz4::BATCH {
+                unsafe { self.particle::<K>(i, limit, &mut far) };
+                i += 1;
+                continue;
+            }
+            // a run of particles whose pairs fit one batch: the pairs within reach (or live) marked and gathered
+            let run = i;
+            batch.n = 0;
+            while i < hi {
+                let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
+                if batch.n + (s1 - s0) > hertz4::BATCH {
+                    break;
+                }
+                let ri = kin.radius[i];
+                for k in s0..s1 {
+                    let (pair, touching) = unsafe { (&*self.pairs.0.add(k), &mut *self.touch.0.add(k)) };
+                    let j = pair.j as usize;
+                    let rj = kin.radius[j];
+                    let d: D::V = kin.pos[j] - kin.pos[i];
+                    if !pair.state.is_live() && d.norm_sq() >= (ri + rj) * (ri + rj) {
+                        *touching = APART;
+                    } else {
+                        *touching = PENDING;
+                        batch.push(k, i, j);
+                    }
+                }
+                i += 1;
+            }
+            unsafe { h.run(&arrays, pairs3, &mut batch) };
+            // the scatter, in the scalar kernel's order
+            let mut c = 0;
+            for a in run..i {
+                let mut fa = self.ext_force[a] + self.g * kin.mass[a];
+                let mut ta = D::A::zero();
+                let (mut k1, mut k2) = (0.0f64, 0.0f64);
+                let ra = kin.radius[a];
+                for k in self.i_start[a] as usize..self.i_start[a + 1] as usize {
+                    let touching = unsafe { &mut *self.touch.0.add(k) };
+                    let j = unsafe { (*self.pairs.0.add(k)).j as usize };
+                    let slot = (j >= limit).then(|| {
+                        far += 1;
+                        far - 1
+                    });
+                    if *touching == APART {
+                        if let Some(q) = slot {
+                            unsafe { *self.far_out.0.add(q) = FarOut::default() };
+                        }
+                        continue;
+                    }
+                    let f = D::V::from_fn(|d| batch.f[d][c]);
+                    let t_j = D::A::from_fn(|d| batch.tj[d][c]);
+                    let t_i = D::A::from_fn(|d| batch.ti[d][c]);
+                    let (kn, ks) = (batch.kn[c], batch.ks[c]);
+                    c += 1;
+                    let kt = kn.max(ks);
+                    fa -= f;
+                    ta += t_i;
+                    *touching = if kt > 0.0 { CARRYING } else { TOUCHING };
+                    unsafe { *self.pair_force.0.add(k) = f };
+                    let rj = kin.radius[j];
+                    // k_rot: 0 (no rolling resistance), added as `StyleOut` sums it
+                    let kr_j = if K { ks * rj * rj + 0.0 } else { 0.0 };
+                    if K {
+                        k1 += kt;
+                        k2 += ks * ra * ra + 0.0;
+                    }
+                    match slot {
+                        None => unsafe {
+                            *self.force.0.add(j) += f;
+                            *self.torque.0.add(j) += t_j;
+                            if K {
+                                *self.k_tran.0.add(j) += kt;
+                                *self.k_rot.0.add(j) += kr_j;
+                            }
+                        },
+                        Some(q) => unsafe {
+                            *self.far_out.0.add(q) = FarOut {
+                                f,
+                                t_j,
+                                k_tran: kt,
+                                k_rot: kr_j,
+                            }
+                        },
+                    }
+                }
+                unsafe {
+                    *self.force.0.add(a) += fa;
+                    *self.torque.0.add(a) += ta;
+                    if K {
+                        *self.k_tran.0.add(a) += k1;
+                        *self.k_rot.0.add(a) += k2;
+                    }
+                }
+            }
+            debug_assert_eq!(c, batch.n);
         }
     }
 }

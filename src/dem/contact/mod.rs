@@ -14,6 +14,7 @@
 
 pub mod granular;
 pub mod hertz;
+pub mod hertz4;
 pub mod hooke;
 pub mod linear;
 pub mod pbond;
