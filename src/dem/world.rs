@@ -1439,26 +1439,38 @@ impl<D: Dim> PairCtx<'_, D> {
                 continue;
             }
             // a run of particles whose pairs fit one batch: the pairs within reach (or live) marked and gathered
+            // without a branch (half the listed pairs of a bed touch: a branch on it is a coin toss); each far
+            // pair's slot taken in pair order, an apart one's emptied here
             let run = i;
             batch.n = 0;
-            while i < hi {
+            while i < hi && i - run < hertz4::BATCH {
                 let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
                 if batch.n + (s1 - s0) > hertz4::BATCH {
                     break;
                 }
+                let n0 = batch.n;
                 let ri = kin.radius[i];
+                let pi = kin.pos[i];
                 for k in s0..s1 {
                     let (pair, touching) = unsafe { (&*self.pairs.0.add(k), &mut *self.touch.0.add(k)) };
                     let j = pair.j as usize;
                     let rj = kin.radius[j];
-                    let d: D::V = kin.pos[j] - kin.pos[i];
-                    if !pair.state.is_live() && d.norm_sq() >= (ri + rj) * (ri + rj) {
-                        *touching = APART;
+                    let d: D::V = kin.pos[j] - pi;
+                    let near = pair.state.is_live() | (d.norm_sq() < (ri + rj) * (ri + rj));
+                    let slot = if j >= limit {
+                        far += 1;
+                        if !near {
+                            unsafe { *self.far_out.0.add(far - 1) = FarOut::default() };
+                        }
+                        (far - 1) as u32
                     } else {
-                        *touching = PENDING;
-                        batch.push(k, i, j);
-                    }
+                        u32::MAX
+                    };
+                    *touching = if near { PENDING } else { APART };
+                    batch.put(k, i, j, slot);
+                    batch.n += near as usize;
                 }
+                batch.count[i - run] = (batch.n - n0) as u8;
                 i += 1;
             }
             unsafe { h.run(&arrays, pairs3, &mut batch) };
@@ -1469,19 +1481,9 @@ impl<D: Dim> PairCtx<'_, D> {
                 let mut ta = D::A::zero();
                 let (mut k1, mut k2) = (0.0f64, 0.0f64);
                 let ra = kin.radius[a];
-                for k in self.i_start[a] as usize..self.i_start[a + 1] as usize {
-                    let touching = unsafe { &mut *self.touch.0.add(k) };
-                    let j = unsafe { (*self.pairs.0.add(k)).j as usize };
-                    let slot = (j >= limit).then(|| {
-                        far += 1;
-                        far - 1
-                    });
-                    if *touching == APART {
-                        if let Some(q) = slot {
-                            unsafe { *self.far_out.0.add(q) = FarOut::default() };
-                        }
-                        continue;
-                    }
+                let end = c + batch.count[a - run] as usize;
+                while c < end {
+                    let (k, j, slot) = (batch.k[c] as usize, batch.j[c] as usize, batch.slot[c]);
                     let f = D::V::from_fn(|d| batch.f[d][c]);
                     let t_j = D::A::from_fn(|d| batch.tj[d][c]);
                     let t_i = D::A::from_fn(|d| batch.ti[d][c]);
@@ -1490,32 +1492,39 @@ impl<D: Dim> PairCtx<'_, D> {
                     let kt = kn.max(ks);
                     fa -= f;
                     ta += t_i;
-                    *touching = if kt > 0.0 { CARRYING } else { TOUCHING };
-                    unsafe { *self.pair_force.0.add(k) = f };
-                    let rj = kin.radius[j];
+                    unsafe {
+                        *self.touch.0.add(k) = if kt > 0.0 { CARRYING } else { TOUCHING };
+                        *self.pair_force.0.add(k) = f;
+                    }
                     // k_rot: 0 (no rolling resistance), added as `StyleOut` sums it
-                    let kr_j = if K { ks * rj * rj + 0.0 } else { 0.0 };
+                    let kr_j = if K {
+                        let rj = kin.radius[j];
+                        ks * rj * rj + 0.0
+                    } else {
+                        0.0
+                    };
                     if K {
                         k1 += kt;
                         k2 += ks * ra * ra + 0.0;
                     }
-                    match slot {
-                        None => unsafe {
+                    if slot == u32::MAX {
+                        unsafe {
                             *self.force.0.add(j) += f;
                             *self.torque.0.add(j) += t_j;
                             if K {
                                 *self.k_tran.0.add(j) += kt;
                                 *self.k_rot.0.add(j) += kr_j;
                             }
-                        },
-                        Some(q) => unsafe {
-                            *self.far_out.0.add(q) = FarOut {
+                        }
+                    } else {
+                        unsafe {
+                            *self.far_out.0.add(slot as usize) = FarOut {
                                 f,
                                 t_j,
                                 k_tran: kt,
                                 k_rot: kr_j,
                             }
-                        },
+                        }
                     }
                 }
                 unsafe {

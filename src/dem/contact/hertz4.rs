@@ -85,6 +85,10 @@ pub struct Batch {
     pub k: [u32; BATCH],
     pub i: [u32; BATCH],
     pub j: [u32; BATCH],
+    /// The pair's far slot (`neighbor::Blocks::far`), `u32::MAX` for a pair that is not far.
+    pub slot: [u32; BATCH],
+    /// The caller's: how many of the entries are each particle's of its run.
+    pub count: [u8; BATCH],
     /// The force on j (n·F_n + F_s).
     pub f: [[f64; BATCH]; 3],
     /// Its torque on j (arm_j × f + M_j) and on i (arm_i × (−f) − M_j).
@@ -102,6 +106,8 @@ impl Default for Batch {
             k: [0; BATCH],
             i: [0; BATCH],
             j: [0; BATCH],
+            slot: [0; BATCH],
+            count: [0; BATCH],
             f: [[0.0; BATCH]; 3],
             tj: [[0.0; BATCH]; 3],
             ti: [[0.0; BATCH]; 3],
@@ -112,13 +118,15 @@ impl Default for Batch {
 }
 
 impl Batch {
+    /// Write pair k of particles i < j (far slot `slot`) at entry n, without counting it: the caller adds 1 to
+    /// `n` where it keeps the pair (entry n must exist: n < BATCH).
     #[inline(always)]
-    pub fn push(&mut self, k: usize, i: usize, j: usize) {
+    pub fn put(&mut self, k: usize, i: usize, j: usize, slot: u32) {
         let c = self.n;
         self.k[c] = k as u32;
         self.i[c] = i as u32;
         self.j[c] = j as u32;
-        self.n = c + 1;
+        self.slot[c] = slot;
     }
 }
 
