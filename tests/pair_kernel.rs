@@ -330,3 +330,67 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits() {
         }
     }
 }
+
+/// The four-lane hertz path in 2D (discs, one angular component) against the scalar kernel: the disc pile with
+/// far pairs, random velocities and spins (contacts that load, slide and open), the stiffness sums every cycle
+/// and every 100th; the same bits for 1 and 2 threads.
+#[test]
+fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits_in_2d() {
+    if !seepdem::dem::contact::hertz4::available() {
+        eprintln!("no AVX on this processor: the four-lane path does not run, nothing to compare");
+        return;
+    }
+    for (mu, timestep) in [(0.5, Timestep::Fixed(2e-7)), (0.05, Timestep::Auto { safety: 0.2 })] {
+        let run = |scalar: bool, threads: usize| {
+            let mut p = material(0.5);
+            p.coefficientFriction = mu;
+            let mut model = ContactModel::Hertz(p);
+            model.prepare();
+            let mut w = pile(3000, model, 13, true, true);
+            w.params.timestep = timestep.clone();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+            for a in 0..w.particles.len() {
+                w.particles.vel[a] = Vec2::new(rng.gen_range(-0.3..0.3), rng.gen_range(-0.3..0.3));
+                w.particles.omega[a][0] = rng.gen_range(-300.0..300.0);
+            }
+            w.scalar_kernel = scalar;
+            w.stiffness_every = 100;
+            in_pool(threads, || {
+                w.prime();
+                for _ in 0..150 {
+                    w.cycle();
+                }
+            });
+            w
+        };
+        let reference = run(true, 1);
+        assert!(!reference.nlist.blocks.far.is_empty(), "no far pairs");
+        let active = reference.nlist.pairs.iter().filter(|q| q.state.active).count();
+        assert!(active > 2000, "only {active} active contacts");
+        let bits = |v: &[Vec2]| {
+            v.iter()
+                .flat_map(|x| x.iter().map(|c| c.to_bits()))
+                .collect::<Vec<u64>>()
+        };
+        let k = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        for threads in [1, 2] {
+            let w = run(false, threads);
+            let case = format!("mu {mu}, {timestep:?}, {threads} threads");
+            assert_eq!(w.state_hash(), reference.state_hash(), "{case}");
+            let (p, q) = (&w.particles, &reference.particles);
+            assert_eq!(bits(&p.pos), bits(&q.pos), "{case}");
+            assert_eq!(bits(&p.force), bits(&q.force), "{case}");
+            let t = |v: &[<D2 as Dim>::A]| v.iter().map(|x| x[0].to_bits()).collect::<Vec<_>>();
+            assert_eq!(t(&p.omega), t(&q.omega), "{case}");
+            assert_eq!(t(&p.torque), t(&q.torque), "{case}");
+            assert_eq!(bits(&w.pair_force), bits(&reference.pair_force), "{case}");
+            assert_eq!(w.touching, reference.touching, "{case}");
+            assert_eq!(k(&w.k_tran), k(&reference.k_tran), "{case}");
+            assert_eq!(k(&w.k_rot), k(&reference.k_rot), "{case}");
+            for (a, b) in w.nlist.pairs.iter().zip(&reference.nlist.pairs) {
+                assert_eq!((a.i, a.j, a.state.active), (b.i, b.j, b.state.active), "{case}");
+                assert_eq!(bits(&[a.state.fs]), bits(&[b.state.fs]), "{case}");
+            }
+        }
+    }
+}

@@ -672,7 +672,7 @@ impl<D: Dim> World<D> {
             },
             model: &self.model,
             hertz4: match &self.model {
-                ContactModel::Hertz(p) if D::N == 3 && !self.scalar_kernel => Hertz4::new(p, self.dt),
+                ContactModel::Hertz(p) if !self.scalar_kernel => Hertz4::new(p, self.dt),
                 _ => None,
             },
             dt: self.dt,
@@ -1287,7 +1287,7 @@ fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
 struct PairCtx<'a, D: Dim> {
     kin: Kin<'a, D>,
     model: &'a ContactModel,
-    /// The four-lane hertz path (3D spheres, `Hertz4::new`'s settings), where it runs.
+    /// The four-lane hertz path (`Hertz4::new`'s settings), where it runs.
     hertz4: Option<Hertz4>,
     dt: f64,
     g: D::V,
@@ -1405,17 +1405,16 @@ impl<D: Dim> PairCtx<'_, D> {
 }
 
 impl<D: Dim> PairCtx<'_, D> {
-    /// Block b's pairs as `block` does them, the hertz contacts four at a time (`contact::hertz4`), for 3D
-    /// spheres: the block's particles in runs whose pairs within reach (or live) fill a batch at most; each run's
-    /// pairs marked and gathered, computed by the lanes, and then walked again in the scalar kernel's order,
-    /// adding the same values to the same sums in the same sequence — the bits of `block`. A particle with more
-    /// such pairs than a batch holds takes the scalar path alone.
+    /// Block b's pairs as `block` does them, the hertz contacts four at a time (`contact::hertz4`): the
+    /// block's particles in runs whose listed pairs fill a batch at most; each run's pairs within reach (or live)
+    /// gathered, computed by the lanes, and their results added in the scalar kernel's order — the same values
+    /// to the same sums in the same sequence, the bits of `block`. A particle with more listed pairs than a batch
+    /// holds takes the scalar path alone.
     ///
     /// # Safety
-    /// As `block`; `D` is `D3` (`hertz4` is built for 3D only).
+    /// As `block`.
     #[inline(always)]
     unsafe fn block_hertz4<const K: bool>(&self, b: usize, h: &Hertz4) {
-        assert!(std::any::TypeId::of::<D>() == std::any::TypeId::of::<crate::dem::math::D3>());
         let bl = self.blocks;
         let (lo, hi) = (bl.start[b] as usize, bl.start[b + 1] as usize);
         let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
@@ -1428,7 +1427,6 @@ impl<D: Dim> PairCtx<'_, D> {
             radius: kin.radius.as_ptr(),
             mass: kin.mass.as_ptr(),
         };
-        let pairs3 = self.pairs.0 as *mut crate::dem::neighbor::Pair<crate::dem::math::D3>;
         let mut batch = hertz4::Batch::default();
         let mut i = lo;
         while i < hi {
@@ -1473,7 +1471,7 @@ impl<D: Dim> PairCtx<'_, D> {
                 batch.count[i - run] = (batch.n - n0) as u8;
                 i += 1;
             }
-            unsafe { h.run(&arrays, pairs3, &mut batch) };
+            unsafe { h.run(&arrays, self.pairs.0, &mut batch) };
             // the scatter, in the scalar kernel's order
             let mut c = 0;
             for a in run..i {

@@ -1,4 +1,4 @@
-//! The `hertz` contact of 3D spheres over four pairs at once (AVX: four f64 lanes per register), for the pair
+//! The `hertz` contact of discs and spheres over four pairs at once (AVX: four f64 lanes per register), for the pair
 //! kernel's blocks (`world::PairCtx`). Each lane does the scalar path's operations in the scalar path's order —
 //! `World::pair_geom`, `hertz::coefficients`, `granular::normal`, `granular::tangential_history` and the sums of
 //! `StyleOut` — with IEEE add, subtract, multiply, divide and square root, lane-wise and never fused (no FMA: the
@@ -11,7 +11,7 @@
 //! as the scalar kernel forms them, the same bits for any thread count.
 
 use super::granular::GranularParams;
-use crate::dem::math::D3;
+use crate::dem::math::{Dim, VecN};
 use crate::dem::neighbor::Pair;
 
 /// How many pairs one call computes at most (a multiple of 4).
@@ -69,7 +69,7 @@ pub fn available() -> bool {
     }
 }
 
-/// The particle arrays the lanes read (3 f64 per vector).
+/// The particle arrays the lanes read (`Dim::N` f64 per vector, `D::A::LEN` per angular vector).
 #[derive(Clone, Copy)]
 pub struct Arrays {
     pub pos: *const f64,
@@ -91,7 +91,7 @@ pub struct Batch {
     pub count: [u8; BATCH],
     /// The force on j (n·F_n + F_s).
     pub f: [[f64; BATCH]; 3],
-    /// Its torque on j (arm_j × f + M_j) and on i (arm_i × (−f) − M_j).
+    /// Its torque on j (arm_j × f + M_j) and on i (arm_i × (−f) − M_j): 3 components in 3D, 1 in 2D.
     pub tj: [[f64; BATCH]; 3],
     pub ti: [[f64; BATCH]; 3],
     /// `StyleOut::k_n` and `k_s` (0 for an open contact).
@@ -137,7 +137,7 @@ impl Hertz4 {
     /// # Safety
     /// `a`'s arrays hold every particle the batch names, `pairs` every pair; no other thread touches the batch's
     /// pairs; the processor has AVX (`new` checked).
-    pub unsafe fn run(&self, a: &Arrays, pairs: *mut Pair<D3>, b: &mut Batch) {
+    pub unsafe fn run<D: Dim>(&self, a: &Arrays, pairs: *mut Pair<D>, b: &mut Batch) {
         #[cfg(target_arch = "x86_64")]
         unsafe {
             x86::run(self, a, pairs, b)
@@ -181,42 +181,75 @@ mod x86 {
         _mm256_blendv_pd(b, a, m)
     }
 
-    /// Three lanes' vectors a + b.
+    // Vectors as lanes, x, y and z: the first `n` (2 or 3) components used, the others left as they are.
     #[inline]
     #[target_feature(enable = "avx")]
-    fn add3(a: [V; 3], b: [V; 3]) -> [V; 3] {
-        [add(a[0], b[0]), add(a[1], b[1]), add(a[2], b[2])]
+    fn add3(n: usize, mut a: [V; 3], b: [V; 3]) -> [V; 3] {
+        for d in 0..n {
+            a[d] = add(a[d], b[d]);
+        }
+        a
     }
     #[inline]
     #[target_feature(enable = "avx")]
-    fn sub3(a: [V; 3], b: [V; 3]) -> [V; 3] {
-        [sub(a[0], b[0]), sub(a[1], b[1]), sub(a[2], b[2])]
+    fn sub3(n: usize, mut a: [V; 3], b: [V; 3]) -> [V; 3] {
+        for d in 0..n {
+            a[d] = sub(a[d], b[d]);
+        }
+        a
     }
     #[inline]
     #[target_feature(enable = "avx")]
-    fn scale3(a: [V; 3], s: V) -> [V; 3] {
-        [mul(a[0], s), mul(a[1], s), mul(a[2], s)]
-    }
-    /// nalgebra's 3-vector dot: (a0 b0 + a1 b1) + a2 b2.
-    #[inline]
-    #[target_feature(enable = "avx")]
-    fn dot3(a: [V; 3], b: [V; 3]) -> V {
-        add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]))
-    }
-    /// nalgebra's cross: (a1 b2 − a2 b1, a2 b0 − a0 b2, a0 b1 − a1 b0).
-    #[inline]
-    #[target_feature(enable = "avx")]
-    fn cross3(a: [V; 3], b: [V; 3]) -> [V; 3] {
-        [
-            sub(mul(a[1], b[2]), mul(a[2], b[1])),
-            sub(mul(a[2], b[0]), mul(a[0], b[2])),
-            sub(mul(a[0], b[1]), mul(a[1], b[0])),
-        ]
+    fn scale3(n: usize, mut a: [V; 3], s: V) -> [V; 3] {
+        for ad in a.iter_mut().take(n) {
+            *ad = mul(*ad, s);
+        }
+        a
     }
     #[inline]
     #[target_feature(enable = "avx")]
-    fn pick3(m: V, a: [V; 3], b: [V; 3]) -> [V; 3] {
-        [pick(m, a[0], b[0]), pick(m, a[1], b[1]), pick(m, a[2], b[2])]
+    fn pick3(n: usize, m: V, mut a: [V; 3], b: [V; 3]) -> [V; 3] {
+        for d in 0..n {
+            a[d] = pick(m, a[d], b[d]);
+        }
+        a
+    }
+    /// nalgebra's dot: a0 b0 + a1 b1 (2D), (a0 b0 + a1 b1) + a2 b2 (3D).
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn dot3(n: usize, a: [V; 3], b: [V; 3]) -> V {
+        let mut s = add(mul(a[0], b[0]), mul(a[1], b[1]));
+        if n == 3 {
+            s = add(s, mul(a[2], b[2]));
+        }
+        s
+    }
+    /// `Dim::cross_av`, ω × r: 3D nalgebra's cross (w1 r2 − w2 r1, w2 r0 − w0 r2, w0 r1 − w1 r0); 2D
+    /// (−w r1, w r0).
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn cross_av(n: usize, w: [V; 3], r: [V; 3]) -> [V; 3] {
+        if n == 3 {
+            [
+                sub(mul(w[1], r[2]), mul(w[2], r[1])),
+                sub(mul(w[2], r[0]), mul(w[0], r[2])),
+                sub(mul(w[0], r[1]), mul(w[1], r[0])),
+            ]
+        } else {
+            let z = _mm256_setzero_pd();
+            [mul(_mm256_xor_pd(w[0], splat(-0.0)), r[1]), mul(w[0], r[0]), z]
+        }
+    }
+    /// `Dim::cross_vv`, r × f: 3D nalgebra's cross; 2D the scalar r0 f1 − r1 f0.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn cross_vv(n: usize, r: [V; 3], f: [V; 3]) -> [V; 3] {
+        if n == 3 {
+            cross_av(3, r, f)
+        } else {
+            let z = _mm256_setzero_pd();
+            [sub(mul(r[0], f[1]), mul(r[1], f[0])), z, z]
+        }
     }
 
     /// Four particles' scalars.
@@ -225,15 +258,18 @@ mod x86 {
     unsafe fn ld1(p: *const f64, x: [usize; 4]) -> V {
         unsafe { _mm256_set_pd(*p.add(x[3]), *p.add(x[2]), *p.add(x[1]), *p.add(x[0])) }
     }
-    /// Four particles' 3-vectors, as x, y and z lanes.
+    /// Four particles' vectors of `n` components, as x, y and z lanes (zero beyond n).
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn ld3(p: *const f64, x: [usize; 4]) -> [V; 3] {
+    unsafe fn ld3(n: usize, p: *const f64, x: [usize; 4]) -> [V; 3] {
+        let mut v = [_mm256_setzero_pd(); 3];
         unsafe {
-            let q = [p.add(3 * x[0]), p.add(3 * x[1]), p.add(3 * x[2]), p.add(3 * x[3])];
-            let c = |d: usize| _mm256_set_pd(*q[3].add(d), *q[2].add(d), *q[1].add(d), *q[0].add(d));
-            [c(0), c(1), c(2)]
+            let q = [p.add(n * x[0]), p.add(n * x[1]), p.add(n * x[2]), p.add(n * x[3])];
+            for (d, vd) in v.iter_mut().enumerate().take(n) {
+                *vd = _mm256_set_pd(*q[3].add(d), *q[2].add(d), *q[1].add(d), *q[0].add(d));
+            }
         }
+        v
     }
     #[inline]
     #[target_feature(enable = "avx")]
@@ -242,8 +278,10 @@ mod x86 {
     }
 
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn run(h: &Hertz4, a: &Arrays, pairs: *mut Pair<D3>, b: &mut Batch) {
+    pub(super) unsafe fn run<D: Dim>(h: &Hertz4, a: &Arrays, pairs: *mut Pair<D>, b: &mut Batch) {
+        let (nv, na) = (D::N, D::A::LEN);
         let zero = _mm256_setzero_pd();
+        let z3 = [zero; 3];
         let half = splat(0.5);
         let one = splat(1.0);
         let (c_sn, c_st, c_kn, c_c, c_mu, dt) = (
@@ -260,29 +298,29 @@ mod x86 {
             let lane = |l: usize| (c0 + l).min(b.n - 1);
             let ii = [0, 1, 2, 3].map(|l| b.i[lane(l)] as usize);
             let jj = [0, 1, 2, 3].map(|l| b.j[lane(l)] as usize);
-            let st: [*mut Pair<D3>; 4] = [0, 1, 2, 3].map(|l| unsafe { pairs.add(b.k[lane(l)] as usize) });
-            let (pi, pj) = unsafe { (ld3(a.pos, ii), ld3(a.pos, jj)) };
+            let st: [*mut Pair<D>; 4] = [0, 1, 2, 3].map(|l| unsafe { pairs.add(b.k[lane(l)] as usize) });
+            let (pi, pj) = unsafe { (ld3(nv, a.pos, ii), ld3(nv, a.pos, jj)) };
             let (ri, rj) = unsafe { (ld1(a.radius, ii), ld1(a.radius, jj)) };
             // `World::pair_geom`
-            let d = sub3(pj, pi);
-            let dist = _mm256_sqrt_pd(dot3(d, d));
+            let d = sub3(nv, pj, pi);
+            let dist = _mm256_sqrt_pd(dot3(nv, d, d));
             let inv = _mm256_div_pd(one, dist);
-            let n = pick3(_mm256_cmp_pd::<_CMP_GT_OQ>(dist, zero), scale3(d, inv), [zero; 3]);
+            let n = pick3(nv, _mm256_cmp_pd::<_CMP_GT_OQ>(dist, zero), scale3(nv, d, inv), z3);
             let l = add(ri, rj);
             let overlap = sub(l, dist);
-            let xc = add3(pi, scale3(n, sub(ri, mul(half, overlap))));
-            let arm_i = sub3(xc, pi);
-            let arm_j = sub3(xc, pj);
-            let (vi, vj) = unsafe { (ld3(a.vel, ii), ld3(a.vel, jj)) };
-            let (wi, wj) = unsafe { (ld3(a.omega, ii), ld3(a.omega, jj)) };
-            let vci = add3(vi, cross3(wi, arm_i));
-            let vcj = add3(vj, cross3(wj, arm_j));
-            let vrel = sub3(vcj, vci);
-            let vn = dot3(vrel, n);
+            let xc = add3(nv, pi, scale3(nv, n, sub(ri, mul(half, overlap))));
+            let arm_i = sub3(nv, xc, pi);
+            let arm_j = sub3(nv, xc, pj);
+            let (vi, vj) = unsafe { (ld3(nv, a.vel, ii), ld3(nv, a.vel, jj)) };
+            let (wi, wj) = unsafe { (ld3(na, a.omega, ii), ld3(na, a.omega, jj)) };
+            let vci = add3(nv, vi, cross_av(nv, wi, arm_i));
+            let vcj = add3(nv, vj, cross_av(nv, wj, arm_j));
+            let vrel = sub3(nv, vcj, vci);
+            let vn = dot3(nv, vrel, n);
             let (mi, mj) = unsafe { (ld1(a.mass, ii), ld1(a.mass, jj)) };
             let r_eff = _mm256_div_pd(mul(ri, rj), l);
             let m_eff = _mm256_div_pd(mul(mi, mj), add(mi, mj));
-            let vt = sub3(vrel, scale3(n, vn));
+            let vt = sub3(nv, vrel, scale3(nv, n, vn));
             // `hertz::coefficients`
             let sqrt_rd = _mm256_sqrt_pd(mul(r_eff, overlap));
             let sn = mul(c_sn, sqrt_rd);
@@ -294,49 +332,56 @@ mod x86 {
             // `granular::normal` (limitForce off)
             let f_n = sub(mul(kn, overlap), mul(gn, vn));
             // `granular::tangential_history`
-            let fs = [0, 1, 2].map(|d| unsafe {
-                let q = |l: usize| (&(*st[l]).state.fs)[d];
-                _mm256_set_pd(q(3), q(2), q(1), q(0))
-            });
-            let xi = add3(fs, scale3(vt, dt));
-            let xi = sub3(xi, scale3(n, dot3(xi, n)));
-            let ft = scale3(xi, _mm256_xor_pd(kt, sign));
-            let ft_shear = mul(kt, _mm256_sqrt_pd(dot3(xi, xi)));
+            let mut fs = z3;
+            for (d, fd) in fs.iter_mut().enumerate().take(nv) {
+                let q = |l: usize| unsafe { (*st[l]).state.fs.get(d) };
+                *fd = _mm256_set_pd(q(3), q(2), q(1), q(0));
+            }
+            let xi = add3(nv, fs, scale3(nv, vt, dt));
+            let xi = sub3(nv, xi, scale3(nv, n, dot3(nv, xi, n)));
+            let ft = scale3(nv, xi, _mm256_xor_pd(kt, sign));
+            let ft_shear = mul(kt, _mm256_sqrt_pd(dot3(nv, xi, xi)));
             let ft_friction = mul(c_mu, _mm256_andnot_pd(sign, f_n));
             let slide = _mm256_cmp_pd::<_CMP_GT_OQ>(ft_shear, ft_friction);
             let shear = _mm256_cmp_pd::<_CMP_GT_OQ>(ft_shear, zero);
-            let ft_slid = scale3(ft, _mm256_div_pd(ft_friction, ft_shear));
-            let xi_slid = scale3(ft_slid, _mm256_div_pd(splat(-1.0), kt));
-            let ft_stuck = if h.damping { sub3(ft, scale3(vt, gt)) } else { ft };
-            let ft = pick3(slide, pick3(shear, ft_slid, [zero; 3]), ft_stuck);
-            let xi = pick3(_mm256_and_pd(slide, shear), xi_slid, xi);
+            let ft_slid = scale3(nv, ft, _mm256_div_pd(ft_friction, ft_shear));
+            let xi_slid = scale3(nv, ft_slid, _mm256_div_pd(splat(-1.0), kt));
+            let ft_stuck = if h.damping {
+                sub3(nv, ft, scale3(nv, vt, gt))
+            } else {
+                ft
+            };
+            let ft = pick3(nv, slide, pick3(nv, shear, ft_slid, z3), ft_stuck);
+            let xi = pick3(nv, _mm256_and_pd(slide, shear), xi_slid, xi);
             // `granular::contact`: an open contact loses its history and adds nothing
             let touch = _mm256_cmp_pd::<_CMP_NLE_UQ>(overlap, zero);
-            let xi = pick3(touch, xi, [zero; 3]);
+            let xi = pick3(nv, touch, xi, z3);
             let out_fn = pick(touch, add(zero, f_n), zero);
-            let out_fs = pick3(touch, add3([zero; 3], ft), [zero; 3]);
+            let out_fs = pick3(nv, touch, add3(nv, z3, ft), z3);
             let out_kn = pick(touch, add(zero, kn), zero);
             let out_ks = pick(touch, add(zero, kt), zero);
             // the kernel's force and torques (M_j = 0: no rolling resistance)
-            let f = add3(scale3(n, out_fn), out_fs);
-            let t_j = add3(cross3(arm_j, f), [zero; 3]);
+            let f = add3(nv, scale3(nv, n, out_fn), out_fs);
+            let t_j = add3(na, cross_vv(nv, arm_j, f), z3);
             let neg_f = [0, 1, 2].map(|d| _mm256_xor_pd(f[d], sign));
-            let t_i = sub3(cross3(arm_i, neg_f), [zero; 3]);
+            let t_i = sub3(na, cross_vv(nv, arm_i, neg_f), z3);
             let touch_bits = _mm256_movemask_pd(touch);
             let mut x = [[0.0f64; 4]; 3];
-            for (d, xd) in x.iter_mut().enumerate() {
+            for (d, xd) in x.iter_mut().enumerate().take(nv) {
                 unsafe { _mm256_storeu_pd(xd.as_mut_ptr(), xi[d]) };
             }
             for (l, &p) in st.iter().enumerate() {
                 unsafe {
                     let s = &mut (*p).state;
-                    s.fs = crate::dem::math::Vec3::new(x[0][l], x[1][l], x[2][l]);
+                    s.fs = D::V::from_fn(|d| x[d][l]);
                     s.active = touch_bits & (1 << l) != 0;
                 }
             }
             unsafe {
-                for d in 0..3 {
-                    st1(&mut b.f[d], c0, f[d]);
+                for (bd, fd) in b.f.iter_mut().zip(f).take(nv) {
+                    st1(bd, c0, fd);
+                }
+                for d in 0..na {
                     st1(&mut b.tj[d], c0, t_j[d]);
                     st1(&mut b.ti[d], c0, t_i[d]);
                 }
