@@ -1471,7 +1471,12 @@ impl<D: Dim> PairCtx<'_, D> {
                 batch.count[i - run] = (batch.n - n0) as u8;
                 i += 1;
             }
-            unsafe { h.run(&arrays, self.pairs.0, &mut batch) };
+            let states = hertz4::States {
+                base: (self.pairs.0 as *mut u8)
+                    .wrapping_add(std::mem::offset_of!(crate::dem::neighbor::Pair<D>, state)),
+                stride: std::mem::size_of::<crate::dem::neighbor::Pair<D>>(),
+            };
+            unsafe { h.run::<D>(&arrays, states, &mut batch) };
             // the scatter, in the scalar kernel's order
             let mut c = 0;
             for a in run..i {

@@ -11,8 +11,8 @@
 //! as the scalar kernel forms them, the same bits for any thread count.
 
 use super::granular::GranularParams;
+use super::PairState;
 use crate::dem::math::{Dim, VecN};
-use crate::dem::neighbor::Pair;
 
 /// How many pairs one call computes at most (a multiple of 4).
 pub const BATCH: usize = 64;
@@ -79,6 +79,21 @@ pub struct Arrays {
     pub mass: *const f64,
 }
 
+/// The pairs' states where they lie in the caller's pair list: pair k's at `base + k·stride` bytes (the list's
+/// element size; this module knows the state, not the list).
+#[derive(Clone, Copy)]
+pub struct States {
+    pub base: *mut u8,
+    pub stride: usize,
+}
+
+impl States {
+    #[inline(always)]
+    fn at<D: Dim>(&self, k: usize) -> *mut PairState<D> {
+        self.base.wrapping_add(k * self.stride) as *mut PairState<D>
+    }
+}
+
 /// One call's pairs and results, structure of arrays: entry c is pair `k[c]` of particles `i[c]` < `j[c]`.
 pub struct Batch {
     pub n: usize,
@@ -135,12 +150,12 @@ impl Hertz4 {
     /// group padded with its last pair, computed twice and written twice with the same bits).
     ///
     /// # Safety
-    /// `a`'s arrays hold every particle the batch names, `pairs` every pair; no other thread touches the batch's
-    /// pairs; the processor has AVX (`new` checked).
-    pub unsafe fn run<D: Dim>(&self, a: &Arrays, pairs: *mut Pair<D>, b: &mut Batch) {
+    /// `a`'s arrays hold every particle the batch names, `states` every pair's `PairState<D>`; no other thread
+    /// touches the batch's pairs; the processor has AVX (`new` checked).
+    pub unsafe fn run<D: Dim>(&self, a: &Arrays, states: States, b: &mut Batch) {
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            x86::run(self, a, pairs, b)
+            x86::run::<D>(self, a, states, b)
         }
         #[cfg(not(target_arch = "x86_64"))]
         unreachable!("Hertz4::new gives None off x86_64")
@@ -278,7 +293,7 @@ mod x86 {
     }
 
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn run<D: Dim>(h: &Hertz4, a: &Arrays, pairs: *mut Pair<D>, b: &mut Batch) {
+    pub(super) unsafe fn run<D: Dim>(h: &Hertz4, a: &Arrays, states: States, b: &mut Batch) {
         let (nv, na) = (D::N, D::A::LEN);
         let zero = _mm256_setzero_pd();
         let z3 = [zero; 3];
@@ -298,7 +313,7 @@ mod x86 {
             let lane = |l: usize| (c0 + l).min(b.n - 1);
             let ii = [0, 1, 2, 3].map(|l| b.i[lane(l)] as usize);
             let jj = [0, 1, 2, 3].map(|l| b.j[lane(l)] as usize);
-            let st: [*mut Pair<D>; 4] = [0, 1, 2, 3].map(|l| unsafe { pairs.add(b.k[lane(l)] as usize) });
+            let st: [*mut PairState<D>; 4] = [0, 1, 2, 3].map(|l| states.at::<D>(b.k[lane(l)] as usize));
             let (pi, pj) = unsafe { (ld3(nv, a.pos, ii), ld3(nv, a.pos, jj)) };
             let (ri, rj) = unsafe { (ld1(a.radius, ii), ld1(a.radius, jj)) };
             // `World::pair_geom`
@@ -334,7 +349,7 @@ mod x86 {
             // `granular::tangential_history`
             let mut fs = z3;
             for (d, fd) in fs.iter_mut().enumerate().take(nv) {
-                let q = |l: usize| unsafe { (*st[l]).state.fs.get(d) };
+                let q = |l: usize| unsafe { (*st[l]).fs.get(d) };
                 *fd = _mm256_set_pd(q(3), q(2), q(1), q(0));
             }
             let xi = add3(nv, fs, scale3(nv, vt, dt));
@@ -372,7 +387,7 @@ mod x86 {
             }
             for (l, &p) in st.iter().enumerate() {
                 unsafe {
-                    let s = &mut (*p).state;
+                    let s = &mut *p;
                     s.fs = D::V::from_fn(|d| x[d][l]);
                     s.active = touch_bits & (1 << l) != 0;
                 }
