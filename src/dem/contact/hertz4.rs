@@ -4,7 +4,7 @@
 //! `StyleOut` — with IEEE add, subtract, multiply, divide and square root, lane-wise and never fused (no FMA: the
 //! functions enable `avx` only), so every lane's bits are the scalar path's; the branches are computed on every
 //! lane and blended. Only the settings whose scalar path has no further work take it: `limitForce` off and
-//! `rolling_friction` off (`Hertz4::new`), and pairs without a bond (a granular style never reads one).
+//! `rolling_friction` off (`Hertz4::new`); a pair's bond, which a granular style never reads, is left as it is.
 //!
 //! The caller gathers the pairs to compute (those within reach or live), runs `Hertz4::run`, and adds the
 //! results to the particles itself, in the blocks' fixed order: the scatter stays scalar, so the sums are formed
