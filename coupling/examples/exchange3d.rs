@@ -51,10 +51,7 @@ fn warped(m: &Mesh3, amp: f64, h: f64) -> Mesh3 {
 }
 
 /// Seconds per call of the mapping by `model` and of the forces, over `calls` calls after a first one.
-fn time<M: ExchangeMesh>(mesh: &M, model: &VoidFraction, pos: &mut [M::V], radius: &[f64], calls: usize) -> (f64, f64)
-where
-    M::V: FvVector,
-{
+fn time<M: ExchangeMesh>(mesh: &M, model: &VoidFraction, pos: &mut [M::V], radius: &[f64], calls: usize) -> (f64, f64) {
     let loc = Locator::new(mesh);
     let n = pos.len();
     let vel = vec![M::V::zeros(); n];

@@ -4,8 +4,8 @@
 
 use crate::darcy::{BoundaryCondition, DarcySolver};
 use crate::exchange::{
-    map_particles_with, momentum_exchange, particle_forces_with, CellFields, ExchangeMesh, ForceInputs, ForceModel,
-    Locator, MapState, ParticleView, VoidFraction,
+    darcy_momentum_exchange, map_particles_with, momentum_exchange, particle_forces_with, CellFields, ExchangeMesh,
+    ForceInputs, ForceModel, Locator, MapState, ParticleView, VoidFraction,
 };
 use crate::mesh::{FvMesh, FvVector, Mesh, Vec2};
 use crate::permeability::{Fluid, KozenyCarman};
@@ -295,12 +295,11 @@ impl<M: ExchangeMesh + 'static> Coupler<M> {
         );
         let (forces, coefficients): (Vec<M::V>, Vec<f64>) = with_coefficients.into_iter().unzip();
         self.ksl = match self.settings.force {
-            ForceModel::Seepage => {
-                let rho_g = self.settings.fluid.density * self.settings.fluid.gravity;
-                (self.fields.porosity.iter().zip(&self.conductivity))
-                    .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
-                    .collect()
-            }
+            ForceModel::Seepage => darcy_momentum_exchange(
+                &self.fields.porosity,
+                &self.conductivity,
+                self.settings.fluid.density * self.settings.fluid.gravity,
+            ),
             _ => momentum_exchange(self.backend.mesh(), &self.map_state, &coefficients),
         };
         let total = forces.iter().fold(M::V::zeros(), |a, &f| a + f);

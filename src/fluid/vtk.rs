@@ -42,11 +42,8 @@ pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
     if eps.len() != n || k.len() != n {
         return vec![0.0; n];
     }
-    let rho_g = run.coupler.settings.fluid.density * run.coupler.settings.fluid.gravity;
-    eps.iter()
-        .zip(k)
-        .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
-        .collect()
+    let fluid = &run.coupler.settings.fluid;
+    coupling::exchange::darcy_momentum_exchange(eps, k, fluid.density * fluid.gravity)
 }
 
 /// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,

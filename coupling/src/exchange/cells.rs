@@ -348,7 +348,7 @@ impl ExchangeGeometry for Mesh3 {
     }
 }
 
-/// The dimension's vector type with the bin arithmetic the locator needs.
+/// Component `i` of `v`, 0 beyond its dimension (the bins are numbered as if in 3D).
 pub(super) fn component<V: FvVector>(v: &V, i: usize) -> f64 {
     if i < V::DIM {
         v.get(i)

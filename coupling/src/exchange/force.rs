@@ -32,7 +32,8 @@ pub enum ForceModel {
 }
 
 /// The drag coefficient β (kg/(m³·s)) per unit particle volume of the named drag laws, with φ = 1 − ε,
-/// Re = ε d |U_r| ρ/μ (CFDEM's forms, dem-models.md §3.5).
+/// Re = ε d |U_r| ρ/μ (CFDEM's forms, dem-models.md §3.5): the force on a particle is β V_p U_r. Di Felice's is its
+/// sphere's force over the sphere's volume and the speed (0 at rest); the seepage force has none (0).
 pub fn drag_beta(model: &ForceModel, eps: f64, d: f64, speed: f64, rho: f64, mu: f64) -> f64 {
     let nu = mu / rho;
     let phi = 1.0 - eps;
@@ -61,7 +62,18 @@ pub fn drag_beta(model: &ForceModel, eps: f64, d: f64, speed: f64, rho: f64, mu:
             let f = eps * (f0 + 0.5 * f3 * re);
             18.0 * nu * rho * eps * f / (d * d)
         }
-        _ => 0.0,
+        ForceModel::DiFelice => {
+            if speed == 0.0 {
+                return 0.0;
+            }
+            let re = rho * d * eps * speed / mu;
+            let cd = (0.63 + 4.8 / re.sqrt()).powi(2);
+            let chi = 3.7 - 0.65 * (-(1.5 - re.log10()).powi(2) / 2.0).exp();
+            // sphere of diameter d: F = ½ C_d ρ (πd²/4) |εU_r| εU_r ε^(−χ); per unit volume (πd³/6)
+            let f_sphere = 0.5 * cd * rho * (PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
+            f_sphere / (PI * d * d * d / 6.0) / speed
+        }
+        ForceModel::Seepage => 0.0,
     }
 }
 
@@ -159,31 +171,24 @@ pub fn particle_forces_with<M: ExchangeMesh>(
                     let gh = interpolate(mesh, c, fin.grad_h, p.pos[k]);
                     (-(gh * (fin.rho * fin.g)) * (vp / (1.0 - eps)), 0.0)
                 }
-                ForceModel::ErgunWenYu | ForceModel::KochHill => {
+                ForceModel::ErgunWenYu | ForceModel::KochHill | ForceModel::DiFelice => {
                     let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
                     let ur = q / eps - p.vel[k];
-                    let beta = drag_beta(model, eps, 2.0 * p.radius[k], ur.norm(), fin.rho, fin.mu);
-                    (ur * (beta * vp), beta * vp)
-                }
-                ForceModel::DiFelice => {
-                    let q = interpolate(mesh, c, fin.darcy, p.pos[k]);
-                    let ur = q / eps - p.vel[k];
-                    let speed = ur.norm();
-                    if speed == 0.0 {
-                        return none;
-                    }
-                    let d = 2.0 * p.radius[k];
-                    let re = fin.rho * d * eps * speed / fin.mu;
-                    let cd = (0.63 + 4.8 / re.sqrt()).powi(2);
-                    let chi = 3.7 - 0.65 * (-(1.5 - re.log10()).powi(2) / 2.0).exp();
-                    // sphere of diameter d: F = ½ C_d ρ (πd²/4) |εU_r| εU_r ε^(−χ); per unit volume (πd³/6)
-                    let f_sphere = 0.5 * cd * fin.rho * (PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
-                    let per_volume = f_sphere / (PI * d * d * d / 6.0);
-                    let coef = per_volume * vp / speed;
+                    let coef = drag_beta(model, eps, 2.0 * p.radius[k], ur.norm(), fin.rho, fin.mu) * vp;
                     (ur * coef, coef)
                 }
             }
         })
+        .collect()
+}
+
+/// The momentum-exchange field the seepage force amounts to, Darcy's Ksl = μ ε / k = ε ρ g / K (kg/(m³·s)) per
+/// cell from its porosity and hydraulic conductivity (0 where K is not set).
+pub fn darcy_momentum_exchange(porosity: &[f64], conductivity: &[f64], rho_g: f64) -> Vec<f64> {
+    porosity
+        .iter()
+        .zip(conductivity)
+        .map(|(e, k)| if *k > 0.0 { e * rho_g / k } else { 0.0 })
         .collect()
 }
 

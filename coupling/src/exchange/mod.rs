@@ -31,7 +31,8 @@ use crate::mesh::{FvVector, Vec2};
 
 pub use cells::{CellShapes, ExchangeGeometry, Polygons, Polyhedra};
 pub use force::{
-    drag_beta, interpolate, momentum_exchange, particle_forces, particle_forces_with, ForceInputs, ForceModel,
+    darcy_momentum_exchange, drag_beta, interpolate, momentum_exchange, particle_forces, particle_forces_with,
+    ForceInputs, ForceModel,
 };
 pub use geometry::{circle_domain_areas, circle_intersection, fast_acos};
 pub use locator::{Locator, NO_CELL};

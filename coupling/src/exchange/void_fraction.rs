@@ -307,6 +307,7 @@ pub fn map_particles_with<M: ExchangeMesh>(
         ("radius", p.radius.len()),
         ("vel", p.vel.len()),
         ("bonds0", p.bonds0.len()),
+        ("bonds", p.bonds.len()),
     ] {
         if len != n {
             return Err(CouplingError::LengthMismatch {
@@ -315,13 +316,6 @@ pub fn map_particles_with<M: ExchangeMesh>(
                 got: len,
             });
         }
-    }
-    if p.bonds.len() != n {
-        return Err(CouplingError::LengthMismatch {
-            what: "bonds",
-            expected: n,
-            got: p.bonds.len(),
-        });
     }
     let mut solid = vec![0.0f64; nc];
     let mut b0 = vec![0.0f64; nc];

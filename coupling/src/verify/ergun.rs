@@ -40,23 +40,7 @@ pub fn ergun_gradient(eps: f64, d: f64, u: f64, fluid: &Fluid) -> f64 {
 /// A drag law's own pressure gradient (Pa/m) through a fixed bed: (1 − ε) β(ε, d, u/ε) u/ε², the momentum balance
 /// −ε∇p = Ksl u/ε with Ksl = (1 − ε) β. For `ergun-wen-yu` below ε = 0.8 it is [`ergun_gradient`].
 pub fn law_gradient(model: &ForceModel, eps: f64, d: f64, u: f64, fluid: &Fluid) -> f64 {
-    (1.0 - eps) * beta(model, eps, d, u / eps, fluid) * u / (eps * eps)
-}
-
-/// β (kg/(m³·s)) of the drag laws at interstitial speed `speed`: [`drag_beta`] for Ergun/Wen–Yu and Koch–Hill,
-/// Di Felice's per unit particle volume (the form `force.rs` uses).
-fn beta(model: &ForceModel, eps: f64, d: f64, speed: f64, fluid: &Fluid) -> f64 {
-    match model {
-        ForceModel::DiFelice => {
-            let (rho, mu) = (fluid.density, fluid.viscosity);
-            let re = rho * d * eps * speed / mu;
-            let cd = (0.63 + 4.8 / re.sqrt()).powi(2);
-            let chi = 3.7 - 0.65 * (-(1.5 - re.log10()).powi(2) / 2.0).exp();
-            let f_sphere = 0.5 * cd * rho * (std::f64::consts::PI * d * d / 4.0) * (eps * speed) * eps * eps.powf(-chi);
-            f_sphere / (std::f64::consts::PI * d * d * d / 6.0) / speed
-        }
-        _ => drag_beta(model, eps, d, speed, fluid.density, fluid.viscosity),
-    }
+    (1.0 - eps) * drag_beta(model, eps, d, u / eps, fluid.density, fluid.viscosity) * u / (eps * eps)
 }
 
 /// The superficial velocity at which Ergun's pressure drop carries the bed's buoyant weight (1 − ε)(ρ_p − ρ_f) g
@@ -106,7 +90,8 @@ pub struct Bed<'a> {
     pub side: f64,
 }
 
-/// The pressure drop of `bed` under `model`'s drag with the void fraction `void`, at each superficial velocity.
+/// The pressure drop of `bed` under `model`'s drag with the void fraction `void`, at each superficial velocity: a
+/// [`FluidisedColumn`] up to the bed's top, the particles at rest, mapped once.
 pub fn pressure_drop(
     bed: &Bed<'_>,
     model: &ForceModel,
@@ -118,35 +103,19 @@ pub fn pressure_drop(
     if n == 0 {
         return Err(CouplingError::Parameter("the Ergun bed has no particles".into()));
     }
-    if matches!(model, ForceModel::Seepage) {
-        return Err(CouplingError::Parameter(
-            "the Ergun bed needs a drag law (ergun-wen-yu, koch-hill, di-felice), not the seepage force".into(),
-        ));
-    }
     let d = 2.0 * bed.radius.iter().sum::<f64>() / n as f64;
     let top = (0..n).map(|k| bed.pos[k].z + bed.radius[k]).fold(0.0, f64::max);
-    let layers = ((top / (3.0 * d)).round() as usize).max(5);
-    let mesh = box_mesh(bed.side, bed.side, top, 1, 1, layers)?;
-    let nc = mesh.n_cells();
-    let loc = Locator::new(&mesh);
-    let zeros = vec![Vec3::zeros(); n];
-    let no_bonds = vec![0u32; n];
-    let view = ParticleView {
-        pos: bed.pos,
-        radius: bed.radius,
-        vel: &zeros,
-        bonds0: &no_bonds,
-        bonds: &no_bonds,
-    };
-    let mut state = MapState::default();
-    let cells = map_particles_with(&mesh, &loc, void, view, None, &mut state)?;
-    let eps = cells.porosity;
-    if let Some(c) = eps.iter().position(|e| !(*e > 0.0 && *e < 1.0)) {
+    let mut col = FluidisedColumn::new(bed.side, top, d, model.clone(), void.clone(), *fluid)?;
+    col.map(bed.pos, bed.radius)?;
+    if let Some(c) = col.porosity.iter().position(|e| !(*e > 0.0 && *e < 1.0)) {
         return Err(CouplingError::Parameter(format!(
             "the Ergun bed's layer {c} has a porosity of {} (a layer outside the bed, or overfilled)",
-            eps[c]
+            col.porosity[c]
         )));
     }
+    let eps = col.porosity.clone();
+    let mesh = &col.mesh;
+    let nc = mesh.n_cells();
     // layers in z order (box_mesh numbers them so; checked)
     let z: Vec<f64> = (0..nc).map(|c| mesh.cell_centre(c).z).collect();
     if z.windows(2).any(|w| w[1] <= w[0]) {
@@ -165,60 +134,13 @@ pub fn pressure_drop(
     // the trapezoid weights of the layers between the probes' cell centres: the series sum of the two-point fluxes
     let weight = |i: usize| if i == i1 || i == i2 { 0.5 } else { 1.0 };
     let length = z[i2] - z[i1];
-    let dz = top / layers as f64;
+    let dz = top / nc as f64;
     let porosity = (i1..=i2).map(|i| weight(i) * eps[i]).sum::<f64>() * dz / length;
-    let bcs = [
-        ("back", BoundaryCondition::FixedFlux(0.0)),
-        ("front", BoundaryCondition::FixedHead(0.0)),
-        ("left", BoundaryCondition::NoFlux),
-        ("right", BoundaryCondition::NoFlux),
-        ("top", BoundaryCondition::NoFlux),
-        ("bottom", BoundaryCondition::NoFlux),
-    ];
-    let options = DarcyOptions {
-        face_conductivity: FaceConductivity::Harmonic,
-        refactor_tolerance: 0.0,
-        ..Default::default()
-    };
-    let mut solver = DarcySolver::new(mesh.clone(), &bcs, options)?;
     let rho_g = fluid.density * fluid.gravity;
-    let home = state.centre_cells.clone();
     let mut points = vec![];
     for &u in velocities {
-        solver.set_boundary("back", BoundaryCondition::FixedFlux(u))?;
-        // interstitial speed per cell, first the superficial velocity's
-        let mut speed: Vec<f64> = eps.iter().map(|e| u / e).collect();
-        let mut last = f64::NAN;
-        let mut iterations = 0;
-        let simulated = loop {
-            let coef: Vec<f64> = (0..n)
-                .map(|k| {
-                    let c = home[k] as usize;
-                    beta(model, eps[c], 2.0 * bed.radius[k], speed[c], fluid) * Mesh3::particle_volume(bed.radius[k])
-                })
-                .collect();
-            let ksl = momentum_exchange(&mesh, &state, &coef);
-            let k: Vec<f64> = (0..nc).map(|c| rho_g * eps[c] * eps[c] / ksl[c]).collect();
-            solver.set_conductivity(&k)?;
-            solver.solve_steady()?;
-            iterations += 1;
-            let phi = solver.face_discharge();
-            for (c, s) in speed.iter_mut().enumerate() {
-                let xc = mesh.cell_centre(c);
-                let mut v = Vec3::zeros();
-                for &f in mesh.cell_faces(c) {
-                    let sign = if mesh.owner(f) == c { 1.0 } else { -1.0 };
-                    v += (mesh.face_centre(f) - xc) * (sign * phi[f]);
-                }
-                *s = (v / mesh.cell_volumes[c]).norm() / eps[c];
-            }
-            let h = solver.head();
-            let dp = rho_g * (h[i1] - h[i2]) / length;
-            if (dp - last).abs() <= 1e-12 * dp.abs() || iterations >= 200 {
-                break dp;
-            }
-            last = dp;
-        };
+        col.solve(bed.radius, u)?;
+        let h = col.solver.head();
         let law = (i1..=i2)
             .map(|i| weight(i) * law_gradient(model, eps[i], d, u, fluid))
             .sum::<f64>()
@@ -227,10 +149,10 @@ pub fn pressure_drop(
         points.push(ErgunPoint {
             superficial: u,
             reynolds: fluid.density * u * d / fluid.viscosity,
-            simulated,
+            simulated: rho_g * (h[i1] - h[i2]) / length,
             law,
             ergun_mean: ergun_gradient(porosity, d, u, fluid),
-            iterations,
+            iterations: col.iterations,
         });
     }
     Ok(ErgunRun {
@@ -242,29 +164,39 @@ pub fn pressure_drop(
     })
 }
 
-/// The column with room above the bed for the fluidised bed to rise into, for a coupled run (the bed's lift-off):
-/// each [`FluidisedColumn::exchange`] maps the particles, solves the fixed-bed balance of the module docs at
-/// superficial velocity U (Picard, from the last exchange's speeds) and gives each particle the fluid's force:
-/// the seepage force of the dynamic pressure gradient, −V_p ∇p_d/(1 − ε) (its sum over a layer is the layer's
-/// drop times the column's section), and the buoyancy ρ_f g V_p upwards (the hydrostatic part of the pressure).
-/// Cells without particles (the freeboard) have no drag: their permeability is capped at 1e4 times the bed's
-/// largest, so their drop is negligible.
+/// The square column of the module docs, one cell across: [`FluidisedColumn::map`] maps the particles,
+/// [`FluidisedColumn::solve`] solves the fixed-bed balance at superficial velocity U (Picard, from the last solve's
+/// speeds, until the column's drop changes by less than 1e-12 of itself) and [`FluidisedColumn::forces`] gives each
+/// particle the fluid's force: the seepage force of the dynamic pressure gradient, −V_p ∇p_d/(1 − ε) (its sum over a
+/// layer is the layer's drop times the column's section), and the buoyancy ρ_f g V_p upwards (the hydrostatic part
+/// of the pressure). [`FluidisedColumn::exchange`] does the three, for a coupled run (the bed's lift-off), in a
+/// column with room above the bed. Cells without particles (the freeboard) have no drag: their permeability is
+/// capped at 1e4 times the bed's largest, so their drop is negligible.
 pub struct FluidisedColumn {
     mesh: Mesh3,
     locator: Locator<Mesh3>,
     solver: DarcySolver<Mesh3>,
     state: MapState,
+    /// Interstitial speed per cell of the last solve.
     speed: Vec<f64>,
+    /// Hydraulic conductivity per cell of the last solve.
+    k: Vec<f64>,
+    /// Porosity per cell of the last mapping, as mapped and as the drag reads it (clamped to [0.05, 1]).
+    pub porosity: Vec<f64>,
+    eps: Vec<f64>,
+    /// The particles at rest, without bonds, as the mapping views them.
+    zeros: Vec<Vec3>,
+    no_bonds: Vec<u32>,
     pub model: ForceModel,
     pub void: VoidFraction,
     pub fluid: Fluid,
-    /// The last exchange's pressure drop over the whole column (Pa) and Picard iterations.
+    /// The last solve's pressure drop over the whole column (Pa) and Picard iterations.
     pub drop: f64,
     pub iterations: usize,
 }
 
 impl FluidisedColumn {
-    /// A column of `side` × `side` × `height`, layers of about three diameters `d`.
+    /// A column of `side` × `side` × `height`, layers of about three diameters `d`; `model` a drag law.
     pub fn new(
         side: f64,
         height: f64,
@@ -273,6 +205,11 @@ impl FluidisedColumn {
         void: VoidFraction,
         fluid: Fluid,
     ) -> Result<Self, CouplingError> {
+        if matches!(model, ForceModel::Seepage) {
+            return Err(CouplingError::Parameter(
+                "the Ergun bed needs a drag law (ergun-wen-yu, koch-hill, di-felice), not the seepage force".into(),
+            ));
+        }
         let layers = ((height / (3.0 * d)).round() as usize).max(5);
         let mesh = box_mesh(side, side, height, 1, 1, layers)?;
         let bcs = [
@@ -292,6 +229,11 @@ impl FluidisedColumn {
         Ok(FluidisedColumn {
             locator: Locator::new(&mesh),
             speed: vec![],
+            k: vec![],
+            porosity: vec![],
+            eps: vec![],
+            zeros: vec![],
+            no_bonds: vec![],
             mesh,
             solver,
             state: MapState::default(),
@@ -303,22 +245,28 @@ impl FluidisedColumn {
         })
     }
 
-    /// One exchange at superficial velocity `u`: the force on each particle (N).
-    pub fn exchange(&mut self, pos: &[Vec3], radius: &[f64], u: f64) -> Result<Vec<Vec3>, CouplingError> {
+    /// Maps the particles (at rest) onto the column's layers.
+    pub fn map(&mut self, pos: &[Vec3], radius: &[f64]) -> Result<(), CouplingError> {
         let n = pos.len();
-        let zeros = vec![Vec3::zeros(); n];
-        let no_bonds = vec![0u32; n];
+        self.zeros.resize(n, Vec3::zeros());
+        self.no_bonds.resize(n, 0);
         let view = ParticleView {
             pos,
             radius,
-            vel: &zeros,
-            bonds0: &no_bonds,
-            bonds: &no_bonds,
+            vel: &self.zeros,
+            bonds0: &self.no_bonds,
+            bonds: &self.no_bonds,
         };
-        let mesh = &self.mesh;
+        let cells = map_particles_with(&self.mesh, &self.locator, &self.void, view, None, &mut self.state)?;
+        self.porosity = cells.porosity;
+        self.eps = self.porosity.iter().map(|e| e.clamp(0.05, 1.0)).collect();
+        Ok(())
+    }
+
+    /// Solves the column at superficial velocity `u` for the particles of the last [`FluidisedColumn::map`].
+    pub fn solve(&mut self, radius: &[f64], u: f64) -> Result<(), CouplingError> {
+        let (mesh, eps) = (&self.mesh, &self.eps);
         let nc = mesh.n_cells();
-        let cells = map_particles_with(mesh, &self.locator, &self.void, view, None, &mut self.state)?;
-        let eps: Vec<f64> = cells.porosity.iter().map(|e| e.clamp(0.05, 1.0)).collect();
         if self.speed.len() != nc {
             self.speed = eps.iter().map(|e| u / e).collect();
         }
@@ -326,15 +274,15 @@ impl FluidisedColumn {
         let rho_g = self.fluid.density * self.fluid.gravity;
         let home = &self.state.centre_cells;
         let mut last = f64::NAN;
-        let mut iterations = 0;
-        let mut k = vec![0.0; nc];
+        self.iterations = 0;
         loop {
-            let coef: Vec<f64> = (0..n)
+            let coef: Vec<f64> = (0..radius.len())
                 .map(|p| match home[p] {
                     crate::exchange::NO_CELL => 0.0,
                     c => {
                         let c = c as usize;
-                        beta(&self.model, eps[c], 2.0 * radius[p], self.speed[c], &self.fluid)
+                        let (rho, mu) = (self.fluid.density, self.fluid.viscosity);
+                        drag_beta(&self.model, eps[c], 2.0 * radius[p], self.speed[c], rho, mu)
                             * Mesh3::particle_volume(radius[p])
                     }
                 })
@@ -344,16 +292,19 @@ impl FluidisedColumn {
                 .filter(|&c| ksl[c] > 0.0)
                 .map(|c| rho_g * eps[c] * eps[c] / ksl[c])
                 .fold(0.0, f64::max);
-            for c in 0..nc {
-                k[c] = if ksl[c] > 0.0 {
-                    rho_g * eps[c] * eps[c] / ksl[c]
-                } else {
-                    1e4 * kmax.max(1e-300)
-                };
-            }
-            self.solver.set_conductivity(&k)?;
+            self.k = (0..nc)
+                .map(|c| {
+                    if ksl[c] > 0.0 {
+                        rho_g * eps[c] * eps[c] / ksl[c]
+                    } else {
+                        1e4 * kmax.max(1e-300)
+                    }
+                })
+                .collect();
+            self.solver.set_conductivity(&self.k)?;
             self.solver.solve_steady()?;
-            iterations += 1;
+            self.iterations += 1;
+            // the cell velocity from the face discharges (exact for a uniform flow)
             let phi = self.solver.face_discharge();
             for (c, s) in self.speed.iter_mut().enumerate() {
                 let xc = mesh.cell_centre(c);
@@ -366,29 +317,37 @@ impl FluidisedColumn {
             }
             let h = self.solver.head();
             let dp = rho_g * (h[0] - h[nc - 1]);
-            if (dp - last).abs() <= 1e-10 * dp.abs() || iterations >= 100 {
+            if (dp - last).abs() <= 1e-12 * dp.abs() || self.iterations >= 200 {
                 self.drop = dp;
-                break;
+                return Ok(());
             }
             last = dp;
         }
-        self.iterations = iterations;
-        // −∇h per cell: the superficial velocity over K (one-dimensional: exact)
-        let grad_h: Vec<f64> = (0..nc).map(|c| self.speed[c] * eps[c] / k[c]).collect();
-        Ok((0..n)
-            .map(|p| {
-                let vp = Mesh3::particle_volume(radius[p]);
-                let up = Vec3::new(0.0, 0.0, 1.0);
-                match home[p] {
-                    crate::exchange::NO_CELL => Vec3::zeros(),
-                    c => {
-                        let c = c as usize;
-                        up * (vp * rho_g * grad_h[c] / (1.0 - eps[c]).max(0.05)
-                            + self.fluid.density * self.fluid.gravity * vp)
-                    }
+    }
+
+    /// The fluid's force on each particle (N) from the last solve.
+    pub fn forces(&self, radius: &[f64]) -> Vec<Vec3> {
+        let rho_g = self.fluid.density * self.fluid.gravity;
+        let up = Vec3::new(0.0, 0.0, 1.0);
+        (0..radius.len())
+            .map(|p| match self.state.centre_cells[p] {
+                crate::exchange::NO_CELL => Vec3::zeros(),
+                c => {
+                    let c = c as usize;
+                    let vp = Mesh3::particle_volume(radius[p]);
+                    // −∇h: the superficial velocity over K (one-dimensional: exact)
+                    let grad_h = self.speed[c] * self.eps[c] / self.k[c];
+                    up * (vp * rho_g * grad_h / (1.0 - self.eps[c]).max(0.05) + rho_g * vp)
                 }
             })
-            .collect())
+            .collect()
+    }
+
+    /// One exchange at superficial velocity `u`: map, solve, the force on each particle (N).
+    pub fn exchange(&mut self, pos: &[Vec3], radius: &[f64], u: f64) -> Result<Vec<Vec3>, CouplingError> {
+        self.map(pos, radius)?;
+        self.solve(radius, u)?;
+        Ok(self.forces(radius))
     }
 }
 

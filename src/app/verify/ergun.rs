@@ -132,6 +132,13 @@ pub fn report() -> anyhow::Result<Report> {
         ),
         (0.36..=0.48).contains(&probe.porosity),
     ));
+    // the worst relative difference of the simulated drop from the law's closed form over the layers
+    let worst = |run: &coupling::verify::ergun::ErgunRun| {
+        run.points
+            .iter()
+            .map(|p| ((p.simulated - p.law) / p.law).abs())
+            .fold(0.0, f64::max)
+    };
     for (name, model) in [
         ("ergun-wen-yu", ForceModel::ErgunWenYu),
         ("koch-hill", ForceModel::KochHill),
@@ -140,30 +147,20 @@ pub fn report() -> anyhow::Result<Report> {
         // centre: each particle's volume in its own layer, so the layers' Ksl is (1 − ε)β exactly and the drop is
         // the law's series sum to the Picard tolerance
         let run = pressure_drop(&bed, &model, &VoidFraction::Centre, &AIR, &velocities).map_err(err)?;
-        let worst = run
-            .points
-            .iter()
-            .map(|p| ((p.simulated - p.law) / p.law).abs())
-            .fold(0.0, f64::max);
         checks.push(Check::bound(
             format!(
                 "{name}, centre: worst |Δp/L − the law's closed form over the layers| / closed form, U = 0.1–0.9 U_mf"
             ),
-            worst,
+            worst(&run),
             1e-9,
         ));
         // divided (CFDEM's 29 points, as the tutorial): a sphere's parts in a neighbouring layer carry its own
         // layer's β
         let run =
             pressure_drop(&bed, &model, &VoidFraction::Divided { points: None }, &AIR, &velocities).map_err(err)?;
-        let worst = run
-            .points
-            .iter()
-            .map(|p| ((p.simulated - p.law) / p.law).abs())
-            .fold(0.0, f64::max);
         checks.push(Check::bound(
             format!("{name}, divided: worst |Δp/L − the law's closed form over the layers| / closed form"),
-            worst,
+            worst(&run),
             0.01,
         ));
         if name == "ergun-wen-yu" {
