@@ -398,10 +398,10 @@ fn print_tunnel(t: &seepdem::app::run::TunnelSummary, monitors: &[seepdem::app::
         );
     }
     for m in monitors {
+        let point: Vec<String> = m.point_m.iter().map(|x| format!("{x:.4}")).collect();
         coupling::outln!(
-            "monitor ({:.4}, {:.4}) m: head {} m at the end, max {} m{}",
-            m.point_m.first().copied().unwrap_or(f64::NAN),
-            m.point_m.get(1).copied().unwrap_or(f64::NAN),
+            "monitor ({}) m: head {} m at the end, max {} m{}",
+            point.join(", "),
             m.last_head_m.map(|h| format!("{h:.3}")).unwrap_or_else(|| "—".into()),
             m.max_head_m.map(|h| format!("{h:.3}")).unwrap_or_else(|| "—".into()),
             m.head_drop_cycle
@@ -417,13 +417,19 @@ fn print_fluid(f: &seepdem::app::run::FluidSummary) {
         let k = f.columns.iter().position(|c| c == name)?;
         f.last.get(k).copied().flatten()
     };
+    // a 3D run's time series has the force's z component: its inflow is the segment's, not per metre
+    let per = if f.columns.iter().any(|c| c == "fluid_force_z_N") {
+        ""
+    } else {
+        " per metre"
+    };
     if let (Some(q), Some(d), Some(g)) = (
         last("tunnel_inflow_m3_per_s"),
         last("damage_max"),
         last("permeability_gain_max"),
     ) {
         coupling::outln!(
-            "seepage: tunnel inflow {q:.3e} m³/s per metre after {} exchanges; the most damaged cell D = {d:.3}, \
+            "seepage: tunnel inflow {q:.3e} m³/s{per} after {} exchanges; the most damaged cell D = {d:.3}, \
              its permeability × {g:.2} (exp(βD))",
             f.exchanges
         );

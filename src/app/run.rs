@@ -810,7 +810,7 @@ fn finish<D: Dim>(sc: &Scenario, cp: &mut Checkpoint<D>, out: &Path, threads: us
     std::fs::create_dir_all(&figures)?;
     crate::app::figures::history(&history, &figures.join("timeseries.png"))?;
     cp.fixes.write_figures(&cp.world, &figures)?;
-    if let Some(run) = cp.fixes.get::<FluidCoupling>().and_then(|f| f.run.as_ref()) {
+    if let Some(run) = cp.fixes.get::<FluidCoupling>().and_then(|f| f.plane_run()) {
         crate::app::figures::fluid_maps(&cp.world, tunnel, run, &figures)?;
     }
     output::write_atomic(&out.join("events.csv"), output::events_csv(&cp.world).as_bytes())?;
@@ -891,7 +891,7 @@ pub fn summary<D: Dim>(sc: &Scenario, cp: &Checkpoint<D>, threads: usize) -> Sum
             })
             .collect(),
         tunnel: excavation.and_then(|x| tunnel_summary(sc, x, w)),
-        fluid: fluid.map(fluid_summary),
+        fluid: fluid.map(|f| fluid_summary(f, D::N)),
         calibration: cp.fixes.get::<Calibration>().and_then(|c| c.summary()),
         support: cp.fixes.get::<Support>().map(support_summary),
         monitors: fluid.map(|fl| monitor_summaries(sc, fl)).unwrap_or_default(),
@@ -920,7 +920,7 @@ fn tunnel_summary<D: Dim>(sc: &Scenario, x: &Excavation, w: &World<D>) -> Option
 }
 
 /// The summary's fluid section: the coupling's settings, its exchanges and their cost.
-fn fluid_summary(fl: &FluidCoupling) -> FluidSummary {
+fn fluid_summary(fl: &FluidCoupling, sc_dimension: usize) -> FluidSummary {
     let (f, st) = (fl.spec(), fl.state());
     FluidSummary {
         backend: f.backend.to_string(),
@@ -931,7 +931,7 @@ fn fluid_summary(fl: &FluidCoupling) -> FluidSummary {
         fluid_time_s: st.fluid_time,
         monitor_points_m: f.monitor.clone(),
         last: st.last_row.iter().map(|v| v.parse().ok()).collect(),
-        columns: crate::fluid::header(f),
+        columns: crate::fluid::header(f, sc_dimension),
         max_clamped_cells: st.clamped_max,
         exchange_seconds: st.exchange_s,
         exchange_seconds_by_part: st.exchange_parts_s,

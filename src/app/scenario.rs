@@ -1089,9 +1089,6 @@ impl Scenario {
         let n = self.dimension as usize;
         let positive = |p: &str, v: f64| self.check_positive(file, p, v);
         if let Some(f) = &self.fluid {
-            if n != 2 {
-                return e("fluid", "seepage coupling is 2D: set dimension = 2".into());
-            }
             if let Err((k, m)) = f.backend_spec() {
                 return e(&k, m);
             }
@@ -1130,9 +1127,13 @@ impl Scenario {
             if let coupling::exchange::VoidFraction::Circle { radius } = f.void_fraction {
                 positive("fluid.void_fraction.radius", radius)?;
             }
+            if let Err((k, m)) = f.mesh.check_dimension(n) {
+                return e(&format!("fluid.mesh.{k}"), m);
+            }
+            let point = if n == 2 { "[x, y]" } else { "[x, y, z]" };
             for (k, m) in f.monitor.iter().enumerate() {
-                if m.len() != 2 {
-                    return e(&format!("fluid.monitor[{k}]"), "needs [x, y]".into());
+                if m.len() != n {
+                    return e(&format!("fluid.monitor[{k}]"), format!("needs {point} (a {n}D run)"));
                 }
             }
         }

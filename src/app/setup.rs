@@ -398,7 +398,7 @@ fn check_timestep<D: Dim>(sc: &Scenario, file: &str, world: &mut World<D>) -> Re
 /// The `[fluid]` table's checks (`fluid::check_spec`) as scenario errors.
 pub fn check_fluid(sc: &Scenario, file: &str) -> Result<(), ScenarioError> {
     match &sc.fluid {
-        Some(f) => crate::fluid::check_spec(f).map_err(|(key, m)| sc.err(file, &key, m)),
+        Some(f) => crate::fluid::check_spec(f, sc.dimension as usize).map_err(|(key, m)| sc.err(file, &key, m)),
         None => Ok(()),
     }
 }

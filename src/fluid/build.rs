@@ -2,12 +2,13 @@
 //! the Kozeny–Carman law and the backend (embedded, or OpenFOAM restarted per interval or kept running).
 
 use super::interval::{FluidRun, FluidState};
+use super::mesh::{patch_names, point_of, FluidMesh};
 use super::spec::{BackendSpec, FluidSpec, Schemes};
 use crate::dem::math::Dim;
 use crate::dem::world::World;
 use anyhow::Result;
 use coupling::coupler::{Coupler, Settings};
-use coupling::mesh::Vec2;
+use coupling::mesh::FvMesh;
 use coupling::permeability::{Fluid, KozenyCarman};
 
 /// The mean diameter of discs of these radii (m).
@@ -33,33 +34,41 @@ pub(crate) fn fluid_of(spec: &FluidSpec) -> Fluid {
     }
 }
 
-/// The coupled run's fluid mesh (`[fluid.mesh]`, paths from the working folder); else the key at fault and why.
-pub(crate) fn mesh_of(spec: &FluidSpec) -> Result<coupling::mesh::Mesh, (String, String)> {
-    spec.mesh
-        .build(std::path::Path::new(""))
-        .map(|(mesh, _)| mesh)
-        .map_err(|(k, m)| {
-            (
-                if k.is_empty() {
-                    "fluid.mesh".into()
-                } else {
-                    format!("fluid.mesh.{k}")
-                },
-                m,
-            )
-        })
+/// The coupled run's fluid mesh in its dimension (`[fluid.mesh]`, paths from the working folder); else the key at
+/// fault and why.
+pub(crate) fn mesh_of<M: FluidMesh>(spec: &FluidSpec) -> Result<M, (String, String)> {
+    M::of_spec(&spec.mesh, std::path::Path::new("")).map_err(|(k, m)| {
+        (
+            if k.is_empty() {
+                "fluid.mesh".into()
+            } else {
+                format!("fluid.mesh.{k}")
+            },
+            m,
+        )
+    })
 }
 
-/// One condition per mesh patch at fluid time `t`, in the mesh's patch order; else the key at fault and why (a
-/// patch without a condition, a condition for a patch the mesh does not have).
-pub(crate) fn boundary_conditions(
+/// One condition per mesh patch at fluid time `t`, in the mesh's patch order (an `empty` patch of a 3D mesh takes
+/// none: it closes a direction the solution does not resolve); else the key at fault and why (a patch without a
+/// condition, a condition for a patch the mesh does not have or for an `empty` one).
+pub(crate) fn boundary_conditions<M: FvMesh>(
     spec: &FluidSpec,
-    mesh: &coupling::mesh::Mesh,
+    mesh: &M,
     t: f64,
 ) -> Result<Vec<(String, coupling::darcy::BoundaryCondition)>, (String, String)> {
-    let names: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
+    let names = patch_names(mesh);
     let mut bcs = vec![];
-    for p in &names {
+    for (k, p) in names.iter().enumerate() {
+        if mesh.patch_is_empty(k) {
+            if spec.boundary.contains_key(*p) {
+                return Err((
+                    format!("fluid.boundary.{p}"),
+                    format!("`{p}` is an `empty` patch (OpenFOAM's: it closes a direction the solution does not resolve) and takes no condition"),
+                ));
+            }
+            continue;
+        }
         let b = spec.boundary.get(*p).ok_or_else(|| {
             (
                 format!("fluid.boundary.{p}"),
@@ -77,9 +86,10 @@ pub(crate) fn boundary_conditions(
     Ok(bcs)
 }
 
-/// Build the coupler for a world (at the start of the coupling, or on resume with the saved head).
-pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Result<FluidRun> {
-    let mesh = mesh_of(spec).map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
+/// Build the coupler for a world (at the start of the coupling, or on resume with the saved head), on the mesh of
+/// the run's dimension.
+pub fn build<D: Dim, M: FluidMesh>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Result<FluidRun<M>> {
+    let mesh: M = mesh_of(spec).map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
     // a head that varies in time at the fluid time reached (0 at the start, the saved time on resume)
     let bcs = boundary_conditions(spec, &mesh, state.fluid_time).map_err(|(key, m)| anyhow::anyhow!("{key} {m}"))?;
     let settings = Settings {
@@ -90,7 +100,7 @@ pub fn build<D: Dim>(spec: &FluidSpec, w: &World<D>, state: &FluidState) -> Resu
         mode: spec.mode,
         porosity_source: spec.porosity_source,
     };
-    let monitors = spec.monitor.iter().map(|m| Vec2::new(m[0], m[1])).collect();
+    let monitors = spec.monitor.iter().map(|m| point_of(m)).collect();
     let backend = spec.backend_spec().map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
     let limit = |t: f64| std::time::Duration::try_from_secs_f64(t).unwrap_or(std::time::Duration::MAX);
     let mut coupler = match backend {

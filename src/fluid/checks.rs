@@ -3,11 +3,12 @@
 //! and what `seepdem check` says of the fluid side. A refusal names the key at fault and why.
 
 use super::build::{boundary_conditions, fluid_of, kozeny_carman, mean_diameter, mesh_of};
+use super::mesh::{point_of, FluidMesh};
 use super::spec::{BackendSpec, FluidSpec};
 use crate::dem::math::{Dim, VecN};
 use crate::dem::world::World;
 use anyhow::Result;
-use coupling::mesh::Vec2;
+use coupling::mesh::{FvMesh, FvVector, Mesh, Mesh3};
 
 /// A refusal: the key path at fault (`fluid.mesh`, `fluid.monitor[0]`) and why.
 pub type KeyError = (String, String);
@@ -16,9 +17,9 @@ fn key_err(key: &str, message: impl Into<String>) -> KeyError {
     (key.to_string(), message.into())
 }
 
-/// Check a `[fluid]` table against its mesh before anything runs: the mesh builds, and every patch has exactly
-/// one boundary condition.
-pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
+/// Check a `[fluid]` table against its mesh before anything runs, in a run of `dimension` 2 or 3: the mesh builds,
+/// and every patch has exactly one boundary condition.
+pub fn check_spec(spec: &FluidSpec, dimension: usize) -> Result<(), KeyError> {
     // an OpenFOAM backend fails here, before any stage runs, when its solver cannot be found
     match spec.backend_spec().map_err(|(k, m)| key_err(&k, m))? {
         BackendSpec::Restart { .. }
@@ -50,11 +51,20 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
         }
         BackendSpec::Restart { .. } | BackendSpec::Embedded { .. } => {}
     }
-    let mesh = mesh_of(spec)?;
+    if dimension == 2 {
+        check_mesh::<Mesh>(spec)
+    } else {
+        check_mesh::<Mesh3>(spec)
+    }
+}
+
+/// The mesh builds, every patch has its condition, the monitor points lie in the mesh.
+fn check_mesh<M: FluidMesh>(spec: &FluidSpec) -> Result<(), KeyError> {
+    let mesh: M = mesh_of(spec)?;
     boundary_conditions(spec, &mesh, 0.0)?;
     let locator = coupling::exchange::Locator::new(&mesh);
     for (k, m) in spec.monitor.iter().enumerate() {
-        if locator.locate(Vec2::new(m[0], m[1])).is_none() {
+        if locator.locate(point_of(m)).is_none() {
             return Err(key_err(
                 &format!("fluid.monitor[{k}]"),
                 format!("the point {m:?} lies outside the fluid mesh (or in its hole): it would never read a head"),
@@ -71,24 +81,33 @@ pub fn check_spec(spec: &FluidSpec) -> Result<(), KeyError> {
 /// `diameter` is the particles' final mean diameter where the scenario says it (a generator's), else the
 /// world's is taken.
 pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &World<D>) -> Result<(), KeyError> {
-    use coupling::exchange::ExchangeGeometry;
-    if let coupling::exchange::VoidFraction::Divided { points: Some(n) } = spec.void_fraction {
-        let counts = if D::N == 2 {
-            coupling::Mesh::divided_points(n).map(|_| ())
-        } else {
-            coupling::mesh::Mesh3::divided_points(n).map(|_| ())
-        };
-        counts.map_err(|e| key_err("fluid.void_fraction.points", e))?;
-    }
-    if D::N != 2 {
-        return Ok(());
-    }
     let d = diameter.unwrap_or_else(|| mean_diameter(&w.particles.radius));
+    if D::N == 2 {
+        check_void_fraction_on::<Mesh>(spec, d)
+    } else {
+        check_void_fraction_on::<Mesh3>(spec, d)
+    }
+}
+
+/// [`check_void_fraction`] on the run's mesh, for particles of mean diameter `d`.
+fn check_void_fraction_on<M: FluidMesh>(spec: &FluidSpec, d: f64) -> Result<(), KeyError> {
+    if let coupling::exchange::VoidFraction::Divided { points: Some(n) } = spec.void_fraction {
+        M::divided_points(n).map_err(|e| key_err("fluid.void_fraction.points", e))?;
+    }
+    let key = "fluid.void_fraction";
+    if let coupling::exchange::VoidFraction::Circle { .. } = spec.void_fraction {
+        if M::V::DIM == 3 {
+            return Err(key_err(
+                key,
+                "the circle model is the plane study's measurement circle: a 3D run takes { model = \"divided\" } \
+                 (CFDEM's dividedVoidFraction) or { model = \"centre\" }",
+            ));
+        }
+    }
     if d.is_nan() || d <= 0.0 {
         return Ok(());
     }
-    let mesh = mesh_of(spec)?;
-    let key = "fluid.void_fraction";
+    let mesh: M = mesh_of(spec)?;
     match spec.void_fraction {
         coupling::exchange::VoidFraction::Divided { .. } | coupling::exchange::VoidFraction::Centre => {
             let model = if spec.void_fraction == coupling::exchange::VoidFraction::Centre {
@@ -96,16 +115,21 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
             } else {
                 "divided"
             };
-            let mut areas: Vec<f64> = mesh.cell_volumes.iter().map(|v| v / mesh.thickness).collect();
-            areas.sort_by(f64::total_cmp);
-            let median = areas[areas.len() / 2];
-            let disc = std::f64::consts::PI * 0.25 * d * d;
-            if median < disc {
+            let mut bulk: Vec<f64> = (0..mesh.n_cells()).map(|c| mesh.bulk_volume(c)).collect();
+            bulk.sort_by(f64::total_cmp);
+            let median = bulk[bulk.len() / 2];
+            let particle = M::particle_volume(0.5 * d);
+            let (u, what, instead) = if M::V::DIM == 2 {
+                ("m²", "disc", "a coarser mesh or the circle model")
+            } else {
+                ("m³", "sphere", "a coarser mesh")
+            };
+            if median < particle {
                 return Err(key_err(key,
                     format!(
-                        "the {model} model needs cells larger than the particles: the median cell is {median:.3e} m², a \
-                         disc of the mean diameter {d:.3e} m is {disc:.3e} m² (each cell would hold pieces of discs and \
-                         read a porosity of 0 or 1): use a coarser mesh or the circle model"
+                        "the {model} model needs cells larger than the particles: the median cell is {median:.3e} {u}, a \
+                         {what} of the mean diameter {d:.3e} m is {particle:.3e} {u} (each cell would hold pieces of \
+                         particles and read a porosity of 0 or 1): use {instead}"
                     ),
                 ));
             }
@@ -120,17 +144,17 @@ pub fn check_void_fraction<D: Dim>(spec: &FluidSpec, diameter: Option<f64>, w: &
                 ));
             }
             let full = std::f64::consts::PI * radius * radius;
-            let areas = coupling::exchange::circle_domain_areas(&mesh, radius);
+            let areas = mesh.circle_areas(radius).unwrap_or_default();
             if let Some((c, a)) = areas.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) {
                 if *a < 0.1 * full {
-                    let x = mesh.cell_centres[c];
+                    let x = super::mesh::components(&mesh.cell_centre(c));
                     return Err(key_err(&format!("{key}.radius"),
                         format!(
                             "the circle about cell {c} at ({:.4e}, {:.4e}) m has only {:.1} % of its area in the fluid mesh: \
                              circles far larger than the cells near the boundary measure mostly outside the rock (make \
                              the radius smaller)",
-                            x.x,
-                            x.y,
+                            x[0],
+                            x[1],
                             100.0 * a / full
                         ),
                     ));
@@ -155,17 +179,32 @@ pub fn describe<D: Dim>(
     dt_dem: f64,
     coupled: u64,
 ) -> Result<(Vec<String>, Vec<String>)> {
+    if D::N == 2 {
+        describe_on::<D, Mesh>(spec, w, radii, dt_dem, coupled)
+    } else {
+        describe_on::<D, Mesh3>(spec, w, radii, dt_dem, coupled)
+    }
+}
+
+/// [`describe`] on the run's mesh.
+fn describe_on<D: Dim, M: FluidMesh>(
+    spec: &FluidSpec,
+    w: &World<D>,
+    radii: &[f64],
+    dt_dem: f64,
+    coupled: u64,
+) -> Result<(Vec<String>, Vec<String>)> {
     let mut lines = vec![];
     let mut warn = vec![];
-    let mesh = mesh_of(spec).map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
-    let area: f64 = mesh.cell_volumes.iter().sum::<f64>() / mesh.thickness;
+    let mesh: M = mesh_of(spec).map_err(|(k, m)| anyhow::anyhow!("{k} {m}"))?;
+    let bulk: f64 = (0..mesh.n_cells()).map(|c| mesh.bulk_volume(c)).sum();
     lines.push(format!(
-        "fluid: backend {}, {:?}, mesh {} with {} cells ({:.4e} m² in the plane), starts at stage {}",
+        "fluid: backend {}, {:?}, mesh {} with {} cells ({bulk:.4e} {}), starts at stage {}",
         spec.backend,
         spec.mode,
         spec.mesh.kind(),
         mesh.n_cells(),
-        area,
+        if D::N == 2 { "m² in the plane" } else { "m³" },
         spec.start_stage
     ));
     let heads = describe_patches(spec, &mesh, &mut lines);
@@ -180,8 +219,9 @@ pub fn describe<D: Dim>(
     let d = kc.diameter;
     let k0 = fluid_of(spec).conductivity(kc.permeability(eps, 0.0));
     lines.push(format!(
-        "  intact rock: porosity ≈ {eps:.3} (2D solid area over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
+        "  intact rock: porosity ≈ {eps:.3} ({} over the specimen's extent), d = {d:.4e} m → K = {k0:.4e} m/s \
          (Kozeny–Carman, k0 = {}); × exp(β) = {:.3e} where every bond is broken (β = {})",
+        if D::N == 2 { "2D solid area" } else { "solid volume" },
         spec.k0,
         spec.beta.exp(),
         spec.beta
@@ -192,15 +232,17 @@ pub fn describe<D: Dim>(
     Ok((lines, warn))
 }
 
-/// One line per mesh patch with its condition; returns the patches that fix the head, each with its (last) head.
-fn describe_patches<'m>(
-    spec: &FluidSpec,
-    mesh: &'m coupling::mesh::Mesh,
-    lines: &mut Vec<String>,
-) -> Vec<(&'m coupling::mesh::Patch, f64)> {
+/// One line per mesh patch with its condition; returns the patches that fix the head (by index), each with its
+/// (last) head.
+fn describe_patches<M: FvMesh>(spec: &FluidSpec, mesh: &M, lines: &mut Vec<String>) -> Vec<(usize, f64)> {
     let mut heads = vec![];
-    for p in &mesh.patches {
-        let b = spec.boundary.get(&p.name);
+    for p in 0..mesh.n_patches() {
+        let (name, size) = (mesh.patch_name(p), mesh.patch_faces(p).len());
+        if mesh.patch_is_empty(p) {
+            lines.push(format!("  patch {name}: {size} faces, empty (no condition)"));
+            continue;
+        }
+        let b = spec.boundary.get(name);
         let said = match b.map(|b| (b.condition(), b.head_table.as_deref())) {
             Some((_, Some(rows))) => {
                 let last = &rows[rows.len() - 1];
@@ -222,34 +264,48 @@ fn describe_patches<'m>(
             Some((coupling::darcy::BoundaryCondition::NoFlux, _)) => "no flow".into(),
             None => "no condition".into(),
         };
-        lines.push(format!("  patch {}: {} faces, {said}", p.name, p.size));
+        lines.push(format!("  patch {name}: {size} faces, {said}"));
     }
     heads
 }
 
-/// The specimen's 2D porosity: one less the particles' solid area (at `radii`) over their bounding box.
+/// The specimen's porosity: one less the particles' solid (discs' area in 2D, spheres' volume in 3D, at `radii`)
+/// over their bounding box.
 fn specimen_porosity<D: Dim>(w: &World<D>, radii: &[f64]) -> f64 {
     let p = &w.particles;
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for (x, &r) in p.pos.iter().zip(radii) {
-        for a in 0..2 {
+        for a in 0..D::N {
             lo[a] = lo[a].min(x.get(a) - r);
             hi[a] = hi[a].max(x.get(a) + r);
         }
     }
-    let solid: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
-    1.0 - solid / ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(f64::MIN_POSITIVE)
+    let pi = std::f64::consts::PI;
+    let solid: f64 = radii
+        .iter()
+        .map(|r| {
+            if D::N == 2 {
+                pi * r * r
+            } else {
+                4.0 / 3.0 * pi * r * r * r
+            }
+        })
+        .sum();
+    let extent: f64 = (0..D::N).map(|a| hi[a] - lo[a]).product();
+    1.0 - solid / extent.max(f64::MIN_POSITIVE)
 }
 
 /// The drainage length: the farthest any cell lies from a fixed-head face (infinite without one).
-fn drainage_length(mesh: &coupling::mesh::Mesh, heads: &[(&coupling::mesh::Patch, f64)]) -> f64 {
-    let fixed: Vec<Vec2> = heads
+fn drainage_length<M: FvMesh>(mesh: &M, heads: &[(usize, f64)]) -> f64 {
+    let fixed: Vec<M::V> = heads
         .iter()
-        .flat_map(|(p, _)| p.faces().map(|f| mesh.faces[f].centre))
+        .flat_map(|(p, _)| mesh.patch_faces(*p).map(|f| mesh.face_centre(f)))
         .collect();
-    mesh.cell_centres
-        .iter()
-        .map(|c| fixed.iter().map(|f| (c - f).norm()).fold(f64::INFINITY, f64::min))
+    (0..mesh.n_cells())
+        .map(|c| {
+            let x = mesh.cell_centre(c);
+            fixed.iter().map(|f| (x - *f).norm()).fold(f64::INFINITY, f64::min)
+        })
         .fold(0.0, f64::max)
 }
 
@@ -287,7 +343,7 @@ fn describe_diffusion(
 /// Darcy's range.
 fn describe_flow(
     spec: &FluidSpec,
-    heads: &[(&coupling::mesh::Patch, f64)],
+    heads: &[(usize, f64)],
     drain: f64,
     k0: f64,
     d: f64,

@@ -1,14 +1,15 @@
 //! One coupling interval: the particles' view handed to the coupler, the solve, the forces back, the record a
 //! checkpoint keeps and the time-series cells.
 
+use super::mesh::{to_dem, to_mesh, FluidMesh};
 use super::spec::FluidSpec;
 use crate::dem::external::ParticleForces;
-use crate::dem::math::{Dim, VecN};
+use crate::dem::math::Dim;
 use crate::dem::world::World;
 use anyhow::{Context, Result};
 use coupling::coupler::{Coupler, Exchange};
 use coupling::exchange::ParticleView;
-use coupling::mesh::Vec2;
+use coupling::mesh::Mesh;
 use serde::{Deserialize, Serialize};
 
 /// What a checkpoint keeps of the coupling (the solver is rebuilt from it on resume).
@@ -36,12 +37,14 @@ pub struct FluidState {
     pub prev_porosity: Vec<f64>,
 }
 
-pub struct FluidRun {
-    pub coupler: Coupler,
+/// The coupling of a run on its fluid mesh (the plane's by default).
+pub struct FluidRun<M: FluidMesh = Mesh> {
+    pub coupler: Coupler<M>,
     pub last: Option<Exchange>,
-    /// The last exchange's force on each particle (N per metre of thickness), with the particles' ids: CFDEM's
-    /// per-particle fluid force, written to `particles_*.vtu` (and kept in the fluid fix's checkpoint section).
-    pub particle_force: Option<(Vec<u32>, Vec<Vec2>)>,
+    /// The last exchange's force on each particle (N; per metre of thickness in the plane), with the particles'
+    /// ids: CFDEM's per-particle fluid force, written to `particles_*.vtu` (and kept in the fluid fix's checkpoint
+    /// section).
+    pub particle_force: Option<(Vec<u32>, Vec<M::V>)>,
 }
 
 impl FluidState {
@@ -51,8 +54,8 @@ impl FluidState {
     }
 }
 
-/// Time-series columns of the coupling.
-pub fn header(spec: &FluidSpec) -> Vec<String> {
+/// Time-series columns of the coupling in a run of `dimension` 2 or 3 (the summed fluid force by component).
+pub fn header(spec: &FluidSpec, dimension: usize) -> Vec<String> {
     let mut h = vec!["fluid_time_s".to_string(), "exchanges".into()];
     for k in 0..spec.monitor.len() {
         h.push(format!("monitor{}_head_m", k + 1));
@@ -61,6 +64,11 @@ pub fn header(spec: &FluidSpec) -> Vec<String> {
         "tunnel_inflow_m3_per_s".into(),
         "fluid_force_x_N".into(),
         "fluid_force_y_N".into(),
+    ]);
+    if dimension == 3 {
+        h.push("fluid_force_z_N".into());
+    }
+    h.extend([
         "fluid_force_abs_N".into(),
         "clamped_cells".into(),
         "damage_max".into(),
@@ -71,9 +79,9 @@ pub fn header(spec: &FluidSpec) -> Vec<String> {
 
 /// One exchange if this cycle closes a coupling interval: the fluid's force on each particle (by index), or None
 /// between exchanges.
-pub(crate) fn maybe_exchange<D: Dim>(
+pub(crate) fn maybe_exchange<D: Dim, M: FluidMesh>(
     spec: &FluidSpec,
-    run: &mut FluidRun,
+    run: &mut FluidRun<M>,
     st: &mut FluidState,
     w: &World<D>,
 ) -> Result<Option<ParticleForces<D>>> {
@@ -82,8 +90,8 @@ pub(crate) fn maybe_exchange<D: Dim>(
     }
     let t0 = std::time::Instant::now();
     let p = &w.particles;
-    let pos: Vec<Vec2> = p.pos.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
-    let vel: Vec<Vec2> = p.vel.iter().map(|x| Vec2::new(x.get(0), x.get(1))).collect();
+    let pos: Vec<M::V> = p.pos.iter().map(to_mesh).collect();
+    let vel: Vec<M::V> = p.vel.iter().map(to_mesh).collect();
     let bonds = w.bonds_per_particle();
     let view = ParticleView {
         pos: &pos,
@@ -106,11 +114,7 @@ pub(crate) fn maybe_exchange<D: Dim>(
         .coupler
         .exchange(view, dt_cfd)
         .with_context(|| format!("seepage exchange at cycle {}", w.cycle))?;
-    let on_particles: Vec<(u32, D::V)> = forces
-        .iter()
-        .enumerate()
-        .map(|(i, e)| (i as u32, D::V::from_slice(&[e.x, e.y])))
-        .collect();
+    let on_particles: Vec<(u32, D::V)> = forces.iter().enumerate().map(|(i, e)| (i as u32, to_dem(e))).collect();
     run.particle_force = Some((w.particles.id.clone(), forces));
     st.exchange_s += t0.elapsed().as_secs_f64();
     let mut parts = ex.seconds;
@@ -134,13 +138,9 @@ pub(crate) fn maybe_exchange<D: Dim>(
     for h in &ex.monitor_heads {
         row.push(h.map(|h| format!("{h:.9e}")).unwrap_or_default());
     }
-    row.extend([
-        format!("{inflow:.9e}"),
-        format!("{:.9e}", ex.total_force[0]),
-        format!("{:.9e}", ex.total_force[1]),
-        format!("{:.9e}", ex.force_magnitude),
-        ex.clamped.to_string(),
-    ]);
+    row.push(format!("{inflow:.9e}"));
+    row.extend(ex.total_force.iter().map(|f| format!("{f:.9e}")));
+    row.extend([format!("{:.9e}", ex.force_magnitude), ex.clamped.to_string()]);
     // the damage–permeability link's reach: the most damaged cell's D and its factor exp(βD) on Kozeny–Carman
     let d_max = run.coupler.fields.damage.iter().copied().fold(0.0, f64::max);
     let gain = (run.coupler.settings.permeability.beta * d_max).exp();
@@ -151,9 +151,9 @@ pub(crate) fn maybe_exchange<D: Dim>(
 }
 
 /// Time-series cells: the last exchange's, blanks before the coupling starts.
-pub fn row(spec: &FluidSpec, st: &FluidState) -> Vec<String> {
+pub fn row(spec: &FluidSpec, dimension: usize, st: &FluidState) -> Vec<String> {
     if st.last_row.is_empty() {
-        vec![String::new(); header(spec).len()]
+        vec![String::new(); header(spec, dimension).len()]
     } else {
         st.last_row.clone()
     }

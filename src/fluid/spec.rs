@@ -61,6 +61,9 @@ pub const MESH_UNITS: &[(&str, &str)] = &[
     ("ly", "m"),
     ("nx", "cells"),
     ("ny", "cells"),
+    ("z0", "m (3D runs: where the extruded mesh starts along z)"),
+    ("depth", "m (3D runs: the extrusion along z)"),
+    ("nz", "cells (3D runs: layers along z)"),
 ];
 
 named_choice! {
@@ -323,6 +326,16 @@ pub struct SquareTunnelMesh {
     pub n_r: usize,
     /// Cells around it, a multiple of 8.
     pub n_theta: usize,
+    /// 3D runs only: where the mesh starts along z (m; default 0).
+    #[serde(default)]
+    pub z0: Option<f64>,
+    /// 3D runs only: the plane mesh extruded along z over this depth (m), front and back the patches `back`
+    /// (z = z0) and `front` (z = z0 + depth).
+    #[serde(default)]
+    pub depth: Option<f64>,
+    /// 3D runs only: layers of cells along z.
+    #[serde(default)]
+    pub nz: Option<usize>,
 }
 
 /// `kind = "annulus"`: a ring between two circles.
@@ -340,6 +353,16 @@ pub struct AnnulusMesh {
     pub n_r: usize,
     /// Cells around it.
     pub n_theta: usize,
+    /// 3D runs only: where the mesh starts along z (m; default 0).
+    #[serde(default)]
+    pub z0: Option<f64>,
+    /// 3D runs only: the plane mesh extruded along z over this depth (m), front and back the patches `back`
+    /// (z = z0) and `front` (z = z0 + depth).
+    #[serde(default)]
+    pub depth: Option<f64>,
+    /// 3D runs only: layers of cells along z.
+    #[serde(default)]
+    pub nz: Option<usize>,
 }
 
 /// `kind = "rectangle"`: a rectangle from the origin.
@@ -356,6 +379,16 @@ pub struct RectangleMesh {
     /// Cells along them.
     pub nx: usize,
     pub ny: usize,
+    /// 3D runs only: where the mesh starts along z (m; default 0).
+    #[serde(default)]
+    pub z0: Option<f64>,
+    /// 3D runs only: the plane mesh extruded along z over this depth (m), front and back the patches `back`
+    /// (z = z0) and `front` (z = z0 + depth).
+    #[serde(default)]
+    pub depth: Option<f64>,
+    /// 3D runs only: layers of cells along z.
+    #[serde(default)]
+    pub nz: Option<usize>,
 }
 
 /// `kind = "polymesh"` (an OpenFOAM case directory's one-layer polyMesh) or `kind = "gmsh"` (a `.msh` file): the
@@ -418,12 +451,83 @@ impl MeshSpec {
 
     /// The cells a built-in kind will have, and the key that sets them (for the memory check before building).
     pub fn cells(&self) -> (f64, &'static str) {
+        let layers = self.extrusion().and_then(|e| e.2).unwrap_or(1) as f64;
         match self {
-            MeshSpec::Rectangle(m) => (m.nx as f64 * m.ny as f64, "nx"),
+            MeshSpec::Rectangle(m) => (m.nx as f64 * m.ny as f64 * layers, "nx"),
             MeshSpec::SquareTunnel(SquareTunnelMesh { n_r, n_theta, .. })
-            | MeshSpec::Annulus(AnnulusMesh { n_r, n_theta, .. }) => (*n_r as f64 * *n_theta as f64, "n_r"),
+            | MeshSpec::Annulus(AnnulusMesh { n_r, n_theta, .. }) => (*n_r as f64 * *n_theta as f64 * layers, "n_r"),
             MeshSpec::Polymesh(_) | MeshSpec::Gmsh(_) => (0.0, "path"),
         }
+    }
+
+    /// A built-in kind's extrusion keys (z0, depth, nz), None for a mesh file.
+    fn extrusion(&self) -> Option<(Option<f64>, Option<f64>, Option<usize>)> {
+        match self {
+            MeshSpec::SquareTunnel(m) => Some((m.z0, m.depth, m.nz)),
+            MeshSpec::Annulus(m) => Some((m.z0, m.depth, m.nz)),
+            MeshSpec::Rectangle(m) => Some((m.z0, m.depth, m.nz)),
+            MeshSpec::Polymesh(_) | MeshSpec::Gmsh(_) => None,
+        }
+    }
+
+    /// Whether the table suits a run of `dimension` 2 or 3: a plane run's built-in mesh takes no extrusion keys,
+    /// a 3D run's needs `depth` and `nz` (a mesh file is read in the run's dimension); else the key (relative to
+    /// the mesh table) and why.
+    pub fn check_dimension(&self, dimension: usize) -> Result<(), (String, String)> {
+        let Some((z0, depth, nz)) = self.extrusion() else {
+            return Ok(());
+        };
+        if dimension == 2 {
+            let given = [("z0", z0.is_some()), ("depth", depth.is_some()), ("nz", nz.is_some())];
+            if let Some((k, _)) = given.iter().find(|g| g.1) {
+                return Err((
+                    k.to_string(),
+                    "extrudes the mesh along z for a 3D run (dimension = 3); a plane run's mesh has unit thickness"
+                        .into(),
+                ));
+            }
+            return Ok(());
+        }
+        match depth {
+            None => {
+                return Err((
+                    "depth".into(),
+                    "is needed in a 3D run: the extrusion along z (m)".into(),
+                ))
+            }
+            Some(d) if !(d > 0.0 && d.is_finite()) => {
+                return Err(("depth".into(), format!("must be positive, got {d}")))
+            }
+            _ => {}
+        }
+        match nz {
+            None => Err(("nz".into(), "is needed in a 3D run: the layers of cells along z".into())),
+            Some(0) => Err(("nz".into(), "must be at least 1".into())),
+            _ if z0.is_some_and(|z| !z.is_finite()) => Err(("z0".into(), "must be a finite number".into())),
+            _ => Ok(()),
+        }
+    }
+
+    /// Build or read the mesh of a 3D run (a relative path from `base`): a mesh file in 3D, a built-in kind's
+    /// plane mesh extruded along z from `z0` over `depth` in `nz` layers (patches `back` at z0 and `front`);
+    /// else the key (relative to the mesh table) and why.
+    pub fn build_3d(&self, base: &std::path::Path) -> Result<coupling::mesh::Mesh3, (String, String)> {
+        if let MeshSpec::Polymesh(m) | MeshSpec::Gmsh(m) = self {
+            return coupling::mesh::file::read_mesh_file_3d(&base.join(&m.path))
+                .map_err(|e| ("path".to_string(), format!("{e:#}")));
+        }
+        self.check_dimension(3)?;
+        let (z0, depth, nz) = self.extrusion().expect("a built-in kind");
+        let (plane, _) = self.build(base)?;
+        coupling::mesh::mesh3::extrude(
+            &plane,
+            z0.unwrap_or(0.0),
+            depth.expect("checked"),
+            nz.expect("checked"),
+            "back",
+            "front",
+        )
+        .map_err(|e| (String::new(), e.to_string()))
     }
 
     /// Build or read the mesh (a relative path from `base`) and its centre; else the key (relative to the mesh

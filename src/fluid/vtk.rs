@@ -2,28 +2,29 @@
 //! force of the particles' frames; the one VTU writer every frame goes through.
 
 use super::interval::FluidRun;
+use super::mesh::{components, FluidMesh};
 use crate::dem::math::Dim;
 use crate::dem::world::World;
 use anyhow::{Context, Result};
-use coupling::mesh::Vec2;
+use coupling::mesh::{FvVector, Mesh3, Vec2, Vec3};
 use std::path::Path;
 
 /// The per-particle fluid force of the last exchange for the particles' VTK frame (`fluid_force_N`, x y z per
 /// particle, matched by id: particles removed since have none), or nothing before the first exchange.
-pub fn particle_force_field<D: Dim>(run: &FluidRun, w: &World<D>) -> Vec<(&'static str, Vec<f64>)> {
+pub fn particle_force_field<D: Dim, M: FluidMesh>(run: &FluidRun<M>, w: &World<D>) -> Vec<(&'static str, Vec<f64>)> {
     let Some((ids, forces)) = &run.particle_force else {
         return vec![];
     };
     let mut v = Vec::with_capacity(3 * w.particles.len());
     if ids == &w.particles.id {
         for f in forces {
-            v.extend([f.x, f.y, 0.0]);
+            v.extend(components(f));
         }
     } else {
-        let by_id: std::collections::HashMap<u32, Vec2> = ids.iter().copied().zip(forces.iter().copied()).collect();
+        let by_id: std::collections::HashMap<u32, M::V> = ids.iter().copied().zip(forces.iter().copied()).collect();
         for id in &w.particles.id {
-            let f = by_id.get(id).copied().unwrap_or_else(Vec2::zeros);
-            v.extend([f.x, f.y, 0.0]);
+            let f = by_id.get(id).copied().unwrap_or_else(M::V::zeros);
+            v.extend(components(&f));
         }
     }
     vec![("fluid_force_N", v)]
@@ -33,7 +34,7 @@ pub fn particle_force_field<D: Dim>(run: &FluidRun, w: &World<D>) -> Vec<(&'stat
 /// (under a drag law the particles' drag coefficients per unit bulk volume, under the seepage force Darcy's
 /// μ ε / k); before any exchange of this process (a resumed run), Darcy's ε ρ g / K from the restored porosity and
 /// conductivity; 0 where K is not set.
-pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
+pub fn momentum_exchange<M: FluidMesh>(run: &FluidRun<M>) -> Vec<f64> {
     let n = run.coupler.backend.mesh().n_cells();
     if run.coupler.ksl.len() == n {
         return run.coupler.ksl.clone();
@@ -48,7 +49,7 @@ pub fn momentum_exchange(run: &FluidRun) -> Vec<f64> {
 
 /// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
 /// damage, the momentum-exchange coefficient Ksl, Darcy velocity, head gradient, particle velocity.
-pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()> {
+pub fn write_vtk<M: FluidMesh>(run: &FluidRun<M>, cycle: u64, dir: &std::path::Path) -> Result<()> {
     let mesh = run.coupler.backend.mesh();
     let n = mesh.n_cells();
     let f = &run.coupler.fields;
@@ -67,7 +68,7 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
         // the seepage force on the skeleton per unit bulk volume, −∇p = −ρg∇h (N/m³)
         (
             "seepage_force_N_per_m3",
-            grad.iter().map(|g| -g * (fl.density * fl.gravity)).collect(),
+            grad.iter().map(|g| -*g * (fl.density * fl.gravity)).collect(),
         ),
         ("grad_h", grad.clone()),
         (
@@ -75,12 +76,12 @@ pub fn write_vtk(run: &FluidRun, cycle: u64, dir: &std::path::Path) -> Result<()
             if f.us.len() == n {
                 f.us.clone()
             } else {
-                vec![Vec2::zeros(); n]
+                vec![M::V::zeros(); n]
             },
         ),
     ];
     std::fs::create_dir_all(dir)?;
-    write_mesh_vtk(mesh, &scalars, &vectors, &dir.join(format!("fluid_{cycle:09}.vtu")))
+    mesh.write_vtu(&scalars, &vectors, &dir.join(format!("fluid_{cycle:09}.vtu")))
 }
 
 /// A 2D fluid mesh as VTK polygons with cell fields.
@@ -101,24 +102,7 @@ pub fn write_mesh_vtk(
         conn.extend(c.iter().map(|&v| v as u64));
         offsets.push(conn.len() as u64);
     }
-    let mut cell = vec![];
-    for (name, v) in scalars {
-        cell.push(Attribute::DataArray(DataArray {
-            name: name.to_string(),
-            elem: ElementType::Scalars {
-                num_comp: 1,
-                lookup_table: None,
-            },
-            data: IOBuffer::F64(v.clone()),
-        }));
-    }
-    for (name, v) in vectors {
-        cell.push(Attribute::DataArray(DataArray {
-            name: name.to_string(),
-            elem: ElementType::Vectors,
-            data: IOBuffer::F64(v.iter().flat_map(|q| [q.x, q.y, 0.0]).collect()),
-        }));
-    }
+    let cell = cell_attributes(scalars, vectors);
     let vtk = Vtk {
         version: Version::new((1, 0)),
         byte_order: ByteOrder::LittleEndian,
@@ -149,12 +133,132 @@ pub fn write_mesh_vtk(
     export_vtu(vtk, path)
 }
 
+/// Cell fields as VTK attributes (vectors with three components, the plane's z = 0).
+fn cell_attributes<V: FvVector>(
+    scalars: &[(&str, Vec<f64>)],
+    vectors: &[(&str, Vec<V>)],
+) -> Vec<vtkio::model::Attribute> {
+    use vtkio::model::*;
+    let mut cell = vec![];
+    for (name, v) in scalars {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data: IOBuffer::F64(v.clone()),
+        }));
+    }
+    for (name, v) in vectors {
+        cell.push(Attribute::DataArray(DataArray {
+            name: name.to_string(),
+            elem: ElementType::Vectors,
+            data: IOBuffer::F64(v.iter().flat_map(components).collect()),
+        }));
+    }
+    cell
+}
+
+/// A 3D fluid mesh as VTK polyhedra (`VTK_POLYHEDRON`, type 42) with cell fields: each cell its points and its
+/// faces, every face's points ordered so that its normal points out of the cell (OpenFOAM's faces point out of
+/// their owner; a neighbour's are reversed). vtkio writes no polyhedron faces, so the `faces` and `faceoffsets`
+/// arrays VTK's XML reader takes (ParaView's, meshio's) are added to the file's `Cells`, as ASCII arrays.
+pub fn write_mesh3_vtk(
+    mesh: &Mesh3,
+    scalars: &[(&str, Vec<f64>)],
+    vectors: &[(&str, Vec<Vec3>)],
+    path: &std::path::Path,
+) -> Result<()> {
+    use std::fmt::Write;
+    use vtkio::model::*;
+    let pts: Vec<f64> = mesh.points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+    let (mut conn, mut offsets) = (vec![], vec![]);
+    let (mut faces, mut face_offsets) = (String::new(), String::new());
+    let mut stream = 0usize;
+    let mut seen = vec![usize::MAX; mesh.points.len()];
+    for c in 0..mesh.n_cells() {
+        let cf = mesh.cell_faces(c);
+        let mut cell = format!("{}", cf.len());
+        for &f in cf {
+            let fp = mesh.face(f);
+            cell.push_str(&format!(" {}", fp.len()));
+            // the owner sees the face's own order (its normal out of the owner); the neighbour, the reverse
+            let ordered: Vec<usize> = if mesh.owner[f] == c {
+                fp.to_vec()
+            } else {
+                fp.iter().rev().copied().collect()
+            };
+            for &v in &ordered {
+                write!(cell, " {v}")?;
+                if seen[v] != c {
+                    seen[v] = c;
+                    conn.push(v as u64);
+                }
+            }
+        }
+        stream += 1 + cf.iter().map(|&f| 1 + mesh.face(f).len()).sum::<usize>();
+        offsets.push(conn.len() as u64);
+        faces.push_str(&cell);
+        faces.push('\n');
+        writeln!(face_offsets, "{stream}")?;
+    }
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        byte_order: ByteOrder::LittleEndian,
+        title: "seepdem fluid".into(),
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(pts),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: conn,
+                    offsets,
+                },
+                types: vec![CellType::Polyhedron; mesh.n_cells()],
+            },
+            data: Attributes {
+                point: vec![],
+                cell: cell_attributes(scalars, vectors),
+            },
+        }),
+    };
+    let arrays = format!(
+        "<DataArray type=\"Int64\" Name=\"faces\" format=\"ascii\">\n{faces}</DataArray>\
+         <DataArray type=\"Int64\" Name=\"faceoffsets\" format=\"ascii\">\n{face_offsets}</DataArray></Cells>"
+    );
+    write_vtu_with(vtk, path, |xml| {
+        if xml.matches("</Cells>").count() != 1 {
+            anyhow::bail!(
+                "vtkio wrote {} cell sections, expected one",
+                xml.matches("</Cells>").count()
+            );
+        }
+        // meshio's polyhedron reader takes the offsets as a flat list (VTK's own writer gives them no component
+        // count)
+        let flat = "<DataArray type=\"Int64\" Name=\"offsets\" format=\"binary\">";
+        let offsets = xml.replace(
+            "<DataArray type=\"Int64\" Name=\"offsets\" format=\"binary\" NumberOfComponents=\"1\">",
+            flat,
+        );
+        if !offsets.contains(flat) {
+            anyhow::bail!("vtkio's cell offsets are not in the form expected");
+        }
+        Ok(offsets.replace("</Cells>", &arrays))
+    })
+}
+
 /// Write a VTK XML unstructured grid atomically, in the form every reader takes: vtkio's XML is amended where
 /// VTK's own writer differs — `NumberOfCells="0"` on a piece without cells (vtkio leaves the attribute out, and
 /// VTK's reader, ParaView's, then refuses the file), and the connectivity and offsets declared `Int64` as VTK
 /// writes them (vtkio declares `UInt64`, on which meshio's polygon reader fails; the bytes are the same for
 /// every index below 2⁶³).
 pub fn export_vtu(vtk: vtkio::model::Vtk, path: &Path) -> Result<()> {
+    write_vtu_with(vtk, path, Ok)
+}
+
+/// [`export_vtu`] with the XML amended by `amend` before it is written.
+fn write_vtu_with(vtk: vtkio::model::Vtk, path: &Path, amend: impl FnOnce(String) -> Result<String>) -> Result<()> {
     let mut xml = Vec::new();
     vtk.write_xml(&mut xml)
         .map_err(|e| anyhow::anyhow!("writing {}: {e:?}", path.display()))?;
@@ -176,5 +280,6 @@ pub fn export_vtu(vtk: vtkio::model::Vtk, path: &Path) -> Result<()> {
         rest = &rest[end..];
     }
     out.push_str(rest);
+    let out = amend(out)?;
     coupling::write_atomic_durable(path, out.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }

@@ -48,6 +48,8 @@ pub trait FvVector:
     fn get(&self, i: usize) -> f64;
     /// The vector with `v` in component `i` and zeros elsewhere.
     fn axis(i: usize, v: f64) -> Self;
+    /// The vector of the first `DIM` values of `c` (`c` holds at least `DIM`).
+    fn from_components(c: &[f64]) -> Self;
 }
 
 macro_rules! fv_vector {
@@ -83,6 +85,9 @@ macro_rules! fv_vector {
                 let mut a = <$v>::zeros();
                 a[i] = v;
                 a
+            }
+            fn from_components(c: &[f64]) -> Self {
+                <$v>::from_column_slice(&c[..$d])
             }
         }
     };
