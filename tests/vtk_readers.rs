@@ -60,6 +60,14 @@ for path in sys.argv[1:]:
         ksl, eps, k = (cd.GetArray(n) for n in ("Ksl_kg_per_m3_s", "voidfraction", "K_m_per_s"))
         row["ksl_error"] = max(abs(ksl.GetValue(c) - eps.GetValue(c) * 1000.0 * 9.81 / k.GetValue(c)) / ksl.GetValue(c)
                                for c in range(g.GetNumberOfCells()))
+    if g.GetNumberOfCells() > 0 and g.GetCellType(0) == 42:
+        # polyhedra (a 3D fluid mesh): the volume VTK finds inside each cell's faces, summed
+        f = vtk.vtkCellSizeFilter()
+        f.SetInputData(g)
+        f.ComputeVolumeOn()
+        f.Update()
+        v = f.GetOutput().GetCellData().GetArray("Volume")
+        row["volumes"] = [v.GetValue(c) for c in range(g.GetNumberOfCells())]
     if g.GetNumberOfCells() > 0:
         m = meshio.read(path)
         types = {}
@@ -213,6 +221,88 @@ fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
     // the frames before the coupling starts have no fluid force
     let first = rows.iter().find(|r| name(r).starts_with("particles_")).unwrap();
     assert!(first["point_sums"].get("fluid_force_N").is_none(), "{}", name(first));
+}
+
+#[test]
+fn every_vtu_of_a_coupled_3d_segment_opens_in_vtk_and_meshio() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-3d-small.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = seepdem()
+        .args(["run", file, "--quiet", "--threads", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let files = vtu_files(&out.join("vtk"));
+    let rows = read_all(&files);
+    let name = |r: &serde_json::Value| {
+        Path::new(r["path"].as_str().unwrap())
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned()
+    };
+    for r in &rows {
+        check(r);
+    }
+    // the segment's mesh as the scenario builds it: its polyhedra, their volumes as VTK finds them in the faces
+    let sc: toml::Table = toml::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+    let spec: seepdem::fluid::MeshSpec = sc["fluid"]["mesh"].clone().try_into().unwrap();
+    let mesh = spec.build_3d(Path::new("")).unwrap();
+    let fluid: Vec<&serde_json::Value> = rows.iter().filter(|r| name(r).starts_with("fluid_")).collect();
+    assert!(fluid.len() >= 2, "{files:?}");
+    for r in &fluid {
+        // extruded quadrilaterals: polyhedra of eight points, as meshio groups them
+        assert_eq!(
+            r["meshio"]["cells"]["polyhedron8"],
+            mesh.n_cells() as u64,
+            "{}",
+            name(r)
+        );
+        let vols = r["volumes"].as_array().unwrap();
+        for (c, v) in vols.iter().enumerate() {
+            let (got, want) = (v.as_f64().unwrap(), mesh.cell_volumes[c]);
+            assert!(
+                (got - want).abs() <= 1e-9 * want,
+                "{}: cell {c} {got:e} vs {want:e} m³",
+                name(r)
+            );
+        }
+        for field in [
+            "head_m",
+            "K_m_per_s",
+            "voidfraction",
+            "damage",
+            "Ksl_kg_per_m3_s",
+            "Us_m_per_s",
+        ] {
+            assert_eq!(r["cell_data"][field], mesh.n_cells() as u64, "{field}");
+        }
+        assert!(
+            r["ksl_error"].as_f64().unwrap() < 1e-12,
+            "{}: {}",
+            name(r),
+            r["ksl_error"]
+        );
+    }
+    // the spheres' fluid force in the last particle frame sums to the time series' force, all three components
+    let last = rows.iter().rfind(|r| name(r).starts_with("particles_")).unwrap();
+    let sum = &last["point_sums"]["fluid_force_N"];
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = ts.lines().last().unwrap().split(',').collect();
+    for (k, col) in ["fluid_force_x_N", "fluid_force_y_N", "fluid_force_z_N"]
+        .iter()
+        .enumerate()
+    {
+        let want: f64 = row[header.iter().position(|h| h == col).unwrap()].parse().unwrap();
+        let got = sum[k].as_f64().unwrap();
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
+            "{col}: VTU sum {got}, time series {want}"
+        );
+    }
 }
 
 #[test]
