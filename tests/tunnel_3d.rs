@@ -255,3 +255,45 @@ fn a_3d_runs_fluid_keys_are_refused_by_name_where_they_cannot_work() {
     assert_eq!(code, Some(2), "{text}");
     assert!(text.contains("fluid.mesh.depth") && text.contains("3D run"), "{text}");
 }
+
+#[test]
+fn a_coupled_3d_segment_on_openfoam_matches_the_embedded_solver_with_its_schemes() {
+    if !common::tool_or_skip("laplacianFoam", "openfoam", "SEEPDEM_SKIP_OPENFOAM") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "t.toml", SMALL);
+    // the coupled stage shortened to 1,000 cycles (ten exchanges), the embedded solver with laplacianFoam's schemes
+    // against stock laplacianFoam restarted per interval on the same 3D case
+    let short = [
+        "--set",
+        "stage.excavate.cycles=1000",
+        "--set",
+        "fluid.schemes=\"openfoam\"",
+    ];
+    let (emb, foam) = (dir.path().join("emb"), dir.path().join("foam"));
+    run(&file, &emb, "2", &short);
+    let mut with_foam = short.to_vec();
+    with_foam.extend(["--set", "fluid.backend=\"restart\""]);
+    run(&file, &foam, "2", &with_foam);
+    let last = |out: &Path| {
+        let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        let header: Vec<String> = ts.lines().next().unwrap().split(',').map(String::from).collect();
+        let row: Vec<String> = ts.lines().last().unwrap().split(',').map(String::from).collect();
+        move |col: &str| -> f64 { row[header.iter().position(|h| h == col).unwrap()].parse().unwrap() }
+    };
+    let (a, b) = (last(&emb), last(&foam));
+    assert_eq!(a("exchanges"), b("exchanges"));
+    assert!(a("exchanges") >= 10.0);
+    // heads of the same K fields, solved by two codes: within 1e-6 of the 25 m range (the particles see forces that
+    // differ in the last bits, so the fields drift apart by no more than that)
+    let dh = (a("monitor1_head_m") - b("monitor1_head_m")).abs() / 25.0;
+    assert!(
+        dh < 1e-6,
+        "monitor head {} vs {} m",
+        a("monitor1_head_m"),
+        b("monitor1_head_m")
+    );
+    let (qa, qb) = (a("tunnel_inflow_m3_per_s"), b("tunnel_inflow_m3_per_s"));
+    assert!((qa - qb).abs() < 1e-6 * qa.abs(), "inflow {qa} vs {qb}");
+}

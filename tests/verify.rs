@@ -109,6 +109,10 @@ fn ergun() {
     check("ergun");
 }
 #[test]
+fn tunnel_3d() {
+    check("tunnel-3d");
+}
+#[test]
 fn subcycling() {
     check("subcycling");
 }

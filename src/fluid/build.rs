@@ -160,3 +160,44 @@ pub fn build<D: Dim, M: FluidMesh>(spec: &FluidSpec, w: &World<D>, state: &Fluid
         particle_force: None,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(boundary: &str) -> FluidSpec {
+        toml::from_str(&format!(
+            "start_stage = \"s\"\nmode = \"steady\"\nn_cycle = 10\nvoid_fraction = {{ model = \"divided\" }}\n\
+             mesh = {{ kind = \"rectangle\", lx = 1.0, ly = 1.0, nx = 2, ny = 2, depth = 0.1, nz = 1 }}\n\
+             boundary = {{ {boundary} }}\n"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn an_empty_patch_of_a_3d_mesh_takes_no_condition_and_refuses_one() {
+        let sides =
+            "left = { head = 1.0 }, right = { head = 0.0 }, top = { no_flux = true }, bottom = { no_flux = true }";
+        let s = spec(&format!(
+            "{sides}, back = {{ no_flux = true }}, front = {{ no_flux = true }}"
+        ));
+        let mut mesh: coupling::mesh::Mesh3 = mesh_of(&s).unwrap();
+        assert_eq!(boundary_conditions(&s, &mesh, 0.0).unwrap().len(), 6);
+        // a one-layer 3D case's front and back are OpenFOAM's `empty`: no condition, and one given is named
+        for p in mesh
+            .patches
+            .iter_mut()
+            .filter(|p| p.name == "back" || p.name == "front")
+        {
+            p.kind = "empty".into();
+        }
+        let (key, why) = boundary_conditions(&s, &mesh, 0.0).unwrap_err();
+        assert_eq!(key, "fluid.boundary.back");
+        assert!(why.contains("`empty` patch"), "{why}");
+        let bcs = boundary_conditions(&spec(sides), &mesh, 0.0).unwrap();
+        assert_eq!(
+            bcs.iter().map(|b| b.0.as_str()).collect::<Vec<_>>(),
+            ["left", "right", "bottom", "top"]
+        );
+    }
+}

@@ -77,6 +77,45 @@ pub fn header(spec: &FluidSpec, dimension: usize) -> Vec<String> {
     h
 }
 
+/// The particles' positions, velocities and intact bonds as the exchange reads them, in the mesh's vectors.
+struct Copied<V> {
+    pos: Vec<V>,
+    vel: Vec<V>,
+    bonds: Vec<u32>,
+}
+
+impl<V: coupling::mesh::FvVector> Copied<V> {
+    fn of<D: Dim>(w: &World<D>) -> Self {
+        let p = &w.particles;
+        Copied {
+            pos: p.pos.iter().map(to_mesh).collect(),
+            vel: p.vel.iter().map(to_mesh).collect(),
+            bonds: w.bonds_per_particle(),
+        }
+    }
+
+    fn view<'a, D: Dim>(&'a self, w: &'a World<D>) -> ParticleView<'a, V> {
+        ParticleView {
+            pos: &self.pos,
+            radius: &w.particles.radius,
+            vel: &self.vel,
+            bonds0: &w.bonds0,
+            bonds: &self.bonds,
+        }
+    }
+}
+
+/// One exchange now over `dt_cfd` fluid seconds, outside the coupling's cadence and record (a verification's
+/// probe of a saved state): the force on each particle (by index) and what the exchange measured.
+pub fn exchange_now<D: Dim, M: FluidMesh>(
+    run: &mut FluidRun<M>,
+    w: &World<D>,
+    dt_cfd: f64,
+) -> Result<(Vec<M::V>, Exchange)> {
+    let copied = Copied::<M::V>::of(w);
+    Ok(run.coupler.exchange(copied.view(w), dt_cfd)?)
+}
+
 /// One exchange if this cycle closes a coupling interval: the fluid's force on each particle (by index), or None
 /// between exchanges.
 pub(crate) fn maybe_exchange<D: Dim, M: FluidMesh>(
@@ -89,17 +128,7 @@ pub(crate) fn maybe_exchange<D: Dim, M: FluidMesh>(
         return Ok(None);
     }
     let t0 = std::time::Instant::now();
-    let p = &w.particles;
-    let pos: Vec<M::V> = p.pos.iter().map(to_mesh).collect();
-    let vel: Vec<M::V> = p.vel.iter().map(to_mesh).collect();
-    let bonds = w.bonds_per_particle();
-    let view = ParticleView {
-        pos: &pos,
-        radius: &p.radius,
-        vel: &vel,
-        bonds0: &w.bonds0,
-        bonds: &bonds,
-    };
+    let copied = Copied::<M::V>::of(w);
     // Δt_CFD = the DEM time of this interval (N_cycle cycles of the possibly varying Δt_DEM) × time_scale
     let dt_cfd = (w.time - st.last_time) * spec.time_scale;
     let t_view = t0.elapsed().as_secs_f64();
@@ -112,7 +141,7 @@ pub(crate) fn maybe_exchange<D: Dim, M: FluidMesh>(
     }
     let (forces, ex) = run
         .coupler
-        .exchange(view, dt_cfd)
+        .exchange(copied.view(w), dt_cfd)
         .with_context(|| format!("seepage exchange at cycle {}", w.cycle))?;
     let on_particles: Vec<(u32, D::V)> = forces.iter().enumerate().map(|(i, e)| (i as u32, to_dem(e))).collect();
     run.particle_force = Some((w.particles.id.clone(), forces));

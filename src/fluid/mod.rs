@@ -15,7 +15,7 @@ mod vtk;
 pub use build::build;
 pub use checks::{check_spec, check_void_fraction, describe, KeyError};
 pub use fix::{FluidCoupling, FluidSection, Runs};
-pub use interval::{header, row, FluidRun, FluidState};
+pub use interval::{exchange_now, header, row, FluidRun, FluidState};
 pub use mesh::FluidMesh;
 pub use monitor::{head_drop_cycle, DropTracker};
 pub use spec::{Backend, BackendSpec, BoundarySpec, FluidSpec, MeshKind, MeshSpec, Schemes};

@@ -8,6 +8,7 @@ pub mod energy;
 pub mod ergun;
 pub mod seepage;
 pub mod servo;
+pub mod tunnel3d;
 
 use serde::Serialize;
 
@@ -144,6 +145,7 @@ pub const NAMES: &[&str] = &[
     "openfoam-thiem-3d",
     "openfoam-transient-3d",
     "ergun",
+    "tunnel-3d",
 ];
 
 pub fn run(name: &str) -> anyhow::Result<Report> {
@@ -172,6 +174,7 @@ pub fn run(name: &str) -> anyhow::Result<Report> {
         "openfoam-thiem-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Thiem3d)?,
         "openfoam-transient-3d" => seepage::openfoam(coupling::verify::openfoam::FoamProblem::Transient3d)?,
         "ergun" => ergun::report()?,
+        "tunnel-3d" => tunnel3d::report()?,
         _ => anyhow::bail!("unknown verification problem '{name}'; known: {}", NAMES.join(", ")),
     })
 }
