@@ -6,10 +6,9 @@
 
 use super::spec::MeshSpec;
 use crate::dem::math::VecN;
-use anyhow::Result;
 use coupling::backends::openfoam_restart::FoamMesh;
 use coupling::exchange::ExchangeMesh;
-use coupling::mesh::{FvMesh, FvVector, Mesh, Mesh3, Vec2};
+use coupling::mesh::{FvMesh, FvVector, Mesh, Mesh3};
 use std::path::Path;
 
 /// A fluid mesh of a coupled run, plane or 3D.
@@ -17,10 +16,6 @@ pub trait FluidMesh: ExchangeMesh + FoamMesh + Clone + 'static {
     /// Build or read the mesh of `[fluid.mesh]` (a relative path from `base`); else the key (relative to the mesh
     /// table) and why.
     fn of_spec(spec: &MeshSpec, base: &Path) -> Result<Self, (String, String)>;
-    /// The bulk volume's unit in messages: "m²" for the plane's areas (per metre of thickness), "m³" in 3D.
-    const BULK_UNIT: &'static str;
-    /// The mesh and its cell fields as a VTK frame (`.vtu`).
-    fn write_vtu(&self, scalars: &[(&str, Vec<f64>)], vectors: &[(&str, Vec<Self::V>)], path: &Path) -> Result<()>;
 }
 
 /// A particle's vector as the mesh's (the same components; the plane's two of a 2D run's).
@@ -53,32 +48,15 @@ pub fn point_of<W: FvVector>(c: &[f64]) -> W {
 }
 
 impl FluidMesh for Mesh {
-    const BULK_UNIT: &'static str = "m²";
-
     fn of_spec(spec: &MeshSpec, base: &Path) -> Result<Self, (String, String)> {
         spec.check_dimension(2)?;
         spec.build(base).map(|(mesh, _)| mesh)
     }
-
-    fn write_vtu(&self, scalars: &[(&str, Vec<f64>)], vectors: &[(&str, Vec<Vec2>)], path: &Path) -> Result<()> {
-        super::vtk::write_mesh_vtk(self, scalars, vectors, path)
-    }
 }
 
 impl FluidMesh for Mesh3 {
-    const BULK_UNIT: &'static str = "m³";
-
     fn of_spec(spec: &MeshSpec, base: &Path) -> Result<Self, (String, String)> {
         spec.build_3d(base)
-    }
-
-    fn write_vtu(
-        &self,
-        scalars: &[(&str, Vec<f64>)],
-        vectors: &[(&str, Vec<coupling::mesh::Vec3>)],
-        path: &Path,
-    ) -> Result<()> {
-        super::vtk::write_mesh3_vtk(self, scalars, vectors, path)
     }
 }
 

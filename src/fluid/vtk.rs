@@ -49,7 +49,7 @@ pub fn momentum_exchange<M: FluidMesh>(run: &FluidRun<M>) -> Vec<f64> {
 
 /// The fluid mesh and its fields as a VTK frame (`fluid_<cycle>.vtu`): head, hydraulic conductivity, porosity,
 /// damage, the momentum-exchange coefficient Ksl, Darcy velocity, head gradient, particle velocity.
-pub fn write_vtk<M: FluidMesh>(run: &FluidRun<M>, cycle: u64, dir: &std::path::Path) -> Result<()> {
+pub fn write_vtk<M: FluidMesh + MeshVtu>(run: &FluidRun<M>, cycle: u64, dir: &std::path::Path) -> Result<()> {
     let mesh = run.coupler.backend.mesh();
     let n = mesh.n_cells();
     let f = &run.coupler.fields;
@@ -82,6 +82,23 @@ pub fn write_vtk<M: FluidMesh>(run: &FluidRun<M>, cycle: u64, dir: &std::path::P
     ];
     std::fs::create_dir_all(dir)?;
     mesh.write_vtu(&scalars, &vectors, &dir.join(format!("fluid_{cycle:09}.vtu")))
+}
+
+/// A fluid mesh as a VTK frame (`.vtu`) with cell fields: the plane's polygons, the 3D mesh's polyhedra.
+pub trait MeshVtu: coupling::mesh::FvMesh {
+    fn write_vtu(&self, scalars: &[(&str, Vec<f64>)], vectors: &[(&str, Vec<Self::V>)], path: &Path) -> Result<()>;
+}
+
+impl MeshVtu for coupling::mesh::Mesh {
+    fn write_vtu(&self, scalars: &[(&str, Vec<f64>)], vectors: &[(&str, Vec<Vec2>)], path: &Path) -> Result<()> {
+        write_mesh_vtk(self, scalars, vectors, path)
+    }
+}
+
+impl MeshVtu for Mesh3 {
+    fn write_vtu(&self, scalars: &[(&str, Vec<f64>)], vectors: &[(&str, Vec<Vec3>)], path: &Path) -> Result<()> {
+        write_mesh3_vtk(self, scalars, vectors, path)
+    }
 }
 
 /// A 2D fluid mesh as VTK polygons with cell fields.
