@@ -132,7 +132,7 @@ fn the_3d_fluid_frames_are_polyhedra_whose_faces_enclose_the_cells() {
         let (faces, ends) = (ascii_array(&xml, "faces"), ascii_array(&xml, "faceoffsets"));
         assert_eq!(ends.len(), n);
         let mut k = 0usize;
-        for c in 0..n {
+        for (c, &end) in ends.iter().enumerate() {
             // the cell's faces by their points, each oriented out of the cell: the divergence theorem's volume
             let nf = faces[k] as usize;
             k += 1;
@@ -147,7 +147,7 @@ fn the_3d_fluid_frames_are_polyhedra_whose_faces_enclose_the_cells() {
                     coupling::mesh::mesh3::geometry::face_centre_and_area(&pts, &(0..np).collect::<Vec<_>>());
                 vol += centre.dot(&area) / 3.0;
             }
-            assert_eq!(k as i64, ends[c], "cell {c}'s face stream ends where faceoffsets says");
+            assert_eq!(k as i64, end, "cell {c}'s face stream ends where faceoffsets says");
             let want = mesh.cell_volumes[c];
             assert!(
                 (vol - want).abs() <= 1e-12 * want.max(1e-300),
