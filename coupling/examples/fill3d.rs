@@ -5,8 +5,14 @@
 //! triangular solves, best of three (the simplicial factor only up to 64,000 cells: 111 s per factorisation at
 //! 110,592):
 //!     cargo run --release -p coupling --example fill3d [-- box|tet]
+//! With `krylov`: the supernodal factor against PCG/DIC (`src/darcy/pcg.rs`, what `LinearSolver::Auto` turns to
+//! beyond `DIRECT_LIMIT_BYTES`) on boxes up to 64³, and PCG alone on 96³ and 128³ (0.9 M and 2.1 M cells, where
+//! the factor would need tens of GB): for PCG "stored values" are the matrix's and the DIC diagonal, "numeric" is
+//! the DIC diagonal, "solves" one solve from zero to a relative residual of 1e-13 (its iterations beside it),
+//! and its solution is checked against the factor's where both run.
 use coupling::darcy::cell_order;
 use coupling::darcy::cholesky::SparseCholesky;
+use coupling::darcy::pcg::Pcg;
 use coupling::darcy::supernodal::Supernodal;
 use coupling::mesh::{box_mesh, FvMesh, FvVector};
 use coupling::verify::three_d::{gmsh_mesh, HOLLOW_CYLINDER_GEO};
@@ -90,8 +96,58 @@ fn report<M: FvMesh>(label: &str, mesh: &M) {
     }
 }
 
+/// The supernodal factor (up to 64³) and PCG/DIC on one mesh, one solve of b = 1 each.
+fn report_krylov<M: FvMesh>(label: &str, mesh: &M) {
+    let n = mesh.n_cells();
+    let (offsets, rows, values) = matrix(mesh);
+    let mut direct = None;
+    if n <= 262_144 {
+        let mut l = Supernodal::symbolic(n, &offsets, &rows).unwrap();
+        let t_num = best_of(1, || l.refactor(&values).unwrap());
+        let mut b = vec![1.0; n];
+        let t_solve = best_of(1, || l.solve_in_place(&mut b));
+        println!(
+            "| {label} | supernodal | {n} | {} | {:.0} | {:.0} | {t_num:.3} | {t_solve:.4} | |",
+            l.nnz(),
+            l.nnz() as f64 / n as f64,
+            l.nnz() as f64 * 8.0 / 1e6
+        );
+        direct = Some(b);
+    }
+    let mut p = Pcg::symbolic(n, &offsets, &rows).unwrap();
+    let t_num = best_of(3, || p.refactor(&values).unwrap());
+    let mut x = vec![];
+    let t_solve = best_of(3, || {
+        x = vec![1.0; n];
+        p.solve_in_place(&mut x).unwrap()
+    });
+    println!(
+        "| {label} | pcg (DIC) | {n} | {} | {:.0} | {:.0} | {t_num:.3} | {t_solve:.4} | {} |",
+        p.nnz(),
+        p.nnz() as f64 / n as f64,
+        p.nnz() as f64 * 8.0 / 1e6,
+        p.iterations
+    );
+    if let Some(b) = direct {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let d = x.iter().zip(&b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(d <= 1e-9 * scale, "PCG and the factor disagree: {d:e} of {scale:e}");
+    }
+}
+
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
+    if which == "krylov" {
+        println!("| mesh | solver | cells | stored values | per cell | MB | numeric s | solve s | iterations |");
+        println!("|---|---|---|---|---|---|---|---|---|");
+        for n in [32, 48, 64, 96, 128] {
+            report_krylov(
+                &format!("box {n}³ hexahedra"),
+                &box_mesh(1.0, 1.0, 1.0, n, n, n).unwrap(),
+            );
+        }
+        return;
+    }
     println!("| mesh | factor | cells | stored values | per cell | MB | symbolic s | numeric s | solves s |");
     println!("|---|---|---|---|---|---|---|---|---|");
     if which != "tet" {

@@ -119,6 +119,9 @@ pub enum CouplingError {
     NotPositiveDefinite,
     #[error("{0}")]
     Parameter(String),
+    /// An iterative linear solve that did not converge (with what it reached).
+    #[error("the seepage solver: {0}")]
+    Solver(String),
 }
 
 /// Writes to standard output as `print!` does, except that a closed or failing stdout (`seepdem check FILE | head`)

@@ -64,6 +64,7 @@ mod anderson;
 pub mod cholesky;
 mod geometry;
 mod ordering;
+pub mod pcg;
 pub mod supernodal;
 #[cfg(test)]
 mod tests;
@@ -73,6 +74,7 @@ use crate::CouplingError;
 use anderson::Anderson;
 use cholesky::SparseCholesky;
 use geometry::Geometry;
+use pcg::Pcg;
 use serde::{Deserialize, Serialize};
 use supernodal::Supernodal;
 
@@ -120,56 +122,90 @@ pub enum GradientScheme {
     LeastSquares,
 }
 
-/// Which sparse Cholesky factor solves the system.
+/// Which linear solver solves the system: a sparse Cholesky factor where it fits, else a Krylov solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LinearSolver {
-    /// The simplicial factor on plane meshes, the supernodal one in 3D.
+    /// The simplicial factor on plane meshes; in 3D the supernodal one where its factor's values fit in
+    /// [`DIRECT_LIMIT_BYTES`] (measured by its symbolic factorisation, before any value is computed), else PCG.
     #[default]
     Auto,
     /// [`cholesky::SparseCholesky`]: left-looking, column by column (fast on the plane meshes' factors).
     Simplicial,
     /// [`supernodal::Supernodal`]: faer's supernodal factor, dense blocks (fast on 3D meshes' factors).
     Supernodal,
+    /// [`pcg::Pcg`]: faer's conjugate gradient with OpenFOAM's DIC preconditioner (laplacianFoam's `PCG`/`DIC`),
+    /// to a relative residual of [`pcg::REL_TOLERANCE`]; one value per cell beyond the matrix.
+    Pcg,
 }
 
-/// The factor the solver holds.
+/// The most memory the direct factor's values may take before `Auto` turns to PCG: 2 GiB, about the factor of
+/// 270,000 hexahedra (BENCHMARKS.md "the Cholesky factor's fill": 1.9 GB at 262,144, 18 s per numeric
+/// factorisation — beyond it a factorisation costs more than the coupled intervals it would serve).
+pub const DIRECT_LIMIT_BYTES: usize = 2 << 30;
+
+/// The factor the solver holds (PCG's "factor" is the matrix and its DIC diagonal).
 enum Factor {
     Simplicial(SparseCholesky),
     Supernodal(Supernodal),
+    Pcg(Pcg),
 }
 
 impl Factor {
+    /// The solver of `kind` for the pattern; `Auto` in 3D measures the supernodal factor's values against
+    /// `direct_limit` bytes.
     fn symbolic(
         kind: LinearSolver,
         dim: usize,
         n: usize,
         offsets: &[usize],
         rows: &[usize],
+        direct_limit: usize,
     ) -> Result<Factor, CouplingError> {
         Ok(match (kind, dim) {
             (LinearSolver::Simplicial, _) | (LinearSolver::Auto, 2) => {
                 Factor::Simplicial(SparseCholesky::symbolic(n, offsets, rows)?)
             }
-            _ => Factor::Supernodal(Supernodal::symbolic(n, offsets, rows)?),
+            (LinearSolver::Pcg, _) => Factor::Pcg(Pcg::symbolic(n, offsets, rows)?),
+            (LinearSolver::Supernodal, _) => Factor::Supernodal(Supernodal::symbolic(n, offsets, rows)?),
+            (LinearSolver::Auto, _) => {
+                let direct = Supernodal::symbolic(n, offsets, rows)?;
+                if direct.nnz().saturating_mul(std::mem::size_of::<f64>()) <= direct_limit {
+                    Factor::Supernodal(direct)
+                } else {
+                    Factor::Pcg(Pcg::symbolic(n, offsets, rows)?)
+                }
+            }
         })
     }
     fn refactor(&mut self, values: &[f64]) -> Result<(), CouplingError> {
         match self {
             Factor::Simplicial(f) => f.refactor(values),
             Factor::Supernodal(f) => f.refactor(values),
+            Factor::Pcg(f) => f.refactor(values),
         }
     }
-    fn solve_in_place(&mut self, x: &mut [f64]) {
+    fn solve_in_place(&mut self, x: &mut [f64]) -> Result<(), CouplingError> {
         match self {
             Factor::Simplicial(f) => f.solve_in_place(x),
             Factor::Supernodal(f) => f.solve_in_place(x),
+            Factor::Pcg(f) => return f.solve_in_place(x),
         }
+        Ok(())
     }
     fn nnz(&self) -> usize {
         match self {
             Factor::Simplicial(f) => f.nnz(),
             Factor::Supernodal(f) => f.nnz(),
+            Factor::Pcg(f) => f.nnz(),
+        }
+    }
+    /// Which solver this is (the `Auto` choice resolved).
+    fn kind(&self) -> LinearSolver {
+        match self {
+            Factor::Simplicial(_) => LinearSolver::Simplicial,
+            Factor::Supernodal(_) => LinearSolver::Supernodal,
+            Factor::Pcg(_) => LinearSolver::Pcg,
         }
     }
 }
@@ -508,9 +544,15 @@ impl<M: FvMesh> DarcySolver<M> {
         (self.n_symbolic, self.n_numeric, self.n_solves)
     }
 
-    /// Number of non-zeros of the Cholesky factor (after the first solve).
+    /// Number of non-zeros of the Cholesky factor (after the first solve; PCG: the matrix's and its DIC
+    /// diagonal).
     pub fn factor_nnz(&self) -> Option<usize> {
         self.factor.as_ref().map(|f| f.nnz())
+    }
+
+    /// The linear solver in use (after the first solve: `Auto` resolved by the mesh's dimension and fill).
+    pub fn linear_solver_used(&self) -> Option<LinearSolver> {
+        self.factor.as_ref().map(Factor::kind)
     }
 
     /// Face conductivity times face area, per face, from the current K (cached in `kf_area`),
@@ -595,8 +637,10 @@ impl<M: FvMesh> DarcySolver<M> {
             (Some(Some(a)), Some(b)) => close(a / b),
             _ => false,
         };
-        // the sweeps that converge a kept factor's solves must be allowed to run
-        tol > 0.0
+        // the sweeps that converge a kept factor's solves must be allowed to run; PCG's "factor" (the matrix's
+        // DIC diagonal) costs less to rebuild than the sweeps a kept one would need
+        !matches!(self.factor, Some(Factor::Pcg(_)))
+            && tol > 0.0
             && self.opts.n_non_orth_correctors > 0
             && dt_close
             && self.factor_k.len() == self.k.len()
@@ -638,6 +682,7 @@ impl<M: FvMesh> DarcySolver<M> {
                 n,
                 &self.pattern_offsets,
                 &self.pattern_rows,
+                DIRECT_LIMIT_BYTES,
             )?);
             self.n_symbolic += 1;
         }
@@ -795,14 +840,14 @@ impl<M: FvMesh> DarcySolver<M> {
         self.rhs = rhs;
     }
 
-    fn linear_solve(&mut self) -> f64 {
+    fn linear_solve(&mut self) -> Result<f64, CouplingError> {
         for (c, &r) in self.rhs.iter().enumerate() {
             self.work[self.iperm[c]] = r;
         }
         self.n_solves += 1;
         let mut change = 0.0f64;
         if self.factor_exact {
-            self.factor.as_mut().unwrap().solve_in_place(&mut self.work);
+            self.factor.as_mut().unwrap().solve_in_place(&mut self.work)?;
             for (new, &old) in self.perm.iter().enumerate() {
                 let v = self.work[new];
                 change = change.max((v - self.head[old]).abs());
@@ -820,14 +865,14 @@ impl<M: FvMesh> DarcySolver<M> {
                     self.work[i] -= v * hj;
                 }
             }
-            self.factor.as_mut().unwrap().solve_in_place(&mut self.work);
+            self.factor.as_mut().unwrap().solve_in_place(&mut self.work)?;
             for (new, &old) in self.perm.iter().enumerate() {
                 let dv = self.work[new];
                 change = change.max(dv.abs());
                 self.head[old] = self.work_h[new] + dv;
             }
         }
-        change
+        Ok(change)
     }
 
     fn needs_correction(&self) -> bool {
@@ -837,7 +882,7 @@ impl<M: FvMesh> DarcySolver<M> {
     /// One sweep of the deferred correction, `h ← A⁻¹(b + C h)`: the correction from the
     /// gradient of the current head (when `correct`), then the linear solve (with a kept factor
     /// F, `h += F⁻¹(b + C h − A h)`). Returns the largest head change.
-    fn sweep(&mut self, correct: bool) -> f64 {
+    fn sweep(&mut self, correct: bool) -> Result<f64, CouplingError> {
         self.update_gradient();
         self.build_rhs(correct);
         self.linear_solve()
@@ -883,7 +928,7 @@ impl<M: FvMesh> DarcySolver<M> {
         };
         // the first solve's change is measured from the head its correction came from, so
         // when it is within the tolerance the correction is already converged
-        let change0 = self.linear_solve();
+        let change0 = self.linear_solve()?;
         report.linear_solves += 1;
         // transient: the first change is the predictor–corrector difference, the scale of the step's time error
         let step_scale = if dt.is_some() { change0 } else { 0.0 };
@@ -895,7 +940,7 @@ impl<M: FvMesh> DarcySolver<M> {
             let n_corr = self.opts.n_non_orth_correctors;
             for it in 0..n_corr {
                 anderson.remember_input(&self.head);
-                let change = self.sweep(correct);
+                let change = self.sweep(correct)?;
                 report.linear_solves += 1;
                 report.last_correction = change;
                 if self.corrections_converged(change, step_scale) {

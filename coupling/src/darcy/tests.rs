@@ -415,3 +415,76 @@ fn a_first_steady_solve_corrects_from_the_initial_head_as_laplacianfoam_does() {
     set.solve_steady().unwrap();
     assert_eq!(fresh.head(), set.head());
 }
+
+/// The study's square with its tunnel extruded into layers (non-orthogonal hexahedra), a K that varies by cell and
+/// a storage term: PCG/DIC (the Krylov solver `Auto` turns to when the factor would not fit) solves it as the
+/// supernodal factor does, steady and transient, with the same correctors; `Auto` stays direct at this size.
+#[test]
+fn pcg_solves_a_3d_mesh_as_the_direct_factor_does_steady_and_transient() {
+    let mesh =
+        crate::mesh::square_with_tunnel_3d(10.0, 1.0, 10, 32, RingPlacement::FaceCentresOnCircle, 4.0, 4).unwrap();
+    let n = mesh.n_cells();
+    let mut bcs = drained_tunnel();
+    bcs.push(("back", BoundaryCondition::NoFlux));
+    bcs.push(("front", BoundaryCondition::FixedFlux(1e-7)));
+    let k: Vec<f64> = (0..n)
+        .map(|c| 1e-6 * (1.0 + 9.0 * ((c * 37) % 17) as f64 / 16.0))
+        .collect();
+    let solver = |kind: LinearSolver| {
+        let opts = DarcyOptions {
+            linear_solver: kind,
+            ..DarcyOptions::default()
+        };
+        let mut s = DarcySolver::new(mesh.clone(), &bcs, opts).unwrap();
+        s.set_conductivity(&k).unwrap();
+        s
+    };
+    let (mut direct, mut krylov) = (solver(LinearSolver::Auto), solver(LinearSolver::Pcg));
+    direct.solve_steady().unwrap();
+    krylov.solve_steady().unwrap();
+    assert_eq!(direct.linear_solver_used(), Some(LinearSolver::Supernodal));
+    assert_eq!(krylov.linear_solver_used(), Some(LinearSolver::Pcg));
+    let err = max_abs_diff(direct.head(), krylov.head());
+    assert!(err < 1e-9 * 25.0, "steady: {err} m");
+    let (qd, qk) = (
+        direct.patch_outflow("tunnel").unwrap(),
+        krylov.patch_outflow("tunnel").unwrap(),
+    );
+    assert!((qd - qk).abs() < 1e-9 * qd.abs(), "tunnel inflow {qd} vs {qk}");
+    for s in [&mut direct, &mut krylov] {
+        s.set_storage(&vec![1e-4; n]).unwrap();
+        s.set_head(&vec![0.0; n]).unwrap();
+        for _ in 0..3 {
+            s.step(0.5).unwrap();
+        }
+    }
+    let err = max_abs_diff(direct.head(), krylov.head());
+    assert!(err < 1e-9 * 25.0, "transient: {err} m");
+}
+
+/// `Auto` in 3D keeps the supernodal factor while its values fit the limit and turns to PCG beyond it (the
+/// limit's size is measured by the symbolic factorisation alone); in the plane it is the simplicial factor.
+#[test]
+fn auto_turns_to_pcg_where_the_direct_factor_would_not_fit() {
+    let mesh = crate::mesh::box_mesh(1.0, 1.0, 1.0, 6, 6, 6).unwrap();
+    let bcs: Vec<(&str, BoundaryCondition)> = vec![
+        ("left", BoundaryCondition::FixedHead(1.0)),
+        ("right", BoundaryCondition::FixedHead(0.0)),
+        ("bottom", BoundaryCondition::NoFlux),
+        ("top", BoundaryCondition::NoFlux),
+        ("back", BoundaryCondition::NoFlux),
+        ("front", BoundaryCondition::NoFlux),
+    ];
+    let s = DarcySolver::new(mesh, &bcs, DarcyOptions::default()).unwrap();
+    let (offsets, rows) = (&s.pattern_offsets, &s.pattern_rows);
+    let n = offsets.len() - 1;
+    let fits = Factor::symbolic(LinearSolver::Auto, 3, n, offsets, rows, DIRECT_LIMIT_BYTES).unwrap();
+    assert_eq!(fits.kind(), LinearSolver::Supernodal);
+    let needed = 8 * fits.nnz();
+    let over = Factor::symbolic(LinearSolver::Auto, 3, n, offsets, rows, needed - 1).unwrap();
+    assert_eq!(over.kind(), LinearSolver::Pcg);
+    let at = Factor::symbolic(LinearSolver::Auto, 3, n, offsets, rows, needed).unwrap();
+    assert_eq!(at.kind(), LinearSolver::Supernodal);
+    let plane = Factor::symbolic(LinearSolver::Auto, 2, n, offsets, rows, 0).unwrap();
+    assert_eq!(plane.kind(), LinearSolver::Simplicial);
+}
