@@ -252,13 +252,14 @@ fn verify_names() -> clap::builder::PossibleValuesParser {
 }
 
 /// `seepdem init`'s kinds: the shipped examples a scenario starts from, each complete and commented.
-const INIT_KINDS: [(&str, &str); 6] = [
+const INIT_KINDS: [(&str, &str); 7] = [
     ("tunnel", include_str!("../examples/tunnel.toml")),
     ("tunnel-quick", include_str!("../examples/tunnel-quick.toml")),
     ("specimen", include_str!("../examples/specimen.toml")),
     ("uniaxial", include_str!("../examples/uniaxial.toml")),
     ("seepage", include_str!("../examples/seepage-halo.toml")),
     ("settle3d", include_str!("../examples/settle3d.toml")),
+    ("tunnel-3d", include_str!("../examples/tunnel-3d.toml")),
 ];
 
 fn init_names() -> clap::builder::PossibleValuesParser {
