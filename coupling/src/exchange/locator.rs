@@ -252,4 +252,44 @@ mod tests {
         }
         assert_eq!(loc.locate(Vec2::new(0.0, 0.0)), None, "inside the tunnel");
     }
+
+    /// Every cell tried.
+    fn brute<M: ExchangeGeometry>(loc: &Locator<M>, p: M::V) -> bool {
+        (0..loc.n_cells).any(|c| loc.inside(c, p))
+    }
+
+    #[test]
+    fn a_point_is_found_exactly_where_some_cell_holds_it_in_holes_beyond_and_on_faces() {
+        // the study's block with its tunnel, extruded: points in the hole, beyond the block, on faces and inside
+        let plane = crate::mesh::square_with_tunnel(0.05, 0.01, 6, 32, crate::mesh::RingPlacement::FaceCentresOnCircle)
+            .unwrap();
+        let mesh = crate::mesh::extrude(&plane, 0.0, 0.02, 3, "back", "front").unwrap();
+        let loc = Locator::new(&mesh);
+        let plane_loc = Locator::new(&plane);
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut inside, mut outside) = (0, 0);
+        for _ in 0..20_000 {
+            let p = crate::mesh::Vec3::new(0.12 * rnd() - 0.06, 0.12 * rnd() - 0.06, 0.03 * rnd() - 0.005);
+            let found = loc.locate(p);
+            assert_eq!(found.is_some(), brute(&loc, p), "{p:?}");
+            if let Some(c) = found {
+                assert!(loc.inside(c, p));
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+            let q = Vec2::new(p.x, p.y);
+            assert_eq!(plane_loc.locate(q).is_some(), brute(&plane_loc, q), "{q:?}");
+        }
+        assert!(inside > 1000 && outside > 1000, "{inside} in, {outside} out");
+        // every face centre is in a cell (a point on a shared face is in both: one is found)
+        for f in 0..mesh.n_faces() {
+            assert!(loc.locate(mesh.face_centres[f]).is_some(), "face {f}");
+        }
+    }
 }
+
