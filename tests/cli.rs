@@ -405,7 +405,15 @@ fn cfdem_coupling_interval_names_the_exchange_interval() {
 #[test]
 fn init_writes_starting_scenarios_that_check_accepts() {
     let dir = tempfile::tempdir().unwrap();
-    for kind in ["tunnel", "tunnel-quick", "specimen", "uniaxial", "seepage", "settle3d", "tunnel-3d"] {
+    for kind in [
+        "tunnel",
+        "tunnel-quick",
+        "specimen",
+        "uniaxial",
+        "seepage",
+        "settle3d",
+        "tunnel-3d",
+    ] {
         let f = dir.path().join(format!("{kind}.toml"));
         let o = seepdem().args(["init", kind]).arg(&f).output().unwrap();
         assert!(o.status.success(), "{kind}: {}", String::from_utf8_lossy(&o.stderr));

@@ -297,3 +297,31 @@ fn a_coupled_3d_segment_on_openfoam_matches_the_embedded_solver_with_its_schemes
     let (qa, qb) = (a("tunnel_inflow_m3_per_s"), b("tunnel_inflow_m3_per_s"));
     assert!((qa - qb).abs() < 1e-6 * qa.abs(), "inflow {qa} vs {qb}");
 }
+
+#[test]
+fn a_3d_polymesh_case_runs_the_segment_as_the_built_in_mesh_does() {
+    // the built-in extruded mesh written as an OpenFOAM case (binary: the points' bits kept) and read back by
+    // `kind = "polymesh"` in the 3D run: the same cells, so the same run to the bit
+    let dir = tempfile::tempdir().unwrap();
+    let sc: toml::Table = toml::from_str(SMALL).unwrap();
+    let spec: seepdem::fluid::MeshSpec = sc["fluid"]["mesh"].clone().try_into().unwrap();
+    let mesh = spec.build_3d(Path::new("")).unwrap();
+    let case = dir.path().join("segment-case");
+    mesh.to_polymesh()
+        .write(
+            &case.join("constant/polyMesh"),
+            coupling::mesh::openfoam_format::Format::Binary,
+        )
+        .unwrap();
+    let file = write(dir.path(), "t.toml", SMALL);
+    let short = ["--set", "stage.excavate.cycles=1000"];
+    let (built, read) = (dir.path().join("built"), dir.path().join("read"));
+    run(&file, &built, "2", &short);
+    let mesh_key = format!("fluid.mesh={{ kind = \"polymesh\", path = \"{}\" }}", case.display());
+    let mut with_case = short.to_vec();
+    with_case.extend(["--set", &mesh_key]);
+    run(&file, &read, "2", &with_case);
+    assert_eq!(state_hash(&built), state_hash(&read));
+    let ts = |out: &Path| std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert_eq!(ts(&built), ts(&read), "the same time series, heads and forces");
+}
