@@ -28,7 +28,7 @@ pub struct FluidSection<F = [f64; 2]> {
     pub factor: Option<(Vec<f64>, Option<f64>)>,
     /// The monitor-head drop, per monitor point.
     pub monitors: Vec<DropTracker>,
-    /// The last exchange's force on each particle, with the particles' ids (N per metre).
+    /// The last exchange's force on each particle, with the particles' ids (N; per metre in the plane).
     pub particle_force: Option<(Vec<u32>, Vec<F>)>,
 }
 
@@ -54,14 +54,6 @@ impl Runs {
         match self {
             Runs::Plane(r) => Some(r),
             Runs::Space(_) => None,
-        }
-    }
-
-    /// The 3D coupling (a 3D run's).
-    pub fn space(&self) -> Option<&FluidRun<Mesh3>> {
-        match self {
-            Runs::Space(r) => Some(r),
-            Runs::Plane(_) => None,
         }
     }
 
