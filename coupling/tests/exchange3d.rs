@@ -459,3 +459,28 @@ fn a_3d_mesh_refuses_the_circle_model() {
     .to_string();
     assert!(e.contains("fluid.void_fraction") && e.contains("1 + 14n"), "{e}");
 }
+
+/// `divided` looks for each satellite point first in its cell of the last mapping: a mapping after the particles
+/// moved, from the kept state, is the same to the bit as one from a fresh state (warped cells, tested by their
+/// tetrahedra; particles moved across cells, some satellites leaving the box).
+#[test]
+fn divided_from_the_last_mappings_satellite_cells_is_the_fresh_mapping() {
+    let mesh = warped_box(8, 0.25);
+    let loc = Locator::new(&mesh);
+    let model = VoidFraction::Divided { points: None };
+    let mut p = jittered(12, 1.0, 3);
+    let mut kept = MapState::default();
+    map_particles_with(&mesh, &loc, &model, p.view(), None, &mut kept).unwrap();
+    assert!(kept.satellite_cells.iter().any(|&c| c != coupling::exchange::NO_CELL));
+    let mut rng = Lcg(11);
+    for _ in 0..3 {
+        for x in &mut p.pos {
+            *x += Vec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.05;
+        }
+        let a = map_particles_with(&mesh, &loc, &model, p.view(), None, &mut kept).unwrap();
+        let b = map_particles_with(&mesh, &loc, &model, p.view(), None, &mut MapState::default()).unwrap();
+        assert_eq!(a.porosity, b.porosity);
+        assert_eq!(a.damage, b.damage);
+        assert_eq!(a.us, b.us);
+    }
+}

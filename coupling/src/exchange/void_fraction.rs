@@ -262,6 +262,9 @@ pub struct MapState {
     /// circle model, whose circles overlap, the centre's cell alone with the whole share.
     pub parts: Vec<(u32, f64)>,
     pub stride: usize,
+    /// `divided`: each satellite point's cell at the last mapping (`stride − 1` per particle, `NO_CELL` outside the
+    /// mesh or before the first): where it is looked for first, as a particle's centre is in its last cell.
+    pub satellite_cells: Vec<u32>,
 }
 
 impl MapState {
@@ -363,6 +366,12 @@ pub fn map_particles_with<M: ExchangeMesh>(
                 _ => vec![(M::V::zeros(), 0.0)],
             };
             let np = points.len();
+            // the satellites' cells of the last mapping, kept while the particles and the points are the same
+            let ns = (np - 1).max(1);
+            if state.stride != np || state.satellite_cells.len() != n * ns {
+                state.satellite_cells.clear();
+                state.satellite_cells.resize(n * ns, NO_CELL);
+            }
             state.stride = np;
             state.parts.clear();
             state.parts.resize(n * np, (NO_CELL, 0.0));
@@ -370,9 +379,10 @@ pub fn map_particles_with<M: ExchangeMesh>(
             state
                 .parts
                 .par_chunks_mut(np)
+                .zip(state.satellite_cells.par_chunks_mut(ns))
                 .enumerate()
                 .with_min_len(256)
-                .for_each(|(k, out)| {
+                .for_each(|(k, (out, last))| {
                     let home = centres[k];
                     if home == NO_CELL {
                         return;
@@ -381,9 +391,11 @@ pub fn map_particles_with<M: ExchangeMesh>(
                     // the centre's cell first, with the shares of the points outside the mesh
                     out[0] = (home, share);
                     let mut used = 1;
-                    for &(dir, f) in &points[1..] {
+                    for (s, &(dir, f)) in points[1..].iter().enumerate() {
                         let q = p.pos[k] + dir * (f * p.radius[k]);
-                        let c = locator.locate_from(q, home);
+                        let hint = if last[s] == NO_CELL { home } else { last[s] };
+                        let c = locator.locate_from(q, hint);
+                        last[s] = c;
                         let c = if c == NO_CELL { home } else { c };
                         match out[..used].iter_mut().find(|(e, _)| *e == c) {
                             Some(e) => e.1 += share,
