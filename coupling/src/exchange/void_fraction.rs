@@ -251,7 +251,8 @@ impl ExchangeMesh for Mesh3 {
 }
 
 /// What a mapping keeps between calls (a coupler keeps one between exchanges): the circle model's particle
-/// lists, each particle's centre cell (where it is looked for first next time) and the cells its volume went to.
+/// lists, each particle's centre cell and `divided`'s satellite points' cells (where they are looked for first
+/// next time) and the cells its volume went to.
 #[derive(Clone, Debug, Default)]
 pub struct MapState {
     pub circle_lists: CircleLists,
