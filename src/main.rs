@@ -340,7 +340,7 @@ fn report(outcome: Outcome, out: &Path, quiet: bool) {
                     print_tunnel(t, &s.monitors);
                 }
                 if let Some(f) = &s.fluid {
-                    print_fluid(f);
+                    print_fluid(f, s.dimension);
                 }
                 if let Some(c) = &s.calibration {
                     print_calibration(c);
@@ -413,17 +413,13 @@ fn print_tunnel(t: &seepdem::app::run::TunnelSummary, monitors: &[seepdem::app::
 }
 
 /// The seepage at the last exchange: the tunnel's inflow and how far the damage raised the permeability.
-fn print_fluid(f: &seepdem::app::run::FluidSummary) {
+fn print_fluid(f: &seepdem::app::run::FluidSummary, dimension: usize) {
     let last = |name: &str| {
         let k = f.columns.iter().position(|c| c == name)?;
         f.last.get(k).copied().flatten()
     };
-    // a 3D run's time series has the force's z component: its inflow is the segment's, not per metre
-    let per = if f.columns.iter().any(|c| c == "fluid_force_z_N") {
-        ""
-    } else {
-        " per metre"
-    };
+    // a plane run's inflow is per metre of thickness, a 3D run's the mesh's own
+    let per = if dimension == 2 { " per metre" } else { "" };
     if let (Some(q), Some(d), Some(g)) = (
         last("tunnel_inflow_m3_per_s"),
         last("damage_max"),

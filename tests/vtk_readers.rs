@@ -143,6 +143,33 @@ fn vtu_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// The file name of a read frame.
+fn frame_name(r: &serde_json::Value) -> String {
+    Path::new(r["path"].as_str().unwrap())
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// The per-particle fluid force of the last exchange in the run's last particle frame sums to the time series'
+/// total fluid force, component by component (`columns`; the same forces, summed in another order).
+fn forces_sum_to_the_time_series(rows: &[serde_json::Value], out: &Path, columns: &[&str]) {
+    let last = rows.iter().rfind(|r| frame_name(r).starts_with("particles_")).unwrap();
+    let sum = &last["point_sums"]["fluid_force_N"];
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = ts.lines().last().unwrap().split(',').collect();
+    for (k, col) in columns.iter().enumerate() {
+        let want: f64 = row[header.iter().position(|h| h == col).unwrap()].parse().unwrap();
+        let got = sum[k].as_f64().unwrap();
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
+            "{col}: VTU sum {got}, time series {want}"
+        );
+    }
+}
+
 /// The small coupled tunnel, shortened, with a VTK frame every 2,000 cycles, in `dir/run`.
 fn small_coupled_run(dir: &Path) -> PathBuf {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tunnel-small.toml");
@@ -170,13 +197,7 @@ fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
     let out = small_coupled_run(dir.path());
     let files = vtu_files(&out.join("vtk"));
     let rows = read_all(&files);
-    let name = |r: &serde_json::Value| {
-        Path::new(r["path"].as_str().unwrap())
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .into_owned()
-    };
+    let name = frame_name;
     for r in &rows {
         check(r);
     }
@@ -205,19 +226,7 @@ fn every_vtu_of_a_coupled_run_opens_in_vtk_and_meshio() {
     }
     // the per-particle fluid force of the last exchange in the last particle frame: its sum is the time
     // series' total fluid force (the same forces, summed in another order)
-    let last = rows.iter().rfind(|r| name(r).starts_with("particles_")).unwrap();
-    let sum = &last["point_sums"]["fluid_force_N"];
-    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
-    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
-    let row: Vec<&str> = ts.lines().last().unwrap().split(',').collect();
-    for (k, col) in ["fluid_force_x_N", "fluid_force_y_N"].iter().enumerate() {
-        let want: f64 = row[header.iter().position(|h| h == col).unwrap()].parse().unwrap();
-        let got = sum[k].as_f64().unwrap();
-        assert!(
-            (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
-            "{col}: VTU sum {got}, time series {want}"
-        );
-    }
+    forces_sum_to_the_time_series(&rows, &out, &["fluid_force_x_N", "fluid_force_y_N"]);
     // the frames before the coupling starts have no fluid force
     let first = rows.iter().find(|r| name(r).starts_with("particles_")).unwrap();
     assert!(first["point_sums"].get("fluid_force_N").is_none(), "{}", name(first));
@@ -236,13 +245,7 @@ fn every_vtu_of_a_coupled_3d_segment_opens_in_vtk_and_meshio() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let files = vtu_files(&out.join("vtk"));
     let rows = read_all(&files);
-    let name = |r: &serde_json::Value| {
-        Path::new(r["path"].as_str().unwrap())
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .into_owned()
-    };
+    let name = frame_name;
     for r in &rows {
         check(r);
     }
@@ -287,22 +290,7 @@ fn every_vtu_of_a_coupled_3d_segment_opens_in_vtk_and_meshio() {
         );
     }
     // the spheres' fluid force in the last particle frame sums to the time series' force, all three components
-    let last = rows.iter().rfind(|r| name(r).starts_with("particles_")).unwrap();
-    let sum = &last["point_sums"]["fluid_force_N"];
-    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
-    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
-    let row: Vec<&str> = ts.lines().last().unwrap().split(',').collect();
-    for (k, col) in ["fluid_force_x_N", "fluid_force_y_N", "fluid_force_z_N"]
-        .iter()
-        .enumerate()
-    {
-        let want: f64 = row[header.iter().position(|h| h == col).unwrap()].parse().unwrap();
-        let got = sum[k].as_f64().unwrap();
-        assert!(
-            (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
-            "{col}: VTU sum {got}, time series {want}"
-        );
-    }
+    forces_sum_to_the_time_series(&rows, &out, &["fluid_force_x_N", "fluid_force_y_N", "fluid_force_z_N"]);
 }
 
 #[test]

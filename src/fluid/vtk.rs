@@ -119,8 +119,34 @@ pub fn write_mesh_vtk(
         conn.extend(c.iter().map(|&v| v as u64));
         offsets.push(conn.len() as u64);
     }
-    let cell = cell_attributes(scalars, vectors);
-    let vtk = Vtk {
+    // triangles and quadrilaterals by their own types (as OpenFOAM's foamToVTK writes them), other cells as
+    // polygons
+    let types = mesh
+        .cell_vertices
+        .iter()
+        .map(|c| match c.len() {
+            3 => CellType::Triangle,
+            4 => CellType::Quad,
+            _ => CellType::Polygon,
+        })
+        .collect();
+    export_vtu(
+        fluid_grid(pts, conn, offsets, types, cell_attributes(scalars, vectors)),
+        path,
+    )
+}
+
+/// The fluid frame's unstructured grid: points (x y z), each cell's points (connectivity and end offsets), the
+/// cell types and the cell fields.
+fn fluid_grid(
+    pts: Vec<f64>,
+    connectivity: Vec<u64>,
+    offsets: Vec<u64>,
+    types: Vec<vtkio::model::CellType>,
+    cell: Vec<vtkio::model::Attribute>,
+) -> vtkio::model::Vtk {
+    use vtkio::model::*;
+    Vtk {
         version: Version::new((1, 0)),
         byte_order: ByteOrder::LittleEndian,
         title: "seepdem fluid".into(),
@@ -128,26 +154,12 @@ pub fn write_mesh_vtk(
         data: DataSet::inline(UnstructuredGridPiece {
             points: IOBuffer::F64(pts),
             cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: conn,
-                    offsets,
-                },
-                // triangles and quadrilaterals by their own types (as OpenFOAM's foamToVTK writes them),
-                // other cells as polygons
-                types: mesh
-                    .cell_vertices
-                    .iter()
-                    .map(|c| match c.len() {
-                        3 => CellType::Triangle,
-                        4 => CellType::Quad,
-                        _ => CellType::Polygon,
-                    })
-                    .collect(),
+                cell_verts: VertexNumbers::XML { connectivity, offsets },
+                types,
             },
             data: Attributes { point: vec![], cell },
         }),
-    };
-    export_vtu(vtk, path)
+    }
 }
 
 /// Cell fields as VTK attributes (vectors with three components, the plane's z = 0).
@@ -192,54 +204,34 @@ pub fn write_mesh3_vtk(
     let pts: Vec<f64> = mesh.points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
     let (mut conn, mut offsets) = (vec![], vec![]);
     let (mut faces, mut face_offsets) = (String::new(), String::new());
+    // the entries of `faces` so far: each cell's face count, then per face its point count and points
     let mut stream = 0usize;
     let mut seen = vec![usize::MAX; mesh.points.len()];
     for c in 0..mesh.n_cells() {
         let cf = mesh.cell_faces(c);
-        let mut cell = format!("{}", cf.len());
+        write!(faces, "{}", cf.len())?;
+        stream += 1;
         for &f in cf {
             let fp = mesh.face(f);
-            cell.push_str(&format!(" {}", fp.len()));
+            write!(faces, " {}", fp.len())?;
+            stream += 1 + fp.len();
             // the owner sees the face's own order (its normal out of the owner); the neighbour, the reverse
-            let ordered: Vec<usize> = if mesh.owner[f] == c {
-                fp.to_vec()
-            } else {
-                fp.iter().rev().copied().collect()
-            };
-            for &v in &ordered {
-                write!(cell, " {v}")?;
+            let own = mesh.owner[f] == c;
+            for k in 0..fp.len() {
+                let v = if own { fp[k] } else { fp[fp.len() - 1 - k] };
+                write!(faces, " {v}")?;
                 if seen[v] != c {
                     seen[v] = c;
                     conn.push(v as u64);
                 }
             }
         }
-        stream += 1 + cf.iter().map(|&f| 1 + mesh.face(f).len()).sum::<usize>();
         offsets.push(conn.len() as u64);
-        faces.push_str(&cell);
         faces.push('\n');
         writeln!(face_offsets, "{stream}")?;
     }
-    let vtk = Vtk {
-        version: Version::new((1, 0)),
-        byte_order: ByteOrder::LittleEndian,
-        title: "seepdem fluid".into(),
-        file_path: None,
-        data: DataSet::inline(UnstructuredGridPiece {
-            points: IOBuffer::F64(pts),
-            cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: conn,
-                    offsets,
-                },
-                types: vec![CellType::Polyhedron; mesh.n_cells()],
-            },
-            data: Attributes {
-                point: vec![],
-                cell: cell_attributes(scalars, vectors),
-            },
-        }),
-    };
+    let types = vec![CellType::Polyhedron; mesh.n_cells()];
+    let vtk = fluid_grid(pts, conn, offsets, types, cell_attributes(scalars, vectors));
     let arrays = format!(
         "<DataArray type=\"Int64\" Name=\"faces\" format=\"ascii\">\n{faces}</DataArray>\
          <DataArray type=\"Int64\" Name=\"faceoffsets\" format=\"ascii\">\n{face_offsets}</DataArray></Cells>"

@@ -39,6 +39,8 @@ pub struct Pcg {
     rdiag: Vec<f64>,
     factored: bool,
     scratch: MemBuffer,
+    /// The right-hand side of a solve (kept: a coupled run solves once per corrector).
+    rhs: faer::Mat<f64>,
     /// The last solve's iterations.
     pub iterations: usize,
 }
@@ -160,6 +162,7 @@ impl Pcg {
             rdiag: vec![0.0; n],
             factored: false,
             scratch,
+            rhs: faer::Mat::zeros(n, 1),
             iterations: 0,
         })
     }
@@ -214,8 +217,10 @@ impl Pcg {
     pub fn solve_in_place(&mut self, x: &mut [f64]) -> Result<(), CouplingError> {
         assert!(self.factored, "solve with a matrix that is not set");
         let n = x.len();
-        let b = faer::Mat::from_fn(n, 1, |i, _| x[i]);
-        x.iter_mut().for_each(|v| *v = 0.0);
+        for (i, v) in x.iter_mut().enumerate() {
+            self.rhs[(i, 0)] = *v;
+            *v = 0.0;
+        }
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(n, n, &self.offsets, None, &self.rows),
             &self.values[..],
@@ -239,7 +244,7 @@ impl Pcg {
             MatMut::from_column_major_slice_mut(x, n, 1),
             dic,
             a,
-            b.as_ref(),
+            self.rhs.as_ref(),
             params,
             |_| {},
             Par::Seq,
@@ -255,47 +260,12 @@ impl Pcg {
 mod tests {
     use super::*;
     use crate::darcy::supernodal::Supernodal;
-
-    /// A 7-point Laplacian plus a storage-like diagonal on an n³ grid with cell-varying weights (symmetric), both
-    /// triangles, in compressed columns.
-    fn grid(n: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
-        let idx = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
-        let m = n * n * n;
-        let w = |a: usize, b: usize| 1.0 + 0.5 * (((a.min(b) * 7 + a.max(b) * 3) % 11) as f64);
-        let (mut offsets, mut rows, mut vals) = (vec![0], vec![], vec![]);
-        for a in 0..m {
-            let (i, j, k) = (a % n, (a / n) % n, a / (n * n));
-            let mut col = vec![];
-            let mut d = 1e-3;
-            for (di, dj, dk) in [
-                (1i64, 0i64, 0i64),
-                (0, 1, 0),
-                (0, 0, 1),
-                (-1, 0, 0),
-                (0, -1, 0),
-                (0, 0, -1),
-            ] {
-                let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                if ii < 0 || jj < 0 || kk < 0 || ii >= n as i64 || jj >= n as i64 || kk >= n as i64 {
-                    continue;
-                }
-                let b = idx(ii as usize, jj as usize, kk as usize);
-                col.push((b, -w(a, b)));
-                d += w(a, b);
-            }
-            col.push((a, d));
-            col.sort_by_key(|e| e.0);
-            rows.extend(col.iter().map(|e| e.0));
-            vals.extend(col.iter().map(|e| e.1));
-            offsets.push(rows.len());
-        }
-        (offsets, rows, vals)
-    }
+    use crate::darcy::tests::grid_laplacian;
 
     #[test]
     fn pcg_dic_solves_a_3d_laplacian_as_the_direct_factor_does() {
         let n = 14;
-        let (offsets, rows, vals) = grid(n);
+        let (offsets, rows, vals) = grid_laplacian(n, 1e-3);
         let m = n * n * n;
         let b: Vec<f64> = (0..m).map(|i| ((i * 37) % 101) as f64 - 50.0).collect();
         let mut direct = Supernodal::symbolic(m, &offsets, &rows).unwrap();
@@ -344,7 +314,7 @@ mod tests {
 
     #[test]
     fn a_matrix_that_is_not_positive_definite_is_an_error() {
-        let (offsets, rows, mut vals) = grid(3);
+        let (offsets, rows, mut vals) = grid_laplacian(3, 1e-3);
         let m = 27;
         let mut pcg = Pcg::symbolic(m, &offsets, &rows).unwrap();
         // the first diagonal negative

@@ -149,65 +149,12 @@ impl Supernodal {
 mod tests {
     use super::*;
     use crate::darcy::cholesky::SparseCholesky;
-
-    /// The 7-point Laplacian plus a small diagonal on an n³ grid, both triangles, in compressed columns.
-    fn grid(n: usize, shift: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
-        let idx = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
-        let (mut offsets, mut rows, mut vals) = (vec![0], vec![], vec![]);
-        for a in 0..n * n * n {
-            let (i, j, k) = (a % n, (a / n) % n, a / (n * n));
-            let mut col = vec![];
-            let mut d = shift;
-            for (di, dj, dk) in [
-                (1i64, 0i64, 0i64),
-                (0, 1, 0),
-                (0, 0, 1),
-                (-1, 0, 0),
-                (0, -1, 0),
-                (0, 0, -1),
-            ] {
-                let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                if ii < 0 || jj < 0 || kk < 0 || ii >= n as i64 || jj >= n as i64 || kk >= n as i64 {
-                    continue;
-                }
-                col.push((idx(ii as usize, jj as usize, kk as usize), -1.0 - 0.01 * (a % 5) as f64));
-                d += 1.0 + 0.01 * (a % 5) as f64;
-            }
-            col.push((a, d));
-            col.sort_by_key(|e| e.0);
-            rows.extend(col.iter().map(|e| e.0));
-            vals.extend(col.iter().map(|e| e.1));
-            offsets.push(rows.len());
-        }
-        // symmetric: the off-diagonal weights above depend on the column only, so mirror them
-        let mut sym = vals.clone();
-        for j in 0..n * n * n {
-            for p in offsets[j]..offsets[j + 1] {
-                let i = rows[p];
-                if i != j {
-                    let q = offsets[i] + rows[offsets[i]..offsets[i + 1]].binary_search(&j).unwrap();
-                    let v = -1.0 - 0.01 * (i.min(j) % 5) as f64;
-                    sym[p] = v;
-                    sym[q] = v;
-                }
-            }
-        }
-        for j in 0..n * n * n {
-            let d = shift
-                - (offsets[j]..offsets[j + 1])
-                    .filter(|&p| rows[p] != j)
-                    .map(|p| sym[p])
-                    .sum::<f64>();
-            let p = offsets[j] + rows[offsets[j]..offsets[j + 1]].binary_search(&j).unwrap();
-            sym[p] = d;
-        }
-        (offsets, rows, sym)
-    }
+    use crate::darcy::tests::grid_laplacian;
 
     #[test]
     fn the_supernodal_factor_solves_as_the_simplicial_one() {
         let n = 12;
-        let (o, r, v) = grid(n, 1e-3);
+        let (o, r, v) = grid_laplacian(n, 1e-3);
         let nn = n * n * n;
         let mut a = Supernodal::symbolic(nn, &o, &r).unwrap();
         let mut b = SparseCholesky::symbolic(nn, &o, &r).unwrap();
@@ -273,7 +220,7 @@ mod tests {
     #[test]
     fn an_indefinite_matrix_is_an_error_and_the_factor_is_not_used() {
         let n = 4;
-        let (o, r, mut v) = grid(n, 1e-3);
+        let (o, r, mut v) = grid_laplacian(n, 1e-3);
         for j in 0..n * n * n {
             for p in o[j]..o[j + 1] {
                 if r[p] == j {

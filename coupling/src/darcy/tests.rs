@@ -4,6 +4,43 @@
 use super::*;
 use crate::mesh::{annulus, rectangle, square_with_tunnel, RingPlacement, Vec2};
 
+/// The 7-point Laplacian on an n³ grid with weights that vary by face (symmetric: a face's weight depends on its
+/// two cells alike) plus `shift` on the diagonal, both triangles, in compressed columns (the factors' and PCG's
+/// tests).
+pub(super) fn grid_laplacian(n: usize, shift: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let idx = |i: usize, j: usize, k: usize| (k * n + j) * n + i;
+    let m = n * n * n;
+    let w = |a: usize, b: usize| 1.0 + 0.5 * (((a.min(b) * 7 + a.max(b) * 3) % 11) as f64);
+    let (mut offsets, mut rows, mut vals) = (vec![0], vec![], vec![]);
+    for a in 0..m {
+        let (i, j, k) = (a % n, (a / n) % n, a / (n * n));
+        let mut col = vec![];
+        let mut d = shift;
+        for (di, dj, dk) in [
+            (1i64, 0i64, 0i64),
+            (0, 1, 0),
+            (0, 0, 1),
+            (-1, 0, 0),
+            (0, -1, 0),
+            (0, 0, -1),
+        ] {
+            let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
+            if ii < 0 || jj < 0 || kk < 0 || ii >= n as i64 || jj >= n as i64 || kk >= n as i64 {
+                continue;
+            }
+            let b = idx(ii as usize, jj as usize, kk as usize);
+            col.push((b, -w(a, b)));
+            d += w(a, b);
+        }
+        col.push((a, d));
+        col.sort_by_key(|e| e.0);
+        rows.extend(col.iter().map(|e| e.0));
+        vals.extend(col.iter().map(|e| e.1));
+        offsets.push(rows.len());
+    }
+    (offsets, rows, vals)
+}
+
 #[test]
 fn linear_head_is_exact_and_flows_balance() {
     // 1D flow in a strip: h linear, exact for the two-point flux to round-off

@@ -40,6 +40,7 @@ pub fn report() -> anyhow::Result<Report> {
     };
     let sc = crate::app::scenario::Scenario::parse(SCENARIO, "tunnel-3d.toml").map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut checks = vec![];
+    anyhow::ensure!(s.walls.len() == 6, "the segment has {} walls, not six", s.walls.len());
     // the far field: the six walls' stresses at the end against the servo's target
     let target = 3e6;
     let worst = s
@@ -59,7 +60,6 @@ pub fn report() -> anyhow::Result<Report> {
         worst,
         0.01,
     ));
-    anyhow::ensure!(s.walls.len() == 6, "the segment has {} walls, not six", s.walls.len());
     let zone = s
         .tunnel
         .as_ref()
