@@ -198,7 +198,7 @@ fn ids_are_found_after_renumbering_and_deletion() {
 /// contacts load, slide and open; a sphere of 6 R first, in a hole of the lattice with 100 spheres on its surface
 /// (its pairs, all listed under it, are more than the four-lane path's batch holds); a floor; a sphere of the
 /// bottom layer exchanged with one of the top (far pairs).
-fn pile3(n: usize, p: seepdem::dem::contact::granular::GranularParams, seed: u64, timestep: Timestep) -> World<D3> {
+fn pile3(n: usize, model: ContactModel, seed: u64, timestep: Timestep, shrink: f64) -> World<D3> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let side = 14;
     let mut cells: Vec<usize> = (0..n).collect();
@@ -212,13 +212,13 @@ fn pile3(n: usize, p: seepdem::dem::contact::granular::GranularParams, seed: u64
         ) * (2.0 * R)
     };
     let centre = Vec3::new(6.5, 6.5, 4.5) * (2.0 * R);
-    parts.push(centre, 6.0 * R, 2500.0, MassConvention::Sphere);
+    parts.push(centre, 6.0 * R * shrink, 2500.0, MassConvention::Sphere);
     // 100 spheres on its surface (a Fibonacci lattice: 2.5 R apart), pressed in by 2 % of R
     for k in 0..100 {
         let z = 1.0 - (2 * k + 1) as f64 / 100.0;
         let phi = k as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
         let u = Vec3::new((1.0 - z * z).sqrt() * phi.cos(), (1.0 - z * z).sqrt() * phi.sin(), z);
-        parts.push(centre + u * (6.98 * R), R, 2500.0, MassConvention::Sphere);
+        parts.push(centre + u * (6.98 * R), R * shrink, 2500.0, MassConvention::Sphere);
     }
     for c in cells {
         if (site(c) - centre).norm() < 9.0 * R {
@@ -231,7 +231,7 @@ fn pile3(n: usize, p: seepdem::dem::contact::granular::GranularParams, seed: u64
         );
         let a = parts.push(
             site(c) + Vec3::new(0.0, 0.0, R) + jitter * R,
-            R * rng.gen_range(0.98..1.03),
+            R * shrink * rng.gen_range(0.98..1.03),
             2500.0,
             MassConvention::Sphere,
         );
@@ -248,8 +248,6 @@ fn pile3(n: usize, p: seepdem::dem::contact::granular::GranularParams, seed: u64
         mass_convention: MassConvention::Sphere,
         timestep,
     };
-    let mut model = ContactModel::Hertz(p);
-    model.prepare();
     let mut w = World::new(parts, model, params, seed);
     w.set_skin(0.2 * R);
     w.walls
@@ -277,7 +275,7 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits() {
         p.tangential_damping = damping;
         p.coefficientFriction = mu;
         let run = |scalar: bool, threads: usize| {
-            let mut w = pile3(6000, p.clone(), 5, timestep.clone());
+            let mut w = pile3(6000, ContactModel::Hertz(p.clone()), 5, timestep.clone(), 1.0);
             w.scalar_kernel = scalar;
             w.stiffness_every = 100;
             in_pool(threads, || {
@@ -302,31 +300,13 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits() {
             widest as usize > seepdem::dem::contact::hertz4::BATCH,
             "widest {widest} pairs"
         );
-        let bits = |v: &[Vec3]| {
-            v.iter()
-                .flat_map(|x| x.iter().map(|c| c.to_bits()))
-                .collect::<Vec<u64>>()
-        };
         for threads in [1, 2] {
             let w = run(false, threads);
-            let case = format!("damping {damping}, mu {mu}, {timestep:?}, {threads} threads");
-            assert_eq!(w.state_hash(), reference.state_hash(), "{case}");
-            let p = &w.particles;
-            let q = &reference.particles;
-            assert_eq!(bits(&p.pos), bits(&q.pos), "{case}");
-            assert_eq!(bits(&p.vel), bits(&q.vel), "{case}");
-            assert_eq!(bits(&p.omega), bits(&q.omega), "{case}");
-            assert_eq!(bits(&p.force), bits(&q.force), "{case}");
-            assert_eq!(bits(&p.torque), bits(&q.torque), "{case}");
-            assert_eq!(bits(&w.pair_force), bits(&reference.pair_force), "{case}");
-            assert_eq!(w.touching, reference.touching, "{case}");
-            let k = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            assert_eq!(k(&w.k_tran), k(&reference.k_tran), "{case}");
-            assert_eq!(k(&w.k_rot), k(&reference.k_rot), "{case}");
-            for (a, b) in w.nlist.pairs.iter().zip(pairs) {
-                assert_eq!((a.i, a.j, a.state.active), (b.i, b.j, b.state.active), "{case}");
-                assert_eq!(bits(&[a.state.fs]), bits(&[b.state.fs]), "{case}");
-            }
+            same_bits(
+                &w,
+                &reference,
+                &format!("damping {damping}, mu {mu}, {timestep:?}, {threads} threads"),
+            );
         }
     }
 }
@@ -367,30 +347,159 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits_in_2d() {
         assert!(!reference.nlist.blocks.far.is_empty(), "no far pairs");
         let active = reference.nlist.pairs.iter().filter(|q| q.state.active).count();
         assert!(active > 2000, "only {active} active contacts");
-        let bits = |v: &[Vec2]| {
-            v.iter()
-                .flat_map(|x| x.iter().map(|c| c.to_bits()))
-                .collect::<Vec<u64>>()
-        };
-        let k = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         for threads in [1, 2] {
             let w = run(false, threads);
-            let case = format!("mu {mu}, {timestep:?}, {threads} threads");
-            assert_eq!(w.state_hash(), reference.state_hash(), "{case}");
-            let (p, q) = (&w.particles, &reference.particles);
-            assert_eq!(bits(&p.pos), bits(&q.pos), "{case}");
-            assert_eq!(bits(&p.force), bits(&q.force), "{case}");
-            let t = |v: &[<D2 as Dim>::A]| v.iter().map(|x| x[0].to_bits()).collect::<Vec<_>>();
-            assert_eq!(t(&p.omega), t(&q.omega), "{case}");
-            assert_eq!(t(&p.torque), t(&q.torque), "{case}");
-            assert_eq!(bits(&w.pair_force), bits(&reference.pair_force), "{case}");
-            assert_eq!(w.touching, reference.touching, "{case}");
-            assert_eq!(k(&w.k_tran), k(&reference.k_tran), "{case}");
-            assert_eq!(k(&w.k_rot), k(&reference.k_rot), "{case}");
-            for (a, b) in w.nlist.pairs.iter().zip(&reference.nlist.pairs) {
-                assert_eq!((a.i, a.j, a.state.active), (b.i, b.j, b.state.active), "{case}");
-                assert_eq!(bits(&[a.state.fs]), bits(&[b.state.fs]), "{case}");
+            same_bits(&w, &reference, &format!("mu {mu}, {timestep:?}, {threads} threads"));
+        }
+    }
+}
+
+/// Every bit of the state two runs should share: the particles' positions, velocities, spins, forces and torques,
+/// the pairs' states (the linear part's and the granular styles' history, the flag, an intact bond's force and
+/// moments), the diagnostic pair forces and flags, the stiffness sums, the cracks and the state hash.
+fn same_bits<D: Dim>(w: &World<D>, r: &World<D>, case: &str) {
+    fn bits<V: VecN>(v: &[V]) -> Vec<u64> {
+        v.iter().flat_map(|x| (0..V::LEN).map(|d| x.get(d).to_bits())).collect()
+    }
+    let k = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(w.state_hash(), r.state_hash(), "{case}");
+    let (p, q) = (&w.particles, &r.particles);
+    assert_eq!(bits(&p.pos), bits(&q.pos), "{case}");
+    assert_eq!(bits(&p.vel), bits(&q.vel), "{case}");
+    assert_eq!(bits(&p.omega), bits(&q.omega), "{case}");
+    assert_eq!(bits(&p.force), bits(&q.force), "{case}");
+    assert_eq!(bits(&p.torque), bits(&q.torque), "{case}");
+    assert_eq!(bits(&w.pair_force), bits(&r.pair_force), "{case}");
+    assert_eq!(w.touching, r.touching, "{case}");
+    assert_eq!(k(&w.k_tran), k(&r.k_tran), "{case}");
+    assert_eq!(k(&w.k_rot), k(&r.k_rot), "{case}");
+    assert_eq!(w.nlist.pairs.len(), r.nlist.pairs.len(), "{case}");
+    for (a, b) in w.nlist.pairs.iter().zip(&r.nlist.pairs) {
+        let (s, t) = (&a.state, &b.state);
+        assert_eq!((a.i, a.j, s.active), (b.i, b.j, t.active), "{case}");
+        assert_eq!(bits(&[s.fs]), bits(&[t.fs]), "{case}");
+        assert_eq!(s.fn_lin.to_bits(), t.fn_lin.to_bits(), "{case}");
+        let bond = |s: &seepdem::dem::contact::PairState<D>| {
+            s.bond.as_ref().map(|b| {
+                let mut v = k(&[b.f_n, b.m_t]);
+                v.extend(bits(&[b.f_s]));
+                v.extend(bits(&[b.m_b]));
+                v
+            })
+        };
+        assert_eq!(bond(s), bond(t), "{case}");
+    }
+    assert_eq!(w.broken, r.broken, "{case}");
+    assert_eq!(format!("{:?}", w.cracks), format!("{:?}", r.cracks), "{case}");
+}
+
+/// The four-lane linear and linear-pbond path (`contact::linear4`) against the scalar kernel on a 2D pile of
+/// Table 1 discs, bonded where they touch, thrown apart by random velocities and spins so that bonds break in
+/// tension and shear and contacts load, slide and open: PFC's deformability stiffness and its `kn`/`ks`, the
+/// absolute and the incremental normal force, bending moments at half and full contribution, the stiffness sums
+/// every cycle (automatic timestep) and every 100th; the same bits for 1 and 2 threads, the cracks included.
+#[test]
+fn the_four_lane_linear_pbond_kernel_gives_the_scalar_kernels_bits() {
+    if !seepdem::dem::contact::lanes::available() {
+        eprintln!("no AVX on this processor: the four-lane path does not run, nothing to compare");
+        return;
+    }
+    let cases = [
+        (1.0, 0, None, Timestep::Fixed(2e-7)),
+        (0.7, 1, Some([2e9, 1e9]), Timestep::Auto { safety: 0.3 }),
+        (1.0, 1, None, Timestep::Auto { safety: 0.3 }),
+    ];
+    for (mcf, lin_mode, kn_ks, timestep) in cases {
+        let run = |scalar: bool, threads: usize| {
+            let mut model = table1(mcf);
+            if let ContactModel::LinearPbond(l, _) = &mut model {
+                l.lin_mode = lin_mode;
+                l.kn_ks = kn_ks;
             }
+            let mut w = pile(3000, model, 19, false, true);
+            w.params.timestep = timestep.clone();
+            w.install_bonds(0.05 * R);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+            for a in 0..w.particles.len() {
+                w.particles.vel[a] = Vec2::new(rng.gen_range(-0.05..0.05), rng.gen_range(-0.05..0.05));
+                w.particles.omega[a][0] = rng.gen_range(-50.0..50.0);
+            }
+            w.scalar_kernel = scalar;
+            w.stiffness_every = 100;
+            in_pool(threads, || {
+                w.prime();
+                for _ in 0..200 {
+                    w.cycle();
+                }
+            });
+            w
+        };
+        let reference = run(true, 1);
+        let case = format!("mcf {mcf}, lin_mode {lin_mode}, kn_ks {kn_ks:?}, {timestep:?}");
+        assert!(!reference.nlist.blocks.far.is_empty(), "no far pairs ({case})");
+        let [tensile, shear] = reference.broken;
+        assert!(
+            tensile > 20 && shear > 20,
+            "{tensile} tensile, {shear} shear cracks ({case})"
+        );
+        let bonds = reference.bond_count();
+        assert!(bonds > 1000, "{bonds} bonds left ({case})");
+        let unbonded = reference
+            .nlist
+            .pairs
+            .iter()
+            .filter(|q| q.state.active && q.state.bond.is_none())
+            .count();
+        assert!(unbonded > 30, "{unbonded} unbonded contacts ({case})");
+        for threads in [1, 2] {
+            same_bits(&run(false, threads), &reference, &format!("{case}, {threads} threads"));
+        }
+    }
+}
+
+/// The four-lane linear-pbond path in 3D against the scalar kernel: a bonded sphere pile (Table 1 read as PFC3D's
+/// parallel bond) with random velocities and spins, so that bonds bend, twist and break; far pairs and a sphere
+/// with more pairs than a batch (the scalar path beside the lanes); the same bits for 1 and 2 threads.
+#[test]
+fn the_four_lane_linear_pbond_kernel_gives_the_scalar_kernels_bits_in_3d() {
+    if !seepdem::dem::contact::lanes::available() {
+        eprintln!("no AVX on this processor: the four-lane path does not run, nothing to compare");
+        return;
+    }
+    for (mcf, timestep) in [(1.0, Timestep::Fixed(1e-7)), (0.7, Timestep::Auto { safety: 0.3 })] {
+        let run = |scalar: bool, threads: usize| {
+            let mut w = pile3(4000, table1(mcf), 29, timestep.clone(), 0.97);
+            w.install_bonds(0.05 * R);
+            // a tenth of the pile's random velocities and spins: bonds that load and some that break
+            for a in 0..w.particles.len() {
+                w.particles.vel[a] *= 0.1;
+                w.particles.omega[a] *= 0.1;
+            }
+            w.scalar_kernel = scalar;
+            w.stiffness_every = 100;
+            in_pool(threads, || {
+                w.prime();
+                for _ in 0..200 {
+                    w.cycle();
+                }
+            });
+            w
+        };
+        let reference = run(true, 1);
+        let case = format!("mcf {mcf}, {timestep:?}");
+        assert!(!reference.nlist.blocks.far.is_empty(), "no far pairs ({case})");
+        let [tensile, shear] = reference.broken;
+        assert!(
+            tensile > 20 && shear > 20,
+            "{tensile} tensile, {shear} shear cracks ({case})"
+        );
+        assert!(
+            reference.bond_count() > 1000,
+            "{} bonds left ({case})",
+            reference.bond_count()
+        );
+        for threads in [1, 2] {
+            same_bits(&run(false, threads), &reference, &format!("{case}, {threads} threads"));
         }
     }
 }

@@ -12,7 +12,9 @@
 //! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
 //! 7. `servo`: box walls towards their target stress; then the next critical timestep.
 
-use crate::dem::contact::hertz4::{self, Hertz4};
+use crate::dem::contact::hertz4::Hertz4;
+use crate::dem::contact::lanes;
+use crate::dem::contact::linear4::Linear4;
 use crate::dem::contact::{pbond, ContactModel, Geom, PairState, StyleOut};
 use crate::dem::external::ExternalForces;
 use crate::dem::math::{Dim, VecN};
@@ -88,7 +90,7 @@ pub const APART: u8 = 0;
 pub const TOUCHING: u8 = 1;
 /// Carrying force (a contact or an intact bond).
 pub const CARRYING: u8 = 2;
-/// Within reach or live, its result not yet added (`PairCtx::block_hertz4`, inside one block's run only).
+/// Within reach or live, its result not yet added (`PairCtx::block_lanes`, inside one block's run only).
 const PENDING: u8 = 3;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -149,7 +151,7 @@ pub struct World<D: Dim> {
     /// code, whose indices then stay those it was built with.
     #[serde(skip)]
     pub sort: bool,
-    /// The pair kernel without its four-lane path (`contact::hertz4`), for tests that compare the two: the lanes
+    /// The pair kernel without its four-lane paths (`contact::lanes`), for tests that compare the two: the lanes
     /// give the scalar path's bits, so this changes the speed only. Off by default (the lanes run where the
     /// processor and the contact style allow).
     #[serde(skip)]
@@ -671,9 +673,12 @@ impl<D: Dim> World<D> {
                 mass,
             },
             model: &self.model,
-            hertz4: match &self.model {
-                ContactModel::Hertz(p) if !self.scalar_kernel => Hertz4::new(p, self.dt),
-                _ => None,
+            lanes: match &self.model {
+                _ if self.scalar_kernel => None,
+                ContactModel::Hertz(p) => Hertz4::new(p, self.dt).map(Lanes::Hertz),
+                ContactModel::Linear(p) => Linear4::new(p, None, self.dt).map(Lanes::Linear),
+                ContactModel::LinearPbond(p, b) => Linear4::new(p, Some(b), self.dt).map(Lanes::Linear),
+                ContactModel::Hooke(_) => None,
             },
             dt: self.dt,
             g: self.params.gravity,
@@ -695,9 +700,9 @@ impl<D: Dim> World<D> {
             (phase..m).into_par_iter().step_by(2).with_max_len(1).for_each(|b| {
                 // SAFETY: see `PairCtx::block`: blocks of one parity write disjoint particles and pairs.
                 unsafe {
-                    match (&ctx.hertz4, stiff) {
-                        (Some(h), true) => ctx.block_hertz4::<true>(b, h),
-                        (Some(h), false) => ctx.block_hertz4::<false>(b, h),
+                    match (&ctx.lanes, stiff) {
+                        (Some(h), true) => ctx.block_lanes::<true>(b, h),
+                        (Some(h), false) => ctx.block_lanes::<false>(b, h),
                         (None, true) => ctx.block::<true>(b),
                         (None, false) => ctx.block::<false>(b),
                     }
@@ -1287,8 +1292,8 @@ fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
 struct PairCtx<'a, D: Dim> {
     kin: Kin<'a, D>,
     model: &'a ContactModel,
-    /// The four-lane hertz path (`Hertz4::new`'s settings), where it runs.
-    hertz4: Option<Hertz4>,
+    /// The style's four-lane path (`Hertz4::new`'s, `Linear4::new`'s settings), where it runs.
+    lanes: Option<Lanes>,
     dt: f64,
     g: D::V,
     ext_force: &'a [D::V],
@@ -1405,7 +1410,7 @@ impl<D: Dim> PairCtx<'_, D> {
 }
 
 impl<D: Dim> PairCtx<'_, D> {
-    /// Block b's pairs as `block` does them, the hertz contacts four at a time (`contact::hertz4`): the
+    /// Block b's pairs as `block` does them, four at a time in the style's lanes (`contact::lanes`): the
     /// block's particles in runs whose listed pairs fill a batch at most; each run's pairs within reach (or live)
     /// gathered, computed by the lanes, and their results added in the scalar kernel's order — the same values
     /// to the same sums in the same sequence, the bits of `block`. A particle with more listed pairs than a batch
@@ -1414,24 +1419,24 @@ impl<D: Dim> PairCtx<'_, D> {
     /// # Safety
     /// As `block`.
     #[inline(always)]
-    unsafe fn block_hertz4<const K: bool>(&self, b: usize, h: &Hertz4) {
+    unsafe fn block_lanes<const K: bool>(&self, b: usize, h: &Lanes) {
         let bl = self.blocks;
         let (lo, hi) = (bl.start[b] as usize, bl.start[b + 1] as usize);
         let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
         let mut far = bl.far_start[b] as usize;
         let kin = &self.kin;
-        let arrays = hertz4::Arrays {
+        let arrays = lanes::Arrays {
             pos: kin.pos.as_ptr() as *const f64,
             vel: kin.vel.as_ptr() as *const f64,
             omega: kin.omega.as_ptr() as *const f64,
             radius: kin.radius.as_ptr(),
             mass: kin.mass.as_ptr(),
         };
-        let mut batch = hertz4::Batch::default();
+        let mut batch = lanes::Batch::default();
         let mut i = lo;
         while i < hi {
             let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
-            if s1 - s0 > hertz4::BATCH {
+            if s1 - s0 > lanes::BATCH {
                 unsafe { self.particle::<K>(i, limit, &mut far) };
                 i += 1;
                 continue;
@@ -1441,9 +1446,9 @@ impl<D: Dim> PairCtx<'_, D> {
             // pair's slot taken in pair order, an apart one's emptied here
             let run = i;
             batch.n = 0;
-            while i < hi && i - run < hertz4::BATCH {
+            while i < hi && i - run < lanes::BATCH {
                 let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
-                if batch.n + (s1 - s0) > hertz4::BATCH {
+                if batch.n + (s1 - s0) > lanes::BATCH {
                     break;
                 }
                 let n0 = batch.n;
@@ -1471,12 +1476,17 @@ impl<D: Dim> PairCtx<'_, D> {
                 batch.count[i - run] = (batch.n - n0) as u8;
                 i += 1;
             }
-            let states = hertz4::States {
+            let states = lanes::States {
                 base: (self.pairs.0 as *mut u8)
                     .wrapping_add(std::mem::offset_of!(crate::dem::neighbor::Pair<D>, state)),
                 stride: std::mem::size_of::<crate::dem::neighbor::Pair<D>>(),
             };
-            unsafe { h.run::<D>(&arrays, states, &mut batch) };
+            unsafe {
+                match h {
+                    Lanes::Hertz(h) => h.run::<D>(&arrays, states, &mut batch),
+                    Lanes::Linear(h) => h.run::<D>(&arrays, states, &mut batch),
+                }
+            };
             // the scatter, in the scalar kernel's order
             let mut c = 0;
             for a in run..i {
@@ -1490,7 +1500,12 @@ impl<D: Dim> PairCtx<'_, D> {
                     let f = D::V::from_fn(|d| batch.f[d][c]);
                     let t_j = D::A::from_fn(|d| batch.tj[d][c]);
                     let t_i = D::A::from_fn(|d| batch.ti[d][c]);
-                    let (kn, ks) = (batch.kn[c], batch.ks[c]);
+                    let (kn, ks, kr) = (batch.kn[c], batch.ks[c], batch.kr[c]);
+                    if batch.broke[c] != 0 {
+                        // the bond broke: reported and removed as `pbond::force` does, from the bond as the lanes
+                        // updated it (the results left it out)
+                        unsafe { self.bond_broke(k, a, j) };
+                    }
                     c += 1;
                     let kt = kn.max(ks);
                     fa -= f;
@@ -1499,16 +1514,15 @@ impl<D: Dim> PairCtx<'_, D> {
                         *self.touch.0.add(k) = if kt > 0.0 { CARRYING } else { TOUCHING };
                         *self.pair_force.0.add(k) = f;
                     }
-                    // k_rot: 0 (no rolling resistance), added as `StyleOut` sums it
                     let kr_j = if K {
                         let rj = kin.radius[j];
-                        ks * rj * rj + 0.0
+                        ks * rj * rj + kr
                     } else {
                         0.0
                     };
                     if K {
                         k1 += kt;
-                        k2 += ks * ra * ra + 0.0;
+                        k2 += ks * ra * ra + kr;
                     }
                     if slot == u32::MAX {
                         unsafe {
@@ -1542,6 +1556,41 @@ impl<D: Dim> PairCtx<'_, D> {
             debug_assert_eq!(c, batch.n);
         }
     }
+}
+
+impl<D: Dim> PairCtx<'_, D> {
+    /// Pair k's bond (of particles i < j) broke in the lanes: the break `pbond::force` reports — its stresses and
+    /// energy from the bond as updated, the contact point of `pair_geom` — recorded and the bond removed.
+    ///
+    /// # Safety
+    /// As `block`, for the block holding i.
+    #[cold]
+    unsafe fn bond_broke(&self, k: usize, i: usize, j: usize) {
+        let p = self.model.pbond().expect("a bond breaks only under linear-pbond");
+        let pair = unsafe { &mut *self.pairs.0.add(k) };
+        let (geo, xc, _, _) = World::<D>::pair_geom(&self.kin, i, j, self.dt);
+        let bond = pair
+            .state
+            .bond
+            .take()
+            .expect("the lanes report a break only for a bonded pair");
+        let (sigma, tau, tau_c) = p.stresses(&bond, geo.r_min);
+        let energy = p.energy(&bond, geo.r_min, geo.l);
+        let b = pbond::Break {
+            tensile: sigma >= p.pb_ten,
+            energy,
+            sigma,
+            tau,
+            tau_c,
+        };
+        self.breaks.lock().unwrap().push((k, b, xc));
+    }
+}
+
+/// A style's four-lane path (`contact::lanes`).
+enum Lanes {
+    Hertz(Hertz4),
+    Linear(Linear4),
 }
 
 /// A raw pointer shared across the pair kernel's threads, each touching a disjoint range.

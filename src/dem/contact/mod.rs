@@ -16,7 +16,9 @@ pub mod granular;
 pub mod hertz;
 pub mod hertz4;
 pub mod hooke;
+pub mod lanes;
 pub mod linear;
+pub mod linear4;
 pub mod pbond;
 pub mod spec;
 

@@ -151,6 +151,11 @@ pub struct Break {
 }
 
 impl PbondParams {
+    /// tan φ̄ (the cached tangent of `pb_fa`).
+    pub fn tan(&self) -> f64 {
+        self.tan_fa.tan_of(self.pb_fa)
+    }
+
     /// (k̄_n, k̄_s) in stress per length: k̄_n = Ē*/L.
     pub fn stiffness(&self, l: f64) -> (f64, f64) {
         let kn = self.pb_emod / l;
@@ -168,7 +173,7 @@ impl PbondParams {
             } else {
                 0.0
             };
-        let tan = self.tan_fa.tan_of(self.pb_fa);
+        let tan = self.tan();
         let tau_c = if sigma_avg <= self.pb_ten {
             self.pb_coh - sigma_avg * tan
         } else {
