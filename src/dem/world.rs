@@ -331,9 +331,13 @@ impl<D: Dim> World<D> {
 
     /// Whether this cycle forms the stiffness sums (`stiffness_every`; always under the automatic timestep).
     fn stiffness_due(&self) -> bool {
+        self.stiffness_due_at(self.cycle)
+    }
+
+    fn stiffness_due_at(&self, cycle: u64) -> bool {
         matches!(self.params.timestep, Timestep::Auto { .. })
             || self.stiffness_every <= 1
-            || self.cycle.is_multiple_of(self.stiffness_every)
+            || cycle.is_multiple_of(self.stiffness_every)
     }
 
     /// Restore the scratch arrays that checkpoints leave out (no rebuild: the lists are part of the state).
@@ -541,7 +545,12 @@ impl<D: Dim> World<D> {
     }
 
     fn update_neighbors(&mut self) {
-        let disp = self.nlist.max_displacement(&self.particles.pos);
+        self.update_neighbors_after(self.nlist.max_displacement(&self.particles.pos));
+    }
+
+    /// Rebuild the lists if the largest displacement since the last build (`disp`) and the walls' travel exceed
+    /// half the skin.
+    fn update_neighbors_after(&mut self, disp: f64) {
         let wall = self
             .walls
             .iter()
@@ -636,16 +645,10 @@ impl<D: Dim> World<D> {
     fn pair_forces(&mut self) {
         // the fixes' forces (summed afresh when one changed) start each particle's sum
         self.external.sum_into(&mut self.particles.ext_force);
-        // the sums start from zero (`kick_drift` zeroes the forces in its pass; `prime` by `zero_sums`)
+        // the sums start from zero (`kick_drift` zeroes the forces, and the stiffness sums where this cycle forms
+        // them, in its pass; `prime` by `zero_sums`)
         let stiff = self.stiffness_due();
         let n = self.particles.len();
-        if stiff {
-            self.k_tran
-                .par_iter_mut()
-                .chain(self.k_rot.par_iter_mut())
-                .with_min_len(4096)
-                .for_each(|k| *k = 0.0);
-        }
         let Particles {
             pos,
             vel,
@@ -751,6 +754,9 @@ impl<D: Dim> World<D> {
         let p = &mut self.particles;
         p.force.iter_mut().for_each(|f| *f = D::V::zero());
         p.torque.iter_mut().for_each(|t| *t = D::A::zero());
+        if self.stiffness_due() {
+            self.k_tran.iter_mut().chain(&mut self.k_rot).for_each(|k| *k = 0.0);
+        }
     }
 
     fn far_pairs(&mut self) {
@@ -832,22 +838,39 @@ impl<D: Dim> World<D> {
         }
     }
 
-    /// The first half kick and the drift; the force and torque sums zeroed for this cycle's kernel in the same pass.
-    fn kick_drift(&mut self) {
+    /// The first half kick and the drift; the force and torque sums zeroed for this cycle's kernel in the same
+    /// pass, and the stiffness sums where this cycle forms them (`stiffness_due`). Returns the largest displacement
+    /// since the last neighbour build, measured in the same pass (`NeighborList::max_displacement`'s value: the
+    /// root of the largest squared distance, ∞ before a first build).
+    fn kick_drift(&mut self) -> f64 {
         let dt = self.dt;
+        let zero_k = self.stiffness_due_at(self.cycle + 1);
+        let n = self.particles.len();
+        // every array the pass zips has the particles' length (a shorter one would end the pass early)
+        fit(&mut self.k_tran, n, 0.0);
+        fit(&mut self.k_rot, n, 0.0);
+        assert!(self.applied_f.len() == n && self.applied_t.len() == n);
         let p = &mut self.particles;
         let (af, at) = (&self.applied_f, &self.applied_t);
         let (mass, inertia, fix) = (&p.mass, &p.inertia, &p.fixity);
-        p.pos
+        let ref_pos = &self.nlist.ref_pos;
+        let built = ref_pos.len() == n;
+        let d2 = p
+            .pos
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
             .zip(p.omega.par_iter_mut().zip(p.orient.par_iter_mut()))
             .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
+            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
             .enumerate()
             .with_min_len(4096)
-            .for_each(|(a, (((x, v), (w, q)), (f, t)))| {
+            .map(|(a, ((((x, v), (w, q)), (f, t)), (k1, k2)))| {
                 *f = D::V::zero();
                 *t = D::A::zero();
+                if zero_k {
+                    *k1 = 0.0;
+                    *k2 = 0.0;
+                }
                 if !fix[a].translation {
                     *v += af[a] * (0.5 * dt / mass[a]);
                 }
@@ -856,26 +879,47 @@ impl<D: Dim> World<D> {
                     *w += at[a] * (0.5 * dt / inertia[a]);
                 }
                 *q = D::integrate_q(q, w, dt);
-            });
+                if built {
+                    (*x - ref_pos[a]).norm_sq()
+                } else {
+                    0.0
+                }
+            })
+            .reduce(|| 0.0, f64::max);
         for w in &mut self.walls {
             w.point += w.vel * dt;
         }
         update_box_areas(&mut self.walls);
+        if built {
+            d2.sqrt()
+        } else {
+            f64::INFINITY
+        }
     }
 
-    fn damp_and_kick(&mut self) {
+    /// PFC's local damping and the second half kick; under the automatic timestep it returns the smallest m/k_t or
+    /// I/k_r of the particles, measured in the same pass, for `next_dt_from` (∞ otherwise).
+    fn damp_and_kick(&mut self) -> f64 {
         let dt = self.dt;
         let alpha = self.params.local_damping;
+        let auto = matches!(self.params.timestep, Timestep::Auto { .. });
+        let (kt, kr) = (&self.k_tran, &self.k_rot);
         let p = &mut self.particles;
         let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
-        p.vel
+        let ratio = p
+            .vel
             .par_iter_mut()
             .zip(p.omega.par_iter_mut())
             .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
             .zip(self.damp_work.par_iter_mut())
             .enumerate()
             .with_min_len(4096)
-            .for_each(|(a, (((v, w), (af, at)), dw))| {
+            .map(|(a, (((v, w), (af, at)), dw))| {
+                let ratio = if auto {
+                    Self::stiffness_ratio(mass[a], inertia[a], kt[a], kr[a])
+                } else {
+                    f64::INFINITY
+                };
                 let f = force[a];
                 let t = torque[a];
                 if alpha == 0.0 {
@@ -895,7 +939,7 @@ impl<D: Dim> World<D> {
                         *at = D::A::zero();
                     }
                     *dw = 0.0;
-                    return;
+                    return ratio;
                 }
                 let mut work = 0.0;
                 if !fix[a].translation {
@@ -915,9 +959,12 @@ impl<D: Dim> World<D> {
                     *at = D::A::zero();
                 }
                 *dw = work * dt;
-            });
+                ratio
+            })
+            .reduce(|| f64::INFINITY, f64::min);
         // A serial sum: the same bits for any thread count.
         self.energy.damping += self.damp_work.iter().sum::<f64>();
+        ratio
     }
 
     fn servo(&mut self) {
@@ -930,28 +977,34 @@ impl<D: Dim> World<D> {
         }
     }
 
+    /// min(m/k_t, I/k_r) of one particle (∞ for a zero sum): the square of its critical timestep's bound.
+    #[inline(always)]
+    fn stiffness_ratio(m: f64, i: f64, kt: f64, kr: f64) -> f64 {
+        let t1 = if kt > 0.0 { m / kt } else { f64::INFINITY };
+        let t2 = if kr > 0.0 { i / kr } else { f64::INFINITY };
+        t1.min(t2)
+    }
+
+    /// The next Δt (automatic timestep) from the stiffness sums, in a pass of its own (`prime`).
     fn next_dt(&mut self) {
-        if let Timestep::Auto { safety } = self.params.timestep {
+        if let Timestep::Auto { .. } = self.params.timestep {
             let p = &self.particles;
             let (kt, kr) = (&self.k_tran, &self.k_rot);
-            let t = (0..p.len())
+            let ratio = (0..p.len())
                 .into_par_iter()
                 .with_min_len(4096)
-                .map(|a| {
-                    let t1 = if kt[a] > 0.0 {
-                        (p.mass[a] / kt[a]).sqrt()
-                    } else {
-                        f64::INFINITY
-                    };
-                    let t2 = if kr[a] > 0.0 {
-                        (p.inertia[a] / kr[a]).sqrt()
-                    } else {
-                        f64::INFINITY
-                    };
-                    t1.min(t2)
-                })
+                .map(|a| Self::stiffness_ratio(p.mass[a], p.inertia[a], kt[a], kr[a]))
                 .reduce(|| f64::INFINITY, f64::min);
-            let mut dt = safety * t.min(self.dt_floor);
+            self.next_dt_from(ratio);
+        }
+    }
+
+    /// The next Δt under the automatic timestep from the particles' smallest m/k_t or I/k_r: min over the
+    /// particles of √(m/k_t) and √(I/k_r), formed as the root of the smallest ratio — a correctly rounded square
+    /// root never decreases, so the root of the minimum is the minimum of the roots, bit for bit.
+    fn next_dt_from(&mut self, ratio: f64) {
+        if let Timestep::Auto { safety } = self.params.timestep {
+            let mut dt = safety * ratio.sqrt().min(self.dt_floor);
             if let Some(tr) = self.rayleigh {
                 dt = dt.min(0.2 * tr);
             }
@@ -964,16 +1017,16 @@ impl<D: Dim> World<D> {
         if self.profile.is_some() {
             return self.cycle_profiled();
         }
-        self.kick_drift();
+        let disp = self.kick_drift();
         self.time += self.dt;
         self.cycle += 1;
-        self.update_neighbors();
+        self.update_neighbors_after(disp);
         self.pair_forces();
         self.far_pairs();
         self.wall_forces();
-        self.damp_and_kick();
+        let ratio = self.damp_and_kick();
         self.servo();
-        self.next_dt();
+        self.next_dt_from(ratio);
     }
 
     fn cycle_profiled(&mut self) {
@@ -983,11 +1036,11 @@ impl<D: Dim> World<D> {
             w.profile.as_mut().unwrap()[k] += (now - t).as_secs_f64();
             t = now;
         };
-        self.kick_drift();
+        let disp = self.kick_drift();
         self.time += self.dt;
         self.cycle += 1;
         lap(self, 0);
-        self.update_neighbors();
+        self.update_neighbors_after(disp);
         lap(self, 1);
         self.pair_forces();
         lap(self, 2);
@@ -995,10 +1048,10 @@ impl<D: Dim> World<D> {
         lap(self, 3);
         self.wall_forces();
         lap(self, 4);
-        self.damp_and_kick();
+        let ratio = self.damp_and_kick();
         lap(self, 5);
         self.servo();
-        self.next_dt();
+        self.next_dt_from(ratio);
         lap(self, 6);
     }
 

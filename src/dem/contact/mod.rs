@@ -7,6 +7,9 @@
 //! | `hertz` | `hertz.rs` + `granular.rs` | LIGGGHTS `model hertz tangential history` (+ `rolling_friction cdt`) |
 //! | `hooke` | `hooke.rs` + `granular.rs` | LIGGGHTS `model hooke tangential history` (+ `rolling_friction cdt`) |
 //!
+//! `hertz4.rs` (hertz) and `linear4.rs` (linear, linear-pbond) compute the same styles four pairs at a time for
+//! the pair kernel's blocks, with the scalar path's bits (`lanes.rs`: what the two share).
+//!
 //! Sign conventions: the normal n points from particle i to particle j (or from the wall into the particle);
 //! the overlap is r_i + r_j − d (> 0 in contact); v_n and v_t are the velocity of j relative to i at the contact
 //! point (v_n > 0 opening). A style reports the force on j as a normal part (compression positive, along +n) and
