@@ -246,9 +246,7 @@ mod x86 {
                         None => &none as *const BondState<D> as *mut BondState<D>,
                     }
                 });
-                let has_bits = (0..4).fold(0, |m, l| {
-                    m | (((bonds[l] as *const BondState<D>) != &none as *const BondState<D>) as i32) << l
-                });
+                let has_bits = (0..4).fold(0, |m, l| m | (unsafe { (*st[l]).bond.is_some() } as i32) << l);
                 if has_bits != 0 {
                     let has = four!(l => if has_bits & (1 << l) != 0 { f64::from_bits(!0) } else { 0.0 });
                     let bfn = four!(l => unsafe { (*bonds[l]).f_n });
