@@ -275,16 +275,8 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits() {
         p.tangential_damping = damping;
         p.coefficientFriction = mu;
         let run = |scalar: bool, threads: usize| {
-            let mut w = pile3(6000, ContactModel::Hertz(p.clone()), 5, timestep.clone(), 1.0);
-            w.scalar_kernel = scalar;
-            w.stiffness_every = 100;
-            in_pool(threads, || {
-                w.prime();
-                for _ in 0..150 {
-                    w.cycle();
-                }
-            });
-            w
+            let w = pile3(6000, ContactModel::Hertz(p.clone()), 5, timestep.clone(), 1.0);
+            cycled(w, scalar, threads, 150)
         };
         let reference = run(true, 1);
         let pairs = &reference.nlist.pairs;
@@ -333,15 +325,7 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits_in_2d() {
                 w.particles.vel[a] = Vec2::new(rng.gen_range(-0.3..0.3), rng.gen_range(-0.3..0.3));
                 w.particles.omega[a][0] = rng.gen_range(-300.0..300.0);
             }
-            w.scalar_kernel = scalar;
-            w.stiffness_every = 100;
-            in_pool(threads, || {
-                w.prime();
-                for _ in 0..150 {
-                    w.cycle();
-                }
-            });
-            w
+            cycled(w, scalar, threads, 150)
         };
         let reference = run(true, 1);
         assert!(!reference.nlist.blocks.far.is_empty(), "no far pairs");
@@ -352,6 +336,20 @@ fn the_four_lane_hertz_kernel_gives_the_scalar_kernels_bits_in_2d() {
             same_bits(&w, &reference, &format!("mu {mu}, {timestep:?}, {threads} threads"));
         }
     }
+}
+
+/// `w` primed and cycled `cycles` times on `threads` threads, on the scalar kernel or the lanes, the stiffness sums
+/// formed every 100th cycle where the timestep does not need them every cycle.
+fn cycled<D: Dim>(mut w: World<D>, scalar: bool, threads: usize, cycles: usize) -> World<D> {
+    w.scalar_kernel = scalar;
+    w.stiffness_every = 100;
+    in_pool(threads, || {
+        w.prime();
+        for _ in 0..cycles {
+            w.cycle();
+        }
+    });
+    w
 }
 
 /// Every bit of the state two runs should share: the particles' positions, velocities, spins, forces and torques,
@@ -424,15 +422,7 @@ fn the_four_lane_linear_pbond_kernel_gives_the_scalar_kernels_bits() {
                 w.particles.vel[a] = Vec2::new(rng.gen_range(-0.05..0.05), rng.gen_range(-0.05..0.05));
                 w.particles.omega[a][0] = rng.gen_range(-50.0..50.0);
             }
-            w.scalar_kernel = scalar;
-            w.stiffness_every = 100;
-            in_pool(threads, || {
-                w.prime();
-                for _ in 0..200 {
-                    w.cycle();
-                }
-            });
-            w
+            cycled(w, scalar, threads, 200)
         };
         let reference = run(true, 1);
         let case = format!("mcf {mcf}, lin_mode {lin_mode}, kn_ks {kn_ks:?}, {timestep:?}");
@@ -475,15 +465,7 @@ fn the_four_lane_linear_pbond_kernel_gives_the_scalar_kernels_bits_in_3d() {
                 w.particles.vel[a] *= 0.1;
                 w.particles.omega[a] *= 0.1;
             }
-            w.scalar_kernel = scalar;
-            w.stiffness_every = 100;
-            in_pool(threads, || {
-                w.prime();
-                for _ in 0..200 {
-                    w.cycle();
-                }
-            });
-            w
+            cycled(w, scalar, threads, 200)
         };
         let reference = run(true, 1);
         let case = format!("mcf {mcf}, {timestep:?}");

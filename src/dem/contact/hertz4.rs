@@ -9,7 +9,6 @@
 
 use super::granular::GranularParams;
 pub use super::lanes::{available, Arrays, Batch, States, BATCH};
-use super::PairState;
 use crate::dem::math::{Dim, VecN};
 
 /// The hertz constants of the lanes, from the style's parameters and the cycle's Δt.
@@ -77,7 +76,7 @@ mod x86 {
 
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn run<D: Dim>(h: &Hertz4, a: &Arrays, states: States, b: &mut Batch) {
-        let (nv, na) = (D::N, D::A::LEN);
+        let nv = D::N;
         let zero = _mm256_setzero_pd();
         let z3 = [zero; 3];
         let (c_sn, c_st, c_kn, c_c, c_mu, dt) = (
@@ -91,10 +90,7 @@ mod x86 {
         let sign = splat(-0.0);
         let mut c0 = 0;
         while c0 < b.n {
-            let lane = |l: usize| (c0 + l).min(b.n - 1);
-            let ii = [0, 1, 2, 3].map(|l| b.i[lane(l)] as usize);
-            let jj = [0, 1, 2, 3].map(|l| b.j[lane(l)] as usize);
-            let st: [*mut PairState<D>; 4] = [0, 1, 2, 3].map(|l| states.at::<D>(b.k[lane(l)] as usize));
+            let (ii, jj, st) = group::<D>(b, states, c0);
             // `World::pair_geom`
             let g = unsafe { geom::<D>(a, ii, jj) };
             let Geom4 {
@@ -102,8 +98,6 @@ mod x86 {
                 overlap,
                 r_eff,
                 m_eff,
-                arm_i,
-                arm_j,
                 vn,
                 vt,
                 ..
@@ -121,8 +115,7 @@ mod x86 {
             // `granular::tangential_history`
             let mut fs = z3;
             for (d, fd) in fs.iter_mut().enumerate().take(nv) {
-                let q = |l: usize| unsafe { (*st[l]).fs.get(d) };
-                *fd = _mm256_set_pd(q(3), q(2), q(1), q(0));
+                *fd = four!(l => unsafe { (*st[l]).fs.get(d) });
             }
             let xi = add3(nv, fs, scale3(nv, vt, dt));
             let xi = sub3(nv, xi, scale3(nv, n, dot3(nv, xi, n)));
@@ -147,16 +140,8 @@ mod x86 {
             let out_fs = pick3(nv, touch, add3(nv, z3, ft), z3);
             let out_kn = pick(touch, add(zero, kn), zero);
             let out_ks = pick(touch, add(zero, kt), zero);
-            // the kernel's force and torques (M_j = 0: no rolling resistance)
-            let f = add3(nv, scale3(nv, n, out_fn), out_fs);
-            let t_j = add3(na, cross_vv(nv, arm_j, f), z3);
-            let neg_f = [0, 1, 2].map(|d| _mm256_xor_pd(f[d], sign));
-            let t_i = sub3(na, cross_vv(nv, arm_i, neg_f), z3);
             let touch_bits = _mm256_movemask_pd(touch);
-            let mut x = [[0.0f64; 4]; 3];
-            for (d, xd) in x.iter_mut().enumerate().take(nv) {
-                unsafe { _mm256_storeu_pd(xd.as_mut_ptr(), xi[d]) };
-            }
+            let x = unpack(nv, xi);
             for (l, &p) in st.iter().enumerate() {
                 unsafe {
                     let s = &mut *p;
@@ -164,17 +149,8 @@ mod x86 {
                     s.active = touch_bits & (1 << l) != 0;
                 }
             }
-            unsafe {
-                for (bd, fd) in b.f.iter_mut().zip(f).take(nv) {
-                    st1(bd, c0, fd);
-                }
-                for d in 0..na {
-                    st1(&mut b.tj[d], c0, t_j[d]);
-                    st1(&mut b.ti[d], c0, t_i[d]);
-                }
-                st1(&mut b.kn, c0, out_kn);
-                st1(&mut b.ks, c0, out_ks);
-            }
+            // the kernel's force and torques (M_j = 0: no rolling resistance)
+            unsafe { results::<D>(b, c0, &g, out_fn, out_fs, z3, out_kn, out_ks) };
             c0 += 4;
         }
     }

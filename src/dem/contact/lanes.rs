@@ -299,4 +299,89 @@ pub(crate) mod x86 {
     pub(crate) unsafe fn st1(dst: &mut [f64; BATCH], at: usize, v: V) {
         unsafe { _mm256_storeu_pd(dst.as_mut_ptr().add(at), v) }
     }
+
+    /// The four lanes of `n` vector components, lane by lane: `[component][lane]`.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn unpack(n: usize, v: [V; 3]) -> [[f64; 4]; 3] {
+        let mut x = [[0.0f64; 4]; 3];
+        for (d, xd) in x.iter_mut().enumerate().take(n) {
+            unsafe { _mm256_storeu_pd(xd.as_mut_ptr(), v[d]) };
+        }
+        x
+    }
+
+    /// Group `c0`'s four entries of the batch (the last group padded with the batch's last entry): the first and
+    /// second particles and the pairs' states.
+    #[inline]
+    pub(crate) fn group<D: Dim>(
+        b: &Batch,
+        states: States,
+        c0: usize,
+    ) -> ([usize; 4], [usize; 4], [*mut PairState<D>; 4]) {
+        let lane = |l: usize| (c0 + l).min(b.n - 1);
+        (
+            [0, 1, 2, 3].map(|l| b.i[lane(l)] as usize),
+            [0, 1, 2, 3].map(|l| b.j[lane(l)] as usize),
+            [0, 1, 2, 3].map(|l| states.at::<D>(b.k[lane(l)] as usize)),
+        )
+    }
+
+    /// The kernel's results of group `c0` into the batch: the force on j (n F_n + F_s), its torque on j
+    /// (arm_j × f + M_j) and on i (arm_i × (−f) − M_j), as the scalar kernel forms them, and k_n, k_s.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn results<D: Dim>(
+        b: &mut Batch,
+        c0: usize,
+        g: &Geom4,
+        f_n: V,
+        f_s: [V; 3],
+        m_j: [V; 3],
+        kn: V,
+        ks: V,
+    ) {
+        let (nv, na) = (D::N, D::A::LEN);
+        let f = add3(nv, scale3(nv, g.n, f_n), f_s);
+        let t_j = add3(na, cross_vv(nv, g.arm_j, f), m_j);
+        let neg_f = [0, 1, 2].map(|d| _mm256_xor_pd(f[d], splat(-0.0)));
+        let t_i = sub3(na, cross_vv(nv, g.arm_i, neg_f), m_j);
+        unsafe {
+            for (bd, fd) in b.f.iter_mut().zip(f).take(nv) {
+                st1(bd, c0, fd);
+            }
+            for d in 0..na {
+                st1(&mut b.tj[d], c0, t_j[d]);
+                st1(&mut b.ti[d], c0, t_i[d]);
+            }
+            st1(&mut b.kn, c0, kn);
+            st1(&mut b.ks, c0, ks);
+        }
+    }
+
+    /// Four lanes from an expression of the lane `l` (0 to 3).
+    macro_rules! four {
+        ($l:ident => $e:expr) => {
+            _mm256_set_pd(
+                {
+                    let $l = 3;
+                    $e
+                },
+                {
+                    let $l = 2;
+                    $e
+                },
+                {
+                    let $l = 1;
+                    $e
+                },
+                {
+                    let $l = 0;
+                    $e
+                },
+            )
+        };
+    }
+    pub(crate) use four;
 }

@@ -10,7 +10,6 @@
 pub use super::lanes::{available, Arrays, Batch, States, BATCH};
 use super::linear::LinearParams;
 use super::pbond::{BondState, PbondParams};
-use super::PairState;
 use crate::dem::math::{Dim, VecN};
 
 /// The linear model's constants for the lanes, from the style's parameters and the cycle's Δt.
@@ -91,30 +90,6 @@ mod x86 {
     use crate::dem::contact::lanes::x86::*;
     use std::arch::x86_64::*;
 
-    /// Four lanes from an expression of the lane `l` (0 to 3).
-    macro_rules! four {
-        ($l:ident => $e:expr) => {
-            _mm256_set_pd(
-                {
-                    let $l = 3;
-                    $e
-                },
-                {
-                    let $l = 2;
-                    $e
-                },
-                {
-                    let $l = 1;
-                    $e
-                },
-                {
-                    let $l = 0;
-                    $e
-                },
-            )
-        };
-    }
-
     /// `v · v` of `n` components as `VecN::norm_sq` forms it (nalgebra's dot; one component: its square).
     #[inline]
     #[target_feature(enable = "avx")]
@@ -151,10 +126,7 @@ mod x86 {
         let none = BondState::<D>::default();
         let mut c0 = 0;
         while c0 < b.n {
-            let lane = |l: usize| (c0 + l).min(b.n - 1);
-            let ii = [0, 1, 2, 3].map(|l| b.i[lane(l)] as usize);
-            let jj = [0, 1, 2, 3].map(|l| b.j[lane(l)] as usize);
-            let st: [*mut PairState<D>; 4] = [0, 1, 2, 3].map(|l| states.at::<D>(b.k[lane(l)] as usize));
+            let (ii, jj, st) = group::<D>(b, states, c0);
             // `World::pair_geom`
             let g = unsafe { geom::<D>(a, ii, jj) };
             let Geom4 {
@@ -162,8 +134,6 @@ mod x86 {
                 overlap,
                 l,
                 r_min,
-                arm_i,
-                arm_j,
                 vn,
                 vt,
                 wrel,
@@ -223,12 +193,8 @@ mod x86 {
             let mut m_j = z3;
             let touch_bits = _mm256_movemask_pd(touch);
             {
-                let mut x = [[0.0f64; 4]; 3];
-                for (d, xd) in x.iter_mut().enumerate().take(nv) {
-                    unsafe { _mm256_storeu_pd(xd.as_mut_ptr(), fs[d]) };
-                }
-                let mut fnv = [0.0f64; 4];
-                unsafe { _mm256_storeu_pd(fnv.as_mut_ptr(), fnl) };
+                let x = unpack(nv, fs);
+                let fnv = unpack(1, [fnl, zero, zero])[0];
                 for (l, &p) in st.iter().enumerate() {
                     unsafe {
                         let s = &mut *p;
@@ -330,18 +296,8 @@ mod x86 {
                     out_ks = pick(keep, add(out_ks, mul(bks, area)), out_ks);
                     out_kr = pick(keep, add(zero, add(mul(bkn, inertia), mul(bks, polar))), zero);
                     // every bond updated, a broken one too (its caller reports it from these values)
-                    let mut x = [[[0.0f64; 4]; 3]; 2];
-                    let (mut fnv, mut mtv) = ([0.0f64; 4], [0.0f64; 4]);
-                    unsafe {
-                        for d in 0..nv {
-                            _mm256_storeu_pd(x[0][d].as_mut_ptr(), bfs[d]);
-                        }
-                        for d in 0..na {
-                            _mm256_storeu_pd(x[1][d].as_mut_ptr(), bmb[d]);
-                        }
-                        _mm256_storeu_pd(fnv.as_mut_ptr(), bfn);
-                        _mm256_storeu_pd(mtv.as_mut_ptr(), bmt);
-                    }
+                    let x = [unpack(nv, bfs), unpack(na, bmb)];
+                    let [fnv, mtv, _] = unpack(2, [bfn, bmt, zero]);
                     for (l, &bp) in bonds.iter().enumerate() {
                         if has_bits & (1 << l) != 0 {
                             let bd = unsafe { &mut *bp };
@@ -360,20 +316,8 @@ mod x86 {
                 }
             }
             // the kernel's force and torques
-            let f = add3(nv, scale3(nv, n, out_fn), out_fs);
-            let t_j = add3(na, cross_vv(nv, arm_j, f), m_j);
-            let neg_f = [0, 1, 2].map(|d| _mm256_xor_pd(f[d], sign));
-            let t_i = sub3(na, cross_vv(nv, arm_i, neg_f), m_j);
             unsafe {
-                for (bd, fd) in b.f.iter_mut().zip(f).take(nv) {
-                    st1(bd, c0, fd);
-                }
-                for d in 0..na {
-                    st1(&mut b.tj[d], c0, t_j[d]);
-                    st1(&mut b.ti[d], c0, t_i[d]);
-                }
-                st1(&mut b.kn, c0, out_kn);
-                st1(&mut b.ks, c0, out_ks);
+                results::<D>(b, c0, &g, out_fn, out_fs, m_j, out_kn, out_ks);
                 st1(&mut b.kr, c0, out_kr);
             }
             c0 += 4;
