@@ -193,3 +193,59 @@ fn wall_moved_at_a_set_velocity() {
     assert!((travelled - 0.01 * (w.time - t0)).abs() < 1e-12);
     assert!(w.particles.pos[0][0] > 0.5 * travelled, "the particle was pushed");
 }
+
+/// Orientation tracking (`orientation_tracking`, PFC's `model orientation-tracking`): a free sphere spinning at a
+/// constant ω turns through |ω| t about ω's axis (closed form; the explicit renormalised step's error at
+/// ω Δt = 1e-4 is far below the 1e-9 rad tolerance); tracking changes no other bit of the state; the
+/// particles' frame carries the orientation only when it is tracked; and the scenario key reaches the world.
+#[test]
+fn orientation_tracking_turns_with_the_spin_and_changes_nothing_else() {
+    let spinning = |track: bool| {
+        let mut p = Particles::<D3>::default();
+        // a free sphere, and two that meet at 0.01 m/s (friction turns their spins)
+        p.push(Vec3::new(-0.01, 0.0, 0.0), 1e-3, 2500.0, MassConvention::Sphere);
+        p.push(Vec3::zeros(), 1e-3, 2500.0, MassConvention::Sphere);
+        p.push(Vec3::new(2.1e-3, 2e-4, 0.0), 1e-3, 2500.0, MassConvention::Sphere);
+        let params = Params {
+            gravity: Vec3::zeros(),
+            local_damping: 0.0,
+            mass_convention: MassConvention::Sphere,
+            timestep: Timestep::Fixed(1e-5),
+        };
+        let mut w = World::new(p, ContactModel::Hertz(material(0.3)), params, 1);
+        w.orientation = track;
+        w.particles.omega[0] = Vec3::new(3.0, 0.0, 4.0);
+        w.particles.omega[1] = Vec3::new(0.0, 10.0, 0.0);
+        w.particles.vel[2] = Vec3::new(-0.01, 0.0, 0.0);
+        w.prime();
+        for _ in 0..2000 {
+            w.cycle();
+        }
+        w
+    };
+    let (on, off) = (spinning(true), spinning(false));
+    assert!(on.particles.omega[2].norm() > 0.0, "the two spheres met");
+    assert_eq!(on.state_hash(), off.state_hash());
+    assert_eq!(off.particles.orient[0], nalgebra::UnitQuaternion::identity());
+    // the free sphere: |ω| = 5 rad/s about (0.6, 0, 0.8) for 2000 × 1e-5 s
+    let t = on.time;
+    let rv = on.particles.orient[0].scaled_axis();
+    let want = Vec3::new(0.6, 0.0, 0.8) * (5.0 * t);
+    assert!((rv - want).norm() < 1e-9, "rotation vector {rv:?}, closed form {want:?}");
+    // the frames
+    let dir = tempfile::tempdir().unwrap();
+    for (w, sub) in [(&on, "on"), (&off, "off")] {
+        let files = seepdem::app::output::write_vtk(w, &dir.path().join(sub), &[]).unwrap();
+        let text = String::from_utf8_lossy(&std::fs::read(&files[0].1).unwrap()).into_owned();
+        assert_eq!(text.contains("Name=\"orientation\""), sub == "on", "{sub}");
+    }
+    // the key
+    let text = "title = \"t\"\ndimension = 3\norientation_tracking = true\n[particles]\ndensity = 2500.0\n\
+                [particles.lattice]\ncounts = [2, 2, 2]\nspacing = 2e-3\nradius = 1e-3\n[contact]\nmodel = \"hertz\"\n\
+                youngsModulus = 5e6\npoissonsRatio = 0.45\ncoefficientRestitution = 0.3\ncoefficientFriction = 0.5\n\
+                [[stage]]\nname = \"s\"\ncycles = 1\n";
+    let sc = seepdem::app::scenario::Scenario::parse(text, "t").unwrap();
+    let mut w = spinning(false);
+    seepdem::app::run::run_settings(&sc, &mut w);
+    assert!(w.orientation);
+}

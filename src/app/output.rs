@@ -340,11 +340,23 @@ fn particles_vtk<D: Dim>(w: &World<D>, order: &[usize], extra: &[(&str, Vec<f64>
             scalars("damage", each(&|a| damage[a])),
         ]
         .into_iter()
+        .chain(w.orientation.then(|| orientation_field(p, order)))
         .chain(extra.iter().map(|(name, v)| vectors(name, each3(v))))
         .collect(),
         vec![],
     );
     (pts, particles)
+}
+
+/// The tracked orientations (`World::orientation`) in id order: the angle about z in 2D (a scalar), the rotation
+/// vector (axis × angle) in 3D, rad.
+fn orientation_field<D: Dim>(p: &crate::dem::particles::Particles<D>, order: &[usize]) -> Attribute {
+    let v: Vec<f64> = order.iter().flat_map(|&a| D::q_to_vec(&p.orient[a])).collect();
+    if D::N == 2 {
+        scalars("orientation", v)
+    } else {
+        vectors("orientation", v)
+    }
 }
 
 /// The particles' indices in id order.

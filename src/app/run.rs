@@ -479,10 +479,11 @@ fn write_row(ts: &mut impl Write, mut row: String) -> std::io::Result<()> {
 pub const GUARD_EVERY: u64 = 100;
 
 /// The world's settings of a run that the checkpoint does not keep (set again on resume): the spatial sort
-/// (`particles.sort`) and how often the stiffness sums are formed under a fixed timestep (every `GUARD_EVERY`
+/// (`neighbor.sort`), the orientation tracking (`orientation_tracking`) and how often the stiffness sums are formed under a fixed timestep (every `GUARD_EVERY`
 /// cycles, when the guard reads them).
 pub fn run_settings<D: Dim>(sc: &Scenario, w: &mut World<D>) {
     w.sort = sc.neighbor.sort;
+    w.orientation = sc.orientation_tracking;
     w.stiffness_every = GUARD_EVERY;
 }
 

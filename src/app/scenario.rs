@@ -36,6 +36,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("seed", "a non-negative integer"),
     ("gravity", "m/s², one component per dimension"),
     ("start_from", "a path to a run folder's checkpoint.bin"),
+    ("orientation_tracking", "true or false"),
     ("neighbor.sort", "true or false"),
     ("particles.density", "kg/m³"),
     (
@@ -165,6 +166,12 @@ pub struct Scenario {
     /// Start from a saved specimen (a run folder's `checkpoint.bin`) instead of generating particles.
     #[serde(default)]
     pub start_from: Option<String>,
+    /// Track each particle's orientation (PFC's `model orientation-tracking on`; off by default, as in PFC and
+    /// in LIGGGHTS' `nve/sphere`, since nothing in the mechanics reads it): integrated from the spin each cycle
+    /// and written to the particles' frames (`orientation`: the angle in 2D, the rotation vector in 3D, rad).
+    /// A setting of the run, applied again on resume; orientations count from when tracking is first on.
+    #[serde(default)]
+    pub orientation_tracking: bool,
     #[serde(default)]
     pub particles: Option<ParticlesSpec>,
     pub contact: ContactSpec,

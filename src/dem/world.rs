@@ -147,10 +147,18 @@ pub struct World<D: Dim> {
     pub stiffness_every: u64,
     /// Renumber the particles in spatial order at each neighbour-list build (`neighbor::spatial_order`; LAMMPS'
     /// `atom_modify sort`): the pair kernel's blocks then hold few far pairs and a particle's neighbours lie near
-    /// it in memory. A setting of the run (`[particles] sort`), not in the checkpoint; off for a world built in
+    /// it in memory. A setting of the run (`[neighbor] sort`), not in the checkpoint; off for a world built in
     /// code, whose indices then stay those it was built with.
     #[serde(skip)]
     pub sort: bool,
+    /// Integrate each particle's orientation (`Particles::orient`) in the drift, as PFC's `model
+    /// orientation-tracking on`: nothing in the cycle reads it (a contact's and a bond's state turn with the
+    /// contact plane and the relative rotation increments, not with the orientations), so it is off unless a run
+    /// asks for it (`particles.orientation`), as in PFC and in LIGGGHTS' `nve/sphere`; the orientations then
+    /// stay as they are (the identity from creation) and the particles' frames leave the field out. A setting of
+    /// the run, not in the checkpoint.
+    #[serde(skip)]
+    pub orientation: bool,
     /// The pair kernel without its four-lane paths (`contact::lanes`), for tests that compare the two: the lanes
     /// give the scalar path's bits, so this changes the speed only. Off by default (the lanes run where the
     /// processor and the contact style allow).
@@ -202,6 +210,7 @@ impl<D: Dim> World<D> {
             far_out: vec![],
             stiffness_every: 1,
             sort: false,
+            orientation: false,
             scalar_kernel: false,
             damp_work: vec![0.0; n],
             breaks: Default::default(),
@@ -245,6 +254,7 @@ impl<D: Dim> World<D> {
             far_out,
             stiffness_every: _,
             sort: _,
+            orientation: _,
             scalar_kernel: _,
             damp_work,
             breaks,
@@ -855,6 +865,7 @@ impl<D: Dim> World<D> {
         let (mass, inertia, fix) = (&p.mass, &p.inertia, &p.fixity);
         let ref_pos = &self.nlist.ref_pos;
         let built = ref_pos.len() == n;
+        let track = self.orientation;
         let d2 = p
             .pos
             .par_iter_mut()
@@ -878,7 +889,9 @@ impl<D: Dim> World<D> {
                 if !fix[a].rotation {
                     *w += at[a] * (0.5 * dt / inertia[a]);
                 }
-                *q = D::integrate_q(q, w, dt);
+                if track {
+                    *q = D::integrate_q(q, w, dt);
+                }
                 if built {
                     (*x - ref_pos[a]).norm_sq()
                 } else {

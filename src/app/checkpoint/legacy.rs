@@ -99,6 +99,7 @@ impl<D: Dim> WorldV3<D> {
             far_out: vec![],
             stiffness_every: 0,
             sort: false,
+            orientation: false,
             scalar_kernel: false,
             damp_work: vec![],
             breaks: Default::default(),
