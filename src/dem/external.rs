@@ -9,7 +9,9 @@ use crate::dem::math::{Dim, VecN};
 pub type ParticleForces<D> = Vec<(u32, <D as Dim>::V)>;
 
 /// The fixes' force buffers: per fix, the forces it applies, by particle index (sorted), in the order the fixes
-/// were registered. Not in the checkpoint: each fix rebuilds its own from its section.
+/// were registered. Not in the checkpoint: each fix rebuilds its own from its section, and the first sum after a
+/// construction or a load is formed from the buffers whatever `Particles::ext_force` held (a new set starts out
+/// changed).
 #[derive(Clone, Debug)]
 pub struct ExternalForces<D: Dim> {
     slots: Vec<(&'static str, ParticleForces<D>)>,
@@ -20,7 +22,7 @@ impl<D: Dim> Default for ExternalForces<D> {
     fn default() -> Self {
         Self {
             slots: vec![],
-            dirty: false,
+            dirty: true,
         }
     }
 }
@@ -74,6 +76,12 @@ impl<D: Dim> ExternalForces<D> {
         self.dirty = true;
     }
 
+    /// Whether the last sum (`sum_into`) was of no forces at all: `ext` then holds +0 everywhere, and the pair
+    /// kernel starts each particle's sum from +0 without reading it (the same bits).
+    pub fn none(&self) -> bool {
+        !self.dirty && self.slots.iter().all(|s| s.1.is_empty())
+    }
+
     /// Write the sum of the buffers into `ext` if one changed since the last sum: zero, then each buffer in order.
     pub fn sum_into(&mut self, ext: &mut [D::V]) {
         if !self.dirty {
@@ -122,5 +130,29 @@ mod tests {
         let mut ext2 = vec![Vector2::new(5.0, 5.0); 2];
         x.sum_into(&mut ext2);
         assert_eq!(ext2[0], Vector2::new(5.0, 5.0));
+        assert!(!x.none());
+    }
+
+    /// A new set (a world built or loaded) sums afresh over whatever the array held, so that "no forces" (`none`,
+    /// where the pair kernel reads no array) is true of the array too; a set whose buffers are all empty again
+    /// says none once summed.
+    #[test]
+    fn a_new_set_sums_over_what_the_array_held_before_it_says_none() {
+        let mut x = ExternalForces::<D2>::default();
+        assert!(!x.none(), "not summed yet");
+        let mut ext = vec![Vector2::new(9.0, -1.0); 2];
+        x.sum_into(&mut ext);
+        assert!(x.none());
+        assert_eq!(ext, vec![Vector2::zeros(); 2]);
+        assert!(ext.iter().all(|e| e.iter().all(|c| c.to_bits() == 0)), "+0, not -0");
+        x.set("a", vec![(1, Vector2::new(1.0, 0.0))]);
+        assert!(!x.none());
+        x.sum_into(&mut ext);
+        assert!(!x.none());
+        x.set("a", vec![]);
+        assert!(!x.none(), "changed, not summed");
+        x.sum_into(&mut ext);
+        assert!(x.none());
+        assert_eq!(ext, vec![Vector2::zeros(); 2]);
     }
 }

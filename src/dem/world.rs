@@ -695,7 +695,8 @@ impl<D: Dim> World<D> {
             },
             dt: self.dt,
             g: self.params.gravity,
-            ext_force,
+            // no fix applies a force: every particle's sum starts from +0 without a read (the array's +0s)
+            ext_force: (!self.external.none()).then_some(&ext_force[..]),
             i_start: &nl.i_start,
             blocks: &nl.blocks,
             breaks: &self.breaks,
@@ -1362,7 +1363,8 @@ struct PairCtx<'a, D: Dim> {
     lanes: Option<Lanes>,
     dt: f64,
     g: D::V,
-    ext_force: &'a [D::V],
+    /// The fixes' forces summed, `None` where no fix applies one (`ExternalForces::none`).
+    ext_force: Option<&'a [D::V]>,
     i_start: &'a [u32],
     blocks: &'a Blocks,
     breaks: &'a std::sync::Mutex<Vec<(usize, pbond::Break, D::V)>>,
@@ -1377,6 +1379,15 @@ struct PairCtx<'a, D: Dim> {
 }
 
 impl<D: Dim> PairCtx<'_, D> {
+    /// Where particle i's force sum starts: the fixes' force on it (+0 where no fix applies one).
+    #[inline(always)]
+    fn ext_start(&self, i: usize) -> D::V {
+        match self.ext_force {
+            Some(e) => e[i],
+            None => D::V::zero(),
+        }
+    }
+
     /// Block b's pairs: each particle's own share summed and added once its pairs are done, the second
     /// particle's share added directly when it lies in this block or the next, else left in the far pair's slot;
     /// with the stiffness sums when `K`; bonds that break recorded.
@@ -1407,7 +1418,7 @@ impl<D: Dim> PairCtx<'_, D> {
     unsafe fn particle<const K: bool>(&self, i: usize, limit: usize, far: &mut usize) {
         let kin = &self.kin;
         {
-            let mut fa = self.ext_force[i] + self.g * kin.mass[i];
+            let mut fa = self.ext_start(i) + self.g * kin.mass[i];
             let mut ta = D::A::zero();
             let (mut k1, mut k2) = (0.0f64, 0.0f64);
             let ri = kin.radius[i];
@@ -1556,7 +1567,7 @@ impl<D: Dim> PairCtx<'_, D> {
             // the scatter, in the scalar kernel's order
             let mut c = 0;
             for a in run..i {
-                let mut fa = self.ext_force[a] + self.g * kin.mass[a];
+                let mut fa = self.ext_start(a) + self.g * kin.mass[a];
                 let mut ta = D::A::zero();
                 let (mut k1, mut k2) = (0.0f64, 0.0f64);
                 let ra = kin.radius[a];
