@@ -867,37 +867,59 @@ impl<D: Dim> World<D> {
         let ref_pos = &self.nlist.ref_pos;
         let built = ref_pos.len() == n;
         let track = self.orientation;
+        // in chunks of consecutive particles, each a plain loop over its slices (the largest displacement is the
+        // same whatever the order: a maximum is exact)
         let d2 = p
             .pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.omega.par_iter_mut().zip(p.orient.par_iter_mut()))
-            .zip(p.force.par_iter_mut().zip(p.torque.par_iter_mut()))
-            .zip(self.k_tran.par_iter_mut().zip(self.k_rot.par_iter_mut()))
+            .par_chunks_mut(CHUNK)
+            .zip(p.vel.par_chunks_mut(CHUNK))
+            .zip(p.omega.par_chunks_mut(CHUNK).zip(p.orient.par_chunks_mut(CHUNK)))
+            .zip(p.force.par_chunks_mut(CHUNK).zip(p.torque.par_chunks_mut(CHUNK)))
+            .zip(self.k_tran.par_chunks_mut(CHUNK).zip(self.k_rot.par_chunks_mut(CHUNK)))
             .enumerate()
-            .with_min_len(4096)
-            .map(|(a, ((((x, v), (w, q)), (f, t)), (k1, k2)))| {
-                *f = D::V::zero();
-                *t = D::A::zero();
-                if zero_k {
-                    *k1 = 0.0;
-                    *k2 = 0.0;
+            .map(|(c, ((((x, v), (w, q)), (f, t)), (k1, k2)))| {
+                let r = c * CHUNK..c * CHUNK + x.len();
+                let m = x.len();
+                let (v, w, q, f, t, k1, k2) = (
+                    &mut v[..m],
+                    &mut w[..m],
+                    &mut q[..m],
+                    &mut f[..m],
+                    &mut t[..m],
+                    &mut k1[..m],
+                    &mut k2[..m],
+                );
+                let (af, at, mass, inertia, fix) = (
+                    &af[r.clone()],
+                    &at[r.clone()],
+                    &mass[r.clone()],
+                    &inertia[r.clone()],
+                    &fix[r.clone()],
+                );
+                let x0 = if built { &ref_pos[r] } else { &ref_pos[..0] };
+                let mut d2 = 0.0f64;
+                for a in 0..m {
+                    f[a] = D::V::zero();
+                    t[a] = D::A::zero();
+                    if zero_k {
+                        k1[a] = 0.0;
+                        k2[a] = 0.0;
+                    }
+                    if !fix[a].translation {
+                        v[a] += af[a] * (0.5 * dt / mass[a]);
+                    }
+                    x[a] += v[a] * dt;
+                    if !fix[a].rotation {
+                        w[a] += at[a] * (0.5 * dt / inertia[a]);
+                    }
+                    if track {
+                        q[a] = D::integrate_q(&q[a], &w[a], dt);
+                    }
+                    if built {
+                        d2 = d2.max((x[a] - x0[a]).norm_sq());
+                    }
                 }
-                if !fix[a].translation {
-                    *v += af[a] * (0.5 * dt / mass[a]);
-                }
-                *x += *v * dt;
-                if !fix[a].rotation {
-                    *w += at[a] * (0.5 * dt / inertia[a]);
-                }
-                if track {
-                    *q = D::integrate_q(q, w, dt);
-                }
-                if built {
-                    (*x - ref_pos[a]).norm_sq()
-                } else {
-                    0.0
-                }
+                d2
             })
             .reduce(|| 0.0, f64::max);
         for w in &mut self.walls {
@@ -920,60 +942,74 @@ impl<D: Dim> World<D> {
         let (kt, kr) = (&self.k_tran, &self.k_rot);
         let p = &mut self.particles;
         let (mass, inertia, fix, force, torque) = (&p.mass, &p.inertia, &p.fixity, &p.force, &p.torque);
+        // in chunks of consecutive particles, each a plain loop over its slices (the smallest ratio is the same
+        // whatever the order: a minimum is exact)
         let ratio = p
             .vel
-            .par_iter_mut()
-            .zip(p.omega.par_iter_mut())
-            .zip(self.applied_f.par_iter_mut().zip(self.applied_t.par_iter_mut()))
-            .zip(self.damp_work.par_iter_mut())
+            .par_chunks_mut(CHUNK)
+            .zip(p.omega.par_chunks_mut(CHUNK))
+            .zip(self.applied_f.par_chunks_mut(CHUNK).zip(self.applied_t.par_chunks_mut(CHUNK)))
+            .zip(self.damp_work.par_chunks_mut(CHUNK))
             .enumerate()
-            .with_min_len(4096)
-            .map(|(a, (((v, w), (af, at)), dw))| {
-                let ratio = if auto {
-                    Self::stiffness_ratio(mass[a], inertia[a], kt[a], kr[a])
-                } else {
-                    f64::INFINITY
-                };
-                let f = force[a];
-                let t = torque[a];
-                if alpha == 0.0 {
-                    // Undamped (LIGGGHTS' runs, the settling benchmarks): the plain half kick, the same bits as the
-                    // damped arithmetic with α = 0 (f − 0·|f|·sgn v is f, but for the sign of a zero component
-                    // when v < 0 — which leaves v, and through the next kick the state, unchanged).
+            .map(|(c, (((v, w), (af, at)), dw))| {
+                let m = v.len();
+                let r = c * CHUNK..c * CHUNK + m;
+                let (w, af, at, dw) = (&mut w[..m], &mut af[..m], &mut at[..m], &mut dw[..m]);
+                let (mass, inertia, fix, force, torque) = (
+                    &mass[r.clone()],
+                    &inertia[r.clone()],
+                    &fix[r.clone()],
+                    &force[r.clone()],
+                    &torque[r.clone()],
+                );
+                let (kt, kr) = if auto { (&kt[r.clone()], &kr[r]) } else { (&kt[..0], &kr[..0]) };
+                let mut least = f64::INFINITY;
+                for a in 0..m {
+                    if auto {
+                        least = least.min(Self::stiffness_ratio(mass[a], inertia[a], kt[a], kr[a]));
+                    }
+                    let (v, w, af, at, dw) = (&mut v[a], &mut w[a], &mut af[a], &mut at[a], &mut dw[a]);
+                    let f = force[a];
+                    let t = torque[a];
+                    if alpha == 0.0 {
+                        // Undamped (LIGGGHTS' runs, the settling benchmarks): the plain half kick, the same bits as
+                        // the damped arithmetic with α = 0 (f − 0·|f|·sgn v is f, but for the sign of a zero
+                        // component when v < 0 — which leaves v, and through the next kick the state, unchanged).
+                        if !fix[a].translation {
+                            *af = f;
+                            *v += f * (0.5 * dt / mass[a]);
+                        } else {
+                            *af = D::V::zero();
+                        }
+                        if !fix[a].rotation {
+                            *at = t;
+                            *w += t * (0.5 * dt / inertia[a]);
+                        } else {
+                            *at = D::A::zero();
+                        }
+                        *dw = 0.0;
+                        continue;
+                    }
+                    let mut work = 0.0;
                     if !fix[a].translation {
-                        *af = f;
-                        *v += f * (0.5 * dt / mass[a]);
+                        let fd = f.map_c(|k, fk| fk - alpha * fk.abs() * sgn(v.get(k)));
+                        work += alpha * (0..D::N).map(|k| (f.get(k) * v.get(k)).abs()).sum::<f64>();
+                        *af = fd;
+                        *v += fd * (0.5 * dt / mass[a]);
                     } else {
                         *af = D::V::zero();
                     }
                     if !fix[a].rotation {
-                        *at = t;
-                        *w += t * (0.5 * dt / inertia[a]);
+                        let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
+                        work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
+                        *at = td;
+                        *w += td * (0.5 * dt / inertia[a]);
                     } else {
                         *at = D::A::zero();
                     }
-                    *dw = 0.0;
-                    return ratio;
+                    *dw = work * dt;
                 }
-                let mut work = 0.0;
-                if !fix[a].translation {
-                    let fd = f.map_c(|k, fk| fk - alpha * fk.abs() * sgn(v.get(k)));
-                    work += alpha * (0..D::N).map(|k| (f.get(k) * v.get(k)).abs()).sum::<f64>();
-                    *af = fd;
-                    *v += fd * (0.5 * dt / mass[a]);
-                } else {
-                    *af = D::V::zero();
-                }
-                if !fix[a].rotation {
-                    let td = t.map_c(|k, tk| tk - alpha * tk.abs() * sgn(w.get(k)));
-                    work += alpha * (0..D::A::LEN).map(|k| (t.get(k) * w.get(k)).abs()).sum::<f64>();
-                    *at = td;
-                    *w += td * (0.5 * dt / inertia[a]);
-                } else {
-                    *at = D::A::zero();
-                }
-                *dw = work * dt;
-                ratio
+                least
             })
             .reduce(|| f64::INFINITY, f64::min);
         // A serial sum: the same bits for any thread count.
@@ -1680,6 +1716,10 @@ impl<T> Clone for Shared<T> {
 impl<T> Copy for Shared<T> {}
 unsafe impl<T> Send for Shared<T> {}
 unsafe impl<T> Sync for Shared<T> {}
+
+/// Particles per task of the per-particle passes (`kick_drift`, `damp_and_kick`): each task a plain loop over
+/// its slices of the arrays.
+const CHUNK: usize = 4096;
 
 /// Names of the profiled pipeline stages.
 pub const STAGES: [&str; 8] = [
