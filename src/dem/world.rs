@@ -1538,17 +1538,30 @@ impl<D: Dim> PairCtx<'_, D> {
         let limit = bl.start.get(b + 2).map_or(usize::MAX, |&s| s as usize);
         let mut far = bl.far_start[b] as usize;
         let kin = &self.kin;
+        // every array as a local pointer, so that the stores through the others do not reload it (the compiler
+        // cannot tell that they leave this context alone); read without bounds checks: a pair's particles are
+        // below n and `i_start` has n + 1 entries (`World::check`, the caller's asserts)
+        let (pos, radius, mass) = (kin.pos.as_ptr(), kin.radius.as_ptr(), kin.mass.as_ptr());
+        let i_start = self.i_start.as_ptr();
+        let (pairs, touch, pair_force, far_out) = (self.pairs.0, self.touch.0, self.pair_force.0, self.far_out.0);
+        let (force, torque, k_tran, k_rot) = (self.force.0, self.torque.0, self.k_tran.0, self.k_rot.0);
+        let ext = self.ext_force.map(|e| e.as_ptr());
+        let g = self.g;
         let arrays = lanes::Arrays {
-            pos: kin.pos.as_ptr() as *const f64,
+            pos: pos as *const f64,
             vel: kin.vel.as_ptr() as *const f64,
             omega: kin.omega.as_ptr() as *const f64,
-            radius: kin.radius.as_ptr(),
-            mass: kin.mass.as_ptr(),
+            radius,
+            mass,
+        };
+        let states = lanes::States {
+            base: (pairs as *mut u8).wrapping_add(std::mem::offset_of!(crate::dem::neighbor::Pair<D>, state)),
+            stride: std::mem::size_of::<crate::dem::neighbor::Pair<D>>(),
         };
         let mut batch = lanes::Batch::default();
         let mut i = lo;
         while i < hi {
-            let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
+            let (s0, s1) = unsafe { (*i_start.add(i) as usize, *i_start.add(i + 1) as usize) };
             if s1 - s0 > lanes::BATCH {
                 unsafe { self.particle::<K>(i, limit, &mut far) };
                 i += 1;
@@ -1560,40 +1573,34 @@ impl<D: Dim> PairCtx<'_, D> {
             let run = i;
             batch.n = 0;
             while i < hi && i - run < lanes::BATCH {
-                let (s0, s1) = (self.i_start[i] as usize, self.i_start[i + 1] as usize);
+                let (s0, s1) = unsafe { (*i_start.add(i) as usize, *i_start.add(i + 1) as usize) };
                 if batch.n + (s1 - s0) > lanes::BATCH {
                     break;
                 }
                 let n0 = batch.n;
-                let ri = kin.radius[i];
-                let pi = kin.pos[i];
+                let (ri, pi) = unsafe { (*radius.add(i), *pos.add(i)) };
                 for k in s0..s1 {
-                    let (pair, touching) = unsafe { (&*self.pairs.0.add(k), &mut *self.touch.0.add(k)) };
+                    let pair = unsafe { &*pairs.add(k) };
                     let j = pair.j as usize;
-                    let rj = kin.radius[j];
-                    let d: D::V = kin.pos[j] - pi;
+                    let (rj, pj) = unsafe { (*radius.add(j), *pos.add(j)) };
+                    let d: D::V = pj - pi;
                     let near = pair.state.is_live() | (d.norm_sq() < (ri + rj) * (ri + rj));
                     let slot = if j >= limit {
                         far += 1;
                         if !near {
-                            unsafe { *self.far_out.0.add(far - 1) = FarOut::default() };
+                            unsafe { *far_out.add(far - 1) = FarOut::default() };
                         }
                         (far - 1) as u32
                     } else {
                         u32::MAX
                     };
-                    *touching = if near { PENDING } else { APART };
+                    unsafe { *touch.add(k) = if near { PENDING } else { APART } };
                     batch.put(k, i, j, slot);
                     batch.n += near as usize;
                 }
                 batch.count[i - run] = (batch.n - n0) as u8;
                 i += 1;
             }
-            let states = lanes::States {
-                base: (self.pairs.0 as *mut u8)
-                    .wrapping_add(std::mem::offset_of!(crate::dem::neighbor::Pair<D>, state)),
-                stride: std::mem::size_of::<crate::dem::neighbor::Pair<D>>(),
-            };
             unsafe {
                 match h {
                     Lanes::Hertz(h) => h.run::<D>(&arrays, states, &mut batch),
@@ -1603,18 +1610,36 @@ impl<D: Dim> PairCtx<'_, D> {
             // the scatter, in the scalar kernel's order
             let mut c = 0;
             for a in run..i {
-                let mut fa = self.ext_start(a) + self.g * kin.mass[a];
+                let ma = unsafe { *mass.add(a) };
+                let mut fa = match ext {
+                    Some(e) => unsafe { *e.add(a) },
+                    None => D::V::zero(),
+                } + g * ma;
                 let mut ta = D::A::zero();
                 let (mut k1, mut k2) = (0.0f64, 0.0f64);
-                let ra = kin.radius[a];
+                let ra = unsafe { *radius.add(a) };
                 let end = c + batch.count[a - run] as usize;
+                debug_assert!(end <= batch.n && batch.n <= lanes::BATCH);
                 while c < end {
-                    let (k, j, slot) = (batch.k[c] as usize, batch.j[c] as usize, batch.slot[c]);
-                    let f = D::V::from_fn(|d| batch.f[d][c]);
-                    let t_j = D::A::from_fn(|d| batch.tj[d][c]);
-                    let t_i = D::A::from_fn(|d| batch.ti[d][c]);
-                    let (kn, ks, kr) = (batch.kn[c], batch.ks[c], batch.kr[c]);
-                    if batch.broke[c] != 0 {
+                    // SAFETY: c < end ≤ batch.n ≤ BATCH
+                    let (k, j, slot) = unsafe {
+                        (
+                            *batch.k.get_unchecked(c) as usize,
+                            *batch.j.get_unchecked(c) as usize,
+                            *batch.slot.get_unchecked(c),
+                        )
+                    };
+                    let f = D::V::from_fn(|d| unsafe { *batch.f[d].get_unchecked(c) });
+                    let t_j = D::A::from_fn(|d| unsafe { *batch.tj[d].get_unchecked(c) });
+                    let t_i = D::A::from_fn(|d| unsafe { *batch.ti[d].get_unchecked(c) });
+                    let (kn, ks, kr) = unsafe {
+                        (
+                            *batch.kn.get_unchecked(c),
+                            *batch.ks.get_unchecked(c),
+                            *batch.kr.get_unchecked(c),
+                        )
+                    };
+                    if unsafe { *batch.broke.get_unchecked(c) } != 0 {
                         // the bond broke: reported and removed as `pbond::force` does, from the bond as the lanes
                         // updated it (the results left it out)
                         unsafe { self.bond_broke(k, a, j) };
@@ -1624,11 +1649,11 @@ impl<D: Dim> PairCtx<'_, D> {
                     fa -= f;
                     ta += t_i;
                     unsafe {
-                        *self.touch.0.add(k) = if kt > 0.0 { CARRYING } else { TOUCHING };
-                        *self.pair_force.0.add(k) = f;
+                        *touch.add(k) = if kt > 0.0 { CARRYING } else { TOUCHING };
+                        *pair_force.add(k) = f;
                     }
                     let kr_j = if K {
-                        let rj = kin.radius[j];
+                        let rj = unsafe { *radius.add(j) };
                         ks * rj * rj + kr
                     } else {
                         0.0
@@ -1639,16 +1664,16 @@ impl<D: Dim> PairCtx<'_, D> {
                     }
                     if slot == u32::MAX {
                         unsafe {
-                            *self.force.0.add(j) += f;
-                            *self.torque.0.add(j) += t_j;
+                            *force.add(j) += f;
+                            *torque.add(j) += t_j;
                             if K {
-                                *self.k_tran.0.add(j) += kt;
-                                *self.k_rot.0.add(j) += kr_j;
+                                *k_tran.add(j) += kt;
+                                *k_rot.add(j) += kr_j;
                             }
                         }
                     } else {
                         unsafe {
-                            *self.far_out.0.add(slot as usize) = FarOut {
+                            *far_out.add(slot as usize) = FarOut {
                                 f,
                                 t_j,
                                 k_tran: kt,
@@ -1658,11 +1683,11 @@ impl<D: Dim> PairCtx<'_, D> {
                     }
                 }
                 unsafe {
-                    *self.force.0.add(a) += fa;
-                    *self.torque.0.add(a) += ta;
+                    *force.add(a) += fa;
+                    *torque.add(a) += ta;
                     if K {
-                        *self.k_tran.0.add(a) += k1;
-                        *self.k_rot.0.add(a) += k2;
+                        *k_tran.add(a) += k1;
+                        *k_rot.add(a) += k2;
                     }
                 }
             }
