@@ -389,6 +389,17 @@ fn same_bits<D: Dim>(w: &World<D>, r: &World<D>, case: &str) {
     }
     assert_eq!(w.broken, r.broken, "{case}");
     assert_eq!(format!("{:?}", w.cracks), format!("{:?}", r.cracks), "{case}");
+    // the walls (computed beside the blocks on the lanes' cycle, after the far pairs on the scalar one)
+    assert_eq!(w.walls.len(), r.walls.len(), "{case}");
+    for (a, b) in w.walls.iter().zip(&r.walls) {
+        assert_eq!(bits(&[a.force]), bits(&[b.force]), "{case}: wall {}", a.name);
+        assert_eq!(a.k_sum.to_bits(), b.k_sum.to_bits(), "{case}: wall {}", a.name);
+        assert_eq!(a.contacts.len(), b.contacts.len(), "{case}: wall {}", a.name);
+        for (c, d) in a.contacts.iter().zip(&b.contacts) {
+            assert_eq!((c.p, c.state.active), (d.p, d.state.active), "{case}: wall {}", a.name);
+            assert_eq!(bits(&[c.state.fs]), bits(&[d.state.fs]), "{case}: wall {}", a.name);
+        }
+    }
 }
 
 /// The four-lane linear and linear-pbond path (`contact::linear4`) against the scalar kernel on a 2D pile of

@@ -471,16 +471,24 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
     std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let crashed = dir.path().join("crashed");
+    // the failed interval's case is kept for its log, in the temporary folder: this test's own
+    let tmp = dir.path().join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
     let o = seepdem()
         .arg("run")
         .arg(&file)
         .args(["--quiet", "--out"])
         .arg(&crashed)
         .env("PATH", &path)
+        .env("TMPDIR", &tmp)
         .output()
         .unwrap();
     assert!(!o.status.success(), "the injected failure must stop the run");
     let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        std::fs::read_dir(&tmp).unwrap().flatten().any(|e| e.path().join("log.laplacianFoam").is_file()),
+        "the failed case is kept with its log"
+    );
     assert!(err.contains("injected failure (test)"), "the log tail is quoted: {err}");
     assert!(err.contains("seepdem resume"), "the message says how to go on: {err}");
     assert!(crashed.join("checkpoint.bin").exists());

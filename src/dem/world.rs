@@ -64,6 +64,33 @@ pub struct Crack<D: Dim> {
     pub tau_c: f64,
 }
 
+/// One wall contact's results (`World::wall_contacts`), added to the particle and the wall in contact order
+/// after them (`World::wall_sums`).
+#[derive(Copy, Clone, Debug)]
+pub struct WallOut<D: Dim> {
+    /// The contact touches (or holds a live state): the rest is its force on the particle, the torque, the
+    /// particle's two stiffness-sum shares and the normal stiffness for the wall's K_c.
+    pub on: bool,
+    pub f: D::V,
+    pub t: D::A,
+    pub k_tran: f64,
+    pub k_rot: f64,
+    pub k_n: f64,
+}
+
+impl<D: Dim> Default for WallOut<D> {
+    fn default() -> Self {
+        Self {
+            on: false,
+            f: D::V::zero(),
+            t: D::A::zero(),
+            k_tran: 0.0,
+            k_rot: 0.0,
+            k_n: 0.0,
+        }
+    }
+}
+
 /// The second particle's share of a far pair (`neighbor::Blocks::far`), left by the kernel for `far_pairs`.
 #[derive(Copy, Clone, Debug)]
 pub struct FarOut<D: Dim> {
@@ -140,6 +167,10 @@ pub struct World<D: Dim> {
     /// The far pairs' second-particle shares of this cycle (`neighbor::Blocks::far` order).
     #[serde(skip)]
     pub far_out: Vec<FarOut<D>>,
+    /// The wall contacts' results of this cycle (`wall_contacts`), wall after wall, as long as the most contacts
+    /// the walls had together.
+    #[serde(skip)]
+    pub wall_out: Vec<WallOut<D>>,
     /// The stiffness sums are formed on cycles that are multiples of this (and every cycle under the automatic
     /// timestep, which reads them): the run loop's guard reads them every `GUARD_EVERY` cycles. 0 or 1: every
     /// cycle.
@@ -159,8 +190,9 @@ pub struct World<D: Dim> {
     /// the run, not in the checkpoint.
     #[serde(skip)]
     pub orientation: bool,
-    /// The pair kernel without its four-lane paths (`contact::lanes`), for tests that compare the two: the lanes
-    /// give the scalar path's bits, so this changes the speed only. Off by default (the lanes run where the
+    /// The pair kernel without its four-lane paths (`contact::lanes`) and with the wall contacts computed after
+    /// the far pairs rather than beside the blocks, for tests that compare the two: either gives the other's bits,
+    /// so this changes the speed only. Off by default (the lanes run where the
     /// processor and the contact style allow).
     #[serde(skip)]
     pub scalar_kernel: bool,
@@ -208,6 +240,7 @@ impl<D: Dim> World<D> {
             pair_force: vec![],
             touching: vec![],
             far_out: vec![],
+            wall_out: vec![],
             stiffness_every: 1,
             sort: false,
             orientation: false,
@@ -252,6 +285,7 @@ impl<D: Dim> World<D> {
             pair_force,
             touching,
             far_out,
+            wall_out,
             stiffness_every: _,
             sort: _,
             orientation: _,
@@ -277,6 +311,7 @@ impl<D: Dim> World<D> {
             + vec(pair_force)
             + vec(touching)
             + vec(far_out)
+            + vec(wall_out)
             + vec(damp_work)
             + breaks.lock().map_or(0, |b| vec(&b))
             + external.heap_bytes()
@@ -651,8 +686,11 @@ impl<D: Dim> World<D> {
     }
 
     /// Pair forces: both particles' shares added directly, block by block (the even blocks in parallel, then the
-    /// odd ones), the far pairs' second shares after them in pair order (`far_pairs`).
-    fn pair_forces(&mut self) {
+    /// odd ones), the far pairs' second shares after them in pair order (`far_pairs`). With `walls`, the wall
+    /// contacts are computed beside the even blocks (`wall_contacts`: they read the particles' state and write
+    /// only their own), for `wall_sums` to add after the far pairs — one parallel region less than a pass of
+    /// their own, and no serial one.
+    fn pair_forces(&mut self, walls: bool) {
         // the fixes' forces (summed afresh when one changed) start each particle's sum
         self.external.sum_into(&mut self.particles.ext_force);
         // the sums start from zero (`kick_drift` zeroes the forces, and the stiffness sums where this cycle forms
@@ -710,7 +748,7 @@ impl<D: Dim> World<D> {
             k_rot: Shared(self.k_rot.as_mut_ptr()),
         };
         let m = nl.blocks.len();
-        for phase in 0..2 {
+        let phase = |phase: usize| {
             (phase..m).into_par_iter().step_by(2).with_max_len(1).for_each(|b| {
                 // SAFETY: see `PairCtx::block`: blocks of one parity write disjoint particles and pairs.
                 unsafe {
@@ -721,8 +759,16 @@ impl<D: Dim> World<D> {
                         (None, false) => ctx.block::<false>(b),
                     }
                 }
-            });
+            })
+        };
+        if walls && !self.walls.is_empty() {
+            let model = wall_model(&self.model, self.wall_friction);
+            let (wl, out, kin, dt) = (&mut self.walls, &mut self.wall_out, &ctx.kin, self.dt);
+            rayon::join(|| phase(0), || Self::wall_contacts(wl, out, kin, &model, dt));
+        } else {
+            phase(0);
         }
+        phase(1);
         self.record_cracks();
     }
 
@@ -786,7 +832,7 @@ impl<D: Dim> World<D> {
 
     /// Geometry of particle `a` against a wall (the wall is body i, with infinite mass and radius).
     #[inline]
-    fn wall_geom(p: &Particles<D>, w: (&D::V, &D::V, &D::V), a: usize, dt: f64) -> (Geom<D>, D::V) {
+    fn wall_geom(p: &Kin<'_, D>, w: (&D::V, &D::V, &D::V), a: usize, dt: f64) -> (Geom<D>, D::V) {
         let (wp, wn, wv) = w;
         let r = p.radius[a];
         let overlap = r - (p.pos[a] - *wp).dot(wn);
@@ -808,42 +854,93 @@ impl<D: Dim> World<D> {
         (g, arm)
     }
 
+    /// The walls' stage of a cycle: the sums where `pair_forces` computed the contacts beside its blocks, the
+    /// whole `wall_forces` otherwise (the scalar kernel's cycle: the same bits, the order of the stages).
+    fn walls_after(&mut self, beside: bool) {
+        if beside {
+            self.wall_sums();
+        } else {
+            self.wall_forces();
+        }
+    }
+
+    /// The walls' forces: the contacts (`wall_contacts`), then their sums (`wall_sums`) — `prime`'s and the
+    /// scalar kernel's; a cycle on the lanes computes the contacts inside `pair_forces`, beside the first blocks.
     fn wall_forces(&mut self) {
+        let model = wall_model(&self.model, self.wall_friction);
+        Self::wall_contacts(&mut self.walls, &mut self.wall_out, &Kin::of(&self.particles), &model, self.dt);
+        self.wall_sums();
+    }
+
+    /// Each wall contact's force, torque and stiffness shares into `out`, wall after wall, the contacts' states
+    /// updated, nothing added yet: in parallel (a wall's contacts are distinct particles, the particles' state
+    /// is only read).
+    fn wall_contacts(walls: &mut [Wall<D>], out: &mut Vec<WallOut<D>>, kin: &Kin<'_, D>, model: &ContactModel, dt: f64) {
+        let total: usize = walls.iter().map(|w| w.contacts.len()).sum();
+        if out.len() < total {
+            out.resize(total, WallOut::default());
+        }
+        let mut parts = Vec::with_capacity(walls.len());
+        let mut rest = &mut out[..total];
+        for w in walls.iter() {
+            let (mine, after) = rest.split_at_mut(w.contacts.len());
+            parts.push(mine);
+            rest = after;
+        }
+        walls.par_iter_mut().zip(parts).for_each(|(w, o)| {
+            let (wp, wn, wv) = (w.point, w.normal, w.vel);
+            w.contacts
+                .par_iter_mut()
+                .zip(o.par_iter_mut())
+                .with_min_len(256)
+                .for_each(|(c, o)| {
+                    let a = c.p as usize;
+                    let (g, arm) = Self::wall_geom(kin, (&wp, &wn, &wv), a, dt);
+                    if g.overlap <= 0.0 && !c.state.is_live() {
+                        o.on = false;
+                        return;
+                    }
+                    let r = kin.radius[a];
+                    // Walls carry no bonds.
+                    let (s, _) = model.force(&g, &mut c.state);
+                    let f = wn * s.f_n + s.f_s;
+                    *o = WallOut {
+                        on: true,
+                        f,
+                        t: D::cross_vv(&arm, &f) + s.m_j,
+                        k_tran: s.k_n.max(s.k_s),
+                        k_rot: s.k_s * r * r + s.k_rot,
+                        k_n: s.k_n,
+                    };
+                });
+        });
+    }
+
+    /// The wall contacts' results (`wall_contacts`) added to their particles and walls, wall by wall in contact
+    /// order: the sums of one serial loop over the contacts.
+    fn wall_sums(&mut self) {
         let stiff = self.stiffness_due();
         let p = &mut self.particles;
-        let dt = self.dt;
-        let mut wall_model;
-        let model = match self.wall_friction {
-            Some(mu) if mu != self.model.friction() => {
-                wall_model = self.model.clone();
-                wall_model.set_friction(mu);
-                &wall_model
-            }
-            _ => &self.model,
-        };
+        let mut at = 0;
         for w in &mut self.walls {
+            let n = w.contacts.len();
             let mut total = D::V::zero();
             let mut ksum = 0.0;
-            let (wp, wn, wv) = (w.point, w.normal, w.vel);
-            for c in &mut w.contacts {
-                let a = c.p as usize;
-                let (g, arm) = Self::wall_geom(p, (&wp, &wn, &wv), a, dt);
-                if g.overlap <= 0.0 && !c.state.is_live() {
+            for (c, o) in w.contacts.iter().zip(&self.wall_out[at..at + n]) {
+                if !o.on {
                     continue;
                 }
-                let r = p.radius[a];
-                // Walls carry no bonds.
-                let (s, _) = model.force(&g, &mut c.state);
-                let f = wn * s.f_n + s.f_s;
-                p.force[a] += f;
-                p.torque[a] += D::cross_vv(&arm, &f) + s.m_j;
+                let a = c.p as usize;
+                p.force[a] += o.f;
+                p.torque[a] += o.t;
                 if stiff {
-                    self.k_tran[a] += s.k_n.max(s.k_s);
-                    self.k_rot[a] += s.k_s * r * r + s.k_rot;
+                    self.k_tran[a] += o.k_tran;
+                    self.k_rot[a] += o.k_rot;
                 }
-                total -= f;
-                ksum += s.k_n;
+                total -= o.f;
+                ksum += o.k_n;
             }
+            at += n;
             w.force = total;
             w.k_sum = ksum;
         }
@@ -1071,9 +1168,10 @@ impl<D: Dim> World<D> {
         self.time += self.dt;
         self.cycle += 1;
         self.update_neighbors_after(disp);
-        self.pair_forces();
+        let beside = !self.scalar_kernel;
+        self.pair_forces(beside);
         self.far_pairs();
-        self.wall_forces();
+        self.walls_after(beside);
         let ratio = self.damp_and_kick();
         self.servo();
         self.next_dt_from(ratio);
@@ -1092,11 +1190,12 @@ impl<D: Dim> World<D> {
         lap(self, 0);
         self.update_neighbors_after(disp);
         lap(self, 1);
-        self.pair_forces();
+        let beside = !self.scalar_kernel;
+        self.pair_forces(beside);
         lap(self, 2);
         self.far_pairs();
         lap(self, 3);
-        self.wall_forces();
+        self.walls_after(beside);
         lap(self, 4);
         let ratio = self.damp_and_kick();
         lap(self, 5);
@@ -1115,7 +1214,7 @@ impl<D: Dim> World<D> {
         let broken = self.broken;
         self.dt = 0.0;
         self.zero_sums();
-        self.pair_forces();
+        self.pair_forces(false);
         self.dt = dt;
         self.cracks.truncate(ncracks);
         self.broken = broken;
@@ -1151,7 +1250,7 @@ impl<D: Dim> World<D> {
         }
         for w in &self.walls {
             for c in &w.contacts {
-                let (g, _) = Self::wall_geom(p, (&w.point, &w.normal, &w.vel), c.p as usize, 0.0);
+                let (g, _) = Self::wall_geom(&Kin::of(p), (&w.point, &w.normal, &w.vel), c.p as usize, 0.0);
                 if g.overlap > 0.0 || c.state.is_live() {
                     e += self.model.energy(&g, &c.state);
                 }
@@ -1729,6 +1828,18 @@ impl<D: Dim> PairCtx<'_, D> {
 enum Lanes {
     Hertz(Hertz4),
     Linear(Linear4),
+}
+
+/// The walls' contact model: the particles' with the walls' own friction where one is set (`walls.friction`).
+fn wall_model(model: &ContactModel, friction: Option<f64>) -> std::borrow::Cow<'_, ContactModel> {
+    match friction {
+        Some(mu) if mu != model.friction() => {
+            let mut m = model.clone();
+            m.set_friction(mu);
+            std::borrow::Cow::Owned(m)
+        }
+        _ => std::borrow::Cow::Borrowed(model),
+    }
 }
 
 /// A raw pointer shared across the pair kernel's threads, each touching a disjoint range.

@@ -97,6 +97,7 @@ impl<D: Dim> WorldV3<D> {
             pair_force: vec![],
             touching: vec![],
             far_out: vec![],
+            wall_out: vec![],
             stiffness_every: 0,
             sort: false,
             orientation: false,
