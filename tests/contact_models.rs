@@ -231,7 +231,10 @@ fn orientation_tracking_turns_with_the_spin_and_changes_nothing_else() {
     let t = on.time;
     let rv = on.particles.orient[0].scaled_axis();
     let want = Vec3::new(0.6, 0.0, 0.8) * (5.0 * t);
-    assert!((rv - want).norm() < 1e-9, "rotation vector {rv:?}, closed form {want:?}");
+    assert!(
+        (rv - want).norm() < 1e-9,
+        "rotation vector {rv:?}, closed form {want:?}"
+    );
     // the frames
     let dir = tempfile::tempdir().unwrap();
     for (w, sub) in [(&on, "on"), (&off, "off")] {

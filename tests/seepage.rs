@@ -486,7 +486,10 @@ fn a_crashed_openfoam_interval_is_rerun_by_resume() {
     assert!(!o.status.success(), "the injected failure must stop the run");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        std::fs::read_dir(&tmp).unwrap().flatten().any(|e| e.path().join("log.laplacianFoam").is_file()),
+        std::fs::read_dir(&tmp)
+            .unwrap()
+            .flatten()
+            .any(|e| e.path().join("log.laplacianFoam").is_file()),
         "the failed case is kept with its log"
     );
     assert!(err.contains("injected failure (test)"), "the log tail is quoted: {err}");

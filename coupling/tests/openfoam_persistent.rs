@@ -224,6 +224,11 @@ fn killing_the_solver_mid_run_quotes_its_log() {
         assert!(t.elapsed() < Duration::from_secs(20));
         // and it stays an error
         assert!(foam.try_solve(Some(100.0)).is_err());
+        // the failed case is kept for its log (the error names it): this test's to remove
+        let case = foam.case_dir().to_path_buf();
+        drop(foam);
+        assert!(case.join("log.seepdemFoam").is_file());
+        std::fs::remove_dir_all(&case).unwrap();
     }
 }
 
@@ -239,11 +244,18 @@ fn script(dir: &Path, name: &str, body: &str) -> PathBuf {
     p
 }
 
-fn small(program: PathBuf, timeout: Duration) -> Result<FoamPersistent, FoamError> {
-    small_in(ExchangeMode::Files, program, timeout)
+/// A small case in `case` (a failed solver's case is kept for its log: the tests give one in their own
+/// temporary folder, removed with it).
+fn small(case: PathBuf, program: PathBuf, timeout: Duration) -> Result<FoamPersistent, FoamError> {
+    small_in(case, ExchangeMode::Files, program, timeout)
 }
 
-fn small_in(mode: ExchangeMode, program: PathBuf, timeout: Duration) -> Result<FoamPersistent, FoamError> {
+fn small_in(
+    case: PathBuf,
+    mode: ExchangeMode,
+    program: PathBuf,
+    timeout: Duration,
+) -> Result<FoamPersistent, FoamError> {
     let m = annulus(R0, RE, 2, 4, RingPlacement::FaceCentresOnCircle).unwrap();
     let bcs = [
         ("tunnel", BoundaryCondition::FixedHead(0.0)),
@@ -252,6 +264,7 @@ fn small_in(mode: ExchangeMode, program: PathBuf, timeout: Duration) -> Result<F
     let mut opts = PersistentOptions::new(mode);
     opts.program = Some(program);
     opts.foam.timeout = timeout;
+    opts.foam.case_dir = Some(case);
     opts.startup_timeout = Duration::from_secs(20);
     FoamPersistent::new(m, &bcs, opts)
 }
@@ -261,9 +274,14 @@ const READY: &str = "mkdir -p reply; printf 'step 0;\\nstatus ready;\\n' > reply
 
 #[test]
 fn missing_solver_says_how_to_build_it_and_install_openfoam() {
-    let e = small(PathBuf::from("/nonexistent/seepdemFoam"), Duration::from_secs(5))
-        .err()
-        .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let e = small(
+        dir.path().join("case"),
+        PathBuf::from("/nonexistent/seepdemFoam"),
+        Duration::from_secs(5),
+    )
+    .err()
+    .unwrap();
     let msg = e.to_string();
     println!("{msg}");
     assert!(matches!(e, FoamError::NotBuilt { .. }), "{msg}");
@@ -283,7 +301,9 @@ fn solver_that_dies_at_start_quotes_its_log() {
     );
     for mode in MODES {
         let t = Instant::now();
-        let e = small_in(mode, p.clone(), Duration::from_secs(5)).err().unwrap();
+        let e = small_in(dir.path().join(mode.name()), mode, p.clone(), Duration::from_secs(5))
+            .err()
+            .unwrap();
         let msg = e.to_string();
         println!("[{}] {msg}", mode.name());
         assert!(matches!(e, FoamError::Failed { .. }), "{msg}");
@@ -305,7 +325,7 @@ fn hanging_solver_times_out_per_interval() {
         "hangs",
         &format!("{READY}; echo waiting for nothing; exec sleep 30"),
     );
-    let mut f = small(p, Duration::from_millis(400)).unwrap();
+    let mut f = small(dir.path().join("case"), p, Duration::from_millis(400)).unwrap();
     let t = Instant::now();
     let e = f.try_solve(Some(1.0)).unwrap_err();
     let msg = e.to_string();
@@ -328,7 +348,7 @@ fn malformed_reply_names_the_file() {
              printf 'step 1;\\nstatus ok;\\n' > reply/done.t; mv reply/done.t reply/done; exec sleep 30"
         ),
     );
-    let mut f = small(p, Duration::from_secs(10)).unwrap();
+    let mut f = small(dir.path().join("case-h"), p, Duration::from_secs(10)).unwrap();
     let msg = f.try_solve(Some(1.0)).unwrap_err().to_string();
     println!("{msg}");
     assert!(msg.contains("reply/h"), "{msg}");
@@ -341,7 +361,7 @@ fn malformed_reply_names_the_file() {
              printf 'step 1;\\nstatus ok;\\noutflow tunnel 1 2 3;\\n' > reply/done.t; mv reply/done.t reply/done; exec sleep 30"
         ),
     );
-    let mut f = small(p, Duration::from_secs(10)).unwrap();
+    let mut f = small(dir.path().join("case-done"), p, Duration::from_secs(10)).unwrap();
     let msg = f.try_solve(Some(1.0)).unwrap_err().to_string();
     println!("{msg}");
     assert!(msg.contains("reply/done") && msg.contains("line 3"), "{msg}");

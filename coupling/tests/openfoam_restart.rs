@@ -285,7 +285,9 @@ fn steady_with_fixed_flux_then_no_flux_transient() {
 // faults (no OpenFOAM needed: small scripts stand in for the solver)
 // ------------------------------------------------------------------------------------------------
 
-fn small(program: PathBuf, timeout: Duration) -> FoamRestart {
+/// A small case in `case` (a failed solver's case is kept for its log: the tests give one in their own
+/// temporary folder, removed with it).
+fn small(case: PathBuf, program: PathBuf, timeout: Duration) -> FoamRestart {
     let m = annulus(R0, RE, 2, 4, RingPlacement::FaceCentresOnCircle).unwrap();
     let bcs = [
         ("tunnel", BoundaryCondition::FixedHead(0.0)),
@@ -297,6 +299,7 @@ fn small(program: PathBuf, timeout: Duration) -> FoamRestart {
         FoamOptions {
             program,
             timeout,
+            case_dir: Some(case),
             ..Default::default()
         },
     )
@@ -314,7 +317,9 @@ fn script(dir: &Path, name: &str, body: &str) -> PathBuf {
 
 #[test]
 fn missing_solver_says_how_to_install() {
+    let dir = tempfile::tempdir().unwrap();
     let mut f = small(
+        dir.path().join("case"),
         PathBuf::from("laplacianFoam-not-installed-here"),
         Duration::from_secs(5),
     );
@@ -330,7 +335,7 @@ fn missing_solver_says_how_to_install() {
 fn failing_solver_quotes_the_last_20_log_lines() {
     let dir = tempfile::tempdir().unwrap();
     let p = script(dir.path(), "fails", "i=1; while [ $i -le 30 ]; do echo \"log line $i\"; i=$((i+1)); done; echo 'FOAM FATAL ERROR: boom' >&2; exit 3");
-    let mut f = small(p, Duration::from_secs(30));
+    let mut f = small(dir.path().join("case"), p, Duration::from_secs(30));
     let e = f.try_solve(Some(1.0)).unwrap_err();
     let msg = e.to_string();
     println!("{msg}");
@@ -350,7 +355,7 @@ fn failing_solver_quotes_the_last_20_log_lines() {
 fn hanging_solver_times_out() {
     let dir = tempfile::tempdir().unwrap();
     let p = script(dir.path(), "hangs", "echo starting; echo still going; exec sleep 30");
-    let mut f = small(p, Duration::from_millis(300));
+    let mut f = small(dir.path().join("case"), p, Duration::from_millis(300));
     let t = Instant::now();
     let e = f.try_solve(Some(1.0)).unwrap_err();
     let msg = e.to_string();
@@ -370,7 +375,7 @@ fn malformed_output_field_names_file_and_line() {
         "garbage",
         "case=$2; mkdir -p \"$case/1\"; printf 'FoamFile\\n{\\n    format ascii;\\n    class volScalarField;\\n}\\ndimensions [0 1 0 0 0 0 0];\\ninternalField nonuniform List<scalar> 3\\n(\\n1\\nx\\n2\\n);\\nboundaryField\\n{\\n}\\n' > \"$case/1/T\"",
     );
-    let mut f = small(p, Duration::from_secs(30));
+    let mut f = small(dir.path().join("case"), p, Duration::from_secs(30));
     let e = f.try_solve(Some(1.0)).unwrap_err();
     let msg = e.to_string();
     println!("{msg}");
@@ -388,7 +393,7 @@ fn malformed_output_field_names_file_and_line() {
 fn solver_that_writes_nothing_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let p = script(dir.path(), "nothing", "echo did nothing");
-    let mut f = small(p, Duration::from_secs(30));
+    let mut f = small(dir.path().join("case"), p, Duration::from_secs(30));
     let msg = f.try_solve(Some(1.0)).unwrap_err().to_string();
     assert!(
         msg.contains("no new time directory") && msg.contains("did nothing"),
@@ -433,7 +438,7 @@ fn a_timed_out_solver_leaves_no_child_running_and_keeps_its_log() {
             pidfile.display()
         ),
     );
-    let mut f = small(p, Duration::from_millis(500));
+    let mut f = small(dir.path().join("case"), p, Duration::from_millis(500));
     let e = f.try_solve(Some(1.0)).unwrap_err();
     let FoamError::Timeout { log, .. } = &e else {
         panic!("{e}")
