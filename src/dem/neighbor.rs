@@ -37,8 +37,9 @@ pub struct NeighborList<D: Dim> {
 /// The particles in blocks of consecutive indices for the pair kernel: a block's pairs (i in the block, i < j)
 /// write their second particle directly when it lies in the block or the next; the few that reach further are
 /// the far pairs, whose second shares are added after the blocks, in pair order. Running the even blocks at once,
-/// then the odd ones, no two running blocks write one particle, and every particle's sum is formed in an order
-/// fixed by the blocks alone, so the results are the same for any thread count.
+/// each odd one after both its even neighbours, no two running blocks write one particle, and every particle's
+/// sum is formed in an order fixed by the blocks alone (the even block's share before the odd one's), so the
+/// results are the same for any thread count.
 #[derive(Clone, Debug, Default)]
 pub struct Blocks {
     /// Block b holds particles `start[b]..start[b + 1]`.

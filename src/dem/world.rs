@@ -4,11 +4,12 @@
 //! 2. `update_neighbors`: rebuild the Verlet list when the travel since the last build exceeds skin/2;
 //! 3. `pair_forces`: the particles in blocks of consecutive indices (`neighbor::Blocks`), each block walking its
 //!    particles' pairs (i < j), updating their states and adding both particles' shares directly: the even blocks
-//!    in parallel, then the odd ones (a block's pairs reach at most the next block, so no two running blocks write
-//!    one particle; the sums' order is fixed by the blocks, not by the thread count);
+//!    in parallel, each odd one as soon as both its even neighbours are done (a block's pairs reach at most the
+//!    next block, so no two running blocks write one particle; the sums' order is fixed by the blocks, not by the
+//!    thread count); the wall contacts computed beside them;
 //! 4. `far_pairs`: the few pairs that reach beyond the next block add their second particle's share, serially in
 //!    pair order;
-//! 5. `wall_forces`: wall contacts, serially in particle order;
+//! 5. `wall_forces`: the wall contacts' forces added, wall by wall in contact order;
 //! 6. `damp_and_kick`: local damping (PFC, per degree of freedom), then v += F/m·Δt/2;
 //! 7. `servo`: box walls towards their target stress; then the next critical timestep.
 
@@ -685,11 +686,11 @@ impl<D: Dim> World<D> {
         (g, xc, arm_i, arm_j)
     }
 
-    /// Pair forces: both particles' shares added directly, block by block (the even blocks in parallel, then the
-    /// odd ones), the far pairs' second shares after them in pair order (`far_pairs`). With `walls`, the wall
-    /// contacts are computed beside the even blocks (`wall_contacts`: they read the particles' state and write
-    /// only their own), for `wall_sums` to add after the far pairs — one parallel region less than a pass of
-    /// their own, and no serial one.
+    /// Pair forces: both particles' shares added directly, block by block (the even blocks in parallel, each odd
+    /// one after both its even neighbours), the far pairs' second shares after them in pair order (`far_pairs`).
+    /// With `walls`, the wall contacts are computed beside the blocks (`wall_contacts`: they read the particles'
+    /// state and write only their own), for `wall_sums` to add after the far pairs — in the blocks' parallel
+    /// region rather than a pass of their own (on this 2-core VM each region's start wakes a sleeping worker).
     fn pair_forces(&mut self, walls: bool) {
         // the fixes' forces (summed afresh when one changed) start each particle's sum
         self.external.sum_into(&mut self.particles.ext_force);
@@ -748,27 +749,43 @@ impl<D: Dim> World<D> {
             k_rot: Shared(self.k_rot.as_mut_ptr()),
         };
         let m = nl.blocks.len();
-        let phase = |phase: usize| {
-            (phase..m).into_par_iter().step_by(2).with_max_len(1).for_each(|b| {
-                // SAFETY: see `PairCtx::block`: blocks of one parity write disjoint particles and pairs.
-                unsafe {
-                    match (&ctx.lanes, stiff) {
-                        (Some(h), true) => ctx.block_lanes::<true>(b, h),
-                        (Some(h), false) => ctx.block_lanes::<false>(b, h),
-                        (None, true) => ctx.block::<true>(b),
-                        (None, false) => ctx.block::<false>(b),
-                    }
+        let block = |b: usize| {
+            // SAFETY: see `PairCtx::block`: a block runs while no block that writes its particles does (below).
+            unsafe {
+                match (&ctx.lanes, stiff) {
+                    (Some(h), true) => ctx.block_lanes::<true>(b, h),
+                    (Some(h), false) => ctx.block_lanes::<false>(b, h),
+                    (None, true) => ctx.block::<true>(b),
+                    (None, false) => ctx.block::<false>(b),
                 }
-            })
+            }
         };
-        if walls && !self.walls.is_empty() {
-            let model = wall_model(&self.model, self.wall_friction);
-            let (wl, out, kin, dt) = (&mut self.walls, &mut self.wall_out, &ctx.kin, self.dt);
-            rayon::join(|| phase(0), || Self::wall_contacts(wl, out, kin, &model, dt));
-        } else {
-            phase(0);
-        }
-        phase(1);
+        // The even blocks, and each odd block once both even neighbours are done: block b writes the particles of
+        // b and b + 1, so odd b waits for even b − 1 and b + 1 (the only others that write its particles), and each
+        // particle's sum takes the even block's share before the odd one's — the order of two phases with a
+        // barrier between them, in one parallel region and without the barrier's wait. The wall contacts beside.
+        let waits: Vec<std::sync::atomic::AtomicU8> = (0..m)
+            .map(|b| std::sync::atomic::AtomicU8::new(if b % 2 == 1 { 1 + (b + 1 < m) as u8 } else { 0 }))
+            .collect();
+        let (block, waits) = (&block, &waits);
+        let model = wall_model(&self.model, self.wall_friction);
+        let (wl, out, kin, dt) = (&mut self.walls, &mut self.wall_out, &ctx.kin, self.dt);
+        let model = &model;
+        rayon::scope(|s| {
+            if walls && !wl.is_empty() {
+                s.spawn(move |_| Self::wall_contacts(wl, out, kin, model, dt));
+            }
+            for b in (0..m).step_by(2) {
+                s.spawn(move |s| {
+                    block(b);
+                    for o in [b.wrapping_sub(1), b + 1] {
+                        if o < m && waits[o].fetch_sub(1, std::sync::atomic::Ordering::AcqRel) == 1 {
+                            s.spawn(move |_| block(o));
+                        }
+                    }
+                });
+            }
+        });
         self.record_cracks();
     }
 
@@ -1528,11 +1545,12 @@ impl<D: Dim> PairCtx<'_, D> {
     /// with the stiffness sums when `K`; bonds that break recorded.
     ///
     /// # Safety
-    /// The caller runs blocks of one parity at a time, each block once. A block's pairs are its particles' own
-    /// (the list is sorted by i; the pair arrays have the list's length, the particle arrays n entries and
-    /// `far_out` one slot per far pair, checked by the caller); a block writes only its own particles and those
-    /// of the next block (a pair reaching further is a far pair), so blocks of one parity never write the same
-    /// particle, pair or far slot.
+    /// The caller runs each block once, an odd block only after both its even neighbours (`pair_forces`). A
+    /// block's pairs are its particles' own (the list is sorted by i; the pair arrays have the list's length, the
+    /// particle arrays n entries and `far_out` one slot per far pair, checked by the caller); a block writes only
+    /// its own particles and those of the next block (a pair reaching further is a far pair), so two blocks run
+    /// at the same time — of one parity, or an odd block and an even one that is not its neighbour — never write
+    /// the same particle, pair or far slot.
     #[inline(always)]
     unsafe fn block<const K: bool>(&self, b: usize) {
         let bl = self.blocks;
