@@ -1101,7 +1101,7 @@ impl<D: Dim> World<D> {
                         } else {
                             *at = D::A::zero();
                         }
-                        *dw = 0.0;
+                        // no damping work: `damp_work` is summed only where α > 0
                         continue;
                     }
                     let mut work = 0.0;
@@ -1126,8 +1126,10 @@ impl<D: Dim> World<D> {
                 least
             })
             .reduce(|| f64::INFINITY, f64::min);
-        // A serial sum: the same bits for any thread count.
-        self.energy.damping += self.damp_work.iter().sum::<f64>();
+        // A serial sum: the same bits for any thread count; none where α = 0 (every term 0: the total as it was)
+        if alpha != 0.0 {
+            self.energy.damping += self.damp_work.iter().sum::<f64>();
+        }
         ratio
     }
 
