@@ -885,14 +885,26 @@ impl<D: Dim> World<D> {
     /// scalar kernel's; a cycle on the lanes computes the contacts inside `pair_forces`, beside the first blocks.
     fn wall_forces(&mut self) {
         let model = wall_model(&self.model, self.wall_friction);
-        Self::wall_contacts(&mut self.walls, &mut self.wall_out, &Kin::of(&self.particles), &model, self.dt);
+        Self::wall_contacts(
+            &mut self.walls,
+            &mut self.wall_out,
+            &Kin::of(&self.particles),
+            &model,
+            self.dt,
+        );
         self.wall_sums();
     }
 
     /// Each wall contact's force, torque and stiffness shares into `out`, wall after wall, the contacts' states
     /// updated, nothing added yet: in parallel (a wall's contacts are distinct particles, the particles' state
     /// is only read).
-    fn wall_contacts(walls: &mut [Wall<D>], out: &mut Vec<WallOut<D>>, kin: &Kin<'_, D>, model: &ContactModel, dt: f64) {
+    fn wall_contacts(
+        walls: &mut [Wall<D>],
+        out: &mut Vec<WallOut<D>>,
+        kin: &Kin<'_, D>,
+        model: &ContactModel,
+        dt: f64,
+    ) {
         let total: usize = walls.iter().map(|w| w.contacts.len()).sum();
         if out.len() < total {
             out.resize(total, WallOut::default());
@@ -1062,7 +1074,11 @@ impl<D: Dim> World<D> {
             .vel
             .par_chunks_mut(CHUNK)
             .zip(p.omega.par_chunks_mut(CHUNK))
-            .zip(self.applied_f.par_chunks_mut(CHUNK).zip(self.applied_t.par_chunks_mut(CHUNK)))
+            .zip(
+                self.applied_f
+                    .par_chunks_mut(CHUNK)
+                    .zip(self.applied_t.par_chunks_mut(CHUNK)),
+            )
             .zip(self.damp_work.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(c, (((v, w), (af, at)), dw))| {
@@ -1076,7 +1092,11 @@ impl<D: Dim> World<D> {
                     &force[r.clone()],
                     &torque[r.clone()],
                 );
-                let (kt, kr) = if auto { (&kt[r.clone()], &kr[r]) } else { (&kt[..0], &kr[..0]) };
+                let (kt, kr) = if auto {
+                    (&kt[r.clone()], &kr[r])
+                } else {
+                    (&kt[..0], &kr[..0])
+                };
                 let mut least = f64::INFINITY;
                 for a in 0..m {
                     if auto {
