@@ -186,7 +186,7 @@ pub struct World<D: Dim> {
     /// Integrate each particle's orientation (`Particles::orient`) in the drift, as PFC's `model
     /// orientation-tracking on`: nothing in the cycle reads it (a contact's and a bond's state turn with the
     /// contact plane and the relative rotation increments, not with the orientations), so it is off unless a run
-    /// asks for it (`particles.orientation`), as in PFC and in LIGGGHTS' `nve/sphere`; the orientations then
+    /// asks for it (`orientation_tracking`), as in PFC and in LIGGGHTS' `nve/sphere`; the orientations then
     /// stay as they are (the identity from creation) and the particles' frames leave the field out. A setting of
     /// the run, not in the checkpoint.
     #[serde(skip)]
