@@ -1684,7 +1684,6 @@ impl<D: Dim> PairCtx<'_, D> {
         let i_start = self.i_start.as_ptr();
         let (pairs, touch, pair_force, far_out) = (self.pairs.0, self.touch.0, self.pair_force.0, self.far_out.0);
         let (force, torque, k_tran, k_rot) = (self.force.0, self.torque.0, self.k_tran.0, self.k_rot.0);
-        let ext = self.ext_force.map(|e| e.as_ptr());
         let g = self.g;
         let arrays = lanes::Arrays {
             pos: pos as *const f64,
@@ -1750,10 +1749,7 @@ impl<D: Dim> PairCtx<'_, D> {
             let mut c = 0;
             for a in run..i {
                 let ma = unsafe { *mass.add(a) };
-                let mut fa = match ext {
-                    Some(e) => unsafe { *e.add(a) },
-                    None => D::V::zero(),
-                } + g * ma;
+                let mut fa = self.ext_start(a) + g * ma;
                 let mut ta = D::A::zero();
                 let (mut k1, mut k2) = (0.0f64, 0.0f64);
                 let ra = unsafe { *radius.add(a) };
